@@ -1,0 +1,249 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Per-leg force tracking: impedance + adaptive ground estimate + fuzzy-tuned adaptation gain.
+
+Along the contact normal n (default: straight down, -z of the mount frame) the foot coordinate is
+``x = n . p`` (m, downward from the mount) and the force ``F = -n . f`` (N, compression), f the
+ground reaction on the foot in the mount frame. Per cycle, in contact:
+
+* ``fuzzy_adaptive``: ``xi`` from :class:`~hexapod_compliance.control.fuzzy.FuzzyTuner`
+  (``devF = F_r - F``, ``incF = F(k) - F(k-1)``); ``adaptive``: ``xi = xi0``;
+* the ground estimate (:class:`~hexapod_compliance.control.adaptive.GroundEstimator`) adapts and
+  gives ``x_r = x_e_hat + F_r / k_eq_hat``;
+* the impedance (:class:`~hexapod_compliance.control.impedance.ImpedanceFilter`, contact
+  stiffness k_e_hat) gives ``x_c = x_r + e``.
+
+Out of contact, and in ``open_loop``, x_r is the reference foot position along n; ``open_loop``
+has no force feedback (the impedance sees zero force), so the foot follows the reference.
+Tangential components of the command follow the reference. The estimator also runs in
+``open_loop`` (it only observes) so that a switch to an adaptive mode starts from a warm
+estimate. At touchdown x_e_hat starts at the foot position and xi at xi0. Whenever a mode or gain
+change moves x_r, the impedance deviation absorbs the jump (bumpless transfer): the command stays
+continuous and relaxes to its new value with the impedance dynamics.
+
+The impedance's implicit step predicts the force with the stiffness k_e_hat, which makes each
+cycle a Newton step on the force error: the error shrinks by about ``k_e / k_e_hat`` per cycle,
+and the loop oscillates when the ground is more than about twice as stiff as k_e_hat (less with
+the sensor filter's lag). k_e_hat should therefore start at or above the stiffest ground the
+foot will meet (:attr:`ForceTrackingConfig.k_e0`).
+"""
+
+from dataclasses import dataclass, fields, replace
+import math
+
+from hexapod_compliance.control.adaptive import GroundEstimator
+from hexapod_compliance.control.fuzzy import (
+    force_deviation, FuzzyTuner, XI_UPDATE_FORMS, XiSchedule)
+from hexapod_compliance.control.impedance import ImpedanceFilter
+import numpy as np
+
+MODES = ('open_loop', 'adaptive', 'fuzzy_adaptive')
+STATE_LABELS = ('k_e_hat', 'x_e_hat', 'xi', 'x_r', 'f_error')
+"""Layout of :meth:`ForceTrackingController.state` and of ``/<leg>/impedance/state``."""
+
+
+@dataclass(frozen=True)
+class ForceTrackingConfig:
+    """
+    Gains of one leg's force tracking, SI units (rig paper Table 3 by default).
+
+    Table 3 gives x_e_hat(0) = 2000 and k_e_hat(0) = 10000 without units. No SI reading of 2000
+    fits a ground location, so x_e_hat starts at the foot's position at touchdown. In SI with
+    beta = 1 m^2 the law corrects almost only x_e_hat (x^2 = 0.04 m^2 << beta), so k_e_hat stays
+    near k_e0; and k_e_hat sets the loop's speed and stability (module docstring). Read as
+    10000 N/m it is unstable on hard ground and on the stiff unloading branch of sand
+    (measured: oscillation on 50 kN/m and on sand at 100 Hz), so the default is 2e5 N/m, twice
+    the stiffest ground of the rig's terrains (1e5 N/m), at the cost of a slower rise on soft
+    ground.
+    """
+
+    mode: str = 'fuzzy_adaptive'
+    m_d: float = 1.0
+    b_d: float = 150.0
+    k_d: float = 200.0
+    beta: float = 1.0
+    xi0: float = 80.0
+    xi_min: float = 10.0
+    xi_max: float = 400.0
+    xi_update: str = 'incremental'
+    k_e0: float = 2.0e5
+    k_e_min: float = 50.0
+    k_e_max: float = 1.0e7
+    x_e_min: float = -0.1
+    x_e_max: float = 0.5
+    gamma_dev_f: float = 50.0
+    gamma_inc_f: float = 0.4
+    gamma_delta_xi: float = 5.0
+
+    def validated(self):
+        """Return self, or raise :class:`ValueError` saying which field is invalid and why."""
+        if self.mode not in MODES:
+            raise ValueError(f'mode must be one of {MODES}, got {self.mode!r}')
+        if self.xi_update not in XI_UPDATE_FORMS:
+            raise ValueError(f'xi_update must be one of {XI_UPDATE_FORMS}, got {self.xi_update!r}')
+        for field in fields(self):
+            value = getattr(self, field.name)
+            if isinstance(value, float) and not math.isfinite(value):
+                raise ValueError(f'{field.name} must be finite, got {value}')
+        for name in ('m_d', 'b_d', 'k_d', 'beta', 'xi_min', 'k_e_min', 'gamma_dev_f',
+                     'gamma_inc_f', 'gamma_delta_xi'):
+            if getattr(self, name) <= 0.0:
+                raise ValueError(f'{name} must be positive, got {getattr(self, name)}')
+        if not self.xi_min <= self.xi0 <= self.xi_max:
+            raise ValueError(f'xi0 = {self.xi0} must lie in [xi_min, xi_max] = '
+                             f'[{self.xi_min}, {self.xi_max}]')
+        if not self.k_e_min <= self.k_e0 <= self.k_e_max:
+            raise ValueError(f'k_e0 = {self.k_e0} N/m must lie in [k_e_min, k_e_max] = '
+                             f'[{self.k_e_min}, {self.k_e_max}]')
+        if not self.x_e_min < self.x_e_max:
+            raise ValueError(
+                f'x_e_min = {self.x_e_min} m must be below x_e_max = {self.x_e_max} m')
+        return self
+
+    @classmethod
+    def from_mapping(cls, values):
+        """
+        Build from a mapping such as a parameter file's ``ros__parameters``.
+
+        Keys that are not gains of this controller are ignored.
+        """
+        names = {field.name for field in fields(cls)}
+        kwargs = {}
+        for key, value in values.items():
+            if key in names:
+                kwargs[key] = value if isinstance(value, str) else float(value)
+        return cls(**kwargs).validated()
+
+
+class ForceTrackingController:
+    """
+    One leg's force tracking along the contact normal.
+
+    Parameters
+    ----------
+    config : ForceTrackingConfig
+    normal : array_like, shape (3,)
+        Unit contact normal pointing into the ground, in the mount frame.
+
+    """
+
+    def __init__(self, config=None, normal=(0.0, 0.0, -1.0)):
+        n = np.asarray(normal, dtype=float)
+        if n.shape != (3,) or not np.isfinite(n).all() or np.linalg.norm(n) < 1e-9:
+            raise ValueError(f'normal must be a non-zero 3-vector, got {normal}')
+        self.normal = n / np.linalg.norm(n)
+        self.config = ForceTrackingConfig() if config is None else config.validated()
+        c = self.config
+        self.impedance = ImpedanceFilter(c.m_d, c.b_d, c.k_d)
+        self.estimator = GroundEstimator(c.k_e0, c.beta, (c.k_e_min, c.k_e_max),
+                                         (c.x_e_min, c.x_e_max))
+        self.tuner = FuzzyTuner(c.gamma_dev_f, c.gamma_inc_f, c.gamma_delta_xi)
+        self.xi_schedule = XiSchedule(c.xi0, c.xi_min, c.xi_max, c.xi_update)
+        self.reset()
+
+    def reset(self, x_e_hat=None, k_e_hat=None):
+        """
+        Forget the history; optionally preset the ground estimate (m, N/m).
+
+        With ``x_e_hat`` given the next update is treated as already in contact (no touchdown
+        re-initialisation), which lets a test start from a wrong estimate.
+        """
+        self.impedance.reset()
+        self.xi_schedule.reset()
+        self.estimator.reset(0.0 if x_e_hat is None else x_e_hat,
+                             self.config.k_e0 if k_e_hat is None else k_e_hat)
+        self._was_in_contact = x_e_hat is not None
+        self._last_force = None
+        self._x_r = None
+        self._f_error = 0.0
+        self._depth = None
+        self._source = None
+        self._reconfigured = False
+
+    def configure(self, **changes):
+        """
+        Change mode or gains at run time (names of :class:`ForceTrackingConfig`).
+
+        The new configuration is validated as a whole before anything changes, so a bad value
+        raises :class:`ValueError` and the old configuration stays. The next command continues
+        from the last one (bumpless transfer).
+        """
+        new = replace(self.config, **changes).validated()
+        self.config = new
+        self.impedance.configure(new.m_d, new.b_d, new.k_d)
+        self.estimator.configure(new.k_e0, new.beta, (new.k_e_min, new.k_e_max),
+                                 (new.x_e_min, new.x_e_max))
+        self.tuner.set_gains(new.gamma_dev_f, new.gamma_inc_f, new.gamma_delta_xi)
+        self.xi_schedule.configure(new.xi0, new.xi_min, new.xi_max, new.xi_update)
+        self._reconfigured = True
+
+    def update(self, force, in_contact, foot_position, reference_position, desired_force, dt):
+        """
+        One control cycle; returns the foot position command (m, mount frame), shape (3,).
+
+        Parameters
+        ----------
+        force : array_like, shape (3,)
+            Filtered ground reaction on the foot (N, mount frame, +z: ground pushes up).
+        in_contact : bool
+            Contact flag from the contact detector.
+        foot_position, reference_position : array_like, shape (3,)
+            Measured and reference foot positions (m, mount frame).
+        desired_force : float
+            Desired normal force F_r (N, compression positive).
+        dt : float
+            Control period (s).
+
+        Raises :class:`ValueError` on non-finite input, before any state changes.
+
+        """
+        c = self.config
+        n = self.normal
+        f = -float(np.dot(n, force))
+        reference = np.asarray(reference_position, dtype=float)
+        x = float(np.dot(n, foot_position))
+        x_reference = float(np.dot(n, reference))
+        if not all(math.isfinite(v) for v in (f, x, x_reference, desired_force)) or \
+                not (math.isfinite(dt) and dt > 0.0):
+            raise ValueError('force tracking needs finite force, positions and F_r, and dt > 0')
+        increment = 0.0 if self._last_force is None else f - self._last_force
+        self._last_force = f
+        if in_contact:
+            if not self._was_in_contact:
+                self.estimator.reset(x)
+                self.xi_schedule.reset()
+            if c.mode == 'fuzzy_adaptive':
+                deviation = force_deviation(desired_force, f, in_contact)
+                self.xi_schedule.update(self.tuner.delta_xi(deviation, increment))
+            self.estimator.update(x, f, self.xi, dt)
+        self._was_in_contact = bool(in_contact)
+        self._f_error = desired_force - f if in_contact else 0.0
+        force_tracking = in_contact and c.mode != 'open_loop'
+        source = 'estimate' if force_tracking else 'reference'
+        x_r = self.estimator.reference(desired_force, c.k_d) if force_tracking else x_reference
+        if self._depth is None:
+            self.impedance.reset(x - x_r)
+        elif source != self._source or self._reconfigured:
+            self.impedance.reset(self._depth - x_r, self.impedance.velocity[0])
+        if c.mode == 'open_loop':
+            # No force feedback: a deviation left by a switch decays as in free space.
+            depth = float(self.impedance.update([0.0], dt, [x_r])[0])
+        else:
+            stiffness = self.estimator.k_e_hat if in_contact else 0.0
+            depth = float(self.impedance.update([f], dt, [x_r], [x], stiffness)[0])
+        self._source = source
+        self._reconfigured = False
+        self._x_r, self._depth = x_r, depth
+        return reference + (depth - x_reference) * n
+
+    @property
+    def xi(self):
+        """Adaptation gain in use: tuned in ``fuzzy_adaptive``, xi0 otherwise."""
+        return self.xi_schedule.xi if self.config.mode == 'fuzzy_adaptive' else self.config.xi0
+
+    def state(self):
+        """``(k_e_hat, x_e_hat, xi, x_r, f_error)`` in SI units; see :data:`STATE_LABELS`."""
+        x_r = math.nan if self._x_r is None else self._x_r
+        return np.array([self.estimator.k_e_hat, self.estimator.x_e_hat, self.xi, x_r,
+                         self._f_error])

@@ -1,0 +1,114 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Body geometry of the two robots: where each leg is mounted and how it stands.
+
+Mammal-like stance: every leg hangs below its mount in the body's sagittal plane (root angle 0),
+the feet straight under the mounts at the nominal body height. Frames follow REP-103
+(``base_link``: x forward, y left, z up); mount positions are in ``base_link``.
+"""
+
+from dataclasses import dataclass
+
+from hexapod_compliance.locomotion.kinematics import LegKinematics
+import numpy as np
+
+RIG_LEGS = ('front', 'rear')
+HEXAPOD_LEGS = ('lf', 'lm', 'lr', 'rf', 'rm', 'rr')
+JOINT_SUFFIXES = ('root', 'hip', 'knee')
+
+
+def joint_names(leg):
+    """Return the joint names of ``leg`` in chain order: root, hip, knee."""
+    return tuple(f'{leg}_{suffix}' for suffix in JOINT_SUFFIXES)
+
+
+@dataclass(frozen=True)
+class LegMount:
+    """One leg: its name, mount position in ``base_link`` (m) and kinematics."""
+
+    name: str
+    mount: np.ndarray
+    kinematics: LegKinematics
+
+    def foot_in_body(self, joints):
+        """Return the foot position in ``base_link`` (m) for the leg's joint angles (rad)."""
+        return self.mount + self.kinematics.forward(joints)
+
+    def body_to_leg(self, point_in_body):
+        """Express a ``base_link`` point (m) in this leg's mount frame (origin at the root)."""
+        return np.asarray(point_in_body, dtype=float) - self.mount
+
+
+@dataclass(frozen=True)
+class BodyGeometry:
+    """
+    A robot's legs and its nominal stance.
+
+    Attributes
+    ----------
+    robot : str
+        ``rig`` or ``hexapod``.
+    legs : tuple of LegMount
+    nominal_height : float
+        Mount height above flat ground in the nominal stance (m).
+
+    """
+
+    robot: str
+    legs: tuple
+    nominal_height: float
+
+    @property
+    def leg_names(self):
+        """Return the leg names in order."""
+        return tuple(leg.name for leg in self.legs)
+
+    def leg(self, name):
+        """Return the :class:`LegMount` called ``name``; :class:`KeyError` lists valid names."""
+        for leg in self.legs:
+            if leg.name == name:
+                return leg
+        raise KeyError(f'{self.robot} has no leg {name!r}; legs are {self.leg_names}')
+
+    def nominal_foot(self, name, height=None):
+        """Return leg ``name``'s nominal foot position in ``base_link`` (m): below its mount."""
+        leg = self.leg(name)
+        h = self.nominal_height if height is None else float(height)
+        return leg.mount + np.array([0.0, 0.0, -h])
+
+
+def rig_geometry(nominal_height=0.2, leg_spacing=0.3):
+    """
+    Build the two-leg test rig: ``front`` and ``rear`` legs in one sagittal plane.
+
+    ``leg_spacing`` (m) is the distance between the two mounts along x.
+    """
+    half = leg_spacing / 2.0
+    legs = (
+        LegMount('front', np.array([half, 0.0, 0.0]), LegKinematics(side=1)),
+        LegMount('rear', np.array([-half, 0.0, 0.0]), LegKinematics(side=1)),
+    )
+    return BodyGeometry('rig', legs, float(nominal_height))
+
+
+def hexapod_geometry(nominal_height=0.2, leg_pitch=0.2, half_width=0.1):
+    """
+    Build the six-legged robot: three legs a side, ``leg_pitch`` (m) apart.
+
+    Mounts are ``half_width`` (m) off the centre line; right legs are mirror images (``side=-1``)
+    so that a positive root angle is always outward.
+    """
+    legs = []
+    for prefix, y, side in (('l', half_width, 1), ('r', -half_width, -1)):
+        for suffix, x in (('f', leg_pitch), ('m', 0.0), ('r', -leg_pitch)):
+            legs.append(LegMount(prefix + suffix, np.array([x, y, 0.0]), LegKinematics(side=side)))
+    return BodyGeometry('hexapod', tuple(legs), float(nominal_height))
+
+
+def geometry_for(robot, **kwargs):
+    """Build the body geometry of ``robot`` (``rig`` or ``hexapod``)."""
+    builders = {'rig': rig_geometry, 'hexapod': hexapod_geometry}
+    if robot not in builders:
+        raise ValueError(f'robot must be one of {sorted(builders)}, got {robot!r}')
+    return builders[robot](**kwargs)

@@ -1,0 +1,32 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""ament_python build of hexapod_compliance (colcon build; pip install -e . for development)."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = 'hexapod_compliance'
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
+        (f'share/{PACKAGE}', ['package.xml']),
+        (f'share/{PACKAGE}/config', glob('config/*.yaml')),
+        (f'share/{PACKAGE}/urdf', glob('urdf/*.urdf')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='hexapod_compliance maintainers',
+    maintainer_email='maintainers@hexapod-compliance.invalid',
+    description='Fuzzy-adaptive compliance control for a hexapod and its two-leg test rig.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'hexapod-compliance = hexapod_compliance.cli:main',
+        ],
+    },
+)

@@ -1,0 +1,42 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""The ROS-free core imports and runs with rclpy made unavailable."""
+
+import subprocess
+import sys
+
+CORE_MODULES = (
+    'hexapod_compliance.control.adaptive',
+    'hexapod_compliance.control.force_tracking',
+    'hexapod_compliance.control.fuzzy',
+    'hexapod_compliance.control.impedance',
+    'hexapod_compliance.experiments.metrics',
+    'hexapod_compliance.locomotion.body',
+    'hexapod_compliance.locomotion.kinematics',
+    'hexapod_compliance.sensing.contact',
+    'hexapod_compliance.sensing.filters',
+    'hexapod_compliance.sensing.guard',
+    'hexapod_compliance.sim.point_foot',
+    'hexapod_compliance.sim.soil',
+)
+
+PROBE = f"""
+import sys
+sys.modules['rclpy'] = None          # any "import rclpy" now raises ImportError
+import importlib
+for name in {CORE_MODULES!r}:
+    importlib.import_module(name)
+from hexapod_compliance.control.force_tracking import ForceTrackingController
+command = ForceTrackingController().update([0, 0, 5.0], True, [0, 0, -0.2], [0, 0, -0.2],
+                                           12.0, 0.01)
+assert not any(name == 'rclpy' or name.startswith('rclpy.') for name in sys.modules
+               if sys.modules[name] is not None), 'rclpy was imported'
+print('ok', command[2])
+"""
+
+
+def test_core_imports_and_runs_without_rclpy():
+    result = subprocess.run([sys.executable, '-c', PROBE], capture_output=True, text=True,
+                            timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.startswith('ok')

@@ -1,0 +1,127 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""Per-leg force tracking on simulated ground, through the real sensing filter."""
+
+import math
+
+from hexapod_compliance.control.force_tracking import (
+    ForceTrackingConfig, ForceTrackingController, STATE_LABELS)
+from hexapod_compliance.sim.point_foot import simulate_point_foot
+from hexapod_compliance.sim.soil import ElasticSoil, PlasticSoil
+import numpy as np
+import pytest
+
+SURFACE = 0.2          # ground 0.2 m below the mount (body height)
+F_R = 12.0             # the rig paper's desired force, N
+
+
+def steady_error_pct(run, seconds=1.0, rate_hz=100.0):
+    tail = run.force[-int(seconds * rate_hz):]
+    return 100.0 * np.max(np.abs(tail - F_R)) / F_R
+
+
+@pytest.mark.parametrize('mode', ['adaptive', 'fuzzy_adaptive'])
+@pytest.mark.parametrize('k_e', [2.0e3, 1.0e4, 5.0e4])
+@pytest.mark.parametrize('x_e_error', [-0.02, 0.02])
+def test_tracks_the_desired_force_on_elastic_ground(mode, k_e, x_e_error):
+    controller = ForceTrackingController(ForceTrackingConfig(mode=mode))
+    controller.reset(x_e_hat=SURFACE + x_e_error)
+    run = simulate_point_foot(controller, ElasticSoil(k_e), SURFACE, F_R, duration=8.0,
+                              start_depth=SURFACE + 5.0 / k_e)
+    assert steady_error_pct(run) < 0.4
+    assert run.contact[-200:].all()
+
+
+@pytest.mark.parametrize('mode', ['adaptive', 'fuzzy_adaptive'])
+def test_tracks_the_desired_force_on_ground_that_sinks_under_load(mode):
+    sand = PlasticSoil()
+    controller = ForceTrackingController(ForceTrackingConfig(mode=mode))
+    run = simulate_point_foot(controller, sand, SURFACE, F_R, duration=8.0,
+                              start_depth=SURFACE - 0.01)
+    assert steady_error_pct(run) < 0.4
+    assert sand.sinkage > 1e-3                          # the foot did sink
+    touchdown = np.argmax(run.contact)
+    assert run.foot_depth[-1] > run.foot_depth[touchdown] + 1e-3
+
+
+def test_open_loop_follows_the_reference_and_does_not_track_force():
+    controller = ForceTrackingController(ForceTrackingConfig(mode='open_loop'))
+    run = simulate_point_foot(controller, ElasticSoil(1.0e4), SURFACE, F_R, duration=3.0,
+                              start_depth=SURFACE + 0.005)
+    # No force feedback: the foot stays at its reference 5 mm deep, whatever the force.
+    assert run.force[-1] == pytest.approx(1.0e4 * 0.005, rel=1e-3)
+
+
+def test_touchdown_from_the_air_then_tracking():
+    controller = ForceTrackingController()
+    run = simulate_point_foot(controller, PlasticSoil(), SURFACE, lambda t: min(F_R, 12.0 * t),
+                              duration=6.0, start_depth=SURFACE - 0.01)
+    assert not run.contact[0]
+    assert steady_error_pct(run) < 0.4
+    state = dict(zip(STATE_LABELS, run.state[-1]))
+    assert state['f_error'] == pytest.approx(F_R - run.filtered_force[-1])
+    assert state['x_r'] > state['x_e_hat']          # the reference lies below the ground
+
+
+def step_sizes(commands):
+    return np.abs(np.diff(commands))
+
+
+@pytest.mark.parametrize('change', [
+    {'mode': 'adaptive'}, {'mode': 'open_loop'}, {'k_d': 400.0}, {'xi_update': 'absolute'},
+    {'b_d': 80.0}])
+def test_mode_and_gain_changes_are_bumpless(change):
+    controller = ForceTrackingController()
+    soil = ElasticSoil(1.0e4)
+    dt, depth, commands = 0.01, SURFACE + 0.0005, []
+    for k in range(600):
+        if k == 300:
+            controller.configure(**change)
+        force = soil.reaction(depth - SURFACE)
+        command = controller.update([0.0, 0.0, force], force > 0.5, [0.0, 0.0, -depth],
+                                    [0.0, 0.0, -SURFACE], F_R, dt)
+        depth = -command[2]
+        commands.append(depth)
+    steps = step_sizes(commands)
+    settled = steps[250:299].max()
+    assert steps[299] <= max(5 * settled, 1e-5), 'the change made the command jump'
+
+
+def test_non_finite_input_is_refused_and_leaves_the_state_alone():
+    controller = ForceTrackingController()
+    args = ([0.0, 0.0, 10.0], True, [0.0, 0.0, -0.2], [0.0, 0.0, -0.2], F_R, 0.01)
+    controller.update(*args)
+    before = controller.state().copy()
+    for bad in ([0.0, 0.0, math.nan], True, [0.0, 0.0, -0.2], [0.0, 0.0, -0.2], F_R, 0.01), \
+            ([0.0, 0.0, 10.0], True, [0.0, 0.0, math.inf], [0.0, 0.0, -0.2], F_R, 0.01), \
+            ([0.0, 0.0, 10.0], True, [0.0, 0.0, -0.2], [0.0, 0.0, -0.2], math.nan, 0.01), \
+            ([0.0, 0.0, 10.0], True, [0.0, 0.0, -0.2], [0.0, 0.0, -0.2], F_R, 0.0):
+        with pytest.raises(ValueError, match='finite'):
+            controller.update(*bad)
+    np.testing.assert_array_equal(controller.state(), before)
+
+
+@pytest.mark.parametrize('change, message', [
+    ({'mode': 'stiff'}, 'mode'), ({'xi0': 1000.0}, 'xi0'), ({'k_d': -5.0}, 'k_d'),
+    ({'xi_min': 500.0}, 'xi0'), ({'m_d': math.inf}, 'finite'), ({'k_e_min': 0.0}, 'k_e_min')])
+def test_invalid_configuration_is_refused_and_the_old_one_kept(change, message):
+    controller = ForceTrackingController()
+    before = controller.config
+    with pytest.raises(ValueError, match=message):
+        controller.configure(**change)
+    assert controller.config == before
+
+
+def test_tangential_command_follows_the_reference_and_normal_can_be_tilted():
+    normal = np.array([0.0, math.sin(0.2), -math.cos(0.2)])
+    controller = ForceTrackingController(normal=normal)
+    reference = np.array([0.05, -0.01, -0.2])
+    command = controller.update([0.0, 0.0, 0.0], False, reference, reference, F_R, 0.01)
+    np.testing.assert_allclose(command, reference, atol=1e-12)
+    with pytest.raises(ValueError, match='normal'):
+        ForceTrackingController(normal=[0.0, 0.0, 0.0])
+
+
+def test_config_from_a_parameter_mapping():
+    config = ForceTrackingConfig.from_mapping({'mode': 'adaptive', 'k_d': 250, 'legs': ['front']})
+    assert config.mode == 'adaptive' and config.k_d == 250.0
