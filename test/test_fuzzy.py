@@ -4,13 +4,11 @@
 
 import math
 
-from hexapod_compliance.control.fuzzy import (
-    CENTRES, force_deviation, FuzzyTuner, LABELS, RULES, SIGMA, XiSchedule)
+from hexapod_compliance.control.fuzzy import force_deviation, FuzzyTuner, XiSchedule
+from hexapod_compliance.experiments.bench import scikit_fuzzy_step
 from hypothesis import given, strategies as st
 import numpy as np
 import pytest
-import skfuzzy
-from skfuzzy import control as skctrl
 
 
 @pytest.fixture(scope='module')
@@ -20,24 +18,8 @@ def tuner():
 
 @pytest.fixture(scope='module')
 def oracle(tuner):
-    """Build the same Mamdani system in scikit-fuzzy: Gaussian sets, min/max, centroid."""
-    inputs = np.linspace(-1.0, 1.0, 1001)
-    dev = skctrl.Antecedent(inputs, 'dev')
-    inc = skctrl.Antecedent(inputs, 'inc')
-    out = skctrl.Consequent(tuner.universe, 'out', defuzzify_method='centroid')
-    for variable in (dev, inc, out):
-        for label, centre in zip(LABELS, CENTRES):
-            variable[label] = skfuzzy.gaussmf(variable.universe, centre, SIGMA)
-    rules = [skctrl.Rule(inc[LABELS[i]] & dev[LABELS[j]], out[RULES[i][j]])
-             for i in range(7) for j in range(7)]
-    simulation = skctrl.ControlSystemSimulation(skctrl.ControlSystem(rules))
-
-    def infer(dev_n, inc_n):
-        simulation.input['dev'] = dev_n
-        simulation.input['inc'] = inc_n
-        simulation.compute()
-        return simulation.output['out']
-    return infer
+    """Build the same Mamdani system in scikit-fuzzy, inputs sampled finely."""
+    return scikit_fuzzy_step(tuner, input_resolution=1001)
 
 
 def test_exact_inference_equals_scikit_fuzzy_on_a_dense_grid(tuner, oracle):

@@ -21,17 +21,23 @@ def time_per_call(function, arguments, repeat=5):
     return statistics.median(rounds)
 
 
-def scikit_fuzzy_step(tuner):
-    """Build a scikit-fuzzy ControlSystemSimulation of the tuner (None if not installed)."""
+def scikit_fuzzy_step(tuner, input_resolution=201):
+    """
+    Build the tuner's rule system in scikit-fuzzy; return its step, or None if not installed.
+
+    Same Gaussian sets, rule table, min/max and centroid; the inputs are sampled on
+    ``input_resolution`` points (scikit-fuzzy interpolates memberships between them). Its
+    result cache is off, so every call computes.
+    """
     try:
         import skfuzzy
         from skfuzzy import control
     except ImportError:
         return None
-    inputs = np.linspace(-1.0, 1.0, 201)
+    inputs = np.linspace(-1.0, 1.0, int(input_resolution))
     dev = control.Antecedent(inputs, 'dev')
     inc = control.Antecedent(inputs, 'inc')
-    out = control.Consequent(tuner.universe, 'out')
+    out = control.Consequent(tuner.universe, 'out', defuzzify_method='centroid')
     for variable in (dev, inc, out):
         for label, centre in zip(LABELS, CENTRES):
             variable[label] = skfuzzy.gaussmf(variable.universe, centre, SIGMA)
