@@ -27,6 +27,8 @@ setup(
     entry_points={
         'console_scripts': [
             'hexapod-compliance = hexapod_compliance.cli:main',
+            'leg_driver = hexapod_compliance.nodes.leg_driver:main',
+            'sim_hardware = hexapod_compliance.nodes.sim_hardware:main',
         ],
     },
 )

@@ -19,9 +19,10 @@ def run_demo(_arguments):
 
 def run_bench(_arguments):
     """Print the core's benchmarks."""
-    from hexapod_compliance.experiments.bench import bench_force_tracking, bench_fuzzy, \
-        format_bench
-    print(format_bench(bench_fuzzy(), bench_force_tracking()))
+    from hexapod_compliance.experiments import bench
+    print(bench.format_bench(bench.bench_fuzzy(), bench.bench_force_tracking()))
+    simulations = {robot: bench.bench_simulation(robot) for robot in ('rig', 'hexapod')}
+    print(bench.format_hardware_bench(simulations, bench.bench_driver_frames()))
     return 0
 
 

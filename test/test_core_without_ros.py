@@ -11,13 +11,22 @@ CORE_MODULES = (
     'hexapod_compliance.control.fuzzy',
     'hexapod_compliance.control.impedance',
     'hexapod_compliance.experiments.metrics',
+    'hexapod_compliance.hardware.bus',
+    'hexapod_compliance.hardware.driver',
+    'hexapod_compliance.hardware.motor',
+    'hexapod_compliance.hardware.protocol',
     'hexapod_compliance.locomotion.body',
     'hexapod_compliance.locomotion.kinematics',
     'hexapod_compliance.sensing.contact',
     'hexapod_compliance.sensing.filters',
     'hexapod_compliance.sensing.guard',
+    'hexapod_compliance.sim.boards',
+    'hexapod_compliance.sim.models',
     'hexapod_compliance.sim.point_foot',
+    'hexapod_compliance.sim.simulation',
+    'hexapod_compliance.sim.socketcand_server',
     'hexapod_compliance.sim.soil',
+    'hexapod_compliance.sim.terrain',
 )
 
 PROBE = f"""

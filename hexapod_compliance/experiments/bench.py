@@ -1,13 +1,21 @@
 # Copyright 2026 The hexapod_compliance authors
 # SPDX-License-Identifier: Apache-2.0
-"""Benchmarks of the control core, measured side by side in one run (ratios, not timed asserts)."""
+"""Benchmarks measured side by side in one run: ratios and rates, never timed asserts."""
 
+import itertools
+import os
 import statistics
 import time
 
 from hexapod_compliance.control.force_tracking import ForceTrackingController
 from hexapod_compliance.control.fuzzy import CENTRES, FuzzyTuner, LABELS, RULES, SIGMA
+from hexapod_compliance.hardware import protocol
+from hexapod_compliance.hardware.driver import LegDriver
+from hexapod_compliance.hardware.protocol import Command
+from hexapod_compliance.locomotion.kinematics import JOINT_LIMITS
 import numpy as np
+
+_channels = (f'bench-{os.getpid()}-{i}' for i in itertools.count())
 
 
 def time_per_call(function, arguments, repeat=5):
@@ -77,6 +85,83 @@ def bench_force_tracking(legs=6, cycles=2000):
             controller.update(force, True, foot, foot, 12.0, 0.01)
     all_legs = time_per_call(cycle, [(f,) for f in forces], repeat=3)
     return {'one_leg': all_legs / legs, 'all_legs': all_legs, 'legs': legs}
+
+
+def bench_simulation(robot, seconds=2.0):
+    """
+    Run the PyBullet stand-in with its boards on a virtual CAN bus for ``seconds``.
+
+    A second bus object drains the boards' frames as the driver would. Returns physics steps
+    per second, the real-time factor and the frames per second the boards sent.
+    """
+    import can
+
+    from hexapod_compliance.sim.simulation import HardwareSimulation
+    channel = next(_channels)
+    driver_side = can.Bus(interface='virtual', channel=channel)
+    board_side = can.Bus(interface='virtual', channel=channel)
+    sim = HardwareSimulation(robot, 'sand', bus=board_side)
+    try:
+        states = sim.joint_states()
+        for leg, board in sim.boards.items():
+            board.receive(protocol.CommandMessage(board.node, Command.ENABLE), 0.0,
+                          states[leg][0])
+        steps = int(seconds / sim.dt)
+        start = time.perf_counter()
+        for _ in range(steps):
+            sim.step()
+            while driver_side.recv(timeout=0.0) is not None:
+                pass
+        wall = time.perf_counter() - start
+    finally:
+        sim.close()
+        driver_side.shutdown()
+        board_side.shutdown()
+    return {'steps_per_s': steps / wall, 'real_time_factor': steps * sim.dt / wall,
+            'frames_per_s': sim.frames_sent / wall}
+
+
+def bench_driver_frames(count=20000):
+    """Measure frames per second the driver decodes: from memory, and through a virtual bus."""
+    import can
+    legs = {f'leg{n}': (n, JOINT_LIMITS) for n in range(1, 7)}
+    frames = [protocol.JointPositions(1 + k % 6, (0.0, 2.0, 1.5), (k // 6) & 0xFF, 1).encode()
+              for k in range(count)]
+    driver = LegDriver(legs)
+    start = time.perf_counter()
+    for k, frame in enumerate(frames):
+        driver.handle_frame(frame, k * 1e-4)
+    decode_rate = count / (time.perf_counter() - start)
+    channel = next(_channels)
+    sender, receiver = (can.Bus(interface='virtual', channel=channel) for _ in range(2))
+    driver = LegDriver(legs)
+    try:
+        start = time.perf_counter()
+        for k, frame in enumerate(frames):
+            sender.send(can.Message(arbitration_id=frame.arbitration_id, data=frame.data,
+                                    is_extended_id=False))
+            message = receiver.recv(timeout=1.0)
+            driver.handle_frame(protocol.Frame(message.arbitration_id, bytes(message.data)),
+                                k * 1e-4)
+        bus_rate = count / (time.perf_counter() - start)
+    finally:
+        sender.shutdown()
+        receiver.shutdown()
+    return {'decode_per_s': decode_rate, 'virtual_bus_per_s': bus_rate}
+
+
+def format_hardware_bench(simulations, frames):
+    """Format the simulation and CAN benchmarks for people."""
+    lines = ['simulation with the boards on a virtual CAN bus (1 kHz physics, sand):']
+    for robot, result in simulations.items():
+        lines.append(f'  {robot:<8} {result["steps_per_s"]:9.0f} steps/s   real-time factor '
+                     f'{result["real_time_factor"]:5.1f}   {result["frames_per_s"]:7.0f} '
+                     'frames/s sent')
+    lines.append('leg driver, frames handled per second:')
+    lines.append(f'  decode only   {frames["decode_per_s"]:10.0f}')
+    lines.append(f'  virtual bus   {frames["virtual_bus_per_s"]:10.0f}   (a 1 Mbit/s CAN bus '
+                 'carries at most about 9000)')
+    return '\n'.join(lines)
 
 
 def format_bench(fuzzy, tracking):

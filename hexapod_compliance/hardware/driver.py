@@ -1,0 +1,232 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+The leg driver's logic without ROS or I/O: what the bus says, what to send, and when to stop.
+
+:class:`LegDriver` keeps one :class:`BoardView` per board from the frames it is handed
+(rejecting malformed, unknown and stale frames with a counted reason), turns joint commands into
+setpoint frames (NaN refused, every setpoint clamped to the joint limits, nothing sent to a
+board that is not alive), and runs the watchdogs: no command for ``command_timeout_s`` -> hold
+(or disable) the boards; no heartbeat for ``heartbeat_timeout_s`` -> the board is reported ERROR
+and not commanded until its heartbeat returns. Times are seconds on any monotonic clock.
+"""
+
+from collections import Counter, deque
+from dataclasses import dataclass, field
+import math
+
+from hexapod_compliance.hardware import protocol
+from hexapod_compliance.hardware.protocol import BoardState, Command, Function
+import numpy as np
+
+TIMEOUT_ACTIONS = ('hold', 'disable')
+
+
+@dataclass
+class BoardView:
+    """What the driver knows of one board."""
+
+    leg: str
+    node: int
+    limits: np.ndarray
+    positions: np.ndarray = field(default_factory=lambda: np.full(3, math.nan))
+    velocities: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    currents: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    foot_force: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    foot_moment: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    state: BoardState = None
+    faults: protocol.Fault = protocol.Fault.NONE
+    last_heartbeat: float = None
+    last_uptime_ms: int = None
+    last_frame: float = None
+    alive: bool = False
+    frames_received: int = 0
+    frames_sent: int = 0
+    clamped_setpoints: int = 0
+    refused_commands: int = 0
+    sequences: dict = field(default_factory=dict)
+    setpoint_seq: int = 0
+    new_force: bool = False
+    last_command: float = None
+
+    def has_feedback(self):
+        """Tell whether joint positions have been received."""
+        return bool(np.all(np.isfinite(self.positions)))
+
+
+class LegDriver:
+    """
+    Driver logic for the boards of ``legs``.
+
+    Parameters
+    ----------
+    legs : dict
+        ``{leg name: (node id, joint limits (3, 2) rad)}``.
+    command_timeout_s : float
+        Age of the last joint command after which the boards are held (or disabled).
+    heartbeat_timeout_s : float
+        Age of the last heartbeat after which a board is reported ERROR and not commanded.
+    timeout_action : {'hold', 'disable'}
+
+    """
+
+    def __init__(self, legs, command_timeout_s=0.2, heartbeat_timeout_s=0.5,
+                 timeout_action='hold', tool_node=None):
+        self.boards = {leg: BoardView(leg, node, np.asarray(limits, dtype=float))
+                       for leg, (node, limits) in legs.items()}
+        self.by_node = {board.node: board for board in self.boards.values()}
+        self.tool_node = tool_node
+        self.tool_wrench = np.zeros(6)
+        self.new_tool_wrench = False
+        self.configure(command_timeout_s, heartbeat_timeout_s, timeout_action)
+        self.rejected = Counter()
+        """Rejected frames by reason: 'malformed', 'unknown node', 'stale'."""
+        self.last_rejection = ''
+        self.command_seq = 0
+        self.timed_out = False
+        self.emergency_stopped = False
+        self._traffic = deque()
+
+    def configure(self, command_timeout_s, heartbeat_timeout_s, timeout_action):
+        """Set the watchdog settings; raise :class:`ValueError` on a bad one."""
+        if not (math.isfinite(command_timeout_s) and command_timeout_s > 0.0):
+            raise ValueError(f'command_timeout_s must be positive, got {command_timeout_s}')
+        if not (math.isfinite(heartbeat_timeout_s) and heartbeat_timeout_s > 0.0):
+            raise ValueError(f'heartbeat_timeout_s must be positive, got {heartbeat_timeout_s}')
+        if timeout_action not in TIMEOUT_ACTIONS:
+            raise ValueError(f'timeout_action must be one of {TIMEOUT_ACTIONS}')
+        self.command_timeout_s = float(command_timeout_s)
+        self.heartbeat_timeout_s = float(heartbeat_timeout_s)
+        self.timeout_action = timeout_action
+
+    def _count_traffic(self, now):
+        self._traffic.append(now)
+        while self._traffic and self._traffic[0] < now - 1.0:
+            self._traffic.popleft()
+
+    def frames_per_second(self, now):
+        """Return the frames seen and sent on the bus during the last second."""
+        while self._traffic and self._traffic[0] < now - 1.0:
+            self._traffic.popleft()
+        return len(self._traffic)
+
+    def _reject(self, reason, detail):
+        self.rejected[reason] += 1
+        self.last_rejection = detail
+
+    def handle_frame(self, frame, now):
+        """Update the boards' views from one received frame; return the message or None."""
+        self._count_traffic(now)
+        try:
+            message = protocol.decode(frame)
+        except protocol.FrameError as error:
+            self._reject('malformed', str(error))
+            return None
+        function, node = protocol.split_id(frame.arbitration_id)
+        if node == self.tool_node and function in (Function.TOOL_FORCE, Function.TOOL_TORQUE):
+            offset = 0 if function is Function.TOOL_FORCE else 3
+            self.tool_wrench[offset:offset + 3] = message.values
+            self.new_tool_wrench = True
+            return message
+        board = self.by_node.get(node)
+        if board is None or function in (Function.COMMAND, Function.SETPOINT):
+            if board is None:
+                self._reject('unknown node',
+                             f'frame 0x{frame.arbitration_id:03X} from node {node}')
+            return None
+        if function is Function.HEARTBEAT and board.last_uptime_ms is not None and \
+                message.uptime_ms < board.last_uptime_ms:
+            board.sequences = {}                     # the board restarted: counters from zero
+        previous = board.sequences.get(function)
+        if not protocol.sequence_is_new(previous, message.seq):
+            self._reject('stale', f'{function.name} seq {message.seq} after {previous}')
+            return None
+        board.sequences[function] = message.seq
+        board.frames_received += 1
+        board.last_frame = now
+        if function is Function.HEARTBEAT:
+            board.last_uptime_ms = message.uptime_ms
+            board.state, board.faults = message.state, message.faults
+            board.last_heartbeat = now
+            board.alive = True
+        elif function is Function.FEEDBACK_POSITION:
+            board.positions = np.array(message.values)
+        elif function is Function.FEEDBACK_VELOCITY:
+            board.velocities = np.array(message.values)
+        elif function is Function.FEEDBACK_CURRENT:
+            board.currents = np.array(message.values)
+        elif function is Function.FOOT_FORCE:
+            board.foot_force = np.array(message.values)
+            board.new_force = True
+        elif function is Function.FOOT_MOMENT:
+            board.foot_moment = np.array(message.values[:2])
+        return message
+
+    def setpoint(self, leg, positions, now):
+        """
+        Return the setpoint frame for ``leg``'s joint ``positions`` (rad), or None.
+
+        Raises :class:`ValueError` for a non-finite command (nothing is sent). The setpoint
+        is clamped to the joint limits (counted). None when the board is not alive, or the
+        driver is emergency-stopped.
+        """
+        board = self.boards[leg]
+        q = np.asarray(positions, dtype=float)
+        if q.shape != (3,) or not np.all(np.isfinite(q)):
+            board.refused_commands += 1
+            raise ValueError(f'{leg}: joint command must be 3 finite angles, got {q.tolist()}')
+        board.last_command = now
+        self.timed_out = False
+        if not board.alive or self.emergency_stopped:
+            return None
+        clamped = np.clip(q, board.limits[:, 0], board.limits[:, 1])
+        if np.any(clamped != q):
+            board.clamped_setpoints += 1
+        # Round to the frame's resolution without leaving the limits.
+        lsb = protocol.POSITION_LSB
+        counts = np.clip(np.round(clamped / lsb), np.ceil(board.limits[:, 0] / lsb),
+                         np.floor(board.limits[:, 1] / lsb))
+        clamped = counts * lsb
+        board.setpoint_seq = (board.setpoint_seq + 1) & 0xFF
+        board.frames_sent += 1
+        self._count_traffic(now)
+        return protocol.JointSetpoint(board.node, tuple(clamped), board.setpoint_seq).encode()
+
+    def command(self, command, now, leg=None):
+        """Return the frame of a board command to ``leg`` (None: every board, broadcast)."""
+        if command is Command.EMERGENCY_STOP:
+            self.emergency_stopped = True
+        elif command in (Command.RESET, Command.ENABLE):
+            self.emergency_stopped = False
+        self.command_seq = (self.command_seq + 1) & 0xFF
+        self._count_traffic(now)
+        node = protocol.BROADCAST if leg is None else self.boards[leg].node
+        return protocol.CommandMessage(node, command, self.command_seq).encode()
+
+    def watchdog(self, now):
+        """Check heartbeats and command age; return the frames to send (hold or disable)."""
+        for board in self.boards.values():
+            if board.alive and now - board.last_heartbeat > self.heartbeat_timeout_s:
+                board.alive = False
+        commanded = [b.last_command for b in self.boards.values() if b.last_command is not None]
+        if not commanded or self.timed_out or self.emergency_stopped:
+            return []
+        if now - max(commanded) > self.command_timeout_s:
+            self.timed_out = True
+            action = Command.HOLD if self.timeout_action == 'hold' else Command.DISABLE
+            return [self.command(action, now)]
+        return []
+
+    def board_level(self, board, now):
+        """Return ``(level, message)`` for the diagnostics: 0 OK, 1 WARN, 2 ERROR."""
+        if not board.alive:
+            age = 'never' if board.last_heartbeat is None else \
+                f'{now - board.last_heartbeat:.2f} s ago'
+            return 2, f'no heartbeat (last {age})'
+        if board.state in (BoardState.FAULT, BoardState.EMERGENCY_STOP):
+            return 2, f'board {board.state.name}, faults {board.faults!r}'
+        if self.timed_out:
+            return 1, f'no joint command for {self.command_timeout_s} s: {self.timeout_action}'
+        if board.faults:
+            return 1, f'faults {board.faults!r}'
+        return 0, f'{board.state.name}'

@@ -1,0 +1,357 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+``leg_driver``: the bridge between ROS topics and the leg boards on the CAN bus.
+
+Publishes ``/joint_states``, ``/<leg>/force/raw``, ``/tool/wrench`` and ``/diagnostics``;
+subscribes ``/<leg>/joint_command``; serves ``/leg_driver/enable`` and ``/emergency_stop``.
+The logic (frames, clamping, watchdogs) is :class:`~hexapod_compliance.hardware.driver.LegDriver`;
+this node owns the bus (reopened with backoff when it is lost) and the ROS interfaces.
+"""
+
+import threading
+import time
+
+import can
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import WrenchStamped
+from hexapod_compliance.hardware.bus import bus_load, BusSettings, INTERFACES, open_bus
+from hexapod_compliance.hardware.driver import LegDriver, TIMEOUT_ACTIONS
+from hexapod_compliance.hardware.motor import MotorParameters
+from hexapod_compliance.hardware.protocol import Command, Frame
+from hexapod_compliance.locomotion.body import geometry_for, joint_names
+from hexapod_compliance.nodes import topics
+from hexapod_compliance.nodes.parameters import declare, ParameterSpec, validating_callback
+from hexapod_compliance.nodes.runner import run
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_srvs.srv import SetBool, Trigger
+
+STRUCTURAL = [
+    ParameterSpec('robot', 'rig', 'Robot whose legs the boards drive', choices=('rig', 'hexapod'),
+                  read_only=True),
+    ParameterSpec('can_interface', 'virtual', 'python-can interface: socketcan on the robot, '
+                  'socketcand across processes, virtual in one process', choices=INTERFACES,
+                  read_only=True),
+    ParameterSpec('can_channel', 'hexapod_compliance', 'CAN channel (e.g. can0)',
+                  read_only=True),
+    ParameterSpec('can_bitrate', 1_000_000, 'CAN bitrate, bit/s', 10_000, 1_000_000,
+                  read_only=True),
+    ParameterSpec('socketcand_host', '127.0.0.1', 'socketcand server address', read_only=True),
+    ParameterSpec('socketcand_port', 29536, 'socketcand server TCP port', 1, 65535,
+                  read_only=True),
+    ParameterSpec('tool_node', 0, 'CAN node of the tool force sensor (0: none)', 0, 15,
+                  read_only=True),
+    ParameterSpec('publish_rate_hz', 100.0, 'Rate of /joint_states and watchdog checks, Hz',
+                  1.0, 2000.0, read_only=True),
+    ParameterSpec('enable_on_start', False, 'Enable the boards once their heartbeats arrive',
+                  read_only=True),
+]
+TUNABLE = [
+    ParameterSpec('command_timeout_s', 0.2, 'No joint command for this long: hold or disable',
+                  0.01, 10.0),
+    ParameterSpec('heartbeat_timeout_s', 0.5, 'No heartbeat for this long: board ERROR',
+                  0.05, 10.0),
+    ParameterSpec('timeout_action', 'hold', 'What the boards do on a command timeout',
+                  choices=TIMEOUT_ACTIONS),
+    ParameterSpec('bus_timeout_s', 1.0, 'Silence from every board for this long: reopen the bus',
+                  0.1, 60.0),
+]
+
+
+class LegDriverNode(Node):
+    """The ``leg_driver`` node (see module docstring)."""
+
+    NAME = 'leg_driver'
+
+    def __init__(self, **kwargs):
+        super().__init__(self.NAME, **kwargs)
+        self.settings = declare(self, STRUCTURAL)
+        geometry = geometry_for(self.settings['robot'])
+        legs_spec = ParameterSpec('legs', list(geometry.leg_names), 'Legs whose boards this '
+                                  'driver serves', read_only=True)
+        self.legs = list(declare(self, [legs_spec])['legs'])
+        unknown = set(self.legs) - set(geometry.leg_names)
+        if unknown:
+            raise ValueError(f'unknown legs {sorted(unknown)}; {geometry.robot} has '
+                             f'{geometry.leg_names}')
+        self.tunable = declare(self, TUNABLE)
+        nodes = {leg: (geometry.leg_names.index(leg) + 1, geometry.leg(leg).kinematics.limits)
+                 for leg in self.legs}
+        self.driver = LegDriver(nodes, self.tunable['command_timeout_s'],
+                                self.tunable['heartbeat_timeout_s'],
+                                self.tunable['timeout_action'],
+                                tool_node=self.settings['tool_node'] or None)
+        self.add_on_set_parameters_callback(validating_callback(TUNABLE, self._apply))
+        self.bus_settings = BusSettings(self.settings['can_interface'],
+                                        self.settings['can_channel'],
+                                        self.settings['can_bitrate'],
+                                        self.settings['socketcand_host'],
+                                        self.settings['socketcand_port']).validated()
+        self.motor = MotorParameters()
+        self.lock = threading.Lock()
+        self.send_lock = threading.Lock()
+        self.bus = None
+        self.bus_status = 'opening'
+        self.bus_errors = 0
+        self.bus_reopens = 0
+        self.last_bus_error = ''
+        self.enabled_once = False
+        self.joint_names = [name for leg in self.legs for name in joint_names(leg)]
+        self.joint_state_publisher = self.create_publisher(JointState, topics.JOINT_STATES,
+                                                           topics.STATE_QOS)
+        self.force_publishers = {
+            leg: self.create_publisher(WrenchStamped, topics.leg_topic(leg, topics.FORCE_RAW),
+                                       topics.SENSOR_QOS) for leg in self.legs}
+        self.tool_publisher = self.create_publisher(WrenchStamped, topics.TOOL_WRENCH,
+                                                    topics.SENSOR_QOS)
+        self.diagnostics_publisher = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
+                                                           topics.STATE_QOS)
+        for leg in self.legs:
+            self.create_subscription(JointState, topics.leg_topic(leg, topics.JOINT_COMMAND),
+                                     lambda message, leg=leg: self._on_command(leg, message),
+                                     topics.COMMAND_QOS)
+        self.create_service(SetBool, topics.ENABLE_SERVICE, self._on_enable)
+        self.create_service(Trigger, topics.EMERGENCY_STOP_SERVICE, self._on_emergency_stop)
+        self.create_timer(1.0 / self.settings['publish_rate_hz'], self._publish)
+        self.create_timer(0.5, self._publish_diagnostics)
+        self.running = True
+        self.bus_thread = threading.Thread(target=self._bus_loop, name='can-rx', daemon=True)
+        self.bus_thread.start()
+
+    def _apply(self, changes):
+        merged = {**self.tunable, **changes}
+        with self.lock:
+            self.driver.configure(merged['command_timeout_s'], merged['heartbeat_timeout_s'],
+                                  merged['timeout_action'])
+        self.tunable = merged
+
+    def now(self):
+        """Return the node's time (s): simulated time under ``use_sim_time``."""
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    # --- bus ---------------------------------------------------------------------------
+    def _bus_loop(self):
+        backoff = 0.2
+        while self.running:
+            if self.bus is None:
+                try:
+                    bus = open_bus(self.bus_settings)
+                except (can.CanError, OSError, TimeoutError) as error:
+                    self._bus_failed(f'cannot open bus: {error}')
+                    time.sleep(backoff)
+                    backoff = min(2.0 * backoff, 5.0)
+                    continue
+                with self.send_lock:
+                    self.bus, self.bus_status = bus, 'open'
+                self.bus_opened = time.monotonic()
+                self.last_frame_wall = time.monotonic()
+                backoff = 0.2
+                self.get_logger().info(f'CAN bus open: {bus.channel_info}')
+            started = time.monotonic()
+            try:
+                message = self.bus.recv(timeout=0.05)
+            except (can.CanError, OSError, ValueError) as error:
+                self._lose_bus(f'receive failed: {error}')
+                continue
+            if message is None:
+                if time.monotonic() - started < 0.001:
+                    time.sleep(0.005)      # a closed socketcand peer returns at once: no spin
+                if time.monotonic() - self.last_frame_wall > self.tunable['bus_timeout_s']:
+                    self._lose_bus('no frame from any board for '
+                                   f'{self.tunable["bus_timeout_s"]} s')
+                continue
+            self.last_frame_wall = time.monotonic()
+            if message.is_error_frame or message.is_remote_frame or message.is_extended_id:
+                with self.lock:
+                    self.driver.rejected['malformed'] += 1
+                continue
+            with self.lock:
+                self.driver.handle_frame(Frame(message.arbitration_id, bytes(message.data)),
+                                         self.now())
+
+    def _bus_failed(self, reason):
+        self.bus_errors += 1
+        self.last_bus_error = reason
+        self.bus_status = 'lost'
+
+    def _lose_bus(self, reason):
+        with self.send_lock:
+            bus, self.bus = self.bus, None
+            self.bus_status = 'lost'
+        self.bus_errors += 1
+        self.bus_reopens += 1
+        self.last_bus_error = reason
+        self.get_logger().error(f'CAN bus lost ({reason}); reopening')
+        if bus is not None:
+            try:
+                bus.shutdown()
+            except (can.CanError, OSError):
+                pass
+
+    def _send(self, frames):
+        """Send frames if the bus is open; a failed send closes the bus for reopening."""
+        with self.send_lock:
+            bus = self.bus
+            if bus is None:
+                return False
+            try:
+                for frame in frames:
+                    bus.send(can.Message(arbitration_id=frame.arbitration_id, data=frame.data,
+                                         is_extended_id=False))
+            except (can.CanError, OSError, ValueError) as error:
+                failure = str(error)
+            else:
+                return True
+        self._lose_bus(f'send failed: {failure}')
+        return False
+
+    # --- ROS interfaces ------------------------------------------------------------------
+    def _on_command(self, leg, message):
+        positions = self._positions_for(leg, message)
+        try:
+            with self.lock:
+                frame = self.driver.setpoint(leg, positions, self.now())
+        except ValueError as error:
+            self.get_logger().warning(f'refused joint command: {error}',
+                                      throttle_duration_sec=1.0)
+            return
+        if frame is not None:
+            self._send([frame])
+
+    def _positions_for(self, leg, message):
+        names = joint_names(leg)
+        if message.name:
+            lookup = dict(zip(message.name, message.position))
+            return [lookup.get(name, float('nan')) for name in names]
+        return list(message.position)
+
+    def _on_enable(self, request, response):
+        now = self.now()
+        with self.lock:
+            if request.data:
+                frames = [self.driver.command(Command.RESET, now),
+                          self.driver.command(Command.ENABLE, now)]
+            else:
+                frames = [self.driver.command(Command.DISABLE, now)]
+        response.success = self._send(frames)
+        response.message = ('boards enabled' if request.data else 'boards disabled') \
+            if response.success else f'bus not open: {self.last_bus_error}'
+        return response
+
+    def _on_emergency_stop(self, request, response):
+        with self.lock:
+            frame = self.driver.command(Command.EMERGENCY_STOP, self.now())
+        response.success = self._send([frame])
+        response.message = 'emergency stop sent' if response.success else \
+            f'bus not open ({self.last_bus_error}): boards stop on their own setpoint timeout'
+        return response
+
+    def _publish(self):
+        now = self.now()
+        stamp = self.get_clock().now().to_msg()
+        with self.lock:
+            frames = self.driver.watchdog(now)
+            if self.settings['enable_on_start'] and not self.enabled_once and \
+                    all(b.alive for b in self.driver.boards.values()):
+                self.enabled_once = True
+                frames.append(self.driver.command(Command.ENABLE, now))
+            boards = [self.driver.boards[leg] for leg in self.legs]
+            ready = all(board.has_feedback() for board in boards)
+            state = JointState()
+            if ready:
+                state.header.stamp = stamp
+                state.name = self.joint_names
+                torque = self.motor.efficiency * self.motor.gear_ratio * \
+                    self.motor.torque_constant
+                for board in boards:
+                    state.position.extend(float(v) for v in board.positions)
+                    state.velocity.extend(float(v) for v in board.velocities)
+                    state.effort.extend(float(torque * i) for i in board.currents)
+            wrenches = []
+            for board in boards:
+                if board.new_force:
+                    board.new_force = False
+                    wrenches.append((board.leg, board.foot_force.copy(),
+                                     board.foot_moment.copy()))
+            tool = self.driver.tool_wrench.copy() if self.driver.new_tool_wrench else None
+            self.driver.new_tool_wrench = False
+        if frames:
+            self._send(frames)
+        if ready:
+            self.joint_state_publisher.publish(state)
+        for leg, force, moment in wrenches:
+            self.force_publishers[leg].publish(
+                _wrench(stamp, f'{leg}_foot', force, [moment[0], moment[1], 0.0]))
+        if tool is not None:
+            self.tool_publisher.publish(_wrench(stamp, 'tool', tool[:3], tool[3:]))
+
+    def _publish_diagnostics(self):
+        now = self.now()
+        array = DiagnosticArray()
+        array.header.stamp = self.get_clock().now().to_msg()
+        with self.lock:
+            rate = self.driver.frames_per_second(now)
+            for leg in self.legs:
+                board = self.driver.boards[leg]
+                level, message = self.driver.board_level(board, now)
+                seen = 'never' if board.last_frame is None else f'{now - board.last_frame:.3f}'
+                array.status.append(_status(
+                    level, f'leg_driver: {leg} board', message, f'node {board.node}', {
+                        'state': board.state.name if board.state is not None else 'unknown',
+                        'faults': repr(board.faults), 'frames_received': board.frames_received,
+                        'frames_sent': board.frames_sent, 'last_seen_s': seen,
+                        'clamped_setpoints': board.clamped_setpoints,
+                        'refused_commands': board.refused_commands}))
+            rejected = dict(self.driver.rejected)
+            last_rejection = self.driver.last_rejection
+        load = bus_load(rate, self.bus_settings.bitrate)
+        level = 0 if self.bus_status == 'open' else 2
+        array.status.append(_status(
+            level, 'leg_driver: CAN bus', f'bus {self.bus_status}', self.bus_settings.channel, {
+                'interface': self.bus_settings.interface, 'frames_per_s': rate,
+                'bus_load': f'{load:.3f}', 'errors': self.bus_errors,
+                'reopens': self.bus_reopens, 'last_error': self.last_bus_error,
+                'rejected_frames': sum(rejected.values()),
+                **{f'rejected_{k.replace(" ", "_")}': v for k, v in rejected.items()},
+                'last_rejection': last_rejection}))
+        self.diagnostics_publisher.publish(array)
+
+    def destroy_node(self):
+        """Stop the bus thread and close the bus."""
+        self.running = False
+        self.bus_thread.join(timeout=2.0)
+        with self.send_lock:
+            bus, self.bus = self.bus, None
+        if bus is not None:
+            bus.shutdown()
+        return super().destroy_node()
+
+
+def _wrench(stamp, frame_id, force, torque):
+    message = WrenchStamped()
+    message.header.stamp = stamp
+    message.header.frame_id = frame_id
+    message.wrench.force.x, message.wrench.force.y, message.wrench.force.z = \
+        (float(v) for v in force)
+    message.wrench.torque.x, message.wrench.torque.y, message.wrench.torque.z = \
+        (float(v) for v in torque)
+    return message
+
+
+def _status(level, name, message, hardware_id, values):
+    status = DiagnosticStatus(level=bytes([level]), name=name, message=message,
+                              hardware_id=hardware_id)
+    status.values = [KeyValue(key=key, value=str(value)) for key, value in values.items()]
+    return status
+
+
+def main(args=None):
+    """Run the ``leg_driver`` node."""
+    legs = ParameterSpec('legs', ['every leg of the robot'], 'Legs whose boards this driver '
+                         'serves', read_only=True)
+    run(LegDriverNode, STRUCTURAL + [legs] + TUNABLE, args)
+
+
+if __name__ == '__main__':
+    main()

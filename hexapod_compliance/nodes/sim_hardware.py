@@ -1,0 +1,191 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+``sim_hardware``: the PyBullet stand-in for the robot, answering on the CAN bus like its boards.
+
+THIS IS A SIMULATOR: never run it on a bus with real boards. It steps
+:class:`~hexapod_compliance.sim.simulation.HardwareSimulation` in its own thread at
+``real_time_factor`` (0: as fast as possible), publishes ``/clock`` and ``/body/odom``, and with
+``can_interface: socketcand`` serves its bus on 127.0.0.1 so ``leg_driver`` can run in another
+process.
+"""
+
+import threading
+import time
+
+import can
+from hexapod_compliance.locomotion.body import geometry_for
+from hexapod_compliance.nodes import topics
+from hexapod_compliance.nodes.parameters import declare, ParameterSpec, validating_callback
+from hexapod_compliance.nodes.runner import run
+from hexapod_compliance.sim.boards import Disturbances
+from hexapod_compliance.sim.simulation import HardwareSimulation
+from hexapod_compliance.sim.socketcand_server import SocketcandServer
+from hexapod_compliance.sim.terrain import parse_terrain
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+
+STRUCTURAL = [
+    ParameterSpec('robot', 'rig', 'Robot to simulate', choices=('rig', 'hexapod'),
+                  read_only=True),
+    ParameterSpec('terrain', 'hard', 'Soil patches along x, e.g. sand or sand:0,hard:0.6',
+                  read_only=True),
+    ParameterSpec('physics_rate_hz', 1000.0, 'PyBullet step rate, Hz', 200.0, 10000.0,
+                  read_only=True),
+    ParameterSpec('feedback_rate_hz', 100.0, "Rate of the boards' joint feedback, Hz",
+                  1.0, 1000.0, read_only=True),
+    ParameterSpec('force_rate_hz', 100.0, 'Rate of the foot force sensor frames, Hz',
+                  1.0, 1000.0, read_only=True),
+    ParameterSpec('heartbeat_rate_hz', 10.0, "Rate of the boards' heartbeats, Hz", 0.5, 100.0,
+                  read_only=True),
+    ParameterSpec('force_noise_n', 0.0, 'White noise on each force channel, N', 0.0, 50.0,
+                  read_only=True),
+    ParameterSpec('force_spikes', [''], 'Force spikes, each leg:start_s:end_s:value_N',
+                  read_only=True),
+    ParameterSpec('force_dropouts', [''], 'Force sensor dropouts, each leg:start_s:end_s',
+                  read_only=True),
+    ParameterSpec('heartbeat_stops', [''], 'Boards whose heartbeat stops, each leg:time_s',
+                  read_only=True),
+    ParameterSpec('board_resets', [''], 'Boards that reset, each leg:time_s', read_only=True),
+    ParameterSpec('can_interface', 'virtual', 'virtual (one process) or socketcand (a server '
+                  'on 127.0.0.1)', choices=('virtual', 'socketcand'), read_only=True),
+    ParameterSpec('can_channel', 'hexapod_compliance', 'Virtual bus channel', read_only=True),
+    ParameterSpec('socketcand_port', 29536, 'TCP port of the socketcand server', 1, 65535,
+                  read_only=True),
+    ParameterSpec('gui', False, 'Open the PyBullet window', read_only=True),
+    ParameterSpec('clock_rate_hz', 500.0, 'Rate of /clock, Hz of simulated time', 10.0, 10000.0,
+                  read_only=True),
+    ParameterSpec('odom_rate_hz', 100.0, 'Rate of /body/odom, Hz of simulated time', 1.0,
+                  1000.0, read_only=True),
+]
+TUNABLE = [
+    ParameterSpec('real_time_factor', 1.0, 'Simulated seconds per wall second (0: as fast as '
+                  'possible)', 0.0, 1000.0),
+]
+
+
+def parse_disturbances(values, leg_names):
+    """Parse the disturbance parameters into ``{leg: Disturbances}``; ValueError if malformed."""
+    result = {}
+
+    def entries(name, fields):
+        for text in values[name]:
+            if not text:
+                continue
+            parts = text.split(':')
+            if len(parts) != fields or parts[0] not in leg_names:
+                raise ValueError(f'{name}: {text!r} is not leg:' +
+                                 ':'.join(['number'] * (fields - 1)) + f' with a leg of '
+                                 f'{leg_names}')
+            yield parts[0], [float(p) for p in parts[1:]]
+    for leg, (start, end, value) in entries('force_spikes', 4):
+        result.setdefault(leg, Disturbances()).force_spikes.append((start, end, value))
+    for leg, (start, end) in entries('force_dropouts', 3):
+        result.setdefault(leg, Disturbances()).force_dropouts.append((start, end))
+    for leg, (when,) in entries('heartbeat_stops', 2):
+        result.setdefault(leg, Disturbances()).heartbeat_stop = when
+    for leg, (when,) in entries('board_resets', 2):
+        result.setdefault(leg, Disturbances()).reset_at = when
+    if values['force_noise_n'] > 0.0:
+        for leg in leg_names:
+            result.setdefault(leg, Disturbances()).noise_n = values['force_noise_n']
+    return result
+
+
+class SimHardwareNode(Node):
+    """The ``sim_hardware`` node (see module docstring)."""
+
+    NAME = 'sim_hardware'
+
+    def __init__(self, **kwargs):
+        super().__init__(self.NAME, **kwargs)
+        self.get_logger().warning(
+            'THIS IS A SIMULATOR answering as the leg boards on the CAN bus: never run it on a '
+            'bus with the real robot.')
+        self.settings = declare(self, STRUCTURAL)
+        self.tunable = declare(self, TUNABLE)
+        self.add_on_set_parameters_callback(validating_callback(TUNABLE, self.tunable.update))
+        parse_terrain(self.settings['terrain'])
+        channel = self.settings['can_channel']
+        self.server = None
+        if self.settings['can_interface'] == 'socketcand':
+            self.server = SocketcandServer(channel, self.settings['socketcand_port'])
+            self.get_logger().info(f'socketcand server on 127.0.0.1:{self.server.port}')
+        self.bus = can.Bus(interface='virtual', channel=channel)
+        s = self.settings
+        legs = geometry_for(s['robot']).leg_names
+        self.simulation = HardwareSimulation(
+            s['robot'], s['terrain'], self.bus, s['physics_rate_hz'],
+            board_options={'feedback_rate_hz': s['feedback_rate_hz'],
+                           'force_rate_hz': s['force_rate_hz'],
+                           'heartbeat_rate_hz': s['heartbeat_rate_hz']},
+            disturbances=parse_disturbances(s, legs), gui=s['gui'])
+        self.clock_publisher = self.create_publisher(Clock, topics.CLOCK, topics.CLOCK_QOS)
+        self.odom_publisher = self.create_publisher(Odometry, topics.BODY_ODOM, topics.STATE_QOS)
+        self.running = True
+        self.thread = threading.Thread(target=self._run, name='physics', daemon=True)
+        self.thread.start()
+
+    def _run(self):
+        sim = self.simulation
+        clock_every = max(1, round(1.0 / (self.settings['clock_rate_hz'] * sim.dt)))
+        odom_every = max(1, round(1.0 / (self.settings['odom_rate_hz'] * sim.dt)))
+        step = 0
+        wall_start, sim_start = time.monotonic(), sim.time
+        while self.running:
+            sim.step()
+            step += 1
+            if step % clock_every == 0:
+                self._publish_clock(sim.time)
+            if step % odom_every == 0:
+                self._publish_odom()
+            factor = self.tunable['real_time_factor']
+            if factor > 0.0:
+                ahead = (sim.time - sim_start) / factor - (time.monotonic() - wall_start)
+                if ahead > 0.002:
+                    time.sleep(ahead)
+                elif ahead < -0.5:               # fell behind: do not try to catch up
+                    wall_start, sim_start = time.monotonic(), sim.time
+            else:
+                wall_start, sim_start = time.monotonic(), sim.time
+
+    def _publish_clock(self, seconds):
+        message = Clock()
+        message.clock.sec = int(seconds)
+        message.clock.nanosec = int(round((seconds - int(seconds)) * 1e9)) % 1_000_000_000
+        self.clock_publisher.publish(message)
+
+    def _publish_odom(self):
+        position, orientation, linear, angular = self.simulation.body_pose()
+        message = Odometry()
+        message.header.stamp.sec = int(self.simulation.time)
+        message.header.stamp.nanosec = int((self.simulation.time % 1.0) * 1e9)
+        message.header.frame_id = 'odom'
+        message.child_frame_id = 'base_link'
+        pose, twist = message.pose.pose, message.twist.twist
+        pose.position.x, pose.position.y, pose.position.z = (float(v) for v in position)
+        (pose.orientation.x, pose.orientation.y, pose.orientation.z,
+         pose.orientation.w) = (float(v) for v in orientation)
+        twist.linear.x, twist.linear.y, twist.linear.z = (float(v) for v in linear)
+        twist.angular.x, twist.angular.y, twist.angular.z = (float(v) for v in angular)
+        self.odom_publisher.publish(message)
+
+    def destroy_node(self):
+        """Stop the physics thread, the socketcand server and PyBullet."""
+        self.running = False
+        self.thread.join(timeout=2.0)
+        if self.server is not None:
+            self.server.close()
+        self.bus.shutdown()
+        self.simulation.close()
+        return super().destroy_node()
+
+
+def main(args=None):
+    """Run the ``sim_hardware`` node."""
+    run(SimHardwareNode, STRUCTURAL + TUNABLE, args)
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,46 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""Every topic and service name of the package, with its type and QoS (DESIGN section 3)."""
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+SENSOR_QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
+                        reliability=ReliabilityPolicy.RELIABLE)
+"""Reliable, keep last 10: high-rate measurements. Reliable rather than best effort so that any
+subscriber (a default-QoS tool, the bag recorder) is compatible; on loopback it costs nothing."""
+COMMAND_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
+                         reliability=ReliabilityPolicy.RELIABLE)
+"""Reliable, keep last 1: a stale command is worth nothing."""
+STATE_QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
+                       reliability=ReliabilityPolicy.RELIABLE)
+CLOCK_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
+                       reliability=ReliabilityPolicy.BEST_EFFORT)
+LATCHED_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+JOINT_STATES = '/joint_states'
+TOOL_WRENCH = '/tool/wrench'
+BODY_ODOM = '/body/odom'
+CLOCK = '/clock'
+DIAGNOSTICS = '/diagnostics'
+CMD_VEL = '/cmd_vel'
+BODY_ACCOMMODATION = '/body/accommodation'
+
+ENABLE_SERVICE = '/leg_driver/enable'
+EMERGENCY_STOP_SERVICE = '/emergency_stop'
+
+
+def leg_topic(leg, name):
+    """Return the per-leg topic ``/<leg>/<name>``, e.g. ``/front/force/raw``."""
+    return f'/{leg}/{name}'
+
+
+JOINT_COMMAND = 'joint_command'
+FORCE_RAW = 'force/raw'
+FORCE_FILTERED = 'force/filtered'
+CONTACT = 'contact'
+FOOT_REFERENCE = 'foot/reference'
+FORCE_REFERENCE = 'force/reference'
+STANCE = 'stance'
+IMPEDANCE_STATE = 'impedance/state'

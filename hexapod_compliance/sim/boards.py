@@ -1,0 +1,189 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Simulated LPC2368-style leg boards: they answer on the CAN bus as the real boards do.
+
+A board owns one leg's three joint servos (:class:`~hexapod_compliance.hardware.motor.JointServo`)
+and its foot force sensor. It obeys the commands of the protocol, follows position setpoints,
+and sends feedback, force and heartbeat frames at their rates. Disturbances for experiments and
+fault tests are scheduled on it: force spikes, sensor dropouts, a stopped heartbeat, a reset.
+No I/O here: the simulation hands frames in and takes frames out.
+"""
+
+from dataclasses import dataclass, field
+
+from hexapod_compliance.hardware import protocol
+from hexapod_compliance.hardware.motor import JointServo
+from hexapod_compliance.hardware.protocol import BoardState, Command, Fault
+import numpy as np
+
+SETPOINT_TIMEOUT_S = 0.5
+"""A board that hears no setpoint for this long holds its position and flags the fault."""
+
+
+@dataclass
+class Disturbances:
+    """
+    Scheduled disturbances of one board (times in s of simulated time).
+
+    Attributes
+    ----------
+    force_spikes : list of (start, end, value)
+        The normal force reading is replaced by ``value`` (N) while ``start <= t < end``.
+    force_dropouts : list of (start, end)
+        No force frames are sent in these intervals.
+    heartbeat_stop : float or None
+        From this time on the board sends no heartbeat (it keeps working otherwise).
+    reset_at : float or None
+        The board resets (disabled, counters restart, watchdog-reset fault bit) at this time.
+    noise_n : float
+        Standard deviation of white noise on each force channel, N.
+
+    """
+
+    force_spikes: list = field(default_factory=list)
+    force_dropouts: list = field(default_factory=list)
+    heartbeat_stop: float = None
+    reset_at: float = None
+    noise_n: float = 0.0
+
+
+class SimulatedBoard:
+    """
+    One leg board on the bus.
+
+    Parameters
+    ----------
+    node : int
+        CAN node id (1..15).
+    limits : ndarray, shape (3, 2)
+        Joint limits (rad); setpoints are clamped into them and the fault bit set.
+    feedback_rate_hz, force_rate_hz, heartbeat_rate_hz : float
+        Rates of the frames the board sends.
+
+    """
+
+    def __init__(self, node, limits, feedback_rate_hz=100.0, force_rate_hz=100.0,
+                 heartbeat_rate_hz=10.0, disturbances=None, seed=0):
+        self.node = int(node)
+        self.limits = np.asarray(limits, dtype=float)
+        self.servos = [JointServo() for _ in range(3)]
+        self.periods = {'feedback': 1.0 / feedback_rate_hz, 'force': 1.0 / force_rate_hz,
+                        'heartbeat': 1.0 / heartbeat_rate_hz}
+        self.disturbances = Disturbances() if disturbances is None else disturbances
+        self.rng = np.random.default_rng(seed)
+        self.energy_j = 0.0
+        self.rejected_frames = 0
+        self._reset_done = False
+        self.power_up(0.0)
+
+    def power_up(self, now):
+        """Start as a board does after power-on or reset: disabled, counters at zero."""
+        self.state = BoardState.DISABLED
+        self.faults = Fault.NONE
+        self.target = None
+        self.sequence = {}
+        self.last_setpoint_seq = None
+        self.last_setpoint_time = None
+        self.boot_time = now
+        self.next_due = {name: now for name in self.periods}
+
+    def _next_sequence(self, name):
+        value = self.sequence.get(name, -1) + 1 & 0xFF
+        self.sequence[name] = value
+        return value
+
+    def receive(self, message, now, positions):
+        """Act on a decoded message addressed to this board (or broadcast)."""
+        if isinstance(message, protocol.CommandMessage):
+            self._command(message.command, now, positions)
+        elif isinstance(message, protocol.JointSetpoint):
+            if not protocol.sequence_is_new(self.last_setpoint_seq, message.seq):
+                self.rejected_frames += 1
+                return
+            self.last_setpoint_seq = message.seq
+            self.last_setpoint_time = now
+            if self.state in (BoardState.ENABLED, BoardState.HOLDING):
+                wanted = np.array(message.values)
+                clamped = np.clip(wanted, self.limits[:, 0], self.limits[:, 1])
+                if np.any(clamped != wanted):
+                    self.faults |= Fault.JOINT_LIMIT
+                self.target = clamped
+                self.state = BoardState.ENABLED
+                self.faults &= ~Fault.SETPOINT_TIMEOUT
+
+    def _command(self, command, now, positions):
+        if command is Command.EMERGENCY_STOP:
+            self.state = BoardState.EMERGENCY_STOP
+            self.target = None
+        elif command is Command.RESET:
+            self.power_up(now)
+        elif self.state is BoardState.EMERGENCY_STOP:
+            return                                  # only a reset leaves the emergency stop
+        elif command is Command.DISABLE:
+            self.state = BoardState.DISABLED
+            self.target = None
+        elif command in (Command.ENABLE, Command.HOLD):
+            self.target = np.clip(np.asarray(positions, dtype=float), self.limits[:, 0],
+                                  self.limits[:, 1])
+            self.state = BoardState.ENABLED if command is Command.ENABLE else BoardState.HOLDING
+            self.last_setpoint_time = now
+
+    def torques(self, positions, velocities, now, dt):
+        """Compute the joint torques, N m, and integrate the electrical energy."""
+        if self.disturbances.reset_at is not None and not self._reset_done \
+                and now >= self.disturbances.reset_at:
+            self._reset_done = True
+            self.power_up(now)
+            self.faults |= Fault.WATCHDOG_RESET
+        if self.state is BoardState.ENABLED and self.last_setpoint_time is not None \
+                and now - self.last_setpoint_time > SETPOINT_TIMEOUT_S:
+            self.state = BoardState.HOLDING
+            self.target = np.asarray(positions, dtype=float).copy()
+            self.faults |= Fault.SETPOINT_TIMEOUT
+        powered = self.state in (BoardState.ENABLED, BoardState.HOLDING) and \
+            self.target is not None
+        outputs = [servo.step(t, q, w) if powered else servo.unpowered(w)
+                   for servo, t, q, w in zip(self.servos, self.target if powered else
+                                             positions, positions, velocities)]
+        self.energy_j += dt * sum(out.power for out in outputs)
+        self.currents = [out.current for out in outputs]
+        return [out.torque for out in outputs]
+
+    def frames_due(self, now, positions, velocities, foot_wrench):
+        """Return the frames this board sends at ``now``: feedback, force, heartbeat."""
+        frames = []
+        if now >= self.next_due['feedback']:
+            self.next_due['feedback'] += self.periods['feedback']
+            seq = self._next_sequence('feedback')
+            frames += [
+                protocol.JointPositions(self.node, tuple(positions), seq, int(self.state)),
+                protocol.JointVelocities(self.node, tuple(np.clip(velocities, -32.0, 32.0)),
+                                         seq),
+                protocol.MotorCurrents(self.node, tuple(getattr(self, 'currents', (0.0,) * 3)),
+                                       seq)]
+        if now >= self.next_due['force']:
+            self.next_due['force'] += self.periods['force']
+            if not self._in_any(now, self.disturbances.force_dropouts):
+                reading = np.array(foot_wrench, dtype=float)
+                if self.disturbances.noise_n > 0.0:
+                    reading[:3] += self.rng.normal(0.0, self.disturbances.noise_n, 3)
+                for start, end, value in self.disturbances.force_spikes:
+                    if start <= now < end:
+                        reading[2] = value
+                reading = np.clip(reading, -300.0, 300.0)
+                seq = self._next_sequence('force')
+                frames += [protocol.FootForce(self.node, tuple(reading[:3]), seq),
+                           protocol.FootMoment(self.node, (reading[3], reading[4], 0.0), seq)]
+        if now >= self.next_due['heartbeat']:
+            self.next_due['heartbeat'] += self.periods['heartbeat']
+            stop = self.disturbances.heartbeat_stop
+            if stop is None or now < stop:
+                uptime = int(1000 * (now - self.boot_time))
+                frames.append(protocol.Heartbeat(self.node, self.state, self.faults,
+                                                 self._next_sequence('heartbeat'), uptime))
+        return [message.encode() for message in frames]
+
+    @staticmethod
+    def _in_any(now, intervals):
+        return any(start <= now < end for start, end in intervals)

@@ -1,0 +1,212 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+The PyBullet stand-in of the robot: physics, ground, and the leg boards on a CAN bus.
+
+THIS IS A SIMULATOR. It answers on the bus like the real boards; never connect it to a bus
+with real boards on it.
+
+Each physics step (1 kHz by default): frames waiting on the bus are decoded and handed to the
+boards; each board's servos turn its joint setpoints into torques through the motor model;
+each foot gets the force of the ground under it (:mod:`hexapod_compliance.sim.terrain`, applied
+with ``applyExternalForce``: foot-ground collision is not used, so soil can sink plastically);
+PyBullet steps; the boards send the frames that are due.
+"""
+
+import math
+
+import can
+from hexapod_compliance.hardware import protocol
+from hexapod_compliance.locomotion.body import geometry_for, joint_names
+from hexapod_compliance.resources import resource_path
+from hexapod_compliance.sim.boards import SimulatedBoard
+from hexapod_compliance.sim.models import FOOT_RADIUS
+from hexapod_compliance.sim.terrain import Terrain
+import numpy as np
+import pybullet
+
+GRAVITY = 9.81
+
+
+class HardwareSimulation:
+    """
+    The simulated robot on a bus.
+
+    Parameters
+    ----------
+    robot : {'rig', 'hexapod'}
+    terrain : str or Terrain
+        Soil patches, e.g. ``'sand'`` or ``'sand:0,hard:0.6,soft:1.2'``.
+    bus : can.BusABC or None
+        The bus the boards answer on; None runs the physics without a bus (tests, benchmarks).
+    physics_rate_hz : float
+        PyBullet step rate.
+    board_options : dict
+        Keyword arguments for every :class:`~hexapod_compliance.sim.boards.SimulatedBoard`
+        (rates); ``disturbances`` maps a leg name to its
+        :class:`~hexapod_compliance.sim.boards.Disturbances`.
+    gui : bool
+        Open PyBullet's window instead of running headless.
+
+    """
+
+    def __init__(self, robot='rig', terrain='hard', bus=None, physics_rate_hz=1000.0,
+                 board_options=None, disturbances=None, gui=False, body_height=None):
+        self.robot = robot
+        self.geometry = geometry_for(robot)
+        self.terrain = terrain if isinstance(terrain, Terrain) else Terrain(terrain)
+        self.bus = bus
+        self.dt = 1.0 / physics_rate_hz
+        self.time = 0.0
+        self.client = pybullet.connect(pybullet.GUI if gui else pybullet.DIRECT)
+        self._call = lambda f, *a, **k: f(*a, physicsClientId=self.client, **k)
+        self._call(pybullet.setGravity, 0.0, 0.0, -GRAVITY)
+        self._call(pybullet.setTimeStep, self.dt)
+        height = self.geometry.nominal_height + FOOT_RADIUS if body_height is None \
+            else body_height
+        fixed = robot == 'rig'
+        start = [0.0, 0.0, 0.0 if fixed else height]
+        self.body = self._call(pybullet.loadURDF, str(resource_path(f'urdf/{robot}.urdf')),
+                               start, useFixedBase=fixed,
+                               flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
+        self.joint_index = {}
+        for index in range(self._call(pybullet.getNumJoints, self.body)):
+            name = self._call(pybullet.getJointInfo, self.body, index)[1].decode()
+            self.joint_index[name] = index
+        self.leg_joints = {leg: [self.joint_index[j] for j in joint_names(leg)]
+                           for leg in self.geometry.leg_names}
+        self.foot_links = {leg: self.joint_index[f'{leg}_foot_joint']
+                           for leg in self.geometry.leg_names}
+        every = [self.joint_index[name] for name in self.joint_index
+                 if self._call(pybullet.getJointInfo, self.body,
+                               self.joint_index[name])[2] != pybullet.JOINT_FIXED]
+        self._call(pybullet.setJointMotorControlArray, self.body, every,
+                   pybullet.VELOCITY_CONTROL, forces=[0.0] * len(every))
+        for link in range(-1, self._call(pybullet.getNumJoints, self.body)):
+            self._call(pybullet.changeDynamics, self.body, link, linearDamping=0.0,
+                       angularDamping=0.0, jointDamping=0.0)
+        self._place_in_nominal_stance(height)
+        options = dict(board_options or {})
+        disturbances = dict(disturbances or {})
+        self.boards = {leg: SimulatedBoard(node, self.geometry.leg(leg).kinematics.limits,
+                                           disturbances=disturbances.get(leg), seed=node,
+                                           **options)
+                       for node, leg in enumerate(self.geometry.leg_names, start=1)}
+        self.board_by_node = {board.node: board for board in self.boards.values()}
+        self.contacts = {leg: self.terrain.contact(FOOT_RADIUS) for leg in self.geometry.leg_names}
+        self.foot_wrench = {leg: np.zeros(5) for leg in self.geometry.leg_names}
+        self.rejected_frames = 0
+        self.frames_sent = 0
+        self._all_leg_joints = [j for leg in self.geometry.leg_names for j in self.leg_joints[leg]]
+        self._foot_link_list = [self.foot_links[leg] for leg in self.geometry.leg_names]
+
+    def _place_in_nominal_stance(self, height):
+        for leg in self.geometry.legs:
+            target = leg.body_to_leg(self.geometry.nominal_foot(leg.name))
+            joints = leg.kinematics.inverse(target).joints
+            for index, angle in zip(self.leg_joints[leg.name], joints):
+                self._call(pybullet.resetJointState, self.body, index, float(angle), 0.0)
+        if self.robot == 'rig':
+            self._call(pybullet.resetJointState, self.body, self.joint_index['rail_z'], height)
+
+    def close(self):
+        """Disconnect from PyBullet."""
+        if self.client is not None:
+            pybullet.disconnect(self.client)
+            self.client = None
+
+    def joint_states(self):
+        """Return ``{leg: (positions, velocities)}`` (rad, rad/s)."""
+        states = self._call(pybullet.getJointStates, self.body, self._all_leg_joints)
+        result = {}
+        for i, leg in enumerate(self.geometry.leg_names):
+            block = states[3 * i:3 * i + 3]
+            result[leg] = (np.array([s[0] for s in block]), np.array([s[1] for s in block]))
+        return result
+
+    def body_pose(self):
+        """Return the body's position (m), quaternion (x, y, z, w) and twist in the world."""
+        if self.robot == 'rig':
+            x = self._call(pybullet.getJointState, self.body, self.joint_index['rail_x'])
+            z = self._call(pybullet.getJointState, self.body, self.joint_index['rail_z'])
+            return (np.array([x[0], 0.0, z[0]]), np.array([0.0, 0.0, 0.0, 1.0]),
+                    np.array([x[1], 0.0, z[1]]), np.zeros(3))
+        position, orientation = self._call(pybullet.getBasePositionAndOrientation, self.body)
+        linear, angular = self._call(pybullet.getBaseVelocity, self.body)
+        return np.array(position), np.array(orientation), np.array(linear), np.array(angular)
+
+    def _deliver(self, frame, positions):
+        try:
+            message = protocol.decode(frame)
+        except protocol.FrameError:
+            self.rejected_frames += 1
+            return
+        if isinstance(message, protocol.CommandMessage) and message.node == protocol.BROADCAST:
+            targets = list(self.boards.items())
+        else:
+            board = self.board_by_node.get(message.node)
+            targets = [] if board is None else [(self._leg_of(board), board)]
+        for leg, board in targets:
+            board.receive(message, self.time, positions[leg][0])
+
+    def _leg_of(self, board):
+        return next(leg for leg, b in self.boards.items() if b is board)
+
+    def _receive_frames(self, states):
+        if self.bus is None:
+            return
+        while True:
+            message = self.bus.recv(timeout=0.0)
+            if message is None:
+                return
+            if message.is_error_frame or message.is_remote_frame or message.is_extended_id:
+                self.rejected_frames += 1
+                continue
+            self._deliver(protocol.Frame(message.arbitration_id, bytes(message.data)), states)
+
+    def step(self):
+        """Advance the simulation by one physics step."""
+        states = self.joint_states()
+        self._receive_frames(states)
+        torques = []
+        for leg in self.geometry.leg_names:
+            positions, velocities = states[leg]
+            torques += self.boards[leg].torques(positions, velocities, self.time, self.dt)
+        self._call(pybullet.setJointMotorControlArray, self.body, self._all_leg_joints,
+                   pybullet.TORQUE_CONTROL, forces=torques)
+        feet = self._call(pybullet.getLinkStates, self.body, self._foot_link_list,
+                          computeLinkVelocity=1)
+        _, orientation, _, _ = self.body_pose()
+        to_body = np.array(pybullet.getMatrixFromQuaternion(orientation)).reshape(3, 3).T
+        for leg, state in zip(self.geometry.leg_names, feet):
+            position, velocity = state[4], state[6]
+            force = self.contacts[leg].force(position, velocity)
+            if force.any():
+                self._call(pybullet.applyExternalForce, self.body, self.foot_links[leg],
+                           force.tolist(), position, pybullet.WORLD_FRAME)
+            in_body = to_body @ force
+            # Moment about the foot centre of a force at the sphere's lowest point.
+            self.foot_wrench[leg] = np.array([in_body[0], in_body[1], in_body[2],
+                                              FOOT_RADIUS * in_body[1], -FOOT_RADIUS * in_body[0]])
+        self._call(pybullet.stepSimulation)
+        self.time += self.dt
+        self._send_due_frames(states)
+
+    def _send_due_frames(self, states):
+        for leg, board in self.boards.items():
+            positions, velocities = states[leg]
+            for frame in board.frames_due(self.time, positions, velocities,
+                                          self.foot_wrench[leg]):
+                self.frames_sent += 1
+                if self.bus is not None:
+                    self.bus.send(can.Message(arbitration_id=frame.arbitration_id,
+                                              data=frame.data, is_extended_id=False))
+
+    def run(self, seconds):
+        """Advance the simulation by ``seconds`` of simulated time."""
+        for _ in range(int(math.ceil(seconds / self.dt - 1e-9))):
+            self.step()
+
+    def energy_j(self):
+        """Return the electrical energy drawn by all boards so far (J)."""
+        return sum(board.energy_j for board in self.boards.values())

@@ -1,0 +1,162 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+A small socketcand server on 127.0.0.1 that bridges TCP clients to an in-process CAN bus.
+
+It speaks the part of the socketcand protocol python-can's ``socketcand`` interface uses: the
+server greets with ``< hi >``; ``< open CHANNEL >`` and ``< rawmode >`` are answered ``< ok >``
+(each reply in its own write); clients send ``< send ID DLC b0 b1 ... >`` and receive
+``< frame ID SEC.USEC HEXDATA >``. Frames from a client go onto the bus and to the other
+clients; frames on the bus go to every client. It lets ``leg_driver`` and ``sim_hardware`` run
+as separate processes where there is no vcan. It binds to loopback only.
+"""
+
+import logging
+import socket
+import threading
+import time
+
+import can
+
+LOG = logging.getLogger(__name__)
+LOOPBACK = '127.0.0.1'
+
+
+def parse_send(text):
+    """Parse ``< send ID DLC b0 ... >`` into a :class:`can.Message`; ValueError if malformed."""
+    parts = text.strip('<> ').split()
+    if len(parts) < 3 or parts[0] != 'send':
+        raise ValueError(f'not a send command: {text!r}')
+    identifier, length = parts[1], int(parts[2], 16)
+    data = bytes(int(b, 16) for b in parts[3:])
+    if length != len(data) or length > 8:
+        raise ValueError(f'DLC {length} does not match {len(data)} data bytes: {text!r}')
+    return can.Message(arbitration_id=int(identifier, 16), data=data,
+                       is_extended_id=len(identifier) > 3)
+
+
+def format_frame(message):
+    """Format a :class:`can.Message` as ``< frame ID SEC.USEC HEXDATA >``."""
+    identifier = f'{message.arbitration_id:08X}' if message.is_extended_id \
+        else f'{message.arbitration_id:03X}'
+    stamp = message.timestamp or time.time()
+    return f'< frame {identifier} {stamp:.6f} {bytes(message.data).hex().upper()} >'
+
+
+class SocketcandServer:
+    """
+    Serve ``bus_channel`` (a python-can virtual channel) to socketcand clients.
+
+    Parameters
+    ----------
+    bus_channel : str
+        The virtual bus channel the simulated boards are on.
+    port : int
+        TCP port on 127.0.0.1; 0 picks a free one (see :attr:`port`).
+
+    """
+
+    def __init__(self, bus_channel, port=0, host=LOOPBACK):
+        if host not in (LOOPBACK, 'localhost'):
+            raise ValueError('the socketcand server binds to loopback only')
+        self.bus = can.Bus(interface='virtual', channel=bus_channel)
+        self.listener = socket.create_server((LOOPBACK, port))
+        self.port = self.listener.getsockname()[1]
+        self.clients = []
+        self.lock = threading.Lock()
+        self.running = True
+        self.frames_from_clients = 0
+        self.malformed = 0
+        self.threads = [threading.Thread(target=self._accept, daemon=True),
+                        threading.Thread(target=self._bus_to_clients, daemon=True)]
+        for thread in self.threads:
+            thread.start()
+
+    def _accept(self):
+        while self.running:
+            try:
+                connection, _ = self.listener.accept()
+            except OSError:
+                return
+            connection.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            threading.Thread(target=self._serve, args=(connection,), daemon=True).start()
+
+    def _serve(self, connection):
+        raw = False
+        try:
+            connection.sendall(b'< hi >')
+            buffer = ''
+            while self.running:
+                chunk = connection.recv(4096)
+                if not chunk:
+                    break
+                buffer += chunk.decode('ascii', errors='replace')
+                while '>' in buffer:
+                    start = buffer.find('<')
+                    end = buffer.find('>')
+                    command, buffer = buffer[max(start, 0):end + 1], buffer[end + 1:]
+                    raw = self._handle(connection, command, raw)
+        except OSError:
+            pass
+        finally:
+            with self.lock:
+                if connection in self.clients:
+                    self.clients.remove(connection)
+            connection.close()
+
+    def _handle(self, connection, command, raw):
+        words = command.strip('<> ').split()
+        if not words:
+            return raw
+        if words[0] == 'open':
+            connection.sendall(b'< ok >')
+        elif words[0] == 'rawmode':
+            connection.sendall(b'< ok >')
+            with self.lock:
+                self.clients.append(connection)
+            return True
+        elif words[0] == 'send' and raw:
+            try:
+                message = parse_send(command)
+            except ValueError as error:
+                self.malformed += 1
+                LOG.debug('malformed frame from a client: %s', error)
+                return raw
+            self.frames_from_clients += 1
+            self.bus.send(message)
+            self._broadcast(format_frame(message), exclude=connection)
+        return raw
+
+    def _broadcast(self, text, exclude=None):
+        payload = text.encode('ascii')
+        with self.lock:
+            clients = [c for c in self.clients if c is not exclude]
+        for client in clients:
+            try:
+                client.sendall(payload)
+            except OSError:
+                with self.lock:
+                    if client in self.clients:
+                        self.clients.remove(client)
+
+    def _bus_to_clients(self):
+        while self.running:
+            message = self.bus.recv(timeout=0.05)
+            if message is not None:
+                self._broadcast(format_frame(message))
+
+    def close(self):
+        """Stop serving: close every client connection, the listener and the bus."""
+        self.running = False
+        with self.lock:
+            clients, self.clients = self.clients, []
+        for client in clients:
+            try:
+                client.shutdown(socket.SHUT_RDWR)
+            except OSError:
+                pass
+            client.close()
+        self.listener.close()
+        for thread in self.threads:
+            thread.join(timeout=1.0)
+        self.bus.shutdown()

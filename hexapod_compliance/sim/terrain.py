@@ -1,0 +1,124 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Ground under the feet: soil patches along the walking direction, contact force per foot.
+
+A terrain is a sequence of patches ``(kind, start_x)``: from ``start_x`` (m, world x) on, the
+ground is of that kind until the next patch. The ground's surface is the plane z = 0. Each foot
+gets a :class:`FootContact` that turns the foot's penetration and velocity into the force the
+ground applies: the normal force from the patch's soil model (:mod:`hexapod_compliance.sim.soil`)
+and a tangential friction force from a stick-slip anchor (a stiff spring to the point of
+touchdown that slides once the force reaches the friction cone), so feet can slip. A foot that
+lifts off and lands elsewhere meets fresh soil.
+"""
+
+import math
+
+from hexapod_compliance.sim.soil import ElasticSoil, PlasticSoil
+import numpy as np
+
+SOIL_KINDS = {
+    'hard': lambda: ElasticSoil(1.0e5, damping=200.0),
+    'soft': lambda: ElasticSoil(3.0e3, damping=20.0),
+    'sand': lambda: PlasticSoil(damping=20.0),
+}
+"""Soil of each terrain kind: hard 100 kN/m; soft foam 3 kN/m; dry sand (Bekker, plastic)."""
+FRICTION = {'hard': 0.8, 'soft': 0.9, 'sand': 0.6}
+"""Coulomb friction coefficient of each kind."""
+
+
+def parse_terrain(description):
+    """
+    Parse ``'sand'`` or ``'sand:0,hard:0.6,soft:1.2'`` into a list of ``(kind, start_x)``.
+
+    Raises :class:`ValueError` naming the bad part.
+    """
+    patches = []
+    for part in str(description).split(','):
+        kind, _, start = part.strip().partition(':')
+        if kind not in SOIL_KINDS:
+            raise ValueError(f'unknown terrain kind {kind!r}; kinds are {sorted(SOIL_KINDS)}')
+        try:
+            start_x = float(start) if start else (-math.inf if not patches else None)
+        except ValueError:
+            raise ValueError(f'bad start position in terrain part {part!r}') from None
+        if start_x is None:
+            raise ValueError(f'terrain part {part!r} needs a start position (kind:x)')
+        if patches and start_x <= patches[-1][1]:
+            raise ValueError('terrain patches must start at increasing x')
+        patches.append((kind, start_x))
+    patches[0] = (patches[0][0], -math.inf)
+    return patches
+
+
+class Terrain:
+    """Soil patches along x (see module docstring)."""
+
+    def __init__(self, patches):
+        self.patches = parse_terrain(patches) if isinstance(patches, str) else list(patches)
+
+    def kind_at(self, x):
+        """Return the terrain kind at world ``x`` (m)."""
+        kind = self.patches[0][0]
+        for patch_kind, start in self.patches:
+            if x >= start:
+                kind = patch_kind
+        return kind
+
+    def contact(self, foot_radius):
+        """Return a new :class:`FootContact` for a foot of ``foot_radius`` (m)."""
+        return FootContact(self, foot_radius)
+
+
+class FootContact:
+    """
+    Force of the ground on one foot.
+
+    The foot is a sphere; its penetration is ``radius - z_centre``. Tangential force from an
+    anchor spring ``k_t`` with damping ``c_t``, limited to ``mu F_n`` (the anchor slides then).
+    """
+
+    def __init__(self, terrain, foot_radius, tangential_stiffness=2.0e4,
+                 tangential_damping=50.0):
+        self.terrain = terrain
+        self.radius = float(foot_radius)
+        self.tangential_stiffness = float(tangential_stiffness)
+        self.tangential_damping = float(tangential_damping)
+        self.soil = None
+        self.kind = None
+        self.anchor = None
+        self.footprint = None
+        self.slip = 0.0
+        """Distance (m) the anchor has slid since creation: the foot's slip."""
+        self.penetration = 0.0
+
+    def force(self, position, velocity):
+        """Compute the ground's force on a foot at ``position``: N, world frame."""
+        penetration = self.radius - position[2]
+        self.penetration = penetration
+        horizontal = np.array(position[:2], dtype=float)
+        if self.footprint is None or (
+                penetration <= 0.0 and np.linalg.norm(horizontal - self.footprint) > self.radius):
+            self._new_footprint(horizontal)
+        normal = self.soil.reaction(penetration, -velocity[2]) if penetration > 0.0 else 0.0
+        if normal <= 0.0:
+            self.anchor = None
+            return np.zeros(3)
+        if self.anchor is None:
+            self.anchor = horizontal.copy()
+        tangential = -self.tangential_stiffness * (horizontal - self.anchor) \
+            - self.tangential_damping * np.asarray(velocity[:2], dtype=float)
+        limit = FRICTION[self.kind] * normal
+        magnitude = float(np.linalg.norm(tangential))
+        if magnitude > limit:
+            tangential *= limit / magnitude
+            new_anchor = horizontal + tangential / self.tangential_stiffness
+            self.slip += float(np.linalg.norm(new_anchor - self.anchor))
+            self.anchor = new_anchor
+        return np.array([tangential[0], tangential[1], normal])
+
+    def _new_footprint(self, horizontal):
+        self.footprint = horizontal.copy()
+        self.kind = self.terrain.kind_at(horizontal[0])
+        self.soil = SOIL_KINDS[self.kind]()
+        self.anchor = None

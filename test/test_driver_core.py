@@ -1,0 +1,117 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""The leg driver's logic: decoding, clamping, refusing, watchdogs (no ROS, no bus)."""
+
+import math
+
+from hexapod_compliance.hardware import protocol
+from hexapod_compliance.hardware.driver import LegDriver
+from hexapod_compliance.hardware.protocol import BoardState, Command, Frame
+from hexapod_compliance.locomotion.kinematics import JOINT_LIMITS
+from hypothesis import given, strategies as st
+import numpy as np
+import pytest
+
+
+def driver(**kwargs):
+    return LegDriver({'front': (1, JOINT_LIMITS), 'rear': (2, JOINT_LIMITS)}, **kwargs)
+
+
+def heartbeat(node, seq, uptime_ms, state=BoardState.ENABLED):
+    return protocol.Heartbeat(node, state, protocol.Fault.NONE, seq, uptime_ms).encode()
+
+
+def alive(d, now=0.0):
+    for node in (1, 2):
+        d.handle_frame(heartbeat(node, 0, 0), now)
+    return d
+
+
+@given(st.tuples(*[st.floats(-10.0, 10.0)] * 3))
+def test_every_setpoint_is_clamped_to_the_joint_limits(command):
+    d = alive(driver())
+    frame = d.setpoint('front', command, 0.1)
+    sent = np.array(protocol.decode(frame).values)
+    assert np.all(sent >= JOINT_LIMITS[:, 0]) and np.all(sent <= JOINT_LIMITS[:, 1])
+    inside = np.all((np.array(command) >= JOINT_LIMITS[:, 0]) &
+                    (np.array(command) <= JOINT_LIMITS[:, 1]))
+    assert d.boards['front'].clamped_setpoints == (0 if inside else 1)
+
+
+@pytest.mark.parametrize('bad', [[math.nan, 2.0, 1.5], [0.0, math.inf, 1.5], [0.0, 2.0]])
+def test_non_finite_or_short_commands_are_refused_and_nothing_is_sent(bad):
+    d = alive(driver())
+    with pytest.raises(ValueError, match='3 finite angles'):
+        d.setpoint('front', bad, 0.1)
+    assert d.boards['front'].refused_commands == 1
+    assert d.boards['front'].frames_sent == 0
+
+
+def test_no_setpoint_to_a_board_without_heartbeat():
+    d = driver(heartbeat_timeout_s=0.5)
+    assert d.setpoint('front', [0.0, 2.0, 1.5], 0.0) is None          # never heard
+    alive(d, now=1.0)
+    assert d.setpoint('front', [0.0, 2.0, 1.5], 1.1) is not None
+    d.watchdog(1.6)                                                     # 0.6 s silent
+    assert not d.boards['front'].alive
+    assert d.board_level(d.boards['front'], 1.6)[0] == 2
+    assert d.setpoint('front', [0.0, 2.0, 1.5], 1.6) is None
+    d.handle_frame(heartbeat(1, 1, 700), 1.7)                          # it returns
+    assert d.setpoint('front', [0.0, 2.0, 1.5], 1.7) is not None
+
+
+@pytest.mark.parametrize('action, command', [('hold', Command.HOLD),
+                                             ('disable', Command.DISABLE)])
+def test_command_timeout_holds_or_disables_once(action, command):
+    d = alive(driver(command_timeout_s=0.2, timeout_action=action))
+    d.setpoint('front', [0.0, 2.0, 1.5], 0.0)
+    assert d.watchdog(0.1) == []
+    frames = d.watchdog(0.25)
+    assert [protocol.decode(f).command for f in frames] == [command]
+    assert protocol.decode(frames[0]).node == protocol.BROADCAST
+    assert d.watchdog(0.3) == []                                        # only once
+    assert d.board_level(d.boards['front'], 0.3)[0] == 1
+    d.setpoint('front', [0.0, 2.0, 1.5], 0.35)                          # commands resume
+    assert not d.timed_out
+
+
+def test_malformed_unknown_and_stale_frames_are_counted_not_used():
+    d = alive(driver())
+    good = protocol.JointPositions(1, (0.1, 2.0, 1.5), 5, 1).encode()
+    assert d.handle_frame(good, 0.0) is not None
+    assert d.handle_frame(good, 0.0) is None                            # repeated
+    older = protocol.JointPositions(1, (0.9, 0.9, 0.9), 4, 1).encode()
+    assert d.handle_frame(older, 0.0) is None                           # stale
+    d.handle_frame(Frame(good.arbitration_id, good.data[:5]), 0.0)      # truncated
+    d.handle_frame(protocol.FootForce(9, (0.0, 0.0, 1.0), 0).encode(), 0.0)   # unknown board
+    assert d.rejected == {'stale': 2, 'malformed': 1, 'unknown node': 1}
+    np.testing.assert_allclose(d.boards['front'].positions, [0.1, 2.0, 1.5], atol=1e-4)
+
+
+def test_a_board_that_restarts_is_followed_from_its_new_counters():
+    d = alive(driver())
+    for seq in range(1, 50):
+        d.handle_frame(protocol.JointPositions(1, (0.0, 2.0, 1.5), seq, 1).encode(), 0.0)
+        d.handle_frame(heartbeat(1, seq, 100 * seq), 0.0)
+    d.handle_frame(heartbeat(1, 0, 0, BoardState.DISABLED), 1.0)        # rebooted
+    assert d.handle_frame(protocol.JointPositions(1, (0.0, 2.1, 1.5), 0, 0).encode(), 1.0)
+    assert d.boards['front'].state is BoardState.DISABLED
+
+
+def test_emergency_stop_blocks_setpoints_until_enabled_again():
+    d = alive(driver())
+    stop = d.command(Command.EMERGENCY_STOP, 0.0)
+    assert protocol.decode(stop).command is Command.EMERGENCY_STOP
+    assert d.setpoint('front', [0.0, 2.0, 1.5], 0.1) is None
+    d.command(Command.ENABLE, 0.2)
+    assert d.setpoint('front', [0.0, 2.0, 1.5], 0.3) is not None
+
+
+def test_invalid_watchdog_settings_are_refused():
+    d = driver()
+    for args, reason in (((0.0, 0.5, 'hold'), 'command_timeout_s'),
+                         ((0.2, math.nan, 'hold'), 'heartbeat_timeout_s'),
+                         ((0.2, 0.5, 'panic'), 'timeout_action')):
+        with pytest.raises(ValueError, match=reason):
+            d.configure(*args)
+    assert d.timeout_action == 'hold'

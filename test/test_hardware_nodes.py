@@ -1,0 +1,188 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""leg_driver and sim_hardware on a real rclpy graph in one process, over a virtual CAN bus."""
+
+import itertools
+import math
+import os
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import WrenchStamped
+from hexapod_compliance.hardware.protocol import BoardState
+from hexapod_compliance.locomotion.kinematics import JOINT_LIMITS
+from hexapod_compliance.nodes.leg_driver import LegDriverNode
+from hexapod_compliance.nodes.sim_hardware import SimHardwareNode
+import numpy as np
+import pytest
+import rclpy
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from ros_graph import Graph, joint_command, Probe
+from sensor_msgs.msg import JointState
+from std_srvs.srv import SetBool, Trigger
+
+channels = (f'hw-{os.getpid()}-{i}' for i in itertools.count())
+FRONT = 'leg_driver: front board'
+BUS = 'leg_driver: CAN bus'
+
+
+@pytest.fixture(scope='module', autouse=True)
+def ros():
+    rclpy.init()
+    yield
+    rclpy.try_shutdown()
+
+
+def start(driver_parameters=(), sim_parameters=()):
+    channel = next(channels)
+    sim = SimHardwareNode(parameter_overrides=[Parameter('can_channel', value=channel),
+                                               *sim_parameters])
+    driver = LegDriverNode(parameter_overrides=[Parameter('can_channel', value=channel),
+                                                Parameter('enable_on_start', value=True),
+                                                *driver_parameters])
+    probe = Probe()
+    for message_type, topic in ((JointState, '/joint_states'),
+                                (WrenchStamped, '/front/force/raw'),
+                                (WrenchStamped, '/rear/force/raw'),
+                                (DiagnosticArray, '/diagnostics')):
+        probe.subscribe(message_type, topic)
+    graph = Graph(sim, driver, probe.node)
+    assert graph.spin_until(lambda: probe.value(FRONT, 'state') == 'ENABLED', 5.0)
+    return graph, sim, driver, probe
+
+
+@pytest.fixture
+def rig():
+    graph, sim, driver, probe = start()
+    yield graph, sim, driver, probe
+    graph.close()
+
+
+def front_joints(probe):
+    return np.array(probe.latest['/joint_states'].position[:3])
+
+
+def command_loop(graph, probe, target, seconds):
+    publisher = probe.node.create_publisher(JointState, '/front/joint_command', 1)
+    graph.spin_until(lambda: False, seconds,
+                     every=lambda: publisher.publish(joint_command('front', target)))
+
+
+def test_a_joint_command_reaches_the_joints_and_comes_back_in_joint_states(rig):
+    graph, sim, driver, probe = rig
+    start_pose = front_joints(probe)
+    target = start_pose + np.radians([2.0, 4.0, -4.0])
+    command_loop(graph, probe, target, 1.5)
+    np.testing.assert_allclose(front_joints(probe), target, atol=math.radians(1.0))
+    names = probe.latest['/joint_states'].name
+    assert names[:3] == ['front_root', 'front_hip', 'front_knee'] and len(names) == 6
+
+
+def test_double_support_on_hard_ground_each_foot_reads_half_the_body_weight(rig):
+    graph, sim, driver, probe = rig
+    graph.spin_for(1.0)
+    for leg in ('front', 'rear'):
+        wrench = probe.latest[f'/{leg}/force/raw']
+        assert wrench.header.frame_id == f'{leg}_foot'
+        assert wrench.wrench.force.z == pytest.approx(12.0, abs=0.6)
+
+
+def test_setpoints_are_clamped_to_the_joint_limits_and_the_clamp_reported(rig):
+    graph, sim, driver, probe = rig
+    beyond = front_joints(probe).copy()
+    beyond[2] = JOINT_LIMITS[2, 1] + 0.5                   # knee past 148 deg
+    command_loop(graph, probe, beyond, 1.5)
+    assert front_joints(probe)[2] <= JOINT_LIMITS[2, 1] + math.radians(1.0)
+    assert int(probe.value(FRONT, 'clamped_setpoints')) > 0
+    assert not sim.simulation.boards['front'].faults      # the board never saw it out of range
+
+
+def test_a_nan_command_is_refused_and_nothing_moves(rig):
+    graph, sim, driver, probe = rig
+    before = front_joints(probe)
+    command_loop(graph, probe, [math.nan, before[1], before[2]], 0.6)
+    assert graph.spin_until(lambda: int(probe.value(FRONT, 'refused_commands') or 0) > 0, 2.0)
+    np.testing.assert_allclose(front_joints(probe), before, atol=math.radians(0.5))
+
+
+def test_watchdog_holds_the_boards_when_commands_stop(rig):
+    graph, sim, driver, probe = rig
+    command_loop(graph, probe, front_joints(probe), 0.5)
+    assert sim.simulation.boards['front'].state is BoardState.ENABLED
+    assert graph.spin_until(
+        lambda: sim.simulation.boards['front'].state is BoardState.HOLDING, 1.0)
+    assert graph.spin_until(lambda: probe.diagnostics()[FRONT].level == b'\x01', 1.5)
+    assert 'no joint command' in probe.diagnostics()[FRONT].message
+
+
+def test_heartbeat_loss_reports_the_board_and_stops_commanding_it():
+    graph, sim, driver, probe = start(
+        sim_parameters=[Parameter('heartbeat_stops', value=['front:1.5'])])
+    try:
+        publisher = probe.node.create_publisher(JointState, '/front/joint_command', 1)
+        target = front_joints(probe)
+        lost = graph.spin_until(lambda: probe.diagnostics()[FRONT].level == b'\x02', 4.0,
+                                every=lambda: publisher.publish(joint_command('front', target)))
+        assert lost and 'no heartbeat' in probe.diagnostics()[FRONT].message
+        sent = driver.driver.boards['front'].frames_sent
+        graph.spin_for(0.5)
+        for _ in range(20):
+            publisher.publish(joint_command('front', target))
+            graph.spin_for(0.02)
+        assert driver.driver.boards['front'].frames_sent == sent
+        assert probe.diagnostics()['leg_driver: rear board'].level != b'\x02'   # rear unharmed
+    finally:
+        graph.close()
+
+
+def call(graph, node, service_type, name, request):
+    client = node.create_client(service_type, name)
+    assert client.wait_for_service(timeout_sec=2.0)
+    future = client.call_async(request)
+    graph.spin_until(future.done, 3.0)
+    return future.result()
+
+
+def test_emergency_stop_and_enable_services(rig):
+    graph, sim, driver, probe = rig
+    result = call(graph, probe.node, Trigger, '/emergency_stop', Trigger.Request())
+    assert result.success
+    assert graph.spin_until(
+        lambda: sim.simulation.boards['front'].state is BoardState.EMERGENCY_STOP, 1.0)
+    assert graph.spin_until(lambda: probe.diagnostics()[FRONT].level == b'\x02', 1.5)
+    result = call(graph, probe.node, SetBool, '/leg_driver/enable', SetBool.Request(data=True))
+    assert result.success
+    assert graph.spin_until(
+        lambda: sim.simulation.boards['front'].state is BoardState.ENABLED, 1.0)
+
+
+def set_parameters(graph, node, parameters):
+    client = AsyncParameterClient(node, 'leg_driver')
+    assert client.wait_for_services(timeout_sec=2.0)
+    future = client.set_parameters(parameters)
+    graph.spin_until(future.done, 3.0)
+    return future.result().results
+
+
+def test_parameters_are_validated_and_bad_values_refused_with_a_reason(rig):
+    graph, sim, driver, probe = rig
+    results = set_parameters(graph, probe.node, [
+        Parameter('command_timeout_s', value=50.0),
+        Parameter('timeout_action', value='panic'),
+        Parameter('can_interface', value='socketcan'),
+        Parameter('command_timeout_s', value=0.3)])
+    assert [r.successful for r in results] == [False, False, False, True]
+    assert all(r.reason for r in results[:3])
+    assert 'panic' in results[1].reason or 'timeout_action' in results[1].reason
+    assert driver.driver.command_timeout_s == 0.3
+    assert driver.get_parameter('can_interface').value == 'virtual'
+
+
+def test_bus_load_and_frame_counts_are_in_the_diagnostics(rig):
+    graph, sim, driver, probe = rig
+    graph.spin_for(1.2)
+    assert graph.spin_until(lambda: float(probe.value(BUS, 'bus_load') or 0.0) > 0.0, 2.0)
+    rate = int(probe.value(BUS, 'frames_per_s'))
+    # Two boards: 3 feedback + 2 force frames at 100 Hz and a 10 Hz heartbeat each.
+    assert 800 <= rate <= 1200
+    assert probe.diagnostics()[BUS].message == 'bus open'

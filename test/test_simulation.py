@@ -1,0 +1,159 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""The PyBullet stand-in: stance forces, boards on a real python-can bus, disturbances."""
+
+import itertools
+
+import can
+from hexapod_compliance.hardware import protocol
+from hexapod_compliance.hardware.protocol import BoardState, Command, Fault
+from hexapod_compliance.sim.boards import Disturbances
+from hexapod_compliance.sim.simulation import GRAVITY, HardwareSimulation
+import numpy as np
+import pybullet
+import pytest
+
+channels = (f'test-sim-{i}' for i in itertools.count())
+
+
+def enable_all(sim):
+    states = sim.joint_states()
+    for leg, board in sim.boards.items():
+        board.receive(protocol.CommandMessage(board.node, Command.ENABLE), sim.time,
+                      states[leg][0])
+
+
+def total_mass(sim):
+    return sum(pybullet.getDynamicsInfo(sim.body, link, physicsClientId=sim.client)[0]
+               for link in range(-1, pybullet.getNumJoints(sim.body, physicsClientId=sim.client)))
+
+
+@pytest.fixture
+def rig():
+    sim = HardwareSimulation('rig', 'hard')
+    yield sim
+    sim.close()
+
+
+def test_rig_in_double_support_on_hard_ground_carries_half_the_weight_per_foot(rig):
+    enable_all(rig)
+    rig.run(1.5)
+    weight = total_mass(rig) * GRAVITY
+    assert weight == pytest.approx(24.0, rel=0.01)                  # the rig paper's body
+    for leg in ('front', 'rear'):
+        assert rig.foot_wrench[leg][2] == pytest.approx(weight / 2, rel=0.05)
+    position, *_ = rig.body_pose()
+    assert position[2] == pytest.approx(0.215, abs=0.005)              # mount height
+    assert rig.energy_j() > 0.0
+
+
+def test_hexapod_feet_carry_the_whole_weight():
+    sim = HardwareSimulation('hexapod', 'hard')
+    try:
+        enable_all(sim)
+        sim.run(1.5)
+        weight = total_mass(sim) * GRAVITY
+        position, *_ = sim.body_pose()
+        forces = [sim.foot_wrench[leg][2] for leg in sim.geometry.leg_names]
+        assert sum(forces) == pytest.approx(weight, rel=0.03)
+        assert position[2] > 0.18
+    finally:
+        sim.close()
+
+
+def test_disabled_boards_let_the_rig_sag(rig):
+    rig.run(1.0)                                                    # never enabled
+    position, *_ = rig.body_pose()
+    assert position[2] < 0.2
+
+
+def test_boards_answer_on_a_python_can_bus():
+    channel = next(channels)
+    driver_side = can.Bus(interface='virtual', channel=channel)
+    board_side = can.Bus(interface='virtual', channel=channel)
+    sim = HardwareSimulation('rig', 'hard', bus=board_side)
+    try:
+        driver_side.send(can.Message(arbitration_id=protocol.frame_id(protocol.Function.COMMAND,
+                                                                      0),
+                                     data=bytes([int(Command.ENABLE), 0]), is_extended_id=False))
+        target = (0.05, 2.35, 1.80)
+        frame = protocol.JointSetpoint(1, target, 1).encode()
+        driver_side.send(can.Message(arbitration_id=frame.arbitration_id, data=frame.data,
+                                     is_extended_id=False))
+        for k in range(1000):
+            sim.step()
+            if k % 100 == 0:
+                frame = protocol.JointSetpoint(1, target, 2 + k // 100).encode()
+                driver_side.send(can.Message(arbitration_id=frame.arbitration_id,
+                                             data=frame.data, is_extended_id=False))
+        received = {}
+        while (message := driver_side.recv(timeout=0.0)) is not None:
+            decoded = protocol.decode(protocol.Frame(message.arbitration_id, bytes(message.data)))
+            received[(type(decoded).__name__, decoded.node)] = decoded
+        front = received[('JointPositions', 1)]
+        np.testing.assert_allclose(front.values, target, atol=0.03)
+        assert received[('Heartbeat', 1)].state is BoardState.ENABLED
+        assert ('FootForce', 2) in received and ('MotorCurrents', 1) in received
+    finally:
+        sim.close()
+        driver_side.shutdown()
+        board_side.shutdown()
+
+
+def test_malformed_frames_on_the_bus_are_counted_and_ignored():
+    channel = next(channels)
+    driver_side = can.Bus(interface='virtual', channel=channel)
+    board_side = can.Bus(interface='virtual', channel=channel)
+    sim = HardwareSimulation('rig', 'hard', bus=board_side)
+    try:
+        for identifier, data, extended in ((0x021, b'\x01', False), (0x7F0, bytes(8), False),
+                                           (0x1234567, bytes(8), True)):
+            driver_side.send(can.Message(arbitration_id=identifier, data=data,
+                                         is_extended_id=extended))
+        sim.step()
+        assert sim.rejected_frames == 3
+        assert all(b.state is BoardState.DISABLED for b in sim.boards.values())
+    finally:
+        sim.close()
+        driver_side.shutdown()
+        board_side.shutdown()
+
+
+def test_setpoint_timeout_holds_and_emergency_stop_cuts_power(rig):
+    enable_all(rig)
+    rig.run(0.6)
+    board = rig.boards['front']
+    assert board.state is BoardState.HOLDING and board.faults & Fault.SETPOINT_TIMEOUT
+    board.receive(protocol.CommandMessage(1, Command.EMERGENCY_STOP), rig.time, None)
+    board.receive(protocol.CommandMessage(1, Command.ENABLE), rig.time, None)
+    assert board.state is BoardState.EMERGENCY_STOP                 # only a reset leaves it
+    rig.run(0.1)
+    assert all(c == 0.0 for c in board.currents)
+
+
+def test_force_spikes_dropouts_heartbeat_stop_and_reset_are_scheduled():
+    disturbances = Disturbances(force_spikes=[(0.2, 0.3, 35.0)], force_dropouts=[(0.5, 0.7)],
+                                heartbeat_stop=0.8, reset_at=0.9)
+    board = HardwareSimulation('rig', 'hard', disturbances={'front': disturbances}).boards[
+        'front']
+    wrench = np.array([0.0, 0.0, 12.0, 0.0, 0.0])
+    q = np.array([0.0, 2.3, 1.9])
+
+    def frames(now):
+        board.torques(q, np.zeros(3), now, 0.001)
+        return [protocol.decode(f) for f in board.frames_due(now, q, np.zeros(3), wrench)]
+    forces = {}
+    heartbeats = []
+    for k in range(1000):
+        now = k * 0.001
+        for message in frames(now):
+            if isinstance(message, protocol.FootForce):
+                forces[round(now, 3)] = message.values[2]
+            if isinstance(message, protocol.Heartbeat):
+                heartbeats.append((now, message))
+    assert all(f == pytest.approx(35.0 if 0.2 <= t < 0.3 else 12.0, abs=0.01)
+               for t, f in forces.items())
+    assert any(0.2 <= t < 0.3 for t in forces)
+    assert not any(0.5 <= t < 0.7 for t in forces)
+    assert all(t < 0.8 for t, _ in heartbeats)
+    assert board.faults & Fault.WATCHDOG_RESET and board.state is BoardState.DISABLED

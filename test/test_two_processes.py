@@ -1,0 +1,104 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+leg_driver and sim_hardware as separate processes over socketcand on 127.0.0.1.
+
+Also the lost bus: the simulator (and with it the socketcand server) goes away and comes
+back; the driver keeps running, reports it, reopens the bus and resumes.
+"""
+
+import math
+import signal
+import socket
+import subprocess
+import sys
+
+from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
+import pytest
+import rclpy
+from ros_graph import Graph, joint_command, Probe
+from sensor_msgs.msg import JointState
+from std_srvs.srv import SetBool
+
+FRONT = 'leg_driver: front board'
+BUS = 'leg_driver: CAN bus'
+
+
+def free_port():
+    with socket.socket() as probe:
+        probe.bind(('127.0.0.1', 0))
+        return probe.getsockname()[1]
+
+
+def node_process(module, *parameters):
+    command = [sys.executable, '-m', f'hexapod_compliance.nodes.{module}', '--ros-args']
+    for name, value in parameters:
+        command += ['-p', f'{name}:={value}']
+    return subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True)
+
+
+def stop(process):
+    if process.poll() is None:
+        process.send_signal(signal.SIGINT)
+        try:
+            process.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
+
+
+@pytest.fixture(scope='module', autouse=True)
+def ros():
+    rclpy.init()
+    yield
+    rclpy.try_shutdown()
+
+
+@pytest.mark.slow
+def test_separate_processes_over_socketcand_and_a_bus_that_goes_away_and_returns():
+    port = free_port()
+    sim_parameters = [('can_interface', 'socketcand'), ('socketcand_port', port)]
+    sim = node_process('sim_hardware', *sim_parameters)
+    driver = node_process('leg_driver', ('can_interface', 'socketcand'),
+                          ('socketcand_port', port), ('enable_on_start', 'true'),
+                          ('bus_timeout_s', 1.0))
+    probe = Probe('two_process_probe')
+    probe.subscribe(JointState, '/joint_states')
+    probe.subscribe(DiagnosticArray, '/diagnostics')
+    graph = Graph(probe.node)
+    publisher = probe.node.create_publisher(JointState, '/front/joint_command', 1)
+    try:
+        assert graph.spin_until(lambda: probe.value(FRONT, 'state') == 'ENABLED', 30.0), \
+            sim.stderr.read() if sim.poll() is not None else 'no ENABLED board'
+        start = np.array(probe.latest['/joint_states'].position[:3])
+        target = start + np.radians([0.0, 4.0, -4.0])
+        graph.spin_until(lambda: False, 1.5,
+                         every=lambda: publisher.publish(joint_command('front', target)))
+        moved = np.array(probe.latest['/joint_states'].position[:3])
+        np.testing.assert_allclose(moved, target, atol=math.radians(1.0))
+
+        stop(sim)                                           # the bus goes away
+        assert graph.spin_until(lambda: probe.diagnostics()[BUS].level == b'\x02', 10.0)
+        assert probe.diagnostics()[FRONT].level == b'\x02'
+        assert driver.poll() is None, 'the driver must survive a lost bus'
+
+        sim = node_process('sim_hardware', *sim_parameters)   # and comes back
+        assert graph.spin_until(lambda: probe.diagnostics()[BUS].message == 'bus open' and
+                                probe.value(FRONT, 'state') == 'DISABLED', 40.0)
+        assert int(probe.value(BUS, 'reopens')) >= 1
+        client = probe.node.create_client(SetBool, '/leg_driver/enable')
+        assert client.wait_for_service(timeout_sec=5.0)
+        future = client.call_async(SetBool.Request(data=True))
+        assert graph.spin_until(future.done, 5.0) and future.result().success
+        assert graph.spin_until(lambda: probe.value(FRONT, 'state') == 'ENABLED', 5.0)
+        graph.spin_until(lambda: False, 1.5,
+                         every=lambda: publisher.publish(joint_command('front', target)))
+        resumed = np.array(probe.latest['/joint_states'].position[:3])
+        np.testing.assert_allclose(resumed, target, atol=math.radians(1.0))
+    finally:
+        graph.close()
+        stop(sim)
+        stop(driver)
+    assert driver.returncode == 0, driver.stderr.read()
