@@ -115,3 +115,11 @@ def test_invalid_watchdog_settings_are_refused():
         with pytest.raises(ValueError, match=reason):
             d.configure(*args)
     assert d.timeout_action == 'hold'
+
+
+def test_tool_sensor_frames_fill_the_tool_wrench():
+    d = LegDriver({'lf': (1, JOINT_LIMITS)}, tool_node=7)
+    d.handle_frame(protocol.ToolForce(7, (1.0, -2.0, 30.0), 0).encode(), 0.0)
+    d.handle_frame(protocol.ToolTorque(7, (0.1, 0.2, -0.3), 0).encode(), 0.0)
+    np.testing.assert_allclose(d.tool_wrench, [1.0, -2.0, 30.0, 0.1, 0.2, -0.3], atol=1e-3)
+    assert d.new_tool_wrench and not d.rejected

@@ -35,6 +35,24 @@ def rig():
     sim.close()
 
 
+@pytest.fixture
+def rig_on_bus():
+    """Yield the rig answering on a virtual bus, and the driver's end of that bus."""
+    channel = next(channels)
+    driver_side = can.Bus(interface='virtual', channel=channel)
+    board_side = can.Bus(interface='virtual', channel=channel)
+    sim = HardwareSimulation('rig', 'hard', bus=board_side)
+    yield sim, driver_side
+    sim.close()
+    driver_side.shutdown()
+    board_side.shutdown()
+
+
+def send(bus, frame):
+    bus.send(can.Message(arbitration_id=frame.arbitration_id, data=frame.data,
+                         is_extended_id=False))
+
+
 def test_rig_in_double_support_on_hard_ground_carries_half_the_weight_per_foot(rig):
     enable_all(rig)
     rig.run(1.5)
@@ -67,56 +85,32 @@ def test_disabled_boards_let_the_rig_sag(rig):
     assert position[2] < 0.2
 
 
-def test_boards_answer_on_a_python_can_bus():
-    channel = next(channels)
-    driver_side = can.Bus(interface='virtual', channel=channel)
-    board_side = can.Bus(interface='virtual', channel=channel)
-    sim = HardwareSimulation('rig', 'hard', bus=board_side)
-    try:
-        driver_side.send(can.Message(arbitration_id=protocol.frame_id(protocol.Function.COMMAND,
-                                                                      0),
-                                     data=bytes([int(Command.ENABLE), 0]), is_extended_id=False))
-        target = (0.05, 2.35, 1.80)
-        frame = protocol.JointSetpoint(1, target, 1).encode()
-        driver_side.send(can.Message(arbitration_id=frame.arbitration_id, data=frame.data,
-                                     is_extended_id=False))
-        for k in range(1000):
-            sim.step()
-            if k % 100 == 0:
-                frame = protocol.JointSetpoint(1, target, 2 + k // 100).encode()
-                driver_side.send(can.Message(arbitration_id=frame.arbitration_id,
-                                             data=frame.data, is_extended_id=False))
-        received = {}
-        while (message := driver_side.recv(timeout=0.0)) is not None:
-            decoded = protocol.decode(protocol.Frame(message.arbitration_id, bytes(message.data)))
-            received[(type(decoded).__name__, decoded.node)] = decoded
-        front = received[('JointPositions', 1)]
-        np.testing.assert_allclose(front.values, target, atol=0.03)
-        assert received[('Heartbeat', 1)].state is BoardState.ENABLED
-        assert ('FootForce', 2) in received and ('MotorCurrents', 1) in received
-    finally:
-        sim.close()
-        driver_side.shutdown()
-        board_side.shutdown()
-
-
-def test_malformed_frames_on_the_bus_are_counted_and_ignored():
-    channel = next(channels)
-    driver_side = can.Bus(interface='virtual', channel=channel)
-    board_side = can.Bus(interface='virtual', channel=channel)
-    sim = HardwareSimulation('rig', 'hard', bus=board_side)
-    try:
-        for identifier, data, extended in ((0x021, b'\x01', False), (0x7F0, bytes(8), False),
-                                           (0x1234567, bytes(8), True)):
-            driver_side.send(can.Message(arbitration_id=identifier, data=data,
-                                         is_extended_id=extended))
+def test_boards_answer_on_a_python_can_bus(rig_on_bus):
+    sim, driver_side = rig_on_bus
+    send(driver_side, protocol.CommandMessage(0, Command.ENABLE).encode())
+    target = (0.05, 2.35, 1.80)
+    for k in range(1000):
+        if k % 100 == 0:
+            send(driver_side, protocol.JointSetpoint(1, target, 1 + k // 100).encode())
         sim.step()
-        assert sim.rejected_frames == 3
-        assert all(b.state is BoardState.DISABLED for b in sim.boards.values())
-    finally:
-        sim.close()
-        driver_side.shutdown()
-        board_side.shutdown()
+    received = {}
+    while (message := driver_side.recv(timeout=0.0)) is not None:
+        decoded = protocol.decode(protocol.Frame(message.arbitration_id, bytes(message.data)))
+        received[(type(decoded).__name__, decoded.node)] = decoded
+    np.testing.assert_allclose(received[('JointPositions', 1)].values, target, atol=0.03)
+    assert received[('Heartbeat', 1)].state is BoardState.ENABLED
+    assert ('FootForce', 2) in received and ('MotorCurrents', 1) in received
+
+
+def test_malformed_frames_on_the_bus_are_counted_and_ignored(rig_on_bus):
+    sim, driver_side = rig_on_bus
+    for identifier, data, extended in ((0x021, b'\x01', False), (0x7F0, bytes(8), False),
+                                       (0x1234567, bytes(8), True)):
+        driver_side.send(can.Message(arbitration_id=identifier, data=data,
+                                     is_extended_id=extended))
+    sim.step()
+    assert sim.rejected_frames == 3
+    assert all(b.state is BoardState.DISABLED for b in sim.boards.values())
 
 
 def test_setpoint_timeout_holds_and_emergency_stop_cuts_power(rig):
