@@ -17,6 +17,7 @@ setup(
         (f'share/{PACKAGE}', ['package.xml']),
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
         (f'share/{PACKAGE}/urdf', glob('urdf/*.urdf')),
+        (f'share/{PACKAGE}/launch', glob('launch/*.launch.py')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
@@ -29,6 +30,10 @@ setup(
             'hexapod-compliance = hexapod_compliance.cli:main',
             'leg_driver = hexapod_compliance.nodes.leg_driver:main',
             'sim_hardware = hexapod_compliance.nodes.sim_hardware:main',
+            'force_filter = hexapod_compliance.nodes.force_filter:main',
+            'impedance_controller = hexapod_compliance.nodes.impedance_controller:main',
+            'gait_generator = hexapod_compliance.nodes.gait_generator:main',
+            'body_accommodation = hexapod_compliance.nodes.body_accommodation:main',
         ],
     },
 )

@@ -1,9 +1,10 @@
 # Copyright 2026 The hexapod_compliance authors
 # SPDX-License-Identifier: Apache-2.0
-"""The ``hexapod-compliance`` command: demo and benchmarks of the compliance controller."""
+"""The ``hexapod-compliance`` command: demo, bring-up and benchmarks."""
 
 import argparse
 import sys
+import time
 
 
 def run_demo(_arguments):
@@ -26,6 +27,15 @@ def run_bench(_arguments):
     return 0
 
 
+def run_bringup(arguments):
+    """Bring the scenario's node graph up (processes, or composed) until Ctrl-C."""
+    from hexapod_compliance import bringup
+    if arguments.composed:
+        return bringup.run_composed(arguments.scenario, arguments.duration)
+    log_directory = arguments.log_dir or f'log/bringup-{arguments.scenario}-{int(time.time())}'
+    return bringup.run_processes(arguments.scenario, log_directory, arguments.duration)
+
+
 def build_parser():
     """Build the argument parser, one sub-command per job."""
     parser = argparse.ArgumentParser(
@@ -36,6 +46,13 @@ def build_parser():
     demo.set_defaults(handler=run_demo)
     bench = commands.add_parser('bench', help='benchmarks, measured side by side')
     bench.set_defaults(handler=run_bench)
+    up = commands.add_parser('bringup', help='start the node graph of a scenario')
+    up.add_argument('--scenario', default='rig_sand', help='config/<scenario>.yaml')
+    up.add_argument('--composed', action='store_true',
+                    help='all nodes in one process on one executor')
+    up.add_argument('--duration', type=float, help='stop after this many seconds')
+    up.add_argument('--log-dir', help='where each node writes its output')
+    up.set_defaults(handler=run_bringup)
     return parser
 
 

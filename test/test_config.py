@@ -3,20 +3,30 @@
 """Every parameter file names real nodes and parameters, with values the nodes accept."""
 
 from hexapod_compliance.control.force_tracking import ForceTrackingConfig
-from hexapod_compliance.nodes import leg_driver, sim_hardware
+from hexapod_compliance.nodes import (
+    body_accommodation, force_filter, gait_generator, impedance_controller, leg_driver,
+    sim_hardware)
 from hexapod_compliance.resources import resource_path
 import pytest
 import yaml
 
-SPECS = {'leg_driver': leg_driver.STRUCTURAL + leg_driver.TUNABLE,
-         'sim_hardware': sim_hardware.STRUCTURAL + sim_hardware.TUNABLE}
+MODULES = (body_accommodation, force_filter, gait_generator, impedance_controller, leg_driver,
+           sim_hardware)
+SPECS = {module.__name__.rsplit('.', 1)[1]: module.STRUCTURAL + module.TUNABLE
+         for module in MODULES}
 COMMON = {'use_sim_time', 'legs'}
+FILES = sorted(p.name for p in resource_path('config').glob('*.yaml')
+               if p.name != 'force_tracking.yaml')
 
 
-@pytest.mark.parametrize('name', ['hardware_rig.yaml', 'sim_rig.yaml'])
-def test_hardware_parameter_files_match_the_nodes(name):
+@pytest.mark.parametrize('name', FILES)
+def test_parameter_files_match_the_nodes(name):
     document = yaml.safe_load(resource_path(f'config/{name}').read_text())
     for node, section in document.items():
+        if node == '/**':
+            for key in section['ros__parameters']:
+                assert key in COMMON | {'robot'}, f'{name}: /** sets {key}'
+            continue
         specs = {spec.name: spec for spec in SPECS[node]}
         for key, value in section['ros__parameters'].items():
             assert key in specs or key in COMMON, f'{name}: {node} has no parameter {key}'
@@ -31,3 +41,14 @@ def test_hardware_parameter_files_match_the_nodes(name):
 def test_force_tracking_file_builds_a_valid_controller_config():
     document = yaml.safe_load(resource_path('config/force_tracking.yaml').read_text())
     ForceTrackingConfig.from_mapping(document['impedance_controller']['ros__parameters'])
+
+
+def test_launch_file_is_valid_python_naming_real_executables():
+    import ast
+    import re
+    source = resource_path('launch/bringup.launch.py').read_text()
+    ast.parse(source)
+    setup = (resource_path('package.xml').parent / 'setup.py').read_text()
+    scripts = set(re.findall(r"'(\w+) = hexapod_compliance", setup))
+    names = set(re.findall(r"'(\w+)'", source.split('NODES = ')[1].split(')')[0]))
+    assert names | {'sim_hardware'} <= scripts

@@ -92,6 +92,18 @@ def test_non_finite_or_malformed_input_is_refused(bad):
         leg.forward(bad)
 
 
+def test_a_target_beyond_reach_gives_the_longest_leg_not_a_folded_one():
+    leg = LegKinematics()
+    d_min, d_max = leg.reach()
+    far = leg.inverse([0.0, 0.0, -0.3])
+    assert not far.reachable
+    assert far.joints[2] == pytest.approx(LIMITS[2, 1])             # knee at its most open
+    assert np.linalg.norm(leg.forward(far.joints)) == pytest.approx(d_max)
+    near = leg.inverse([0.0, 0.0, -0.05])
+    assert near.joints[2] == pytest.approx(LIMITS[2, 0])
+    assert np.linalg.norm(leg.forward(near.joints)) == pytest.approx(d_min)
+
+
 def test_clamp_keeps_commands_inside_the_limits():
     leg = LegKinematics()
     clamped = leg.clamp([1.0, 0.0, 4.0])

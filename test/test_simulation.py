@@ -79,8 +79,17 @@ def test_hexapod_feet_carry_the_whole_weight():
         sim.close()
 
 
-def test_disabled_boards_let_the_rig_sag(rig):
-    rig.run(1.0)                                                    # never enabled
+def test_the_rig_rests_on_its_stand_until_enabled_and_sags_when_disabled(rig):
+    rig.run(0.5)                                                    # never enabled
+    assert rig.on_stand
+    position, *_ = rig.body_pose()
+    assert position[2] == pytest.approx(0.215, abs=1e-4)
+    enable_all(rig)
+    rig.run(0.3)
+    assert not rig.on_stand
+    for board in rig.boards.values():
+        board.receive(protocol.CommandMessage(board.node, Command.DISABLE), rig.time, None)
+    rig.run(1.0)
     position, *_ = rig.body_pose()
     assert position[2] < 0.2
 

@@ -14,19 +14,23 @@ ground reaction on the foot in the mount frame. Per cycle, in contact:
 * the impedance (:class:`~hexapod_compliance.control.impedance.ImpedanceFilter`, contact
   stiffness k_e_hat) gives ``x_c = x_r + e``.
 
-Out of contact, and in ``open_loop``, x_r is the reference foot position along n; ``open_loop``
-has no force feedback (the impedance sees zero force), so the foot follows the reference.
-Tangential components of the command follow the reference. The estimator also runs in
-``open_loop`` (it only observes) so that a switch to an adaptive mode starts from a warm
-estimate. At touchdown x_e_hat starts at the foot position and xi at xi0. Whenever a mode or gain
-change moves x_r, the impedance deviation absorbs the jump (bumpless transfer): the command stays
-continuous and relaxes to its new value with the impedance dynamics.
+For a swing leg, before a stance leg's first touchdown, and in ``open_loop``, x_r is the
+reference foot position along n; a stance leg that loses contact keeps its x_r and so pushes
+down to find the ground again. ``open_loop`` has no force feedback (the impedance sees zero
+force), so the foot follows the reference. Tangential components of the command follow the
+reference. The estimator also runs in ``open_loop`` (it only observes) so that a switch to an
+adaptive mode starts from a warm estimate. At touchdown x_e_hat starts at the foot position and
+xi at xi0. Whenever a mode or gain change moves x_r, the impedance deviation absorbs the jump
+(bumpless transfer): the command stays continuous and relaxes to its new value with the
+impedance dynamics.
 
-The impedance's implicit step predicts the force with the stiffness k_e_hat, which makes each
-cycle a Newton step on the force error: the error shrinks by about ``k_e / k_e_hat`` per cycle,
-and the loop oscillates when the ground is more than about twice as stiff as k_e_hat (less with
-the sensor filter's lag). k_e_hat should therefore start at or above the stiffest ground the
-foot will meet (:attr:`ForceTrackingConfig.k_e0`).
+The impedance's implicit step predicts the force with the stiffness k_e_hat from the last
+command (not the measured position, so a servo that sags under load does not ratchet the leg
+shorter cycle by cycle), which makes each cycle a Newton step on the force error: the error
+shrinks by about ``k_e / k_e_hat`` per cycle, and the loop oscillates when the ground is more
+than about twice as stiff as k_e_hat (less with the sensor filter's lag). k_e_hat should
+therefore start at or above the stiffest ground the foot will meet
+(:attr:`ForceTrackingConfig.k_e0`).
 """
 
 from dataclasses import dataclass, fields, replace
@@ -154,6 +158,7 @@ class ForceTrackingController:
         self.estimator.reset(0.0 if x_e_hat is None else x_e_hat,
                              self.config.k_e0 if k_e_hat is None else k_e_hat)
         self._was_in_contact = x_e_hat is not None
+        self._estimate_valid = x_e_hat is not None
         self._last_force = None
         self._x_r = None
         self._f_error = 0.0
@@ -178,7 +183,8 @@ class ForceTrackingController:
         self.xi_schedule.configure(new.xi0, new.xi_min, new.xi_max, new.xi_update)
         self._reconfigured = True
 
-    def update(self, force, in_contact, foot_position, reference_position, desired_force, dt):
+    def update(self, force, in_contact, foot_position, reference_position, desired_force, dt,
+               stance=True):
         """
         One control cycle; returns the foot position command (m, mount frame), shape (3,).
 
@@ -194,6 +200,10 @@ class ForceTrackingController:
             Desired normal force F_r (N, compression positive).
         dt : float
             Control period (s).
+        stance : bool
+            The gait's stance flag. A stance leg tracks F_r from its first touchdown on, and
+            keeps pushing towards the ground estimate when contact is lost (it searches for
+            the ground instead of lifting); a swing leg follows its reference.
 
         Raises :class:`ValueError` on non-finite input, before any state changes.
 
@@ -209,17 +219,20 @@ class ForceTrackingController:
             raise ValueError('force tracking needs finite force, positions and F_r, and dt > 0')
         increment = 0.0 if self._last_force is None else f - self._last_force
         self._last_force = f
-        if in_contact:
-            if not self._was_in_contact:
+        if not stance:
+            self._estimate_valid = False
+        if in_contact and stance:
+            if not self._was_in_contact or not self._estimate_valid:
+                self._estimate_valid = True
                 self.estimator.reset(x)
                 self.xi_schedule.reset()
             if c.mode == 'fuzzy_adaptive':
                 deviation = force_deviation(desired_force, f, in_contact)
                 self.xi_schedule.update(self.tuner.delta_xi(deviation, increment))
             self.estimator.update(x, f, self.xi, dt)
-        self._was_in_contact = bool(in_contact)
-        self._f_error = desired_force - f if in_contact else 0.0
-        force_tracking = in_contact and c.mode != 'open_loop'
+        self._was_in_contact = bool(in_contact and stance)
+        self._f_error = desired_force - f if stance and self._estimate_valid else 0.0
+        force_tracking = stance and self._estimate_valid and c.mode != 'open_loop'
         source = 'estimate' if force_tracking else 'reference'
         x_r = self.estimator.reference(desired_force, c.k_d) if force_tracking else x_reference
         if self._depth is None:
@@ -230,8 +243,8 @@ class ForceTrackingController:
             # No force feedback: a deviation left by a switch decays as in free space.
             depth = float(self.impedance.update([0.0], dt, [x_r])[0])
         else:
-            stiffness = self.estimator.k_e_hat if in_contact else 0.0
-            depth = float(self.impedance.update([f], dt, [x_r], [x], stiffness)[0])
+            stiffness = self.estimator.k_e_hat if in_contact and stance else 0.0
+            depth = float(self.impedance.update([f], dt, [x_r], contact_stiffness=stiffness)[0])
         self._source = source
         self._reconfigured = False
         self._x_r, self._depth = x_r, depth

@@ -8,7 +8,8 @@ against positive displacement (for the contact normal: compression, x downward).
 integrates the deviation ``e = x_c - x_r`` and returns ``x_c = x_r + e``.
 
 Discretisation: backward (implicit) Euler in which the force at the end of the step is predicted
-from the contact stiffness K (``F(k+1) = F(k) + K (x_c(k+1) - x(k))``, x the measured position)::
+from the contact stiffness K (``F(k+1) = F(k) + K (x_c(k+1) - x(k))``, x where F(k) was read:
+the last command by default, or a measured position)::
 
     v(k+1) = [m v(k) - Ts (F(k) + K (x_r + e(k) - x(k)) + k_d e(k))] / (m + Ts b + Ts^2 (k_d + K))
     e(k+1) = e(k) + Ts v(k+1)

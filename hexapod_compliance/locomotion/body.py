@@ -16,6 +16,8 @@ import numpy as np
 RIG_LEGS = ('front', 'rear')
 HEXAPOD_LEGS = ('lf', 'lm', 'lr', 'rf', 'rm', 'rr')
 JOINT_SUFFIXES = ('root', 'hip', 'knee')
+FOOT_RADIUS = 0.015
+"""Radius of the semi-round foot, m; the kinematic foot point is its centre."""
 
 
 def joint_names(leg):
@@ -51,13 +53,16 @@ class BodyGeometry:
         ``rig`` or ``hexapod``.
     legs : tuple of LegMount
     nominal_height : float
-        Mount height above flat ground in the nominal stance (m).
+        Distance from the mount down to the foot centre in the nominal stance (m).
+    foot_radius : float
+        The mount stands ``nominal_height + foot_radius`` above flat ground (m).
 
     """
 
     robot: str
     legs: tuple
     nominal_height: float
+    foot_radius: float = FOOT_RADIUS
 
     @property
     def leg_names(self):

@@ -148,8 +148,9 @@ class LegKinematics:
         ``cos theta3 = (L2^2 + L3^2 - d^2) / (2 L2 L3)`` and
         ``theta2 = atan2(h, f) + acos((L2^2 + d^2 - L3^2) / (2 L2 d))``. The leg plane is found
         from the root angle with the foot below the root axis (h > 0), or above it where only that
-        fits the limits. A target out of reach is moved onto the reachable shell and the angles
-        are clamped to the limits; the result then says ``reachable=False`` and how far the foot
+        fits the limits. A target out of reach is moved onto the shell the knee's limits allow
+        (:meth:`reach`: a leg stretched too far ends at its longest, not folded), the angles are
+        clamped to the limits, and the result says ``reachable=False`` and how far the foot
         ends up. A non-finite target raises :class:`ValueError`.
         """
         p = np.array(_finite_triple(target, 'target'))
@@ -167,15 +168,22 @@ class LegKinematics:
         error = float(np.linalg.norm(self.forward(q) - p))
         return IKSolution(joints=q, reachable=bool(exact) and error < 1e-9, position_error=error)
 
+    def reach(self):
+        """Return the hip-foot distances (m) the knee's limits allow: ``(d_min, d_max)``."""
+        def distance(knee):
+            cosine = 2.0 * self.l2 * self.l3 * math.cos(knee)
+            return math.sqrt(self.l2 ** 2 + self.l3 ** 2 - cosine)
+        return distance(self.limits[2, 0]), distance(self.limits[2, 1])
+
     def _planar_inverse(self, t1, f, h):
         d = math.hypot(f, h)
-        d_min, d_max = abs(self.l2 - self.l3), self.l2 + self.l3
-        d_clamped = min(max(d, d_min + 1e-12), d_max)
+        d_min, d_max = self.reach()
+        d_clamped = min(max(d, d_min), d_max)
         cos_knee = (self.l2 ** 2 + self.l3 ** 2 - d_clamped ** 2) / (2.0 * self.l2 * self.l3)
         cos_hip = (self.l2 ** 2 + d_clamped ** 2 - self.l3 ** 2) / (2.0 * self.l2 * d_clamped)
         t3 = math.acos(min(1.0, max(-1.0, cos_knee)))
         t2 = math.atan2(h, f) + math.acos(min(1.0, max(-1.0, cos_hip)))
-        return np.array([t1, t2, t3]), d_min <= d <= d_max
+        return np.array([t1, t2, t3]), d_min - 1e-9 <= d <= d_max + 1e-9
 
     def inverse_or_raise(self, target):
         """Solve like :meth:`inverse`, but raise :class:`UnreachableTarget` instead of clamping."""

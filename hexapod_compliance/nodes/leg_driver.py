@@ -13,7 +13,7 @@ import threading
 import time
 
 import can
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from hexapod_compliance.hardware.bus import bus_load, BusSettings, INTERFACES, open_bus
 from hexapod_compliance.hardware.driver import LegDriver, TIMEOUT_ACTIONS
@@ -21,7 +21,9 @@ from hexapod_compliance.hardware.motor import MotorParameters
 from hexapod_compliance.hardware.protocol import Command, Frame
 from hexapod_compliance.locomotion.body import geometry_for, joint_names
 from hexapod_compliance.nodes import topics
-from hexapod_compliance.nodes.parameters import declare, ParameterSpec, validating_callback
+from hexapod_compliance.nodes.messages import diagnostic_status, joint_positions, wrench_message
+from hexapod_compliance.nodes.parameters import (
+    declare, declare_legs, LEGS_HELP, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.runner import run
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -68,13 +70,7 @@ class LegDriverNode(Node):
         super().__init__(self.NAME, **kwargs)
         self.settings = declare(self, STRUCTURAL)
         geometry = geometry_for(self.settings['robot'])
-        legs_spec = ParameterSpec('legs', list(geometry.leg_names), 'Legs whose boards this '
-                                  'driver serves', read_only=True)
-        self.legs = list(declare(self, [legs_spec])['legs'])
-        unknown = set(self.legs) - set(geometry.leg_names)
-        if unknown:
-            raise ValueError(f'unknown legs {sorted(unknown)}; {geometry.robot} has '
-                             f'{geometry.leg_names}')
+        self.legs = declare_legs(self, geometry)
         self.tunable = declare(self, TUNABLE)
         nodes = {leg: (geometry.leg_names.index(leg) + 1, geometry.leg(leg).kinematics.limits)
                  for leg in self.legs}
@@ -220,10 +216,8 @@ class LegDriverNode(Node):
             self._send([frame])
 
     def _positions_for(self, leg, message):
-        names = joint_names(leg)
         if message.name:
-            lookup = dict(zip(message.name, message.position))
-            return [lookup.get(name, float('nan')) for name in names]
+            return joint_positions(message, joint_names(leg))
         return list(message.position)
 
     def _on_enable(self, request, response):
@@ -282,9 +276,9 @@ class LegDriverNode(Node):
             self.joint_state_publisher.publish(state)
         for leg, force, moment in wrenches:
             self.force_publishers[leg].publish(
-                _wrench(stamp, f'{leg}_foot', force, [moment[0], moment[1], 0.0]))
+                wrench_message(stamp, f'{leg}_foot', force, [moment[0], moment[1], 0.0]))
         if tool is not None:
-            self.tool_publisher.publish(_wrench(stamp, 'tool', tool[:3], tool[3:]))
+            self.tool_publisher.publish(wrench_message(stamp, 'tool', tool[:3], tool[3:]))
 
     def _publish_diagnostics(self):
         now = self.now()
@@ -296,7 +290,7 @@ class LegDriverNode(Node):
                 board = self.driver.boards[leg]
                 level, message = self.driver.board_level(board, now)
                 seen = 'never' if board.last_frame is None else f'{now - board.last_frame:.3f}'
-                array.status.append(_status(
+                array.status.append(diagnostic_status(
                     level, f'leg_driver: {leg} board', message, f'node {board.node}', {
                         'state': board.state.name if board.state is not None else 'unknown',
                         'faults': repr(board.faults), 'frames_received': board.frames_received,
@@ -307,7 +301,7 @@ class LegDriverNode(Node):
             last_rejection = self.driver.last_rejection
         load = bus_load(rate, self.bus_settings.bitrate)
         level = 0 if self.bus_status == 'open' else 2
-        array.status.append(_status(
+        array.status.append(diagnostic_status(
             level, 'leg_driver: CAN bus', f'bus {self.bus_status}', self.bus_settings.channel, {
                 'interface': self.bus_settings.interface, 'frames_per_s': rate,
                 'bus_load': f'{load:.3f}', 'errors': self.bus_errors,
@@ -328,29 +322,9 @@ class LegDriverNode(Node):
         return super().destroy_node()
 
 
-def _wrench(stamp, frame_id, force, torque):
-    message = WrenchStamped()
-    message.header.stamp = stamp
-    message.header.frame_id = frame_id
-    message.wrench.force.x, message.wrench.force.y, message.wrench.force.z = \
-        (float(v) for v in force)
-    message.wrench.torque.x, message.wrench.torque.y, message.wrench.torque.z = \
-        (float(v) for v in torque)
-    return message
-
-
-def _status(level, name, message, hardware_id, values):
-    status = DiagnosticStatus(level=bytes([level]), name=name, message=message,
-                              hardware_id=hardware_id)
-    status.values = [KeyValue(key=key, value=str(value)) for key, value in values.items()]
-    return status
-
-
 def main(args=None):
     """Run the ``leg_driver`` node."""
-    legs = ParameterSpec('legs', ['every leg of the robot'], 'Legs whose boards this driver '
-                         'serves', read_only=True)
-    run(LegDriverNode, STRUCTURAL + [legs] + TUNABLE, args)
+    run(LegDriverNode, STRUCTURAL + [LEGS_HELP] + TUNABLE, args)
 
 
 if __name__ == '__main__':

@@ -91,3 +91,19 @@ def validating_callback(specs, apply):
                 return SetParametersResult(successful=False, reason=str(error))
         return SetParametersResult(successful=True)
     return callback
+
+
+LEGS_HELP = ParameterSpec('legs', ['every leg of the robot'], 'Legs this node serves',
+                          read_only=True)
+"""How ``legs`` shows in ``--help``; the real default is the robot's legs (``declare_legs``)."""
+
+
+def declare_legs(node, geometry):
+    """Declare ``legs`` (default: every leg of ``geometry``); ValueError for an unknown leg."""
+    spec = ParameterSpec('legs', list(geometry.leg_names), LEGS_HELP.description,
+                         read_only=True)
+    legs = list(declare(node, [spec])['legs'])
+    unknown = sorted(set(legs) - set(geometry.leg_names))
+    if unknown or not legs:
+        raise ValueError(f'legs must be a non-empty subset of {geometry.leg_names}, got {legs}')
+    return legs

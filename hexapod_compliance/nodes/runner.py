@@ -37,6 +37,10 @@ def run(node_class, specs, args=None):
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        # A take interrupted by the shutdown that Ctrl-C/SIGTERM started is not an error.
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()

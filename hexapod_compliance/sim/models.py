@@ -19,11 +19,9 @@ import sys
 from xml.sax.saxutils import quoteattr
 
 from hexapod_compliance.hardware.motor import MotorParameters
-from hexapod_compliance.locomotion.body import hexapod_geometry, rig_geometry
+from hexapod_compliance.locomotion.body import FOOT_RADIUS, hexapod_geometry, rig_geometry
 from hexapod_compliance.locomotion.kinematics import JOINT_LIMITS, L2, L3
 
-FOOT_RADIUS = 0.015
-"""Radius of the semi-round foot, m; the kinematic foot point is its centre."""
 LINK_MASSES = {'coxa': 0.05, 'thigh': 0.15, 'shank': 0.1, 'foot': 0.02}
 """Leg link masses, kg (one leg: 0.32 kg)."""
 RIG_BODY_MASS = 1.805

@@ -11,16 +11,20 @@ boards; each board's servos turn its joint setpoints into torques through the mo
 each foot gets the force of the ground under it (:mod:`hexapod_compliance.sim.terrain`, applied
 with ``applyExternalForce``: foot-ground collision is not used, so soil can sink plastically);
 PyBullet steps; the boards send the frames that are due.
+
+Until every board has been enabled once, the robot rests on its stand: the body and the joints
+are held in the nominal stance (as a rig is held before its motors are powered), so a driver
+that starts later finds the robot as it was placed.
 """
 
 import math
 
 import can
 from hexapod_compliance.hardware import protocol
-from hexapod_compliance.locomotion.body import geometry_for, joint_names
+from hexapod_compliance.hardware.protocol import BoardState
+from hexapod_compliance.locomotion.body import FOOT_RADIUS, geometry_for, joint_names
 from hexapod_compliance.resources import resource_path
 from hexapod_compliance.sim.boards import SimulatedBoard
-from hexapod_compliance.sim.models import FOOT_RADIUS
 from hexapod_compliance.sim.terrain import Terrain
 import numpy as np
 import pybullet
@@ -86,6 +90,12 @@ class HardwareSimulation:
             self._call(pybullet.changeDynamics, self.body, link, linearDamping=0.0,
                        angularDamping=0.0, jointDamping=0.0)
         self._place_in_nominal_stance(height)
+        self._stand_pose = {leg: self.joint_states_of(leg) for leg in self.geometry.leg_names}
+        self._stand_base = self._call(pybullet.getBasePositionAndOrientation, self.body)
+        self._stand_rails = {name: self._call(pybullet.getJointState, self.body,
+                                              self.joint_index[name])[0]
+                             for name in ('rail_x', 'rail_z') if name in self.joint_index}
+        self._released = False
         options = dict(board_options or {})
         disturbances = dict(disturbances or {})
         self.boards = {leg: SimulatedBoard(node, self.geometry.leg(leg).kinematics.limits,
@@ -114,6 +124,11 @@ class HardwareSimulation:
         if self.client is not None:
             pybullet.disconnect(self.client)
             self.client = None
+
+    def joint_states_of(self, leg):
+        """Return the joint positions (rad) of one leg."""
+        return [self._call(pybullet.getJointState, self.body, index)[0]
+                for index in self.leg_joints[leg]]
 
     def joint_states(self):
         """Return ``{leg: (positions, velocities)}`` (rad, rad/s)."""
@@ -164,8 +179,30 @@ class HardwareSimulation:
                 continue
             self._deliver(protocol.Frame(message.arbitration_id, bytes(message.data)), states)
 
+    @property
+    def on_stand(self):
+        """Tell whether the robot still rests on its stand (not every board enabled yet)."""
+        if self._released:
+            return False
+        self._released = all(board.state is BoardState.ENABLED
+                             for board in self.boards.values())
+        return not self._released
+
+    def _hold_on_stand(self):
+        for leg in self.geometry.legs:
+            for index, angle in zip(self.leg_joints[leg.name], self._stand_pose[leg.name]):
+                self._call(pybullet.resetJointState, self.body, index, float(angle), 0.0)
+        self._call(pybullet.resetBasePositionAndOrientation, self.body, *self._stand_base)
+        self._call(pybullet.resetBaseVelocity, self.body, [0.0] * 3, [0.0] * 3)
+        for name in ('rail_x', 'rail_z'):
+            if name in self.joint_index:
+                self._call(pybullet.resetJointState, self.body, self.joint_index[name],
+                           self._stand_rails[name], 0.0)
+
     def step(self):
         """Advance the simulation by one physics step."""
+        if self.on_stand:
+            self._hold_on_stand()
         states = self.joint_states()
         self._receive_frames(states)
         torques = []

@@ -1,0 +1,141 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Bring up the node graph of a scenario: separate processes (what a launch file does) or composed.
+
+``hexapod-compliance bringup --scenario rig_sand`` starts ``sim_hardware``, ``leg_driver``,
+``force_filter``, ``impedance_controller``, ``gait_generator`` and ``body_accommodation``, each
+with ``--params-file config/<scenario>.yaml`` and loopback-only DDS discovery, writes each
+process's output to a log file, forwards Ctrl-C (SIGINT) and SIGTERM to every node and waits
+for them, killing what does not stop in time. Each child also gets SIGTERM if the bring-up
+itself dies (Linux ``PR_SET_PDEATHSIG``), so no node is left orphaned. ``--composed`` runs all
+nodes in one process on a single-threaded executor, over an in-process CAN bus.
+"""
+
+import ctypes
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
+
+from hexapod_compliance.resources import resource_path
+
+NODES = ('sim_hardware', 'leg_driver', 'force_filter', 'impedance_controller',
+         'gait_generator', 'body_accommodation')
+STOP_TIMEOUT_S = 10.0
+PR_SET_PDEATHSIG = 1
+
+
+def scenario_file(scenario):
+    """Return the parameter file of ``scenario``; FileNotFoundError lists the scenarios."""
+    try:
+        return resource_path(f'config/{scenario}.yaml')
+    except FileNotFoundError:
+        known = sorted(p.stem for p in resource_path('config').glob('*.yaml'))
+        raise FileNotFoundError(f'no scenario {scenario!r}; scenarios: {known}') from None
+
+
+def loopback_environment():
+    """Return this process's environment with DDS discovery kept on the machine."""
+    environment = dict(os.environ)
+    environment['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    return environment
+
+
+def _die_with_parent():
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
+def start_processes(scenario, log_directory, nodes=NODES, extra_arguments=()):
+    """Start every node of ``scenario`` as a process; return ``{node: Popen}``."""
+    parameters = scenario_file(scenario)
+    log_directory = Path(log_directory)
+    log_directory.mkdir(parents=True, exist_ok=True)
+    processes = {}
+    for node in nodes:
+        log = open(log_directory / f'{node}.log', 'w', encoding='utf-8')
+        command = [sys.executable, '-m', f'hexapod_compliance.nodes.{node}', '--ros-args',
+                   '--params-file', str(parameters), *extra_arguments]
+        processes[node] = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT,
+                                           env=loopback_environment(),
+                                           preexec_fn=_die_with_parent)
+        log.close()
+    return processes
+
+
+def stop_processes(processes, timeout=STOP_TIMEOUT_S):
+    """Send SIGINT to every process, wait up to ``timeout`` s, then kill the rest."""
+    for process in processes.values():
+        if process.poll() is None:
+            process.send_signal(signal.SIGINT)
+    deadline = time.monotonic() + timeout
+    for process in processes.values():
+        try:
+            process.wait(timeout=max(0.1, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
+    return {name: process.returncode for name, process in processes.items()}
+
+
+def run_processes(scenario, log_directory, duration=None):
+    """Run the graph as processes until Ctrl-C, SIGTERM, ``duration`` s, or a node dies."""
+    processes = start_processes(scenario, log_directory)
+    print(f'scenario {scenario}: {len(processes)} nodes, logs in {log_directory}', flush=True)
+    stopping = []
+
+    def request_stop(signum, _frame):
+        stopping.append(signum)
+    previous = {s: signal.signal(s, request_stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    started = time.monotonic()
+    try:
+        while not stopping:
+            dead = [name for name, p in processes.items() if p.poll() is not None]
+            if dead:
+                print(f'node(s) stopped: {", ".join(dead)}; stopping the graph', flush=True)
+                break
+            if duration is not None and time.monotonic() - started >= duration:
+                break
+            time.sleep(0.1)
+    finally:
+        codes = stop_processes(processes)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+    print('stopped: ' + ', '.join(f'{n} ({c})' for n, c in codes.items()), flush=True)
+    return 0 if all(code in (0, -signal.SIGINT) for code in codes.values()) else 1
+
+
+def run_composed(scenario, duration=None):
+    """Run every node of ``scenario`` in this process on one SingleThreadedExecutor."""
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    import importlib
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    parameters = scenario_file(scenario)
+    rclpy.init(args=['bringup', '--ros-args', '--params-file', str(parameters),
+                     '-p', 'sim_hardware:can_interface:=virtual',
+                     '-p', 'leg_driver:can_interface:=virtual'])
+    nodes = []
+    executor = SingleThreadedExecutor()
+    try:
+        for name in NODES:
+            module = importlib.import_module(f'hexapod_compliance.nodes.{name}')
+            node_class = next(v for v in vars(module).values()
+                              if isinstance(v, type) and getattr(v, 'NAME', None) == name)
+            nodes.append(node_class())
+            executor.add_node(nodes[-1])
+        print(f'scenario {scenario}: {len(nodes)} nodes composed in one process', flush=True)
+        end = None if duration is None else time.monotonic() + duration
+        while rclpy.ok() and (end is None or time.monotonic() < end):
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        for node in reversed(nodes):
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

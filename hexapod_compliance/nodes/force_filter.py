@@ -1,0 +1,115 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+``force_filter``: ``/<leg>/force/raw`` -> ``/<leg>/force/filtered`` and ``/<leg>/contact``.
+
+Each leg's samples go through :class:`~hexapod_compliance.sensing.foot_force.FootForceFilter`
+(guard, Butterworth low-pass, contact detector with hysteresis). The filtered wrench keeps the
+raw sample's header. NaN/inf or out-of-range samples are dropped and counted in
+``/diagnostics``. Filter order and cutoff can change while running.
+"""
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import WrenchStamped
+from hexapod_compliance.locomotion.body import geometry_for
+from hexapod_compliance.nodes import topics
+from hexapod_compliance.nodes.messages import diagnostic_status, wrench_array, wrench_message
+from hexapod_compliance.nodes.parameters import (
+    declare, declare_legs, LEGS_HELP, ParameterSpec, validating_callback)
+from hexapod_compliance.nodes.runner import run
+from hexapod_compliance.sensing.foot_force import FootForceFilter
+from rclpy.node import Node
+from std_msgs.msg import Bool
+
+STRUCTURAL = [
+    ParameterSpec('robot', 'rig', 'Robot whose legs are filtered', choices=('rig', 'hexapod'),
+                  read_only=True),
+    ParameterSpec('force_limit_n', 300.0, 'Largest force the sensor reports; beyond it a '
+                  'sample is refused, N', 1.0, 10000.0, read_only=True),
+]
+TUNABLE = [
+    ParameterSpec('sample_rate_hz', 100.0, 'Rate of the raw force samples, Hz', 1.0, 10000.0),
+    ParameterSpec('cutoff_hz', 20.0, 'Butterworth cutoff frequency, Hz (below half the sample '
+                  'rate)', 0.1, 5000.0),
+    ParameterSpec('order', 2, 'Butterworth order', 1, 8),
+    ParameterSpec('contact_threshold_n', 0.5, 'Filtered normal force above which the foot is '
+                  'in contact, N', 0.01, 100.0),
+    ParameterSpec('contact_hysteresis_n', 0.2, 'Contact is released below threshold minus '
+                  'this, N', 0.0, 100.0),
+]
+
+
+class ForceFilterNode(Node):
+    """The ``force_filter`` node (see module docstring)."""
+
+    NAME = 'force_filter'
+
+    def __init__(self, **kwargs):
+        super().__init__(self.NAME, **kwargs)
+        settings = declare(self, STRUCTURAL)
+        self.values = declare(self, TUNABLE)
+        self.legs = declare_legs(self, geometry_for(settings['robot']))
+        v = self.values
+        self.filters = {leg: FootForceFilter(v['order'], v['cutoff_hz'], v['sample_rate_hz'],
+                                             v['contact_threshold_n'],
+                                             v['contact_hysteresis_n'],
+                                             settings['force_limit_n'])
+                        for leg in self.legs}
+        self.add_on_set_parameters_callback(validating_callback(TUNABLE, self._apply))
+        self.filtered_publishers, self.contact_publishers = {}, {}
+        for leg in self.legs:
+            self.filtered_publishers[leg] = self.create_publisher(
+                WrenchStamped, topics.leg_topic(leg, topics.FORCE_FILTERED), topics.SENSOR_QOS)
+            self.contact_publishers[leg] = self.create_publisher(
+                Bool, topics.leg_topic(leg, topics.CONTACT), topics.SENSOR_QOS)
+            self.create_subscription(WrenchStamped, topics.leg_topic(leg, topics.FORCE_RAW),
+                                     lambda message, leg=leg: self._on_raw(leg, message),
+                                     topics.SENSOR_QOS)
+        self.diagnostics_publisher = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
+                                                           topics.STATE_QOS)
+        self.create_timer(1.0, self._publish_diagnostics)
+
+    def _apply(self, changes):
+        merged = {**self.values, **changes}
+        # Build one chain from the new values first: a bad set raises before anything changes.
+        FootForceFilter(merged['order'], merged['cutoff_hz'], merged['sample_rate_hz'],
+                        merged['contact_threshold_n'], merged['contact_hysteresis_n'])
+        for chain in self.filters.values():
+            chain.configure_filter(merged['order'], merged['cutoff_hz'], merged['sample_rate_hz'])
+            chain.contact.configure(merged['contact_threshold_n'],
+                                    merged['contact_hysteresis_n'])
+        self.values = merged
+
+    def _on_raw(self, leg, message):
+        filtered, in_contact, accepted = self.filters[leg].step(wrench_array(message))
+        if not accepted and self.filters[leg].filtered is None:
+            return                                  # nothing good seen yet: nothing to hold
+        self.filtered_publishers[leg].publish(
+            wrench_message(message.header.stamp, message.header.frame_id, filtered[:3],
+                           filtered[3:]))
+        self.contact_publishers[leg].publish(Bool(data=bool(in_contact)))
+
+    def _publish_diagnostics(self):
+        array = DiagnosticArray()
+        array.header.stamp = self.get_clock().now().to_msg()
+        for leg in self.legs:
+            guard = self.filters[leg].guard
+            level = 0 if guard.consecutive_rejections == 0 else (
+                2 if guard.consecutive_rejections > 10 else 1)
+            message = 'ok' if level == 0 else \
+                f'{guard.consecutive_rejections} bad samples in a row (last good value held)'
+            array.status.append(diagnostic_status(
+                level, f'force_filter: {leg}', message, leg, {
+                    'rejected_nonfinite': guard.rejected_nonfinite,
+                    'rejected_out_of_range': guard.rejected_out_of_range,
+                    'in_contact': self.filters[leg].contact.in_contact}))
+        self.diagnostics_publisher.publish(array)
+
+
+def main(args=None):
+    """Run the ``force_filter`` node."""
+    run(ForceFilterNode, STRUCTURAL + [LEGS_HELP] + TUNABLE, args)
+
+
+if __name__ == '__main__':
+    main()

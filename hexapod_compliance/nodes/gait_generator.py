@@ -1,0 +1,180 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+``gait_generator``: stance, swing, foot references and desired foot forces of every leg.
+
+The body velocity is ``/cmd_vel`` plus ``/body/accommodation`` (each ignored when older than
+``velocity_timeout_s``), plus the gait's nominal forward speed while ``walking``; it is limited
+to ``max_speed_mps`` and ``max_yaw_rate``. Contact and the force in the transfer direction come
+from the filtered foot forces; the body height from ``/body/odom``. Publishes, at
+``control_rate_hz``, ``/<leg>/foot/reference``, ``/<leg>/force/reference`` and
+``/<leg>/stance``. The gait itself is :class:`~hexapod_compliance.locomotion.gait.GaitGenerator`.
+"""
+
+from dataclasses import fields
+
+from geometry_msgs.msg import PointStamped, Twist, TwistStamped, WrenchStamped
+from hexapod_compliance.locomotion.body import geometry_for
+from hexapod_compliance.locomotion.gait import GaitGenerator, GaitParameters, PHASE_OFFSETS
+from hexapod_compliance.nodes import topics
+from hexapod_compliance.nodes.messages import wrench_message
+from hexapod_compliance.nodes.parameters import (
+    declare, declare_legs, ParameterSpec, validating_callback)
+from hexapod_compliance.nodes.runner import run
+from nav_msgs.msg import Odometry
+import numpy as np
+from rclpy.node import Node
+from std_msgs.msg import Bool
+
+_GAIT = GaitParameters()
+STRUCTURAL = [
+    ParameterSpec('robot', 'rig', 'Robot whose legs are planned', choices=('rig', 'hexapod'),
+                  read_only=True),
+    ParameterSpec('control_rate_hz', 100.0, 'Planning rate, Hz', 10.0, 2000.0, read_only=True),
+]
+TUNABLE = [
+    ParameterSpec('gait', _GAIT.gait, 'Gait: phase offsets of the legs',
+                  choices=tuple(sorted(PHASE_OFFSETS))),
+    ParameterSpec('walking', False, 'Step with the nominal forward speed (otherwise stand or '
+                  'follow /cmd_vel)'),
+    ParameterSpec('cycle_s', _GAIT.cycle_s, 'Gait cycle time, s', 0.5, 60.0),
+    ParameterSpec('duty_factor', _GAIT.duty_factor, 'Fraction of the cycle in stance', 0.5,
+                  0.95),
+    ParameterSpec('stride_m', _GAIT.stride_m, 'Stride length, m', 0.0, 0.3),
+    ParameterSpec('body_height_m', _GAIT.body_height_m, 'Mount-to-foot distance in stance, m',
+                  0.12, 0.24),
+    ParameterSpec('clearance_m', _GAIT.clearance_m, 'Swing foot clearance, m', 0.0, 0.08),
+    ParameterSpec('load_ramp_s', _GAIT.load_ramp_s, 'Load ramp at touchdown and lift-off, s',
+                  0.01, 5.0),
+    ParameterSpec('search_depth_m', _GAIT.search_depth_m, 'How far a foot searches below the '
+                  'planned ground, m', 0.0, 0.1),
+    ParameterSpec('search_speed_mps', _GAIT.search_speed_mps, 'Downward search speed, m/s',
+                  0.001, 0.2),
+    ParameterSpec('obstacle_force_n', _GAIT.obstacle_force_n, 'Force against the swing that '
+                  'stops the foot, N', 0.5, 200.0),
+    ParameterSpec('body_weight_n', _GAIT.body_weight_n, 'Body weight the stance legs carry, N',
+                  1.0, 2000.0),
+    ParameterSpec('height_gain_n_per_m', _GAIT.height_gain_n_per_m, 'Body height gain, N/m',
+                  0.0, 1e5),
+    ParameterSpec('height_damping_n_s_per_m', _GAIT.height_damping_n_s_per_m,
+                  'Body height damping, N s/m', 0.0, 1e4),
+    ParameterSpec('velocity_timeout_s', 0.5, 'Velocity commands older than this are dropped',
+                  0.01, 10.0),
+    ParameterSpec('max_speed_mps', 0.1, 'Largest body speed, m/s', 0.0, 1.0),
+    ParameterSpec('max_yaw_rate', 0.3, 'Largest body yaw rate, rad/s', 0.0, 3.0),
+]
+GAIT_FIELDS = {f.name for f in fields(GaitParameters)}
+
+
+class GaitGeneratorNode(Node):
+    """The ``gait_generator`` node (see module docstring)."""
+
+    NAME = 'gait_generator'
+
+    def __init__(self, **kwargs):
+        super().__init__(self.NAME, **kwargs)
+        settings = declare(self, STRUCTURAL)
+        self.geometry = geometry_for(settings['robot'])
+        self.legs = declare_legs(self, self.geometry)
+        if set(self.legs) != set(self.geometry.leg_names):
+            raise ValueError('the gait plans every leg of the robot together')
+        self.values = declare(self, TUNABLE)
+        self.gait = GaitGenerator(self.geometry, self._gait_parameters(self.values))
+        self.add_on_set_parameters_callback(validating_callback(TUNABLE, self._apply))
+        self.dt = 1.0 / settings['control_rate_hz']
+        self.velocity = {}
+        self.contacts = dict.fromkeys(self.legs, False)
+        self.transfer_forces = dict.fromkeys(self.legs, 0.0)
+        self.height = None
+        self.create_subscription(Twist, topics.CMD_VEL,
+                                 lambda m: self._store_velocity('cmd_vel', m),
+                                 topics.COMMAND_QOS)
+        self.create_subscription(TwistStamped, topics.BODY_ACCOMMODATION,
+                                 lambda m: self._store_velocity('accommodation', m.twist),
+                                 topics.COMMAND_QOS)
+        self.create_subscription(Odometry, topics.BODY_ODOM, self._on_odom, topics.STATE_QOS)
+        self.publishers_by_leg = {}
+        for leg in self.legs:
+            self.create_subscription(Bool, topics.leg_topic(leg, topics.CONTACT),
+                                     lambda m, leg=leg: self.contacts.__setitem__(leg, m.data),
+                                     topics.SENSOR_QOS)
+            self.create_subscription(
+                WrenchStamped, topics.leg_topic(leg, topics.FORCE_FILTERED),
+                lambda m, leg=leg: self.transfer_forces.__setitem__(leg, m.wrench.force.x),
+                topics.SENSOR_QOS)
+            self.publishers_by_leg[leg] = (
+                self.create_publisher(PointStamped, topics.leg_topic(leg, topics.FOOT_REFERENCE),
+                                      topics.STATE_QOS),
+                self.create_publisher(WrenchStamped,
+                                      topics.leg_topic(leg, topics.FORCE_REFERENCE),
+                                      topics.STATE_QOS),
+                self.create_publisher(Bool, topics.leg_topic(leg, topics.STANCE),
+                                      topics.STATE_QOS))
+        self.create_timer(self.dt, self._plan)
+
+    def _gait_parameters(self, values):
+        return GaitParameters(**{k: v for k, v in values.items() if k in GAIT_FIELDS})
+
+    def _apply(self, changes):
+        merged = {**self.values, **changes}
+        gait_changes = {k: v for k, v in changes.items() if k in GAIT_FIELDS}
+        if gait_changes:
+            self.gait.configure(**gait_changes)        # ValueError keeps the old gait
+        self.values = merged
+
+    def now(self):
+        """Return the node's time (s): simulated time under ``use_sim_time``."""
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _store_velocity(self, source, twist):
+        values = [twist.linear.x, twist.linear.y, twist.linear.z, twist.angular.z]
+        if all(np.isfinite(values)):
+            self.velocity[source] = (self.now(), np.array(values))
+
+    def _on_odom(self, message):
+        self.height = (message.pose.pose.position.z, message.twist.twist.linear.z)
+
+    def body_velocity(self, now):
+        """Return ``(linear velocity, yaw rate)`` from the fresh commands, limited."""
+        total = np.zeros(4)
+        for stamp, value in self.velocity.values():
+            if now - stamp <= self.values['velocity_timeout_s']:
+                total += value
+        if self.values['walking']:
+            total[0] += self.gait.parameters.nominal_speed
+        linear = total[:3]
+        speed = float(np.linalg.norm(linear))
+        if speed > self.values['max_speed_mps']:
+            linear = linear * (self.values['max_speed_mps'] / speed)
+        yaw = float(np.clip(total[3], -self.values['max_yaw_rate'], self.values['max_yaw_rate']))
+        return linear, yaw
+
+    def _plan(self):
+        if self.height is None:
+            return                                   # no body height yet: nothing to plan on
+        now = self.now()
+        linear, yaw = self.body_velocity(now)
+        walking = self.values['walking'] or bool(np.any(linear) or yaw)
+        plans = self.gait.update(self.dt, linear, yaw, self.contacts, self.transfer_forces,
+                                 self.height[0], self.height[1], walking=walking)
+        stamp = self.get_clock().now().to_msg()
+        for leg, plan in plans.items():
+            reference_publisher, force_publisher, stance_publisher = self.publishers_by_leg[leg]
+            point = PointStamped()
+            point.header.stamp = stamp
+            point.header.frame_id = 'base_link'
+            point.point.x, point.point.y, point.point.z = (float(v) for v in plan.reference)
+            reference_publisher.publish(point)
+            force_publisher.publish(wrench_message(stamp, f'{leg}_foot',
+                                                   (0.0, 0.0, plan.desired_force),
+                                                   (0.0, 0.0, 0.0)))
+            stance_publisher.publish(Bool(data=bool(plan.stance)))
+
+
+def main(args=None):
+    """Run the ``gait_generator`` node."""
+    run(GaitGeneratorNode, STRUCTURAL + TUNABLE, args)
+
+
+if __name__ == '__main__':
+    main()

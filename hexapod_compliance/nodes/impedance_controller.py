@@ -1,0 +1,230 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+``impedance_controller``: fuzzy-adaptive force tracking of each foot, at ``control_rate_hz``.
+
+Inputs per leg: ``/joint_states``, ``/<leg>/force/filtered``, ``/<leg>/contact``,
+``/<leg>/foot/reference`` (base_link), ``/<leg>/force/reference`` (desired F_r as force.z) and
+``/<leg>/stance``. Output: ``/<leg>/joint_command`` and ``/<leg>/impedance/state``
+(``k_e_hat x_e_hat xi x_r f_error``). The control is
+:class:`~hexapod_compliance.control.leg_controller.LegController`. When a sensor input or a
+reference is older than its timeout, the last command is held (sent again, never extrapolated)
+and the leg is reported in ``/diagnostics``. Mode and gains change while running, bumplessly.
+"""
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PointStamped, WrenchStamped
+from hexapod_compliance.control.force_tracking import (
+    ForceTrackingConfig, MODES, STATE_LABELS)
+from hexapod_compliance.control.fuzzy import XI_UPDATE_FORMS
+from hexapod_compliance.control.leg_controller import LegController
+from hexapod_compliance.locomotion.body import geometry_for, joint_names
+from hexapod_compliance.nodes import topics
+from hexapod_compliance.nodes.messages import (
+    diagnostic_status, joint_command_message, joint_positions, wrench_array)
+from hexapod_compliance.nodes.parameters import (
+    declare, declare_legs, LEGS_HELP, ParameterSpec, validating_callback)
+from hexapod_compliance.nodes.runner import run
+import numpy as np
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool, Float64MultiArray, MultiArrayDimension
+
+STRUCTURAL = [
+    ParameterSpec('robot', 'rig', 'Robot whose legs are controlled', choices=('rig', 'hexapod'),
+                  read_only=True),
+    ParameterSpec('control_rate_hz', 100.0, 'Control rate, Hz', 10.0, 2000.0, read_only=True),
+]
+TIMEOUTS = [
+    ParameterSpec('sensor_timeout_s', 0.1, 'Joint states or force older than this: hold', 0.005,
+                  5.0),
+    ParameterSpec('reference_timeout_s', 0.5, 'References older than this: hold', 0.01, 10.0),
+]
+_DEFAULTS = ForceTrackingConfig()
+GAINS = [
+    ParameterSpec('mode', _DEFAULTS.mode, 'Force control mode', choices=MODES),
+    ParameterSpec('xi_update', _DEFAULTS.xi_update, 'xi(k) = xi(k-1) + dxi, or xi0 + dxi',
+                  choices=XI_UPDATE_FORMS),
+    ParameterSpec('m_d', _DEFAULTS.m_d, 'Target inertia, kg', 1e-3, 100.0),
+    ParameterSpec('b_d', _DEFAULTS.b_d, 'Target damping, N s/m', 1e-3, 1e5),
+    ParameterSpec('k_d', _DEFAULTS.k_d, 'Target stiffness, N/m', 1e-3, 1e6),
+    ParameterSpec('beta', _DEFAULTS.beta, 'xi2 / xi1 of the adaptive law, m^2', 1e-6, 1e3),
+    ParameterSpec('xi0', _DEFAULTS.xi0, 'Adaptation gain xi0', 1e-3, 1e5),
+    ParameterSpec('xi_min', _DEFAULTS.xi_min, 'Lowest xi', 1e-3, 1e5),
+    ParameterSpec('xi_max', _DEFAULTS.xi_max, 'Highest xi', 1e-3, 1e5),
+    ParameterSpec('k_e0', _DEFAULTS.k_e0, 'Initial ground stiffness estimate, N/m', 1.0, 1e8),
+    ParameterSpec('k_e_min', _DEFAULTS.k_e_min, 'Lowest ground stiffness estimate, N/m', 1.0,
+                  1e8),
+    ParameterSpec('k_e_max', _DEFAULTS.k_e_max, 'Highest ground stiffness estimate, N/m', 1.0,
+                  1e9),
+    ParameterSpec('x_e_min', _DEFAULTS.x_e_min, 'Lowest ground location estimate, m', -1.0,
+                  1.0),
+    ParameterSpec('x_e_max', _DEFAULTS.x_e_max, 'Highest ground location estimate, m', -1.0,
+                  1.0),
+    ParameterSpec('gamma_dev_f', _DEFAULTS.gamma_dev_f, 'Fuzzy input gain of devF, N', 1e-3,
+                  1e4),
+    ParameterSpec('gamma_inc_f', _DEFAULTS.gamma_inc_f, 'Fuzzy input gain of incF, N/cycle',
+                  1e-4, 1e3),
+    ParameterSpec('gamma_delta_xi', _DEFAULTS.gamma_delta_xi, 'Fuzzy output gain', 1e-4, 1e4),
+]
+TUNABLE = TIMEOUTS + GAINS
+
+
+class LegInputs:
+    """The latest inputs of one leg, with their arrival times (s, node clock)."""
+
+    def __init__(self):
+        self.wrench = None
+        self.contact = False
+        self.stance = True
+        self.reference = None
+        self.desired_force = 0.0
+        self.times = {}
+
+
+class ImpedanceControllerNode(Node):
+    """The ``impedance_controller`` node (see module docstring)."""
+
+    NAME = 'impedance_controller'
+
+    def __init__(self, **kwargs):
+        super().__init__(self.NAME, **kwargs)
+        settings = declare(self, STRUCTURAL)
+        geometry = geometry_for(settings['robot'])
+        self.legs = declare_legs(self, geometry)
+        self.values = declare(self, TUNABLE)
+        config = ForceTrackingConfig.from_mapping(self.values)
+        self.controllers = {leg: LegController(geometry.leg(leg), config) for leg in self.legs}
+        self.add_on_set_parameters_callback(validating_callback(TUNABLE, self._apply))
+        self.dt = 1.0 / settings['control_rate_hz']
+        self.inputs = {leg: LegInputs() for leg in self.legs}
+        self.joints = dict.fromkeys(self.legs, None)
+        self.joint_time = None
+        self.last_command = dict.fromkeys(self.legs, None)
+        self.status = dict.fromkeys(self.legs, (0, 'waiting for inputs'))
+        self.unreachable = dict.fromkeys(self.legs, 0)
+        self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints,
+                                 topics.STATE_QOS)
+        self.command_publishers, self.state_publishers = {}, {}
+        for leg in self.legs:
+            def topic(name, leg=leg):
+                return topics.leg_topic(leg, name)
+            self.create_subscription(WrenchStamped, topic(topics.FORCE_FILTERED),
+                                     lambda m, leg=leg: self._store(leg, 'wrench',
+                                                                    wrench_array(m)),
+                                     topics.SENSOR_QOS)
+            self.create_subscription(Bool, topic(topics.CONTACT),
+                                     lambda m, leg=leg: self._store(leg, 'contact', m.data),
+                                     topics.SENSOR_QOS)
+            self.create_subscription(Bool, topic(topics.STANCE),
+                                     lambda m, leg=leg: self._store(leg, 'stance', m.data),
+                                     topics.STATE_QOS)
+            self.create_subscription(
+                PointStamped, topic(topics.FOOT_REFERENCE),
+                lambda m, leg=leg: self._store(leg, 'reference',
+                                               np.array([m.point.x, m.point.y, m.point.z])),
+                topics.STATE_QOS)
+            self.create_subscription(
+                WrenchStamped, topic(topics.FORCE_REFERENCE),
+                lambda m, leg=leg: self._store(leg, 'desired_force', m.wrench.force.z),
+                topics.STATE_QOS)
+            self.command_publishers[leg] = self.create_publisher(
+                JointState, topic(topics.JOINT_COMMAND), topics.COMMAND_QOS)
+            self.state_publishers[leg] = self.create_publisher(
+                Float64MultiArray, topic(topics.IMPEDANCE_STATE), topics.STATE_QOS)
+        self.diagnostics_publisher = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
+                                                           topics.STATE_QOS)
+        self.state_message = Float64MultiArray()
+        self.state_message.layout.dim = [MultiArrayDimension(
+            label=' '.join(STATE_LABELS), size=len(STATE_LABELS), stride=len(STATE_LABELS))]
+        self.create_timer(self.dt, self._control)
+        self.create_timer(1.0, self._publish_diagnostics)
+
+    def _apply(self, changes):
+        merged = {**self.values, **changes}
+        gains = {name: value for name, value in changes.items()
+                 if name not in {spec.name for spec in TIMEOUTS}}
+        if gains:
+            ForceTrackingConfig.from_mapping(merged)      # raises ValueError with the reason
+            for controller in self.controllers.values():
+                controller.tracking.configure(**gains)
+        self.values = merged
+
+    def now(self):
+        """Return the node's time (s): simulated time under ``use_sim_time``."""
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _store(self, leg, name, value):
+        inputs = self.inputs[leg]
+        setattr(inputs, name, value)
+        inputs.times[name] = self.now()
+
+    def _on_joints(self, message):
+        for leg in self.legs:
+            positions = joint_positions(message, joint_names(leg))
+            if np.all(np.isfinite(positions)):
+                self.joints[leg] = positions
+        self.joint_time = self.now()
+
+    def _stale(self, leg, now):
+        """Return why the leg's inputs cannot be used now, or None."""
+        inputs = self.inputs[leg]
+        sensor, reference = self.values['sensor_timeout_s'], self.values['reference_timeout_s']
+        if self.joints[leg] is None or self.joint_time is None:
+            return 'no joint states yet'
+        if now - self.joint_time > sensor:
+            return f'joint states {now - self.joint_time:.3f} s old'
+        if inputs.wrench is None or now - inputs.times['wrench'] > sensor:
+            return 'no recent filtered force'
+        if inputs.reference is None or now - inputs.times['reference'] > reference:
+            return 'no recent foot reference'
+        return None
+
+    def _control(self):
+        now = self.now()
+        stamp = self.get_clock().now().to_msg()
+        for leg in self.legs:
+            reason = self._stale(leg, now)
+            if reason is not None:
+                self.status[leg] = (1 if self.last_command[leg] is None else 2,
+                                    f'holding: {reason}')
+                if self.last_command[leg] is not None:
+                    self.command_publishers[leg].publish(self.last_command[leg])
+                continue
+            inputs = self.inputs[leg]
+            try:
+                command = self.controllers[leg].update(
+                    self.joints[leg], inputs.wrench, inputs.contact, inputs.stance,
+                    inputs.reference, inputs.desired_force, self.dt)
+            except ValueError as error:
+                self.status[leg] = (2, f'holding: {error}')
+                continue
+            if not command.reachable:
+                self.unreachable[leg] += 1
+            self.status[leg] = (0 if command.reachable else 1,
+                                'tracking' if command.reachable else
+                                f'foot target out of reach by {command.position_error:.4f} m')
+            message = joint_command_message(stamp, joint_names(leg), command.joints)
+            self.last_command[leg] = message
+            self.command_publishers[leg].publish(message)
+            self.state_message.data = [float(v) for v in self.controllers[leg].tracking.state()]
+            self.state_publishers[leg].publish(self.state_message)
+
+    def _publish_diagnostics(self):
+        array = DiagnosticArray()
+        array.header.stamp = self.get_clock().now().to_msg()
+        for leg in self.legs:
+            level, message = self.status[leg]
+            array.status.append(diagnostic_status(
+                level, f'impedance_controller: {leg}', message, leg,
+                {'mode': self.values['mode'], 'unreachable_targets': self.unreachable[leg]}))
+        self.diagnostics_publisher.publish(array)
+
+
+def main(args=None):
+    """Run the ``impedance_controller`` node."""
+    run(ImpedanceControllerNode, STRUCTURAL + [LEGS_HELP] + TUNABLE, args)
+
+
+if __name__ == '__main__':
+    main()

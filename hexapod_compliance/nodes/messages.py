@@ -1,0 +1,49 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""Conversions between the package's ROS messages and numpy arrays (one place for each)."""
+
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from geometry_msgs.msg import WrenchStamped
+import numpy as np
+from sensor_msgs.msg import JointState
+
+
+def wrench_message(stamp, frame_id, force, torque):
+    """Build a WrenchStamped from a force and a torque (3-vectors)."""
+    message = WrenchStamped()
+    message.header.stamp = stamp
+    message.header.frame_id = frame_id
+    message.wrench.force.x, message.wrench.force.y, message.wrench.force.z = \
+        (float(v) for v in force)
+    message.wrench.torque.x, message.wrench.torque.y, message.wrench.torque.z = \
+        (float(v) for v in torque)
+    return message
+
+
+def wrench_array(message):
+    """Return ``(fx, fy, fz, mx, my, mz)`` of a WrenchStamped as an array."""
+    force, torque = message.wrench.force, message.wrench.torque
+    return np.array([force.x, force.y, force.z, torque.x, torque.y, torque.z])
+
+
+def joint_positions(message, names):
+    """Return the positions of ``names`` in a JointState (NaN where a name is missing)."""
+    lookup = dict(zip(message.name, message.position))
+    return np.array([lookup.get(name, np.nan) for name in names], dtype=float)
+
+
+def joint_command_message(stamp, names, positions):
+    """Build a JointState joint command (positions only)."""
+    message = JointState()
+    message.header.stamp = stamp
+    message.name = list(names)
+    message.position = [float(p) for p in positions]
+    return message
+
+
+def diagnostic_status(level, name, message, hardware_id, values):
+    """Build a DiagnosticStatus; ``level`` 0 OK, 1 WARN, 2 ERROR; ``values`` a dict."""
+    status = DiagnosticStatus(level=bytes([level]), name=name, message=message,
+                              hardware_id=hardware_id)
+    status.values = [KeyValue(key=key, value=str(value)) for key, value in values.items()]
+    return status

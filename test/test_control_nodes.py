@@ -1,0 +1,109 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""force_filter and body_accommodation on a real rclpy graph (no simulator needed)."""
+
+import math
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import TwistStamped, WrenchStamped
+from hexapod_compliance.nodes.body_accommodation import BodyAccommodationNode
+from hexapod_compliance.nodes.force_filter import ForceFilterNode
+from hexapod_compliance.nodes.messages import wrench_message
+from hexapod_compliance.sensing.foot_force import FootForceFilter
+import numpy as np
+import pytest
+import rclpy
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from ros_graph import Graph, Probe
+from std_msgs.msg import Bool
+
+
+@pytest.fixture(scope='module', autouse=True)
+def ros():
+    rclpy.init()
+    yield
+    rclpy.try_shutdown()
+
+
+class FilterRig:
+    def __init__(self):
+        self.node = ForceFilterNode()
+        self.probe = Probe()
+        self.filtered = []
+        self.probe.node.create_subscription(WrenchStamped, '/front/force/filtered',
+                                            self.filtered.append, 100)
+        self.probe.subscribe(Bool, '/front/contact')
+        self.probe.subscribe(DiagnosticArray, '/diagnostics')
+        self.publisher = self.probe.node.create_publisher(WrenchStamped, '/front/force/raw', 100)
+        self.graph = Graph(self.node, self.probe.node)
+
+    def send(self, samples):
+        for k, sample in enumerate(samples):
+            stamp = rclpy.time.Time(seconds=100 + 0.01 * k).to_msg()
+            self.publisher.publish(wrench_message(stamp, 'front_foot', sample[:3], sample[3:]))
+            self.graph.spin_for(0.004)
+        self.graph.spin_until(lambda: len(self.filtered) >= len(samples) - 1, 2.0)
+
+
+@pytest.fixture
+def filter_rig():
+    rig = FilterRig()
+    assert rig.graph.spin_until(lambda: rig.publisher.get_subscription_count() > 0, 2.0)
+    yield rig
+    rig.graph.close()
+
+
+def test_force_filter_output_equals_the_sensing_chain_and_drops_bad_samples(filter_rig):
+    rng = np.random.default_rng(4)
+    samples = np.column_stack([rng.normal(0, 1, 60), rng.normal(0, 1, 60),
+                               12 + rng.normal(0, 1, 60), np.zeros((60, 3))])
+    samples[20, 2] = math.nan
+    samples[30, 0] = math.inf
+    samples[40, 2] = 1e5                                   # beyond the sensor's range
+    filter_rig.send(samples)
+    reference = FootForceFilter()
+    expected = [reference.step(s)[0] for s in samples]
+    got = np.array([[m.wrench.force.x, m.wrench.force.y, m.wrench.force.z]
+                    for m in filter_rig.filtered])
+    np.testing.assert_allclose(got, np.array(expected)[:len(got), :3], atol=1e-9)
+    assert filter_rig.filtered[5].header.frame_id == 'front_foot'
+    assert filter_rig.filtered[5].header.stamp.sec == 100
+    assert filter_rig.probe.latest['/front/contact'].data
+    assert filter_rig.graph.spin_until(
+        lambda: filter_rig.probe.value('force_filter: front', 'rejected_nonfinite') == '2' and
+        filter_rig.probe.value('force_filter: front', 'rejected_out_of_range') == '1', 2.0)
+
+
+def test_filter_settings_change_at_run_time_and_bad_ones_are_refused(filter_rig):
+    client = AsyncParameterClient(filter_rig.probe.node, 'force_filter')
+    assert client.wait_for_services(timeout_sec=2.0)
+    future = client.set_parameters([Parameter('cutoff_hz', value=10.0),
+                                    Parameter('cutoff_hz', value=80.0),
+                                    Parameter('order', value=12)])
+    assert filter_rig.graph.spin_until(future.done, 3.0)
+    results = future.result().results
+    assert [r.successful for r in results] == [True, False, False]
+    assert 'Nyquist' in results[1].reason
+    assert filter_rig.node.filters['front'].lowpass.cutoff_hz == 10.0
+
+
+def test_body_accommodation_publishes_the_law_and_zero_without_fresh_force():
+    node = BodyAccommodationNode(parameter_overrides=[
+        Parameter('source', value='tool'), Parameter('gains', value=[0.01, 0.01, 0.001]),
+        Parameter('programmed_force', value=[0.0, 0.0, 10.0])])
+    probe = Probe('accommodation_probe')
+    probe.subscribe(TwistStamped, '/body/accommodation')
+    publisher = probe.node.create_publisher(WrenchStamped, '/tool/wrench', 10)
+    graph = Graph(node, probe.node)
+    try:
+        stamp = probe.node.get_clock().now().to_msg()
+        graph.spin_until(lambda: False, 0.5, every=lambda: publisher.publish(
+            wrench_message(stamp, 'tool', (1.0, -2.0, 15.0), (0.0, 0.0, 0.0))))
+        twist = probe.latest['/body/accommodation'].twist.linear
+        np.testing.assert_allclose([twist.x, twist.y, twist.z], [0.01, -0.02, 0.005])
+        graph.spin_for(0.5)                                # the force goes stale
+        twist = probe.latest['/body/accommodation'].twist.linear
+        assert (twist.x, twist.y, twist.z) == (0.0, 0.0, 0.0)
+    finally:
+        graph.close()

@@ -1,0 +1,116 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""Gait generation without ROS: timing, support-leg motion, step adaptation, load sharing."""
+
+from hexapod_compliance.locomotion.body import hexapod_geometry, rig_geometry
+from hexapod_compliance.locomotion.gait import GaitGenerator, GaitParameters, PHASE_OFFSETS
+import numpy as np
+import pytest
+
+DT = 0.01
+HEIGHT = 0.2 + 0.015
+
+
+def walk(gait, seconds, ground=-0.2, velocity=None, transfer_forces=None, height=HEIGHT):
+    """Step ``gait`` with contact wherever a foot reaches ``ground`` (z in base_link)."""
+    v = [gait.parameters.nominal_speed, 0.0, 0.0] if velocity is None else velocity
+    log = []
+    for _ in range(int(round(seconds / DT))):
+        contacts = {leg: state.reference[2] <= ground + 1e-9
+                    for leg, state in gait.legs.items()}
+        plans = gait.update(DT, v, 0.0, contacts, transfer_forces or {}, height, 0.0)
+        log.append(plans)
+    return log
+
+
+def test_rig_gait_timing_stride_and_single_support():
+    gait = GaitGenerator(rig_geometry())
+    log = walk(gait, 16.0)
+    stance = np.array([[plans[leg].stance for leg in ('front', 'rear')] for plans in log])
+    assert stance[:, 0].mean() == pytest.approx(0.75, abs=0.03)       # duty factor
+    assert not np.any(~stance[:, 0] & ~stance[:, 1])                  # never both in the air
+    front_x = np.array([plans['front'].reference[0] for plans in log])
+    touchdowns = [k for k in range(1, len(log)) if stance[k, 0] and not stance[k - 1, 0]]
+    assert front_x[touchdowns[0]] == pytest.approx(0.15 + 0.075, abs=1e-3)  # half a stride ahead
+    # In stance the foot moves back by one stride over the stance time.
+    assert front_x[touchdowns[0]] - front_x[touchdowns[0] + 599] == pytest.approx(0.15, abs=2e-3)
+    forces = np.array([[plans[leg].desired_force for leg in ('front', 'rear')] for plans in log])
+    assert np.allclose(forces.sum(axis=1), 24.0)                      # always the body weight
+    single = ~stance[:, 1]
+    assert np.allclose(forces[single, 0], 24.0)
+
+
+def test_support_legs_move_as_the_body_velocity_dictates():
+    gait = GaitGenerator(rig_geometry(), GaitParameters(gait='stand'))
+    start = gait.legs['front'].reference.copy()
+    walk(gait, 1.0, velocity=[0.02, 0.01, 0.0])
+    np.testing.assert_allclose(gait.legs['front'].reference, start - [0.02, 0.01, 0.0],
+                               atol=1e-9)
+
+
+def test_swing_ends_on_early_contact_and_searches_when_the_ground_is_lower():
+    gait = GaitGenerator(rig_geometry())
+    high = walk(gait, 5.0, ground=-0.19)                 # ground 1 cm higher than planned
+    rear = [plans['rear'] for plans in high]
+    landed = next(k for k in range(1, len(rear)) if rear[k].stance and not rear[k - 1].stance)
+    assert landed * DT < 4.0                             # before the planned end of swing
+    assert rear[landed].reference[2] == pytest.approx(-0.19, abs=2e-3)
+    gait = GaitGenerator(rig_geometry())
+    low = walk(gait, 5.5, ground=-0.215)                 # 1.5 cm lower
+    rear = [plans['rear'] for plans in low]
+    assert any(p.searching for p in rear)
+    landed = next(k for k in range(1, len(rear)) if rear[k].stance and not rear[k - 1].stance)
+    assert rear[landed].reference[2] == pytest.approx(-0.215, abs=1e-3)
+
+
+def test_search_stops_at_its_depth_limit():
+    gait = GaitGenerator(rig_geometry(), GaitParameters(search_depth_m=0.01))
+    log = walk(gait, 6.0, ground=-0.5)                   # no ground at all
+    rear_z = min(plans['rear'].reference[2] for plans in log)
+    assert rear_z >= -0.2 - 0.01 - 1e-3
+
+
+def test_a_force_against_the_swing_stops_the_foot():
+    gait = GaitGenerator(rig_geometry())
+    walk(gait, 2.5)                                       # the rear leg is in swing now
+    x_before = gait.legs['rear'].reference[0]
+    log = walk(gait, 0.3, transfer_forces={'rear': -20.0})
+    assert all(plans['rear'].blocked for plans in log)
+    assert gait.legs['rear'].reference[0] == pytest.approx(x_before, abs=1e-9)
+    assert gait.legs['rear'].reference[2] > log[0]['rear'].reference[2]   # lifted
+
+
+def test_body_height_term_and_limits_of_the_desired_force():
+    gait = GaitGenerator(rig_geometry(), GaitParameters(gait='stand'))
+    low = walk(gait, 0.6, height=HEIGHT - 0.01)[-1]
+    assert sum(p.desired_force for p in low.values()) == pytest.approx(24.0 + 60.0 * 0.01)
+    high = walk(gait, 0.1, height=5.0)[-1]
+    assert sum(p.desired_force for p in high.values()) == 0.0
+
+
+@pytest.mark.parametrize('name', ['tripod', 'wave', 'ripple'])
+def test_hexapod_gaits_keep_enough_legs_on_the_ground(name):
+    parameters = GaitParameters(gait=name, cycle_s=4.0, duty_factor=0.55 if name == 'tripod'
+                                else 5 / 6 if name == 'wave' else 2 / 3, stride_m=0.08,
+                                load_ramp_s=0.2, body_weight_n=48.3)
+    gait = GaitGenerator(hexapod_geometry(), parameters)
+    log = walk(gait, 8.0)
+    in_stance = np.array([[plans[leg].stance for leg in PHASE_OFFSETS[name]] for plans in log])
+    assert in_stance.sum(axis=1).min() >= 3
+    forces = np.array([[plans[leg].desired_force for leg in PHASE_OFFSETS[name]]
+                       for plans in log])
+    assert np.allclose(forces.sum(axis=1), 48.3)
+
+
+def test_parameter_changes_keep_phase_and_references_continuous_and_bad_ones_are_refused():
+    gait = GaitGenerator(rig_geometry())
+    walk(gait, 3.0)
+    phase, reference = gait.phase, gait.legs['front'].reference.copy()
+    gait.configure(cycle_s=6.0, stride_m=0.1)
+    assert gait.phase == phase
+    np.testing.assert_array_equal(gait.legs['front'].reference, reference)
+    for change, reason in (({'duty_factor': 0.3}, 'duty_factor'), ({'gait': 'gallop'}, 'gait'),
+                           ({'gait': 'tripod'}, 'legs'), ({'load_ramp_s': 4.0}, 'load_ramp_s')):
+        with pytest.raises(ValueError, match=reason):
+            gait.configure(**change)
+    assert gait.parameters.cycle_s == 6.0
