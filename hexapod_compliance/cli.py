@@ -24,6 +24,8 @@ def run_bench(_arguments):
     print(bench.format_bench(bench.bench_fuzzy(), bench.bench_force_tracking()))
     simulations = {robot: bench.bench_simulation(robot) for robot in ('rig', 'hexapod')}
     print(bench.format_hardware_bench(simulations, bench.bench_driver_frames()))
+    from hexapod_compliance.experiments.latency import bench_latency, format_latency
+    print(format_latency(bench_latency()))
     return 0
 
 

@@ -5,8 +5,8 @@
 
 Inputs per leg: ``/joint_states``, ``/<leg>/force/filtered``, ``/<leg>/contact``,
 ``/<leg>/foot/reference`` (base_link), ``/<leg>/force/reference`` (desired F_r as force.z) and
-``/<leg>/stance``. Output: ``/<leg>/joint_command`` and ``/<leg>/impedance/state``
-(``k_e_hat x_e_hat xi x_r f_error``). The control is
+``/<leg>/stance``. Output: ``/<leg>/joint_command`` (stamped with the force sample it answers) and
+``/<leg>/impedance/state`` (``k_e_hat x_e_hat xi x_r f_error``). The control is
 :class:`~hexapod_compliance.control.leg_controller.LegController`. When a sensor input or a
 reference is older than its timeout, the last command is held (sent again, never extrapolated)
 and the leg is reported in ``/diagnostics``. Mode and gains change while running, bumplessly.
@@ -79,6 +79,7 @@ class LegInputs:
         self.stance = True
         self.reference = None
         self.desired_force = 0.0
+        self.wrench_stamp = None
         self.times = {}
 
 
@@ -110,8 +111,7 @@ class ImpedanceControllerNode(Node):
             def topic(name, leg=leg):
                 return topics.leg_topic(leg, name)
             self.create_subscription(WrenchStamped, topic(topics.FORCE_FILTERED),
-                                     lambda m, leg=leg: self._store(leg, 'wrench',
-                                                                    wrench_array(m)),
+                                     lambda m, leg=leg: self._on_force(leg, m),
                                      topics.SENSOR_QOS)
             self.create_subscription(Bool, topic(topics.CONTACT),
                                      lambda m, leg=leg: self._store(leg, 'contact', m.data),
@@ -159,6 +159,10 @@ class ImpedanceControllerNode(Node):
         setattr(inputs, name, value)
         inputs.times[name] = self.now()
 
+    def _on_force(self, leg, message):
+        self._store(leg, 'wrench', wrench_array(message))
+        self.inputs[leg].wrench_stamp = message.header.stamp
+
     def _on_joints(self, message):
         for leg in self.legs:
             positions = joint_positions(message, joint_names(leg))
@@ -182,7 +186,6 @@ class ImpedanceControllerNode(Node):
 
     def _control(self):
         now = self.now()
-        stamp = self.get_clock().now().to_msg()
         for leg in self.legs:
             reason = self._stale(leg, now)
             if reason is not None:
@@ -204,7 +207,9 @@ class ImpedanceControllerNode(Node):
             self.status[leg] = (0 if command.reachable else 1,
                                 'tracking' if command.reachable else
                                 f'foot target out of reach by {command.position_error:.4f} m')
-            message = joint_command_message(stamp, joint_names(leg), command.joints)
+            # Stamped with the force sample it answers, so its latency can be measured.
+            message = joint_command_message(inputs.wrench_stamp, joint_names(leg),
+                                            command.joints)
             self.last_command[leg] = message
             self.command_publishers[leg].publish(message)
             self.state_message.data = [float(v) for v in self.controllers[leg].tracking.state()]

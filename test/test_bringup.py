@@ -1,0 +1,87 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""The bring-up: starts every node, says where the logs are, stops cleanly, leaves no orphan."""
+
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
+
+from hexapod_compliance.bringup import NODES
+import pytest
+
+pytestmark = pytest.mark.slow
+
+
+def children_of(pid):
+    """Return the PIDs whose parent is ``pid`` (from /proc)."""
+    found = []
+    for entry in Path('/proc').iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / 'stat').read_text().rsplit(')', 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                found.append(int(entry.name))
+    return found
+
+
+def alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    state = (Path('/proc') / str(pid) / 'stat').read_text().rsplit(')', 1)[1].split()[0]
+    return state != 'Z'
+
+
+def start(tmp_path, *arguments):
+    command = [sys.executable, '-m', 'hexapod_compliance.cli', 'bringup', '--scenario',
+               'rig_sand', '--log-dir', str(tmp_path), *arguments]
+    return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def wait_for_children(process, count, timeout=30.0):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        children = children_of(process.pid)
+        if len(children) >= count:
+            return children
+        time.sleep(0.2)
+    raise AssertionError(f'only {children_of(process.pid)} started')
+
+
+def test_ctrl_c_stops_every_node_cleanly(tmp_path):
+    bringup = start(tmp_path)
+    children = wait_for_children(bringup, len(NODES))
+    time.sleep(4.0)                                    # let the graph come up and run
+    bringup.send_signal(signal.SIGINT)
+    output, _ = bringup.communicate(timeout=30)
+    assert bringup.returncode == 0, output
+    assert f'logs in {tmp_path}' in output
+    assert 'stopped:' in output
+    assert not [pid for pid in children if alive(pid)]
+    for node in NODES:
+        assert (tmp_path / f'{node}.log').exists()
+    assert 'CAN bus open' in (tmp_path / 'leg_driver.log').read_text()
+
+
+def test_nodes_do_not_outlive_a_killed_bring_up(tmp_path):
+    bringup = start(tmp_path)
+    children = wait_for_children(bringup, len(NODES))
+    bringup.kill()                                     # SIGKILL: no chance to clean up
+    bringup.wait()
+    end = time.monotonic() + 15.0
+    while time.monotonic() < end and any(alive(pid) for pid in children):
+        time.sleep(0.2)
+    assert not [pid for pid in children if alive(pid)]
+
+
+def test_composed_graph_runs_in_one_process_and_stops(tmp_path):
+    composed = start(tmp_path, '--composed', '--duration', '6')
+    output, _ = composed.communicate(timeout=60)
+    assert composed.returncode == 0, output
+    assert f'{len(NODES)} nodes composed in one process' in output
