@@ -8,11 +8,11 @@ Bring up the node graph of a scenario: separate processes (what a launch file do
 with ``--params-file config/<scenario>.yaml`` and loopback-only DDS discovery, writes each
 process's output to a log file, forwards Ctrl-C (SIGINT) and SIGTERM to every node and waits
 for them, killing what does not stop in time. Each child also gets SIGTERM if the bring-up
-itself dies (Linux ``PR_SET_PDEATHSIG``), so no node is left orphaned. ``--composed`` runs all
+itself dies (Linux ``PR_SET_PDEATHSIG``, set by the node itself at start-up: see
+:data:`PARENT_ENVIRONMENT`), so no node is left orphaned. ``--composed`` runs all
 nodes in one process on a single-threaded executor, over an in-process CAN bus.
 """
 
-import ctypes
 import os
 from pathlib import Path
 import signal
@@ -20,12 +20,15 @@ import subprocess
 import sys
 import time
 
+from hexapod_compliance.nodes.runner import PARENT_ENVIRONMENT
 from hexapod_compliance.resources import resource_path
 
 NODES = ('sim_hardware', 'leg_driver', 'force_filter', 'impedance_controller',
          'gait_generator', 'body_accommodation')
 STOP_TIMEOUT_S = 10.0
-PR_SET_PDEATHSIG = 1
+# A node started with PARENT_ENVIRONMENT set to its parent's PID asks for SIGTERM when the parent
+# dies: in the child after exec, not with preexec_fn, which can deadlock a child forked from a
+# process with threads (any process running DDS has them).
 
 
 def scenario_file(scenario):
@@ -44,11 +47,6 @@ def loopback_environment():
     return environment
 
 
-def _die_with_parent():
-    libc = ctypes.CDLL(None, use_errno=True)
-    libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
-
-
 def start_processes(scenario, log_directory, nodes=NODES, extra_arguments=()):
     """Start every node of ``scenario`` as a process; return ``{node: Popen}``."""
     parameters = scenario_file(scenario)
@@ -59,9 +57,9 @@ def start_processes(scenario, log_directory, nodes=NODES, extra_arguments=()):
         log = open(log_directory / f'{node}.log', 'w', encoding='utf-8')
         command = [sys.executable, '-m', f'hexapod_compliance.nodes.{node}', '--ros-args',
                    '--params-file', str(parameters), *extra_arguments]
+        environment = {**loopback_environment(), PARENT_ENVIRONMENT: str(os.getpid())}
         processes[node] = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT,
-                                           env=loopback_environment(),
-                                           preexec_fn=_die_with_parent)
+                                           env=environment)
         log.close()
     return processes
 

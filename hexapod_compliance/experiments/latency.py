@@ -8,7 +8,8 @@ measured as a distribution (p50, p99, max), composed in one process or across pr
 
 A probe node publishes a leg's raw force (stamped with the time of publishing), its joint states
 and references at the control rate; the joint command carries the stamp of the force sample it
-answers (the controller is timer-driven, so the latency includes the wait for its next tick).
+answers. With ``trigger: timer`` (the default) the latency includes the wait for the next
+control tick; with ``trigger: force`` a cycle runs on each filtered force sample.
 """
 
 import os
@@ -56,7 +57,7 @@ def _graph_inputs(node):
     return publish
 
 
-def measure(rate_hz, composed, seconds=3.0):
+def measure(rate_hz, composed, trigger='timer', seconds=3.0):
     """Return latencies (s) of joint commands at ``rate_hz``, composed or across processes."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -79,12 +80,12 @@ def measure(rate_hz, composed, seconds=3.0):
     executor.add_node(probe)
     nodes, processes = [], []
     parameters = [('sample_rate_hz', float(rate_hz)), ('cutoff_hz', float(rate_hz) / 5.0),
-                  ('control_rate_hz', float(rate_hz))]
+                  ('control_rate_hz', float(rate_hz)), ('trigger', trigger)]
     if composed:
         nodes = [ForceFilterNode(parameter_overrides=[Parameter(n, value=v)
                                                       for n, v in parameters[:2]]),
-                 ImpedanceControllerNode(parameter_overrides=[Parameter(parameters[2][0],
-                                                                        value=parameters[2][1])])]
+                 ImpedanceControllerNode(parameter_overrides=[Parameter(n, value=v)
+                                                              for n, v in parameters[2:]])]
         for node in nodes:
             executor.add_node(node)
     else:
@@ -121,22 +122,23 @@ def measure(rate_hz, composed, seconds=3.0):
 
 
 def bench_latency(rates=(100.0, 500.0, 1000.0)):
-    """Measure the latency distribution at each rate, composed and across processes."""
+    """Measure the latency at each rate: composed and across processes, on both triggers."""
     import rclpy
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     rclpy.init()
     try:
-        return {(rate, composed): measure(rate, composed)
-                for rate in rates for composed in (True, False)}
+        return {(rate, composed, trigger): measure(rate, composed, trigger)
+                for trigger in ('timer', 'force') for rate in rates
+                for composed in (True, False)}
     finally:
         rclpy.try_shutdown()
 
 
 def format_latency(results):
     """Format the latency distributions for people."""
-    lines = ['force sample -> joint command latency (includes the wait for the control tick):']
-    for (rate, composed), latencies in results.items():
-        where = 'composed ' if composed else 'processes'
+    lines = ['force sample -> force_filter -> impedance_controller -> joint command latency:']
+    for (rate, composed, trigger), latencies in results.items():
+        where = ('composed ' if composed else 'processes') + f' {trigger:<5}'
         if len(latencies) == 0:
             lines.append(f'  {rate:6.0f} Hz {where}  no commands received')
             continue

@@ -1,11 +1,13 @@
 # Copyright 2026 The hexapod_compliance authors
 # SPDX-License-Identifier: Apache-2.0
 """
-``impedance_controller``: fuzzy-adaptive force tracking of each foot, at ``control_rate_hz``.
+``impedance_controller``: fuzzy-adaptive force tracking of each foot.
 
 Inputs per leg: ``/joint_states``, ``/<leg>/force/filtered``, ``/<leg>/contact``,
 ``/<leg>/foot/reference`` (base_link), ``/<leg>/force/reference`` (desired F_r as force.z) and
-``/<leg>/stance``. Output: ``/<leg>/joint_command`` (stamped with the force sample it answers) and
+``/<leg>/stance``. The cycles run on a timer (``trigger: timer``) or, for the lowest latency,
+a leg's cycle on each of its filtered force samples (``trigger: force``). Output:
+``/<leg>/joint_command`` (stamped with the force sample it answers) and
 ``/<leg>/impedance/state`` (``k_e_hat x_e_hat xi x_r f_error``). The control is
 :class:`~hexapod_compliance.control.leg_controller.LegController`. When a sensor input or a
 reference is older than its timeout, the last command is held (sent again, never extrapolated)
@@ -33,7 +35,12 @@ from std_msgs.msg import Bool, Float64MultiArray, MultiArrayDimension
 STRUCTURAL = [
     ParameterSpec('robot', 'rig', 'Robot whose legs are controlled', choices=('rig', 'hexapod'),
                   read_only=True),
-    ParameterSpec('control_rate_hz', 100.0, 'Control rate, Hz', 10.0, 2000.0, read_only=True),
+    ParameterSpec('control_rate_hz', 100.0, 'Control rate, Hz (with trigger force: the rate of '
+                  'the force samples)', 10.0, 2000.0, read_only=True),
+    ParameterSpec('trigger', 'timer', 'Run the cycles on a timer at control_rate_hz, or a '
+                  "leg's cycle on each of its filtered force samples (lower latency, but the "
+                  "cycle then follows the samples' jitter)", choices=('timer', 'force'),
+                  read_only=True),
 ]
 TIMEOUTS = [
     ParameterSpec('sensor_timeout_s', 0.1, 'Joint states or force older than this: hold', 0.005,
@@ -137,7 +144,8 @@ class ImpedanceControllerNode(Node):
         self.state_message = Float64MultiArray()
         self.state_message.layout.dim = [MultiArrayDimension(
             label=' '.join(STATE_LABELS), size=len(STATE_LABELS), stride=len(STATE_LABELS))]
-        self.create_timer(self.dt, self._control)
+        self.trigger = settings['trigger']
+        self.create_timer(self.dt, self._control if self.trigger == 'timer' else self._watch)
         self.create_timer(1.0, self._publish_diagnostics)
 
     def _apply(self, changes):
@@ -162,6 +170,8 @@ class ImpedanceControllerNode(Node):
     def _on_force(self, leg, message):
         self._store(leg, 'wrench', wrench_array(message))
         self.inputs[leg].wrench_stamp = message.header.stamp
+        if self.trigger == 'force':
+            self._cycle(leg, self.now())
 
     def _on_joints(self, message):
         for leg in self.legs:
@@ -185,35 +195,45 @@ class ImpedanceControllerNode(Node):
         return None
 
     def _control(self):
+        """Run every leg's cycle (``trigger: timer``)."""
         now = self.now()
         for leg in self.legs:
-            reason = self._stale(leg, now)
-            if reason is not None:
-                self.status[leg] = (1 if self.last_command[leg] is None else 2,
-                                    f'holding: {reason}')
-                if self.last_command[leg] is not None:
-                    self.command_publishers[leg].publish(self.last_command[leg])
-                continue
-            inputs = self.inputs[leg]
-            try:
-                command = self.controllers[leg].update(
-                    self.joints[leg], inputs.wrench, inputs.contact, inputs.stance,
-                    inputs.reference, inputs.desired_force, self.dt)
-            except ValueError as error:
-                self.status[leg] = (2, f'holding: {error}')
-                continue
-            if not command.reachable:
-                self.unreachable[leg] += 1
-            self.status[leg] = (0 if command.reachable else 1,
-                                'tracking' if command.reachable else
-                                f'foot target out of reach by {command.position_error:.4f} m')
-            # Stamped with the force sample it answers, so its latency can be measured.
-            message = joint_command_message(inputs.wrench_stamp, joint_names(leg),
-                                            command.joints)
-            self.last_command[leg] = message
-            self.command_publishers[leg].publish(message)
-            self.state_message.data = [float(v) for v in self.controllers[leg].tracking.state()]
-            self.state_publishers[leg].publish(self.state_message)
+            self._cycle(leg, now)
+
+    def _watch(self):
+        """Hold and report the legs whose inputs went stale (``trigger: force``)."""
+        now = self.now()
+        for leg in self.legs:
+            if self._stale(leg, now) is not None:
+                self._cycle(leg, now)
+
+    def _cycle(self, leg, now):
+        reason = self._stale(leg, now)
+        if reason is not None:
+            self.status[leg] = (1 if self.last_command[leg] is None else 2,
+                                f'holding: {reason}')
+            if self.last_command[leg] is not None:
+                self.command_publishers[leg].publish(self.last_command[leg])
+            return
+        inputs = self.inputs[leg]
+        try:
+            command = self.controllers[leg].update(
+                self.joints[leg], inputs.wrench, inputs.contact, inputs.stance,
+                inputs.reference, inputs.desired_force, self.dt)
+        except ValueError as error:
+            self.status[leg] = (2, f'holding: {error}')
+            return
+        if not command.reachable:
+            self.unreachable[leg] += 1
+        self.status[leg] = (0 if command.reachable else 1,
+                            'tracking' if command.reachable else
+                            f'foot target out of reach by {command.position_error:.4f} m')
+        # Stamped with the force sample it answers, so its latency can be measured.
+        message = joint_command_message(inputs.wrench_stamp, joint_names(leg), command.joints)
+        self.last_command[leg] = message
+        self.command_publishers[leg].publish(message)
+        self.state_message.data = [float(v) for v in self.controllers[leg].tracking.state()]
+        self.state_publishers[leg].publish(self.state_message)
 
     def _publish_diagnostics(self):
         array = DiagnosticArray()

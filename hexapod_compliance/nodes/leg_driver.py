@@ -178,7 +178,8 @@ class LegDriverNode(Node):
         self.bus_errors += 1
         self.bus_reopens += 1
         self.last_bus_error = reason
-        self.get_logger().error(f'CAN bus lost ({reason}); reopening')
+        self.get_logger().error(f'CAN bus lost ({reason}); reopening',
+                                throttle_duration_sec=10.0)
         if bus is not None:
             try:
                 bus.shutdown()

@@ -1,12 +1,17 @@
 # Copyright 2026 The hexapod_compliance authors
 # SPDX-License-Identifier: Apache-2.0
-"""The ``main()`` of every node: ``--help`` lists the parameters, then the Jazzy spin idiom."""
+"""The ``main()`` of every node: ``--help`` lists the parameters, then spin until stopped."""
 
 import argparse
+import ctypes
+import os
+import signal
 import sys
+import threading
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
 
@@ -21,27 +26,50 @@ def parameter_help(specs):
     return '\n'.join(lines)
 
 
+PR_SET_PDEATHSIG = 1
+PARENT_ENVIRONMENT = 'HEXAPOD_COMPLIANCE_PARENT_PID'
+"""Set by the bring-up to its PID (``hexapod_compliance.bringup``)."""
+
+
+def die_with_parent():
+    """Ask for SIGTERM when the parent dies, if a bring-up started this process (Linux)."""
+    parent = os.environ.get(PARENT_ENVIRONMENT)
+    if not parent or not sys.platform.startswith('linux'):
+        return
+    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    if os.getppid() != int(parent):            # the parent died before the request was made
+        sys.exit(0)
+
+
 def run(node_class, specs, args=None):
-    """Parse ``--help``, start rclpy, spin ``node_class()`` until Ctrl-C or shutdown."""
+    """
+    Parse ``--help``, start rclpy, spin ``node_class()`` until SIGINT or SIGTERM.
+
+    The signals only set a flag: the spin loop then ends, the node is destroyed (its threads
+    stopped) and only then is rclpy shut down, so nothing runs on a context being torn down.
+    """
     argv = list(sys.argv if args is None else args)
     parser = argparse.ArgumentParser(
         prog=node_class.NAME, description=sys.modules[node_class.__module__].__doc__,
         epilog=parameter_help(specs), formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.parse_args(remove_ros_args(argv)[1:])
-    rclpy.init(args=argv)
+    die_with_parent()
+    stop = threading.Event()
+    previous = {s: signal.signal(s, lambda *_: stop.set())
+                for s in (signal.SIGINT, signal.SIGTERM)}
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
         node = node_class()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        executor.spin()
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except RuntimeError:
-        # A take interrupted by the shutdown that Ctrl-C/SIGTERM started is not an error.
-        if rclpy.ok():
-            raise
     finally:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
