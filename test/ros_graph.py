@@ -4,7 +4,6 @@
 
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import JointState
@@ -83,6 +82,3 @@ def joint_command(leg, positions):
     message.name = [f'{leg}_root', f'{leg}_hip', f'{leg}_knee']
     message.position = [float(p) for p in positions]
     return message
-
-
-DIAGNOSTICS = DiagnosticArray
