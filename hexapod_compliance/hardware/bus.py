@@ -8,7 +8,7 @@ One factory for the CAN bus, keyed by the ``can_interface`` parameter.
   separate processes where no vcan exists;
 * ``virtual``: python-can's in-process bus, for one-process runs and tests.
 
-``udp_multicast`` is refused: its traffic leaves the machine.
+python-can's UDP multicast interface is not offered: its traffic leaves the machine.
 """
 
 from dataclasses import dataclass
