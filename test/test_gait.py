@@ -3,7 +3,8 @@
 """Gait generation without ROS: timing, support-leg motion, step adaptation, load sharing."""
 
 from hexapod_compliance.locomotion.body import hexapod_geometry, rig_geometry
-from hexapod_compliance.locomotion.gait import GaitGenerator, GaitParameters, PHASE_OFFSETS
+from hexapod_compliance.locomotion.gait import (
+    body_velocity, GaitGenerator, GaitParameters, PHASE_OFFSETS)
 import numpy as np
 import pytest
 
@@ -114,3 +115,12 @@ def test_parameter_changes_keep_phase_and_references_continuous_and_bad_ones_are
         with pytest.raises(ValueError, match=reason):
             gait.configure(**change)
     assert gait.parameters.cycle_s == 6.0
+
+
+def test_body_velocity_sums_the_commands_within_the_limits():
+    linear, yaw = body_velocity([(0.02, 0.0, 0.0, 0.1), (0.0, 0.01, 0.0, 0.5)], max_speed=0.1,
+                                max_yaw_rate=0.3, forward_speed=0.025)
+    np.testing.assert_allclose(linear, [0.045, 0.01, 0.0])
+    assert yaw == 0.3
+    fast, _ = body_velocity([(3.0, 4.0, 0.0, 0.0)], max_speed=0.1, max_yaw_rate=0.3)
+    np.testing.assert_allclose(fast, [0.06, 0.08, 0.0])

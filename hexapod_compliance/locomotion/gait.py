@@ -234,3 +234,22 @@ class GaitGenerator:
             plans[name] = LegPlan(leg.reference.copy(), total_force * share, leg.stance,
                                   weights[name], leg.searching, leg.blocked)
         return plans
+
+
+def body_velocity(commands, max_speed, max_yaw_rate, forward_speed=0.0):
+    """
+    Sum velocity commands into the body's ``(linear velocity, yaw rate)``, within the limits.
+
+    ``commands`` are ``(vx, vy, vz, yaw rate)`` in base_link (m/s, rad/s), e.g. the operator's
+    and the accommodation's; ``forward_speed`` adds along x (the gait's nominal speed). The
+    linear part is scaled down to ``max_speed`` (its direction kept), the yaw rate clipped.
+    """
+    total = np.zeros(4)
+    for command in commands:
+        total += np.asarray(command, dtype=float)
+    total[0] += forward_speed
+    linear = total[:3]
+    speed = float(np.linalg.norm(linear))
+    if speed > max_speed:
+        linear = linear * (max_speed / speed)
+    return linear, float(np.clip(total[3], -max_yaw_rate, max_yaw_rate))

@@ -15,7 +15,8 @@ from dataclasses import fields
 
 from geometry_msgs.msg import PointStamped, Twist, TwistStamped, WrenchStamped
 from hexapod_compliance.locomotion.body import geometry_for
-from hexapod_compliance.locomotion.gait import GaitGenerator, GaitParameters, PHASE_OFFSETS
+from hexapod_compliance.locomotion.gait import (
+    body_velocity, GaitGenerator, GaitParameters, PHASE_OFFSETS)
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import wrench_message
 from hexapod_compliance.nodes.parameters import (
@@ -136,18 +137,11 @@ class GaitGeneratorNode(Node):
 
     def body_velocity(self, now):
         """Return ``(linear velocity, yaw rate)`` from the fresh commands, limited."""
-        total = np.zeros(4)
-        for stamp, value in self.velocity.values():
-            if now - stamp <= self.values['velocity_timeout_s']:
-                total += value
-        if self.values['walking']:
-            total[0] += self.gait.parameters.nominal_speed
-        linear = total[:3]
-        speed = float(np.linalg.norm(linear))
-        if speed > self.values['max_speed_mps']:
-            linear = linear * (self.values['max_speed_mps'] / speed)
-        yaw = float(np.clip(total[3], -self.values['max_yaw_rate'], self.values['max_yaw_rate']))
-        return linear, yaw
+        fresh = [value for stamp, value in self.velocity.values()
+                 if now - stamp <= self.values['velocity_timeout_s']]
+        forward = self.gait.parameters.nominal_speed if self.values['walking'] else 0.0
+        return body_velocity(fresh, self.values['max_speed_mps'], self.values['max_yaw_rate'],
+                             forward)
 
     def _plan(self):
         if self.height is None:
