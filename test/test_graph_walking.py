@@ -186,3 +186,21 @@ def test_a_stopped_control_node_makes_the_driver_hold_and_a_restart_resumes(
     count = len(recorder.series['command'])
     graph.spin_for(1.0)
     assert len(recorder.series['command']) > count + 20          # commands flow again
+
+
+def test_stale_references_make_the_controller_hold_its_last_command_and_report(
+        rig_on_sand, tmp_path):
+    graph, recorder, processes = rig_on_sand
+    bringup.stop_processes({'gait_generator': processes['gait_generator']})
+    status = 'impedance_controller: front'
+    assert graph.spin_until(
+        lambda: getattr(recorder.diagnostics().get(status), 'message', '').startswith(
+            'holding: no recent foot reference'), 5.0)
+    count = len(recorder.series['command'])
+    graph.spin_for(1.0)
+    held = recorder.series['command'][count:]
+    assert len(held) > 20
+    assert all(np.array_equal(position, held[0][1]) for _, position in held)   # never moves
+    processes.update(bringup.start_processes('rig_sand', tmp_path, nodes=('gait_generator',)))
+    assert graph.spin_until(
+        lambda: getattr(recorder.diagnostics().get(status), 'message', '') == 'tracking', 30.0)
