@@ -8,3 +8,14 @@ import random
 # Before anything imports rclpy: keep DDS discovery on this machine and apart from parallel runs.
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('ROS_DOMAIN_ID', str(random.Random(os.getpid()).randint(1, 100)))
+
+
+def fresh_ros_domain():
+    """
+    Move this test process (and the processes it starts) to a ROS domain of its own.
+
+    Call before ``rclpy.init()``: tests that start node processes then cannot see nodes that
+    earlier tests left behind while they shut down.
+    """
+    current = int(os.environ['ROS_DOMAIN_ID'])
+    os.environ['ROS_DOMAIN_ID'] = str(1 + (current + random.randint(0, 98)) % 100)   # 1..100

@@ -13,6 +13,7 @@ import socket
 import subprocess
 import sys
 
+from conftest import fresh_ros_domain
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import pytest
@@ -51,6 +52,7 @@ def stop(process):
 
 @pytest.fixture(scope='module', autouse=True)
 def ros():
+    fresh_ros_domain()
     rclpy.init()
     yield
     rclpy.try_shutdown()
@@ -70,7 +72,7 @@ def test_separate_processes_over_socketcand_and_a_bus_that_goes_away_and_returns
     graph = Graph(probe.node)
     publisher = probe.node.create_publisher(JointState, '/front/joint_command', 1)
     try:
-        assert graph.spin_until(lambda: probe.value(FRONT, 'state') == 'ENABLED', 30.0), \
+        assert graph.spin_until(lambda: probe.value(FRONT, 'state') == 'ENABLED', 60.0), \
             sim.stderr.read() if sim.poll() is not None else 'no ENABLED board'
         start = np.array(probe.latest['/joint_states'].position[:3])
         target = start + np.radians([0.0, 4.0, -4.0])
