@@ -13,7 +13,7 @@ from geometry_msgs.msg import TwistStamped, WrenchStamped
 from hexapod_compliance.control.accommodation import Accommodation
 from hexapod_compliance.locomotion.body import geometry_for
 from hexapod_compliance.nodes import topics
-from hexapod_compliance.nodes.messages import wrench_array
+from hexapod_compliance.nodes.messages import node_seconds, wrench_array
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, LEGS_HELP, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.runner import run
@@ -68,12 +68,12 @@ class BodyAccommodationNode(Node):
         self.values = merged
 
     def _store(self, source, message):
-        self.forces[source] = (self.get_clock().now().nanoseconds * 1e-9,
+        self.forces[source] = (node_seconds(self),
                                wrench_array(message)[:3])
 
     def _publish(self):
         now = self.get_clock().now()
-        seconds = now.nanoseconds * 1e-9
+        seconds = node_seconds(self)
         fresh = [force for stamp, force in self.forces.values()
                  if seconds - stamp <= self.values['force_timeout_s']]
         velocity = np.zeros(3)

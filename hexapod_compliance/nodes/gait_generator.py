@@ -18,7 +18,7 @@ from hexapod_compliance.locomotion.body import geometry_for
 from hexapod_compliance.locomotion.gait import (
     body_velocity, GaitGenerator, GaitParameters, PHASE_OFFSETS)
 from hexapod_compliance.nodes import topics
-from hexapod_compliance.nodes.messages import wrench_message
+from hexapod_compliance.nodes.messages import node_seconds, wrench_message
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.runner import run
@@ -125,7 +125,7 @@ class GaitGeneratorNode(Node):
 
     def now(self):
         """Return the node's time (s): simulated time under ``use_sim_time``."""
-        return self.get_clock().now().nanoseconds * 1e-9
+        return node_seconds(self)
 
     def _store_velocity(self, source, twist):
         values = [twist.linear.x, twist.linear.y, twist.linear.z, twist.angular.z]

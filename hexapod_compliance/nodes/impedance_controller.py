@@ -23,7 +23,7 @@ from hexapod_compliance.control.leg_controller import LegController
 from hexapod_compliance.locomotion.body import geometry_for, joint_names
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import (
-    diagnostic_status, joint_command_message, joint_positions, wrench_array)
+    diagnostic_status, joint_command_message, joint_positions, node_seconds, wrench_array)
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, LEGS_HELP, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.runner import run
@@ -160,7 +160,7 @@ class ImpedanceControllerNode(Node):
 
     def now(self):
         """Return the node's time (s): simulated time under ``use_sim_time``."""
-        return self.get_clock().now().nanoseconds * 1e-9
+        return node_seconds(self)
 
     def _store(self, leg, name, value):
         inputs = self.inputs[leg]

@@ -21,7 +21,8 @@ from hexapod_compliance.hardware.motor import MotorParameters
 from hexapod_compliance.hardware.protocol import Command, Frame
 from hexapod_compliance.locomotion.body import geometry_for, joint_names
 from hexapod_compliance.nodes import topics
-from hexapod_compliance.nodes.messages import diagnostic_status, joint_positions, wrench_message
+from hexapod_compliance.nodes.messages import (
+    diagnostic_status, joint_positions, node_seconds, wrench_message)
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, LEGS_HELP, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.runner import run
@@ -124,7 +125,7 @@ class LegDriverNode(Node):
 
     def now(self):
         """Return the node's time (s): simulated time under ``use_sim_time``."""
-        return self.get_clock().now().nanoseconds * 1e-9
+        return node_seconds(self)
 
     # --- bus ---------------------------------------------------------------------------
     def _bus_loop(self):

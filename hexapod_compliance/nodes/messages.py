@@ -8,6 +8,11 @@ import numpy as np
 from sensor_msgs.msg import JointState
 
 
+def node_seconds(node):
+    """Return the node's time in seconds (simulated time under ``use_sim_time``)."""
+    return node.get_clock().now().nanoseconds * 1e-9
+
+
 def wrench_message(stamp, frame_id, force, torque):
     """Build a WrenchStamped from a force and a torque (3-vectors)."""
     message = WrenchStamped()
