@@ -34,6 +34,8 @@ setup(
             'impedance_controller = hexapod_compliance.nodes.impedance_controller:main',
             'gait_generator = hexapod_compliance.nodes.gait_generator:main',
             'body_accommodation = hexapod_compliance.nodes.body_accommodation:main',
+            'bag_recorder = hexapod_compliance.nodes.bag_recorder:main',
+            'bag_player = hexapod_compliance.nodes.bag_player:main',
         ],
     },
 )

@@ -47,9 +47,14 @@ def loopback_environment():
     return environment
 
 
-def start_processes(scenario, log_directory, nodes=NODES, extra_arguments=()):
-    """Start every node of ``scenario`` as a process; return ``{node: Popen}``."""
-    parameters = scenario_file(scenario)
+def start_processes(scenario, log_directory, nodes=NODES, extra_arguments=(),
+                    parameter_file=None):
+    """
+    Start every node of ``scenario`` as a process; return ``{node: Popen}``.
+
+    ``parameter_file`` replaces the scenario's ``config/<scenario>.yaml``.
+    """
+    parameters = parameter_file or scenario_file(scenario)
     log_directory = Path(log_directory)
     log_directory.mkdir(parents=True, exist_ok=True)
     processes = {}

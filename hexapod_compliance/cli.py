@@ -1,6 +1,6 @@
 # Copyright 2026 The hexapod_compliance authors
 # SPDX-License-Identifier: Apache-2.0
-"""The ``hexapod-compliance`` command: demo, bring-up and benchmarks."""
+"""The ``hexapod-compliance`` command: demo, bring-up, experiments, reports and benchmarks."""
 
 import argparse
 import sys
@@ -38,6 +38,76 @@ def run_bringup(arguments):
     return bringup.run_processes(arguments.scenario, log_directory, arguments.duration)
 
 
+def _print_record(record):
+    from hexapod_compliance.experiments.report import format_table
+    print(format_table([record]))
+
+
+def run_experiment(arguments):
+    """Run one scenario under one controller; print and write its measures."""
+    from hexapod_compliance.experiments import report
+    if arguments.graph:
+        from hexapod_compliance.experiments.graph_run import run_graph_experiment
+        record = run_graph_experiment(arguments.scenario, arguments.controller,
+                                      arguments.duration, arguments.bag)
+        trace = None
+    else:
+        record, trace, _ = report.run_experiment(arguments.scenario, arguments.controller,
+                                                 arguments.duration, arguments.seed,
+                                                 progress=True)
+    _print_record(record)
+    if arguments.json:
+        report.write_json(record, arguments.json)
+        print(f'measures written to {arguments.json}')
+    if arguments.plots and trace is not None:
+        files = report.write_plots(arguments.scenario, {arguments.controller: (record, trace)},
+                                   arguments.plots)
+        print(f'plots written to {arguments.plots}: {", ".join(files)}')
+    return 0
+
+
+def run_compare(arguments):
+    """Run every controller on one scenario and print the side-by-side table."""
+    from hexapod_compliance.experiments import report
+    results = report.compare(arguments.scenario, arguments.duration, arguments.seed,
+                             progress=True)
+    records = [record for record, _ in results.values()]
+    table = report.format_table(records)
+    print(table)
+    if arguments.json:
+        report.write_json(records, arguments.json)
+    if arguments.markdown:
+        with open(arguments.markdown, 'w', encoding='utf-8') as stream:
+            stream.write(table + '\n')
+    if arguments.plots:
+        report.write_plots(arguments.scenario, results, arguments.plots)
+    return 0
+
+
+def run_report(arguments):
+    """Measure bags and/or write the full report of lockstep comparisons."""
+    from hexapod_compliance.experiments import report
+    bag_records = []
+    for bag in arguments.bags:
+        from hexapod_compliance.bags.reader import bag_records as measure_bag
+        records = measure_bag(bag, arguments.settle)
+        for record in records:
+            _print_record(record)
+        bag_records += records
+    if arguments.json and bag_records:
+        report.write_json(bag_records, arguments.json)
+    if arguments.scenarios or not arguments.bags:
+        scenarios = arguments.scenarios or [
+            'rig_static_sand', 'rig_sand', 'rig_hard', 'rig_soft', 'rig_sand_sensor_disturbance',
+            'rig_sand_command_disturbance', 'rig_mixed']
+        path = report.write_report(arguments.out, scenarios, arguments.duration_scale,
+                                   arguments.seed, progress=True, bag_records=bag_records,
+                                   readings=not arguments.no_readings,
+                                   command='hexapod-compliance ' + ' '.join(arguments.argv))
+        print(f'report written to {path}')
+    return 0
+
+
 def build_parser():
     """Build the argument parser, one sub-command per job."""
     parser = argparse.ArgumentParser(
@@ -55,12 +125,50 @@ def build_parser():
     up.add_argument('--duration', type=float, help='stop after this many seconds')
     up.add_argument('--log-dir', help='where each node writes its output')
     up.set_defaults(handler=run_bringup)
+    from hexapod_compliance.experiments.scenarios import CONTROLLERS, SCENARIOS
+    experiment = commands.add_parser('experiment', help='run one scenario under one controller')
+    experiment.add_argument('--scenario', required=True, choices=sorted(SCENARIOS))
+    experiment.add_argument('--controller', default='fuzzy_adaptive', choices=CONTROLLERS)
+    experiment.add_argument('--duration', type=float, help='simulated seconds (default: the '
+                            "scenario's own)")
+    experiment.add_argument('--seed', type=int, default=0, help='seeds the sensor noise')
+    experiment.add_argument('--json', help='write the measures to this file')
+    experiment.add_argument('--plots', help='write the figures into this directory')
+    experiment.add_argument('--graph', action='store_true',
+                            help='run through the node graph (processes) and record a bag')
+    experiment.add_argument('--bag', help='with --graph: the bag directory to write')
+    experiment.set_defaults(handler=run_experiment)
+    comparison = commands.add_parser('compare', help='every controller on one scenario')
+    comparison.add_argument('--scenario', required=True, choices=sorted(SCENARIOS))
+    comparison.add_argument('--duration', type=float)
+    comparison.add_argument('--seed', type=int, default=0)
+    comparison.add_argument('--json', help='write the measures to this file')
+    comparison.add_argument('--markdown', help='write the table to this file')
+    comparison.add_argument('--plots', help='write the figures into this directory')
+    comparison.set_defaults(handler=run_compare)
+    reporting = commands.add_parser('report', help='measure bags; write the full report')
+    reporting.add_argument('bags', nargs='*', help='rosbag2 directories to measure')
+    reporting.add_argument('--settle', type=float, default=2.0,
+                           help='seconds at the start of a bag left out of the measures')
+    reporting.add_argument('--json', help="write the bags' measures to this file")
+    reporting.add_argument('--scenarios', nargs='*', choices=sorted(SCENARIOS),
+                           help='lockstep comparisons for the report (default: all rig ones '
+                           'when no bag is given)')
+    reporting.add_argument('--out', default='report', help='directory of report.md')
+    reporting.add_argument('--duration-scale', type=float, default=1.0,
+                           help='shorten every lockstep run by this factor')
+    reporting.add_argument('--seed', type=int, default=0)
+    reporting.add_argument('--no-readings', action='store_true',
+                           help='leave out the study of the readings of the paper')
+    reporting.set_defaults(handler=run_report)
     return parser
 
 
 def main(argv=None):
     """Entry point of ``hexapod-compliance``."""
+    argv = sys.argv[1:] if argv is None else list(argv)
     arguments = build_parser().parse_args(argv)
+    arguments.argv = argv
     return arguments.handler(arguments)
 
 

@@ -125,3 +125,56 @@ def test_tangential_command_follows_the_reference_and_normal_can_be_tilted():
 def test_config_from_a_parameter_mapping():
     config = ForceTrackingConfig.from_mapping({'mode': 'adaptive', 'k_d': 250, 'legs': ['front']})
     assert config.mode == 'adaptive' and config.k_d == 250.0
+
+
+def press_on_spring(controller, stiffness, desired, cycles, start_force=1.0):
+    """Press the foot on an ideal spring (servo exact); return the commanded depths."""
+    soil, commands = ElasticSoil(stiffness), []
+    depth = SURFACE + start_force / stiffness
+    for k in range(cycles):
+        force = soil.reaction(depth - SURFACE)
+        command = controller.update([0.0, 0.0, force], force > 0.5, [0.0, 0.0, -depth],
+                                    [0.0, 0.0, -SURFACE], desired(k), 0.01)
+        depth = -command[2]
+        commands.append(depth)
+    return np.array(commands)
+
+
+@pytest.mark.parametrize('form', ['setpoint', 'trajectory'])
+def test_a_step_of_the_desired_force_moves_the_foot_smoothly_only_as_a_setpoint(form):
+    """The reference x_r jumps by dF_r / k_eq_hat; as a setpoint the command stays continuous."""
+    controller = ForceTrackingController(ForceTrackingConfig(mode='adaptive',
+                                                             reference_form=form))
+    commands = press_on_spring(controller, 1.0e4, lambda k: F_R if k < 200 else 18.0, 400,
+                               start_force=F_R)
+    first_step = abs(commands[200] - commands[199])
+    if form == 'setpoint':
+        assert first_step < 1e-3                          # under 1 mm (10 N on this ground)
+        assert 1.0e4 * (commands[-1] - SURFACE) == pytest.approx(18.0, rel=0.01)
+    else:
+        assert first_step > 2e-3                          # the jump of x_r passes through
+
+
+def test_the_foot_stops_where_it_touches_down():
+    """A swing foot still moving down when contact comes is held there, not driven on."""
+    controller = ForceTrackingController(ForceTrackingConfig(mode='adaptive'))
+    reference = [0.0, 0.0, -SURFACE + 0.01]
+    for depth in np.linspace(SURFACE - 0.01, SURFACE - 0.0002, 10):      # moving down
+        controller.update([0.0, 0.0, 0.0], False, [0.0, 0.0, -depth], reference, 0.0, 0.01,
+                          stance=False)
+    command = controller.update([0.0, 0.0, 1.0], True, [0.0, 0.0, -SURFACE], reference, 0.0,
+                                0.01, stance=True)
+    assert -command[2] == pytest.approx(SURFACE, abs=1e-4)
+
+
+def test_soft_ground_is_pressed_at_its_own_pace():
+    """Observing the pressing stiffness makes the loop faster on soft ground, same on stiff."""
+    def rise_cycles(pressing, stiffness):
+        controller = ForceTrackingController(ForceTrackingConfig(
+            mode='adaptive', pressing_stiffness=pressing))
+        commands = press_on_spring(controller, stiffness, lambda k: F_R, 300)
+        force = stiffness * (commands - SURFACE)
+        return int(np.argmax(force >= 0.9 * F_R))
+    assert rise_cycles('observed', 2.0e3) < 0.5 * rise_cycles('fixed', 2.0e3)
+    stiff = rise_cycles('observed', 1.0e5), rise_cycles('fixed', 1.0e5)
+    assert stiff[0] == pytest.approx(stiff[1], abs=3) and stiff[1] > 0

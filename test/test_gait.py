@@ -14,9 +14,11 @@ HEIGHT = 0.2 + 0.015
 
 def walk(gait, seconds, ground=-0.2, velocity=None, transfer_forces=None, height=HEIGHT):
     """Step ``gait`` with contact wherever a foot reaches ``ground`` (z in base_link)."""
-    v = [gait.parameters.nominal_speed, 0.0, 0.0] if velocity is None else velocity
     log = []
     for _ in range(int(round(seconds / DT))):
+        # The nominal speed, once the gait has started (as the gait_generator node does).
+        v = velocity if velocity is not None else \
+            [gait.parameters.nominal_speed if gait.started else 0.0, 0.0, 0.0]
         contacts = {leg: state.reference[2] <= ground + 1e-9
                     for leg, state in gait.legs.items()}
         plans = gait.update(DT, v, 0.0, contacts, transfer_forces or {}, height, 0.0)
@@ -32,11 +34,15 @@ def test_rig_gait_timing_stride_and_single_support():
     assert not np.any(~stance[:, 0] & ~stance[:, 1])                  # never both in the air
     front_x = np.array([plans['front'].reference[0] for plans in log])
     touchdowns = [k for k in range(1, len(log)) if stance[k, 0] and not stance[k - 1, 0]]
-    assert front_x[touchdowns[0]] == pytest.approx(0.15 + 0.075, abs=1e-3)  # half a stride ahead
-    # In stance the foot moves back by one stride over the stance time.
-    assert front_x[touchdowns[0]] - front_x[touchdowns[0] + 599] == pytest.approx(0.15, abs=2e-3)
+    travel = 0.15 * 0.75                  # the body moves a stride per cycle, the foot a stance
+    assert front_x[touchdowns[0]] == pytest.approx(0.15 + travel / 2, abs=1e-3)
+    # In stance the foot moves back by the stance travel over the stance time.
+    assert front_x[touchdowns[0]] - front_x[touchdowns[0] + 599] == pytest.approx(travel,
+                                                                                  abs=2e-3)
     forces = np.array([[plans[leg].desired_force for leg in ('front', 'rear')] for plans in log])
-    assert np.allclose(forces.sum(axis=1), 24.0)                      # always the body weight
+    touchdown = gait.parameters.touchdown_force_n        # a landing foot's least force
+    assert np.all((forces.sum(axis=1) >= 24.0 - 1e-9) &
+                  (forces.sum(axis=1) <= 24.0 + touchdown + 1e-9))
     single = ~stance[:, 1]
     assert np.allclose(forces[single, 0], 24.0)
 
@@ -57,7 +63,8 @@ def test_swing_ends_on_early_contact_and_searches_when_the_ground_is_lower():
     assert landed * DT < 4.0                             # before the planned end of swing
     assert rear[landed].reference[2] == pytest.approx(-0.19, abs=2e-3)
     gait = GaitGenerator(rig_geometry())
-    low = walk(gait, 5.5, ground=-0.215)                 # 1.5 cm lower
+    walk(gait, 0.51)                                     # start, standing on both feet
+    low = walk(gait, 5.5, ground=-0.215)                 # then the ground is 1.5 cm lower
     rear = [plans['rear'] for plans in low]
     assert any(p.searching for p in rear)
     landed = next(k for k in range(1, len(rear)) if rear[k].stance and not rear[k - 1].stance)
@@ -73,18 +80,20 @@ def test_search_stops_at_its_depth_limit():
 
 def test_a_force_against_the_swing_stops_the_foot():
     gait = GaitGenerator(rig_geometry())
-    walk(gait, 2.5)                                       # the rear leg is in swing now
-    x_before = gait.legs['rear'].reference[0]
-    log = walk(gait, 0.3, transfer_forces={'rear': -20.0})
-    assert all(plans['rear'].blocked for plans in log)
-    assert gait.legs['rear'].reference[0] == pytest.approx(x_before, abs=1e-9)
-    assert gait.legs['rear'].reference[2] > log[0]['rear'].reference[2]   # lifted
+    walk(gait, 4.0)                                       # the front leg is in swing now
+    assert not gait.legs['front'].stance
+    x_before = gait.legs['front'].reference[0]
+    log = walk(gait, 0.3, transfer_forces={'front': -20.0})
+    assert all(plans['front'].blocked for plans in log)
+    assert gait.legs['front'].reference[0] == pytest.approx(x_before, abs=1e-9)
+    assert gait.legs['front'].reference[2] > log[0]['front'].reference[2]   # lifted
 
 
 def test_body_height_term_and_limits_of_the_desired_force():
     gait = GaitGenerator(rig_geometry(), GaitParameters(gait='stand'))
     low = walk(gait, 0.6, height=HEIGHT - 0.01)[-1]
-    assert sum(p.desired_force for p in low.values()) == pytest.approx(24.0 + 60.0 * 0.01)
+    gain = gait.parameters.height_gain_n_per_m
+    assert sum(p.desired_force for p in low.values()) == pytest.approx(24.0 + gain * 0.01)
     high = walk(gait, 0.1, height=5.0)[-1]
     assert sum(p.desired_force for p in high.values()) == 0.0
 
@@ -100,7 +109,9 @@ def test_hexapod_gaits_keep_enough_legs_on_the_ground(name):
     assert in_stance.sum(axis=1).min() >= 3
     forces = np.array([[plans[leg].desired_force for leg in PHASE_OFFSETS[name]]
                        for plans in log])
-    assert np.allclose(forces.sum(axis=1), 48.3)
+    touchdown = gait.parameters.touchdown_force_n
+    assert np.all((forces.sum(axis=1) >= 48.3 - 1e-9) &
+                  (forces.sum(axis=1) <= 48.3 + 3 * touchdown + 1e-9))
 
 
 def test_parameter_changes_keep_phase_and_references_continuous_and_bad_ones_are_refused():
@@ -124,3 +135,37 @@ def test_body_velocity_sums_the_commands_within_the_limits():
     assert yaw == 0.3
     fast, _ = body_velocity([(3.0, 4.0, 0.0, 0.0)], max_speed=0.1, max_yaw_rate=0.3)
     np.testing.assert_allclose(fast, [0.06, 0.08, 0.0])
+
+
+def test_walking_starts_at_mid_stance_so_no_stance_overreaches():
+    gait = GaitGenerator(rig_geometry())
+    log = walk(gait, 16.0)
+    half_travel = 0.15 * 0.75 / 2
+    for leg in ('front', 'rear'):
+        neutral = gait.legs[leg].neutral[0]
+        offsets = [plans[leg].reference[0] - neutral for plans in log if plans[leg].stance]
+        assert max(abs(x) for x in offsets) <= half_travel + 2e-3, leg
+    start = next(k for k, plans in enumerate(log) if not plans['rear'].stance)
+    assert start * DT == pytest.approx(0.5, abs=0.02)    # after standing for a load ramp
+    assert log[start]['front'].stance                    # the rear finishes a swing first
+
+
+def test_the_swing_lands_softly_on_the_ground_the_body_height_shows():
+    gait = GaitGenerator(rig_geometry())
+    low_body = HEIGHT - 0.005                          # the ground is 5 mm higher in base_link
+    log = walk(gait, 6.0, ground=-0.195, height=low_body)
+    front = [plans['front'] for plans in log]
+    landed = next(k for k in range(1, len(front)) if front[k].stance and not front[k - 1].stance)
+    z = np.array([p.reference[2] for p in front[landed - 5:landed + 1]])
+    assert z[-1] == pytest.approx(-0.195, abs=1e-3)
+    assert np.max(np.abs(np.diff(z))) / DT < 0.005     # under 5 mm/s at touchdown
+
+
+def test_walking_waits_until_every_foot_stands():
+    gait = GaitGenerator(rig_geometry())
+    phase = gait.phase
+    in_the_air = walk(gait, 1.0, ground=-0.5)            # on the stand: no contact
+    assert gait.phase == phase and all(p.stance for plans in in_the_air
+                                       for p in plans.values())
+    walk(gait, 0.6)                                      # standing for a load ramp: go
+    assert gait.started and gait.phase != phase

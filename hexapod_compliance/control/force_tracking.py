@@ -37,12 +37,15 @@ from dataclasses import dataclass, fields, replace
 import math
 
 from hexapod_compliance.control.adaptive import GroundEstimator
+from hexapod_compliance.control.contact_stiffness import PressingStiffness
 from hexapod_compliance.control.fuzzy import (
     force_deviation, FuzzyTuner, XI_UPDATE_FORMS, XiSchedule)
 from hexapod_compliance.control.impedance import ImpedanceFilter
 import numpy as np
 
 MODES = ('open_loop', 'adaptive', 'fuzzy_adaptive')
+PRESSING_STIFFNESS = ('observed', 'fixed')
+REFERENCE_FORMS = ('setpoint', 'trajectory')
 STATE_LABELS = ('k_e_hat', 'x_e_hat', 'xi', 'x_r', 'f_error')
 """Layout of :meth:`ForceTrackingController.state` and of ``/<leg>/impedance/state``."""
 
@@ -71,7 +74,14 @@ class ForceTrackingConfig:
     xi_min: float = 10.0
     xi_max: float = 400.0
     xi_update: str = 'incremental'
-    k_e0: float = 2.0e5
+    k_e0: float = 1.0e4
+    contact_stiffness: float = 2.0e5
+    pressing_stiffness: str = 'observed'
+    stiffness_margin: float = 4.0
+    pressing_stiffness_min: float = 2.0e3
+    pressing_window_s: float = 0.1
+    pressing_travel_m: float = 1.0e-4
+    reference_form: str = 'setpoint'
     k_e_min: float = 50.0
     k_e_max: float = 1.0e7
     x_e_min: float = -0.1
@@ -84,14 +94,21 @@ class ForceTrackingConfig:
         """Return self, or raise :class:`ValueError` saying which field is invalid and why."""
         if self.mode not in MODES:
             raise ValueError(f'mode must be one of {MODES}, got {self.mode!r}')
+        if self.pressing_stiffness not in PRESSING_STIFFNESS:
+            raise ValueError(f'pressing_stiffness must be one of {PRESSING_STIFFNESS}, got '
+                             f'{self.pressing_stiffness!r}')
+        if self.reference_form not in REFERENCE_FORMS:
+            raise ValueError(f'reference_form must be one of {REFERENCE_FORMS}, got '
+                             f'{self.reference_form!r}')
         if self.xi_update not in XI_UPDATE_FORMS:
             raise ValueError(f'xi_update must be one of {XI_UPDATE_FORMS}, got {self.xi_update!r}')
         for field in fields(self):
             value = getattr(self, field.name)
             if isinstance(value, float) and not math.isfinite(value):
                 raise ValueError(f'{field.name} must be finite, got {value}')
-        for name in ('m_d', 'b_d', 'k_d', 'beta', 'xi_min', 'k_e_min', 'gamma_dev_f',
-                     'gamma_inc_f', 'gamma_delta_xi'):
+        for name in ('m_d', 'b_d', 'k_d', 'beta', 'xi_min', 'k_e_min', 'contact_stiffness',
+                     'stiffness_margin', 'pressing_stiffness_min', 'pressing_window_s',
+                     'pressing_travel_m', 'gamma_dev_f', 'gamma_inc_f', 'gamma_delta_xi'):
             if getattr(self, name) <= 0.0:
                 raise ValueError(f'{name} must be positive, got {getattr(self, name)}')
         if not self.xi_min <= self.xi0 <= self.xi_max:
@@ -144,6 +161,9 @@ class ForceTrackingController:
                                          (c.x_e_min, c.x_e_max))
         self.tuner = FuzzyTuner(c.gamma_dev_f, c.gamma_inc_f, c.gamma_delta_xi)
         self.xi_schedule = XiSchedule(c.xi0, c.xi_min, c.xi_max, c.xi_update)
+        self.pressing = PressingStiffness(c.contact_stiffness, min(c.pressing_stiffness_min,
+                                                                   c.contact_stiffness),
+                                          min_travel=c.pressing_travel_m)
         self.reset()
 
     def reset(self, x_e_hat=None, k_e_hat=None):
@@ -155,6 +175,7 @@ class ForceTrackingController:
         """
         self.impedance.reset()
         self.xi_schedule.reset()
+        self.pressing.reset()
         self.estimator.reset(0.0 if x_e_hat is None else x_e_hat,
                              self.config.k_e0 if k_e_hat is None else k_e_hat)
         self._was_in_contact = x_e_hat is not None
@@ -181,6 +202,9 @@ class ForceTrackingController:
                                  (new.x_e_min, new.x_e_max))
         self.tuner.set_gains(new.gamma_dev_f, new.gamma_inc_f, new.gamma_delta_xi)
         self.xi_schedule.configure(new.xi0, new.xi_min, new.xi_max, new.xi_update)
+        self.pressing.configure(new.contact_stiffness,
+                                min(new.pressing_stiffness_min, new.contact_stiffness),
+                                self.pressing.window, new.pressing_travel_m)
         self._reconfigured = True
 
     def update(self, force, in_contact, foot_position, reference_position, desired_force, dt,
@@ -217,6 +241,7 @@ class ForceTrackingController:
         if not all(math.isfinite(v) for v in (f, x, x_reference, desired_force)) or \
                 not (math.isfinite(dt) and dt > 0.0):
             raise ValueError('force tracking needs finite force, positions and F_r, and dt > 0')
+        touchdown = False
         increment = 0.0 if self._last_force is None else f - self._last_force
         self._last_force = f
         if not stance:
@@ -226,6 +251,13 @@ class ForceTrackingController:
                 self._estimate_valid = True
                 self.estimator.reset(x)
                 self.xi_schedule.reset()
+                self.pressing.reset()
+                touchdown = True
+            window = max(1, round(c.pressing_window_s / dt))
+            if window != self.pressing.window:
+                self.pressing.configure(self.pressing.k_max, self.pressing.k_min, window,
+                                        self.pressing.min_travel)
+            self.pressing.update(x, f)
             if c.mode == 'fuzzy_adaptive':
                 deviation = force_deviation(desired_force, f, in_contact)
                 self.xi_schedule.update(self.tuner.delta_xi(deviation, increment))
@@ -235,20 +267,31 @@ class ForceTrackingController:
         force_tracking = stance and self._estimate_valid and c.mode != 'open_loop'
         source = 'estimate' if force_tracking else 'reference'
         x_r = self.estimator.reference(desired_force, c.k_d) if force_tracking else x_reference
-        if self._depth is None:
-            self.impedance.reset(x - x_r)
-        elif source != self._source or self._reconfigured:
+        if self._depth is None or (touchdown and c.mode != 'open_loop'):
+            self.impedance.reset(x - x_r)          # at touchdown the foot stops where it is
+        elif source != self._source or self._reconfigured or \
+                (force_tracking and c.reference_form == 'setpoint'):
             self.impedance.reset(self._depth - x_r, self.impedance.velocity[0])
         if c.mode == 'open_loop':
             # No force feedback: a deviation left by a switch decays as in free space.
             depth = float(self.impedance.update([0.0], dt, [x_r])[0])
         else:
-            stiffness = self.estimator.k_e_hat if in_contact and stance else 0.0
-            depth = float(self.impedance.update([f], dt, [x_r], contact_stiffness=stiffness)[0])
+            depth = float(self.impedance.update([f], dt, [x_r], **self._contact_model(
+                in_contact and stance))[0])
         self._source = source
         self._reconfigured = False
         self._x_r, self._depth = x_r, depth
         return reference + (depth - x_reference) * n
+
+    def _contact_model(self, in_contact):
+        """Stiffnesses the impedance step predicts the force with (none in the air)."""
+        c = self.config
+        if not in_contact:
+            return {'contact_stiffness': 0.0}
+        if c.pressing_stiffness == 'fixed':
+            return {'contact_stiffness': c.contact_stiffness}
+        pressing = min(c.contact_stiffness, c.stiffness_margin * self.pressing.stiffness)
+        return {'contact_stiffness': pressing, 'retreat_stiffness': c.contact_stiffness}
 
     @property
     def xi(self):

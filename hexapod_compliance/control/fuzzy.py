@@ -66,6 +66,10 @@ def centroid(universe, membership):
     return moment.sum(axis=-1) / np.maximum(total, np.finfo(float).eps)
 
 
+_SURFACES = {}
+"""Precomputed surfaces by (output resolution, surface resolution), shared by all tuners."""
+
+
 class FuzzyTuner:
     """
     The 7x7 Mamdani tuner: exact inference, a precomputed surface and the physical face.
@@ -92,8 +96,13 @@ class FuzzyTuner:
         self._grid = np.linspace(-1.0, 1.0, int(surface_resolution))
         self._step = self._grid[1] - self._grid[0]
         self._last = len(self._grid) - 1
-        dev, inc = np.meshgrid(self._grid, self._grid)
-        table = self._infer_many(dev.ravel(), inc.ravel()).reshape(dev.shape)
+        key = (len(self.universe), len(self._grid))
+        table = _SURFACES.get(key)
+        if table is None:                 # the surface depends only on the resolutions
+            dev, inc = np.meshgrid(self._grid, self._grid)
+            table = self._infer_many(dev.ravel(), inc.ravel()).reshape(dev.shape)
+            table.setflags(write=False)
+            _SURFACES[key] = table
         self._table = table.tolist()
         self.surface_table = table
         """Precomputed surface: ``surface_table[i, j]`` = infer(dev=grid[j], inc=grid[i])."""

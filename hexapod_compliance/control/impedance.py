@@ -59,7 +59,8 @@ class ImpedanceFilter:
         self.velocity[:] = velocity
         self.command = None
 
-    def update(self, force, dt, reference, measured=None, contact_stiffness=0.0):
+    def update(self, force, dt, reference, measured=None, contact_stiffness=0.0,
+               retreat_stiffness=None):
         """
         Advance one control period and return the position command ``x_c = x_r + e`` (m).
 
@@ -75,20 +76,39 @@ class ImpedanceFilter:
             Measured position at which ``force`` was read (m); defaults to the last command.
         contact_stiffness : float or array_like
             Stiffness K (N/m) used to predict the force at the end of the step; 0 in free space.
+        retreat_stiffness : float or array_like, optional
+            Stiffness for a step that moves back (``x_c < x``): ground that yields while it is
+            pressed (sand) is stiff when it is unloaded. The step is piecewise linear: solved
+            with K, and again with this stiffness if it retreats; when neither fits (the
+            press solution retreats, the retreat solution presses), the command stays at x.
 
         """
         if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f'dt must be a positive period, got {dt}')
         x_r = np.asarray(reference, dtype=float)
         f = np.asarray(force, dtype=float)
-        k_c = np.asarray(contact_stiffness, dtype=float)
         e = self.deviation
         if measured is None:
             measured = x_r + e if self.command is None else self.command
-        predicted_offset = x_r + e - np.asarray(measured, dtype=float)
-        numerator = self.m_d * self.velocity - dt * (f + k_c * predicted_offset + self.k_d * e)
-        denominator = self.m_d + dt * self.b_d + dt * dt * (self.k_d + k_c)
-        self.velocity = numerator / denominator
+        measured = np.asarray(measured, dtype=float)
+        velocity = self._step(f, dt, x_r, measured, np.asarray(contact_stiffness, dtype=float))
+        if retreat_stiffness is not None:
+            retreating = x_r + e + dt * velocity < measured
+            if np.any(retreating):
+                stiff = self._step(f, dt, x_r, measured,
+                                   np.asarray(retreat_stiffness, dtype=float))
+                still = (x_r + e + dt * stiff >= measured) & retreating
+                hold = (measured - x_r - e) / dt
+                velocity = np.where(retreating, np.where(still, hold, stiff), velocity)
+        self.velocity = velocity
         self.deviation = e + dt * self.velocity
         self.command = x_r + self.deviation
         return self.command
+
+    def _step(self, f, dt, x_r, measured, k_c):
+        """Velocity at the end of the step for contact stiffness ``k_c`` (see module doc)."""
+        e = self.deviation
+        predicted_offset = x_r + e - measured
+        numerator = self.m_d * self.velocity - dt * (f + k_c * predicted_offset + self.k_d * e)
+        denominator = self.m_d + dt * self.b_d + dt * dt * (self.k_d + k_c)
+        return numerator / denominator

@@ -1,36 +1,66 @@
 # Copyright 2026 The hexapod_compliance authors
 # SPDX-License-Identifier: Apache-2.0
 """
-Force-tracking measures of DESIGN section 6, computed from time series (numpy only).
+The measures of DESIGN section 6, computed from time series (numpy only).
 
-The same functions judge a simulated run and a recorded one, so the names are the contract:
-``rise_time_s``, ``overshoot_pct``, ``steady_state_error_pct``, ``force_rms_error_n``.
+The same functions judge a lockstep run and a recorded bag (both give a
+:class:`~hexapod_compliance.experiments.timeseries.Trace`), so the names are the contract:
+``rise_time_s``, ``overshoot_pct``, ``steady_state_error_pct``, ``force_rms_error_n``,
+``body_height_fluctuation_mm``, ``attitude_fluctuation_deg``, ``energy_j``, ``slip_m``.
+
+How a walking run is judged (one leg, after ``settle_s``):
+
+* each touchdown's force rise: from 10 % to 90 % of the load the planner asks at the end of
+  its touchdown ramp (the first plateau of F_r); the median over touchdowns;
+* overshoot: the largest excess of F over F_r in the second after touchdown, per cent of that
+  plateau, median over touchdowns;
+* steady-state error: mean ``|F - F_r| / F_r`` over the samples where F_r has been steady for
+  :data:`STEADY_S` (plateaus, ramps excluded), per cent;
+* RMS force error over every stance sample in contact;
+* body height and attitude: peak-to-peak; energy: the electrical energy drawn by every joint
+  (from ``/joint_states`` current = effort / (eta N_G k_M) and velocity through the motor
+  model); slip: the largest horizontal travel of a loaded stance foot in the world (forward
+  kinematics on the joint angles, placed by the body pose).
+
+A static run with a load step at ``step_time`` is judged on that step instead (rise time
+10 % to 90 % of the change, overshoot per cent of the change, steady-state error over the last
+20 % of the run).
 """
 
 import math
 
+from hexapod_compliance.hardware.motor import MotorParameters
+from hexapod_compliance.locomotion.body import geometry_for, joint_names
 import numpy as np
 
+STEADY_S = 0.5
+"""F_r counts as steady when it has changed less than 1 % over this long."""
+LOADED_FRACTION = 0.5
+"""A stance foot counts as loaded above this fraction of its F_r (slip is measured then)."""
 
-def rise_time_s(time, force, desired_force, start=0.1, end=0.9):
+
+def rise_time_s(time, force, desired_force, start=0.1, end=0.9, initial_force=0.0):
     """
-    Return the time (s) the force takes from ``start`` to ``end`` of the desired force.
+    Return the time (s) the force takes from ``start`` to ``end`` of its way to the target.
 
-    NaN if the force never reaches ``end * desired_force``.
+    The way runs from ``initial_force`` to ``desired_force``; NaN if it never gets to ``end``.
     """
     force = np.asarray(force, dtype=float)
     time = np.asarray(time, dtype=float)
-    low = np.flatnonzero(force >= start * desired_force)
-    high = np.flatnonzero(force >= end * desired_force)
+    change = desired_force - initial_force
+    progress = (force - initial_force) / change if change else np.zeros_like(force)
+    low = np.flatnonzero(progress >= start)
+    high = np.flatnonzero(progress >= end)
     if len(low) == 0 or len(high) == 0:
         return math.nan
     return float(time[high[0]] - time[low[0]])
 
 
-def overshoot_pct(force, desired_force):
-    """Return the largest excess of the force over the desired force, percent (>= 0)."""
+def overshoot_pct(force, desired_force, initial_force=0.0):
+    """Return the largest excess of the force over its target, per cent of the change (>= 0)."""
     peak = float(np.max(force))
-    return max(0.0, 100.0 * (peak - desired_force) / desired_force)
+    change = abs(desired_force - initial_force)
+    return max(0.0, 100.0 * (peak - desired_force) / change) if change else math.nan
 
 
 def steady_state_error_pct(force, desired_force, window=None):
@@ -47,14 +77,177 @@ def steady_state_error_pct(force, desired_force, window=None):
 def force_rms_error_n(force, desired_force):
     """Return the root-mean-square force error (N) against a desired force (scalar or series)."""
     error = np.asarray(force, dtype=float) - np.asarray(desired_force, dtype=float)
-    return float(np.sqrt(np.mean(error ** 2)))
+    return float(np.sqrt(np.mean(error ** 2))) if error.size else math.nan
 
 
 def force_tracking_metrics(time, force, desired_force, steady_window=None):
-    """Compute the four force-tracking measures, keyed by their contract names."""
+    """Compute the four force-tracking measures of a step from zero, keyed by contract names."""
     return {
         'rise_time_s': rise_time_s(time, force, desired_force),
         'overshoot_pct': overshoot_pct(force, desired_force),
         'steady_state_error_pct': steady_state_error_pct(force, desired_force, steady_window),
         'force_rms_error_n': force_rms_error_n(force, desired_force),
     }
+
+
+def stance_intervals(stance):
+    """Return ``[(first, last + 1), ...]``: the index ranges where ``stance`` is true."""
+    flags = np.concatenate([[False], np.asarray(stance, dtype=bool), [False]])
+    edges = np.flatnonzero(np.diff(flags.astype(int)))
+    return list(zip(edges[::2], edges[1::2]))
+
+
+def steady_mask(time, desired_force, steady_s=STEADY_S):
+    """Tell, per sample, whether F_r (> 0) has stayed within 1 % over the last ``steady_s``."""
+    time = np.asarray(time, dtype=float)
+    desired = np.asarray(desired_force, dtype=float)
+    starts = np.searchsorted(time, time - steady_s)
+    mask = np.zeros(len(time), dtype=bool)
+    for index, start in enumerate(starts):
+        window = desired[start:index + 1]
+        mask[index] = time[index] - time[0] >= steady_s and desired[index] > 0.0 and \
+            float(window.max() - window.min()) <= 0.01 * desired[index]
+    return mask
+
+
+def touchdown_rises(time, force, desired_force, stance):
+    """
+    Judge every touchdown: ``[(time s, rise time s, overshoot %, plateau N), ...]``.
+
+    The plateau is F_r where it first stops rising after touchdown (past a third of the
+    stance's largest F_r); a stance whose force never reaches 90 % of it counts as NaN.
+    """
+    results = []
+    for first, last in stance_intervals(np.asarray(stance) > 0.5):
+        if first == 0:
+            continue                                    # began before the record
+        desired = desired_force[first:last]
+        if len(desired) < 3 or float(np.max(desired)) <= 0.0:
+            continue
+        # The first plateau: F_r stops rising, once past a third of the stance's largest F_r
+        # (a small least force held right after touchdown is not the plateau).
+        loaded = desired >= float(np.max(desired)) / 3.0
+        rising = np.flatnonzero(loaded[:-1] & (np.diff(desired) <= 1e-9 * float(
+            np.max(desired))))
+        if len(rising) == 0:
+            continue
+        plateau = float(desired[rising[0]])
+        if plateau <= 0.0:
+            continue
+        window = slice(first, last)
+        rise = rise_time_s(time[window], force[window], plateau)
+        early = time[window] <= time[first] + 1.0
+        excess = np.max(force[window][early] - desired[early])
+        results.append((float(time[first]), rise, max(0.0, 100.0 * float(excess) / plateau),
+                        plateau))
+    return results
+
+
+def joint_power_w(trace, motor=None):
+    """Return ``(time, power)``: the electrical power (W) of all joints of ``trace``."""
+    motor = MotorParameters() if motor is None else motor
+    time, effort = trace.joint_array('effort')
+    _, velocity = trace.joint_array('velocity')
+    power = motor.electrical_power(effort / motor.joint_torque_per_amp, velocity)
+    return time, np.nansum(power, axis=1) if power.size else np.zeros(len(time))
+
+
+def energy_j(time, power, start_s=-math.inf):
+    """Integrate ``power`` (W) over ``time`` (s) from ``start_s`` on (trapezoid); J."""
+    keep = np.asarray(time) >= start_s
+    time, power = np.asarray(time)[keep], np.asarray(power)[keep]
+    return float(np.sum(0.5 * (power[1:] + power[:-1]) * np.diff(time))) if len(time) > 1 \
+        else 0.0
+
+
+def rotation_matrix(roll, pitch, yaw):
+    """Rotation body -> world for ZYX Euler angles (rad)."""
+    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch),
+                              math.cos(yaw), math.sin(yaw))
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
+def foot_world_positions(trace, leg):
+    """Return ``(time, positions (n, 3))`` of ``leg``'s foot in the world, from joints + body."""
+    geometry = geometry_for(trace.robot)
+    mount = geometry.leg(leg)
+    time, positions = trace.joint_array('position')
+    columns = [trace.joint_names.index(name) for name in joint_names(leg)]
+    body_time = trace.body['time']
+    pose = np.column_stack([np.interp(time, body_time, trace.body[name]) for name in
+                            ('x', 'y', 'z', 'roll', 'pitch', 'yaw')])
+    world = np.empty((len(time), 3))
+    for index, joints in enumerate(positions[:, columns]):
+        if not np.all(np.isfinite(joints)):
+            world[index] = math.nan
+            continue
+        rotation = rotation_matrix(*pose[index, 3:])
+        world[index] = pose[index, :3] + rotation @ mount.foot_in_body(joints)
+    return time, world
+
+
+def slip_m(trace, leg, start_s):
+    """Largest horizontal travel (m) of ``leg``'s foot while loaded in one stance."""
+    series = trace.legs[leg]
+    time = series['time']
+    loaded = (series['stance'] > 0.5) & (series['contact'] > 0.5) & \
+        (series['force'] > LOADED_FRACTION * np.maximum(series['desired_force'], 1e-9)) & \
+        (time >= start_s)
+    joint_time, world = foot_world_positions(trace, leg)
+    if len(joint_time) == 0:
+        return math.nan
+    worst = 0.0
+    for first, last in stance_intervals(loaded):
+        moments = time[first:last]
+        x = np.interp(moments, joint_time, world[:, 0])
+        y = np.interp(moments, joint_time, world[:, 1])
+        travel = np.hypot(x - x[0], y - y[0])
+        worst = max(worst, float(np.nanmax(travel)) if len(travel) else 0.0)
+    return worst
+
+
+def evaluate(trace, measured_leg, settle_s=0.0, step_time=None):
+    """
+    Compute every measure of DESIGN section 6 for ``trace`` (see module docstring).
+
+    Returns a dict with the contract names; NaN where a measure does not apply.
+    """
+    series = trace.legs[measured_leg]
+    time = series['time']
+    force, desired = series['force'], series['desired_force']
+    stance, contact = series['stance'], series['contact']
+    after = time >= settle_s
+    results = {}
+    if step_time is not None:
+        before = (time < step_time) & (time >= step_time - 0.5)
+        step = time >= step_time
+        initial = float(np.mean(force[before])) if np.any(before) else 0.0
+        target = float(desired[step][-1])
+        results['rise_time_s'] = rise_time_s(time[step], force[step], target,
+                                             initial_force=initial)
+        results['overshoot_pct'] = overshoot_pct(force[step], target, initial)
+        results['steady_state_error_pct'] = steady_state_error_pct(force[step], target)
+    else:
+        rises = [r for r in touchdown_rises(time, force, desired, stance)
+                 if r[0] >= settle_s]
+        finite = [r[1] for r in rises if math.isfinite(r[1])]
+        results['rise_time_s'] = float(np.median(finite)) if finite else math.nan
+        results['overshoot_pct'] = float(np.median([r[2] for r in rises])) if rises \
+            else math.nan
+        steady = steady_mask(time, desired) & (stance > 0.5) & (contact > 0.5) & after
+        results['steady_state_error_pct'] = float(
+            100.0 * np.mean(np.abs(force[steady] - desired[steady]) / desired[steady])) \
+            if np.any(steady) else math.nan
+    in_stance = (stance > 0.5) & (contact > 0.5) & after
+    results['force_rms_error_n'] = force_rms_error_n(force[in_stance], desired[in_stance])
+    body_after = trace.body.window(settle_s)
+    results['body_height_fluctuation_mm'] = 1000.0 * float(np.ptp(trace.body['z'][body_after])) \
+        if np.any(body_after) else math.nan
+    attitude = [np.ptp(trace.body[name][body_after]) for name in ('roll', 'pitch')] \
+        if np.any(body_after) else [math.nan]
+    results['attitude_fluctuation_deg'] = math.degrees(float(max(attitude)))
+    results['energy_j'] = energy_j(*joint_power_w(trace), start_s=settle_s)
+    results['slip_m'] = max(slip_m(trace, leg, settle_s) for leg in trace.legs)
+    return results

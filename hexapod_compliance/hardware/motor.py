@@ -7,12 +7,15 @@ Armature: ``V = R_a i + k_E' omega_m`` (inductance neglected), torque ``tau_m = 
 ``omega_m = N_G omega``; at the joint ``tau = eta N_G (k_M i - B_eff omega_m)`` and the rotor
 adds ``J_eff N_G^2`` of inertia. The board's position servo is a PD law on the joint angle
 whose output voltage is clamped to the supply and whose current is clamped to the limit, so
-the joint torque and speed can never exceed what the motor gives. Electrical power
-``P = V i`` (only positive power is drawn from the supply) integrates to the energy.
+the joint torque and speed can never exceed what the motor gives. The armature's electrical
+power ``P = i (R_a i + k_E' omega_m)`` (only positive power is drawn from the supply)
+integrates to the energy.
 """
 
 from dataclasses import dataclass
 import math
+
+import numpy as np
 
 RPM = 2.0 * math.pi / 60.0
 
@@ -46,6 +49,23 @@ class MotorParameters:
     def reflected_inertia(self):
         """Rotor inertia seen at the joint, ``J N^2`` (kg m^2)."""
         return self.rotor_inertia * self.gear_ratio ** 2
+
+    @property
+    def joint_torque_per_amp(self):
+        """Joint torque per armature ampere, ``eta N_G k_M`` (N m/A), rotor friction aside."""
+        return self.efficiency * self.gear_ratio * self.torque_constant
+
+    def electrical_power(self, current, joint_velocity):
+        """
+        Return the power drawn from the supply (W, never negative).
+
+        ``P = i (R_a i + k_E' N_G omega)``: the armature's voltage times its current; the
+        drive's own losses are neglected and regenerated power is not returned to the supply.
+        Works on scalars and numpy arrays.
+        """
+        voltage = self.armature_resistance * current + \
+            self.back_emf_constant * self.gear_ratio * joint_velocity
+        return np.maximum(0.0, voltage * current)
 
     @property
     def stall_torque(self):
@@ -92,7 +112,7 @@ class JointServo:
         current = min(p.current_limit, max(-p.current_limit, current))
         torque = p.efficiency * p.gear_ratio * (
             p.torque_constant * current - p.rotor_damping * motor_speed)
-        return MotorOutput(torque, voltage, current, max(0.0, voltage * current))
+        return MotorOutput(torque, voltage, current, float(p.electrical_power(current, velocity)))
 
     def unpowered(self, velocity):
         """Return the output of a disabled board: bridge open, only the rotor's damping acts."""

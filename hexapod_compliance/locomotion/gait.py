@@ -3,20 +3,26 @@
 """
 Gait generation: stance and swing of each leg, foot references and the desired foot forces.
 
-Each leg has a phase ``phi`` in [0, 1) that advances by ``dt / cycle`` (so changing the cycle
-time never makes it jump); a leg lifts off when its phase reaches ``duty_factor`` and is in
-stance again from touchdown, which contact decides (early, on time, or after searching). In
-stance the foot reference moves as the support-leg law (hexapod paper eq. 2) dictates, ``dr/dt +
-omega x r = -V`` in ``base_link``. A swing runs from the lift-off point to a landing point half
-a stride ahead of the neutral stance (``V duty cycle / 2``) along a raised cosine with
-``clearance``; the swing ends at contact once past its top, or, when the ground is lower, the
-foot keeps searching downward (up to ``search_depth``) until it finds contact; a force in the
-transfer direction above ``obstacle_force`` stops the foot's forward motion and lifts it.
+The body advances one ``stride`` per gait cycle. Each leg has a phase ``phi`` in [0, 1) that
+advances by ``dt / cycle`` (so changing the cycle time never makes it jump); a leg lifts off
+when its phase reaches ``duty_factor`` and is in stance again from touchdown, which contact
+decides (early, on time, or after searching). Walking begins from the standing pose at
+mid-stance (see :meth:`GaitGenerator._start_stepping`). In stance the foot reference moves as
+the support-leg law (hexapod paper eq. 2) dictates, ``dr/dt + omega x r = -V`` in
+``base_link``. A swing runs from the lift-off point to a landing point half a stance's travel
+ahead of the neutral stance (``V duty cycle / 2``): forward along a raised cosine, up and down
+by ``clearance sin^2(pi s)``, so the foot lifts off and lands with zero velocity (no impact on
+hard ground) on the ground where the measured body height puts it (within ``search_depth`` of
+the neutral stance); the swing ends at contact once past its top, or, when the ground is
+lower, the foot keeps searching downward (up to ``search_depth``) until it finds contact; a
+force in the transfer direction above ``obstacle_force`` stops the foot's forward motion and
+lifts it.
 
 Desired forces: the body's weight plus a body-height term, ``F = W + k_h (h_ref - h) - d_h h'``,
 shared among the stance legs by their load weights; a leg's weight ramps up over
-``load_ramp`` after touchdown and down over the last ``load_ramp`` of its stance, so the load
-moves smoothly from leg to leg.
+``load_ramp`` after touchdown (never below ``touchdown_force``, so that a foot that has just
+landed is not lifted off again by a force loop asked for nothing) and down over the last
+``load_ramp`` of its stance, so the load moves smoothly from leg to leg.
 """
 
 from dataclasses import dataclass, replace
@@ -49,8 +55,9 @@ class GaitParameters:
     search_speed_mps: float = 0.02
     obstacle_force_n: float = 8.0
     body_weight_n: float = 24.0
-    height_gain_n_per_m: float = 60.0
-    height_damping_n_s_per_m: float = 20.0
+    height_gain_n_per_m: float = 200.0
+    height_damping_n_s_per_m: float = 40.0
+    touchdown_force_n: float = 2.0
 
     def validated(self, legs):
         """Return self, or raise :class:`ValueError` saying what is wrong."""
@@ -72,8 +79,8 @@ class GaitParameters:
 
     @property
     def nominal_speed(self):
-        """Body speed (m/s) that advances one stride per stance: ``stride / (duty cycle)``."""
-        return self.stride_m / (self.duty_factor * self.cycle_s)
+        """Body speed (m/s) that advances one stride per gait cycle: ``stride / cycle``."""
+        return self.stride_m / self.cycle_s
 
 
 @dataclass
@@ -96,6 +103,7 @@ class _LegState:
         self.stance = True
         self.swing_start = neutral.copy()
         self.swing_progress = 0.0
+        self.swing_time = None
         self.searching = False
         self.blocked = False
         self.touchdown_time = -math.inf
@@ -119,6 +127,8 @@ class GaitGenerator:
         self.phase = 0.0
         self.time = 0.0
         self.legs = {}
+        self.started = False
+        self._standing_since = None
         self._reset_legs()
 
     def _reset_legs(self):
@@ -140,6 +150,33 @@ class GaitGenerator:
             for name, leg in self.legs.items():
                 leg.neutral = self.geometry.nominal_foot(name, new.body_height_m)
 
+    def _start_stepping(self):
+        """
+        Enter the gait from the standing pose: the clock starts at ``duty / 2``.
+
+        It starts once every foot has reported contact for ``load_ramp`` (a robot still on its
+        stand, in the air, or just landing does not start walking).
+
+        The legs whose phase is then in stance stand at mid-stance (their feet are at the
+        neutral stance, where the gait's first stance would otherwise begin: a whole stance
+        from there overreaches by half a stride); the others lift off at once and finish the
+        rest of their swing phase, so every foot is where the gait expects it within a cycle.
+        """
+        p = self.parameters
+        self.started = True
+        self.phase = p.duty_factor / 2.0
+        for name, leg in self.legs.items():
+            phase = self.leg_phase(name)
+            if leg.stance and phase >= p.duty_factor:
+                self._lift_off(leg, (1.0 - phase) * p.cycle_s)
+
+    def _lift_off(self, leg, swing_time):
+        leg.stance = False
+        leg.swing_start = leg.reference.copy()
+        leg.swing_progress = 0.0
+        leg.swing_time = swing_time
+        leg.searching = False
+
     def leg_phase(self, name):
         """Return the leg's phase in [0, 1): in stance while below the duty factor."""
         return (self.phase - self.legs[name].offset) % 1.0
@@ -157,6 +194,14 @@ class GaitGenerator:
         v = np.asarray(velocity, dtype=float)
         omega = np.array([0.0, 0.0, float(yaw_rate)])
         stepping = walking and p.gait != 'stand'
+        if stepping and not self.started:
+            standing = all(contacts.get(name, False) for name in self.legs)
+            self._standing_since = (self._standing_since if self._standing_since is not None
+                                    else self.time) if standing else None
+            if standing and self.time - self._standing_since >= p.load_ramp_s:
+                self._start_stepping()
+            else:
+                stepping = False                 # not standing on every foot yet: wait
         before = {name: self.leg_phase(name) for name in self.legs}
         if stepping:
             self.phase = (self.phase + dt / p.cycle_s) % 1.0
@@ -167,18 +212,19 @@ class GaitGenerator:
             if leg.stance:
                 leg.reference = leg.reference - (v + np.cross(omega, leg.reference)) * dt
                 if lift_off:
-                    leg.stance = False
-                    leg.swing_start = leg.reference.copy()
-                    leg.swing_progress = 0.0
-                    leg.searching = False
+                    self._lift_off(leg, swing_s)
             else:
-                self._swing(leg, dt / swing_s, v, contacts.get(name, False),
-                            transfer_forces.get(name, 0.0), dt)
+                self._swing(leg, dt / leg.swing_time, v, contacts.get(name, False),
+                            transfer_forces.get(name, 0.0), dt, height)
         return self._plan_loads(height, height_rate, stepping)
 
-    def _swing(self, leg, progress_step, velocity, in_contact, transfer_force, dt):
+    def _swing(self, leg, progress_step, velocity, in_contact, transfer_force, dt, height):
         p = self.parameters
         landing = leg.neutral + velocity * (p.duty_factor * p.cycle_s / 2.0)
+        # Land on the ground where the body's height puts it (within the search band).
+        ground = self.geometry.foot_radius - height
+        landing[2] = min(leg.neutral[2] + p.search_depth_m,
+                         max(leg.neutral[2] - p.search_depth_m, ground))
         leg.blocked = abs(transfer_force) > p.obstacle_force_n and leg.swing_progress < 0.9
         if leg.searching:
             if in_contact or leg.reference[2] <= leg.neutral[2] - p.search_depth_m:
@@ -196,7 +242,7 @@ class GaitGenerator:
         s = leg.swing_progress
         blend = 0.5 - 0.5 * math.cos(math.pi * s)
         reference = leg.swing_start + blend * (landing - leg.swing_start)
-        reference[2] += p.clearance_m * math.sin(math.pi * s)
+        reference[2] += p.clearance_m * math.sin(math.pi * s) ** 2
         leg.reference = reference
         if s >= 1.0:
             if in_contact:
@@ -231,7 +277,10 @@ class GaitGenerator:
         plans = {}
         for name, leg in self.legs.items():
             share = weights[name] / total_weight if total_weight > 0.0 else 0.0
-            plans[name] = LegPlan(leg.reference.copy(), total_force * share, leg.stance,
+            force = total_force * share
+            if leg.stance and self.time - leg.touchdown_time < p.load_ramp_s:
+                force = max(force, p.touchdown_force_n)    # keep the new foot on the ground
+            plans[name] = LegPlan(leg.reference.copy(), force, leg.stance,
                                   weights[name], leg.searching, leg.blocked)
         return plans
 

@@ -4,7 +4,7 @@
 ``gait_generator``: stance, swing, foot references and desired foot forces of every leg.
 
 The body velocity is ``/cmd_vel`` plus ``/body/accommodation`` (each ignored when older than
-``velocity_timeout_s``), plus the gait's nominal forward speed while ``walking``; it is limited
+``velocity_timeout_s``), plus the gait's nominal forward speed once it walks; it is limited
 to ``max_speed_mps`` and ``max_yaw_rate``. Contact and the force in the transfer direction come
 from the filtered foot forces; the body height from ``/body/odom``. Publishes, at
 ``control_rate_hz``, ``/<leg>/foot/reference``, ``/<leg>/force/reference`` and
@@ -47,6 +47,8 @@ TUNABLE = [
     ParameterSpec('clearance_m', _GAIT.clearance_m, 'Swing foot clearance, m', 0.0, 0.08),
     ParameterSpec('load_ramp_s', _GAIT.load_ramp_s, 'Load ramp at touchdown and lift-off, s',
                   0.01, 5.0),
+    ParameterSpec('touchdown_force_n', _GAIT.touchdown_force_n, 'Least desired force of a foot '
+                  'during its touchdown ramp, N', 0.0, 50.0),
     ParameterSpec('search_depth_m', _GAIT.search_depth_m, 'How far a foot searches below the '
                   'planned ground, m', 0.0, 0.1),
     ParameterSpec('search_speed_mps', _GAIT.search_speed_mps, 'Downward search speed, m/s',
@@ -139,7 +141,8 @@ class GaitGeneratorNode(Node):
         """Return ``(linear velocity, yaw rate)`` from the fresh commands, limited."""
         fresh = [value for stamp, value in self.velocity.values()
                  if now - stamp <= self.values['velocity_timeout_s']]
-        forward = self.gait.parameters.nominal_speed if self.values['walking'] else 0.0
+        walking = self.values['walking'] and self.gait.started
+        forward = self.gait.parameters.nominal_speed if walking else 0.0
         return body_velocity(fresh, self.values['max_speed_mps'], self.values['max_yaw_rate'],
                              forward)
 

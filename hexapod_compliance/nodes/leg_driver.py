@@ -6,7 +6,10 @@
 Publishes ``/joint_states``, ``/<leg>/force/raw``, ``/tool/wrench`` and ``/diagnostics``;
 subscribes ``/<leg>/joint_command``; serves ``/leg_driver/enable`` and ``/emergency_stop``.
 The logic (frames, clamping, watchdogs) is :class:`~hexapod_compliance.hardware.driver.LegDriver`;
-this node owns the bus (reopened with backoff when it is lost) and the ROS interfaces.
+this node owns the bus (reopened with backoff when it is lost) and the ROS interfaces. With
+``publish_on_arrival`` (default) a force sample is published as soon as its two frames have
+arrived and the joint states when a board's feedback is complete, from the bus thread: the
+control loop then waits for no timer between the board and the controller.
 """
 
 import threading
@@ -15,6 +18,7 @@ import time
 import can
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
+from hexapod_compliance.hardware import protocol
 from hexapod_compliance.hardware.bus import bus_load, BusSettings, INTERFACES, open_bus
 from hexapod_compliance.hardware.driver import LegDriver, TIMEOUT_ACTIONS
 from hexapod_compliance.hardware.motor import MotorParameters
@@ -45,8 +49,12 @@ STRUCTURAL = [
                   read_only=True),
     ParameterSpec('tool_node', 0, 'CAN node of the tool force sensor (0: none)', 0, 15,
                   read_only=True),
-    ParameterSpec('publish_rate_hz', 100.0, 'Rate of /joint_states and watchdog checks, Hz',
-                  1.0, 2000.0, read_only=True),
+    ParameterSpec('publish_rate_hz', 100.0, 'Rate of the watchdog checks (and of /joint_states '
+                  'and the forces without publish_on_arrival), Hz', 1.0, 2000.0,
+                  read_only=True),
+    ParameterSpec('publish_on_arrival', True, 'Publish a force sample and the joint states as '
+                  'soon as their frames arrive (lowest latency), not on the timer',
+                  read_only=True),
     ParameterSpec('enable_on_start', False, 'Enable the boards once their heartbeats arrive',
                   read_only=True),
 ]
@@ -164,8 +172,10 @@ class LegDriverNode(Node):
                     self.driver.rejected['malformed'] += 1
                 continue
             with self.lock:
-                self.driver.handle_frame(Frame(message.arbitration_id, bytes(message.data)),
-                                         self.now())
+                decoded = self.driver.handle_frame(
+                    Frame(message.arbitration_id, bytes(message.data)), self.now())
+            if decoded is not None and self.settings['publish_on_arrival']:
+                self._on_frame(decoded)
 
     def _bus_failed(self, reason):
         self.bus_errors += 1
@@ -245,36 +255,50 @@ class LegDriverNode(Node):
 
     def _publish(self):
         now = self.now()
-        stamp = self.get_clock().now().to_msg()
         with self.lock:
             frames = self.driver.watchdog(now)
             if self.settings['enable_on_start'] and not self.enabled_once and \
                     all(b.alive for b in self.driver.boards.values()):
                 self.enabled_once = True
                 frames.append(self.driver.command(Command.ENABLE, now))
+        if frames:
+            self._send(frames)
+        if not self.settings['publish_on_arrival']:
+            self._publish_measurements(True, True)
+
+    def _on_frame(self, message):
+        """Publish what a frame completes (``publish_on_arrival``): forces, joint states."""
+        if isinstance(message, protocol.FootMoment):       # the second frame of a sample
+            self._publish_measurements(False, True)
+        elif isinstance(message, protocol.MotorCurrents):  # the last of the feedback
+            self._publish_measurements(True, False)
+        elif isinstance(message, protocol.ToolTorque):
+            self._publish_measurements(False, True)
+
+    def _publish_measurements(self, joints, forces):
+        stamp = self.get_clock().now().to_msg()
+        state, wrenches, tool = None, [], None
+        with self.lock:
             boards = [self.driver.boards[leg] for leg in self.legs]
-            ready = all(board.has_feedback() for board in boards)
-            state = JointState()
-            if ready:
+            if joints and all(board.has_feedback() for board in boards):
+                state = JointState()
                 state.header.stamp = stamp
                 state.name = self.joint_names
-                torque = self.motor.efficiency * self.motor.gear_ratio * \
-                    self.motor.torque_constant
+                torque = self.motor.joint_torque_per_amp
                 for board in boards:
                     state.position.extend(float(v) for v in board.positions)
                     state.velocity.extend(float(v) for v in board.velocities)
                     state.effort.extend(float(torque * i) for i in board.currents)
-            wrenches = []
-            for board in boards:
-                if board.new_force:
-                    board.new_force = False
-                    wrenches.append((board.leg, board.foot_force.copy(),
-                                     board.foot_moment.copy()))
-            tool = self.driver.tool_wrench.copy() if self.driver.new_tool_wrench else None
-            self.driver.new_tool_wrench = False
-        if frames:
-            self._send(frames)
-        if ready:
+            if forces:
+                for board in boards:
+                    if board.new_force:
+                        board.new_force = False
+                        wrenches.append((board.leg, board.foot_force.copy(),
+                                         board.foot_moment.copy()))
+                if self.driver.new_tool_wrench:
+                    tool = self.driver.tool_wrench.copy()
+                    self.driver.new_tool_wrench = False
+        if state is not None:
             self.joint_state_publisher.publish(state)
         for leg, force, moment in wrenches:
             self.force_publishers[leg].publish(

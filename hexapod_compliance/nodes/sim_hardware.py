@@ -18,7 +18,7 @@ from hexapod_compliance.locomotion.body import geometry_for
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.parameters import declare, ParameterSpec, validating_callback
 from hexapod_compliance.nodes.runner import run
-from hexapod_compliance.sim.boards import Disturbances
+from hexapod_compliance.sim.boards import parse_disturbances
 from hexapod_compliance.sim.simulation import HardwareSimulation
 from hexapod_compliance.sim.socketcand_server import SocketcandServer
 from hexapod_compliance.sim.terrain import parse_terrain
@@ -63,34 +63,6 @@ TUNABLE = [
     ParameterSpec('real_time_factor', 1.0, 'Simulated seconds per wall second (0: as fast as '
                   'possible)', 0.0, 1000.0),
 ]
-
-
-def parse_disturbances(values, leg_names):
-    """Parse the disturbance parameters into ``{leg: Disturbances}``; ValueError if malformed."""
-    result = {}
-
-    def entries(name, fields):
-        for text in values[name]:
-            if not text:
-                continue
-            parts = text.split(':')
-            if len(parts) != fields or parts[0] not in leg_names:
-                raise ValueError(f'{name}: {text!r} is not leg:' +
-                                 ':'.join(['number'] * (fields - 1)) + f' with a leg of '
-                                 f'{leg_names}')
-            yield parts[0], [float(p) for p in parts[1:]]
-    for leg, (start, end, value) in entries('force_spikes', 4):
-        result.setdefault(leg, Disturbances()).force_spikes.append((start, end, value))
-    for leg, (start, end) in entries('force_dropouts', 3):
-        result.setdefault(leg, Disturbances()).force_dropouts.append((start, end))
-    for leg, (when,) in entries('heartbeat_stops', 2):
-        result.setdefault(leg, Disturbances()).heartbeat_stop = when
-    for leg, (when,) in entries('board_resets', 2):
-        result.setdefault(leg, Disturbances()).reset_at = when
-    if values['force_noise_n'] > 0.0:
-        for leg in leg_names:
-            result.setdefault(leg, Disturbances()).noise_n = values['force_noise_n']
-    return result
 
 
 class SimHardwareNode(Node):

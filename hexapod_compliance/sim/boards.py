@@ -187,3 +187,37 @@ class SimulatedBoard:
     @staticmethod
     def _in_any(now, intervals):
         return any(start <= now < end for start, end in intervals)
+
+
+def parse_disturbances(values, leg_names):
+    """
+    Parse ``sim_hardware``'s disturbance parameters into ``{leg: Disturbances}``.
+
+    ``force_spikes`` entries are ``leg:start:end:value``, ``force_dropouts`` ``leg:start:end``,
+    ``heartbeat_stops`` and ``board_resets`` ``leg:time``; ``force_noise_n`` applies to every
+    leg; a missing parameter means none. Raises :class:`ValueError` naming a malformed entry.
+    """
+    result = {}
+
+    def entries(name, fields):
+        for text in values.get(name, ()):
+            if not text:
+                continue
+            parts = text.split(':')
+            if len(parts) != fields or parts[0] not in leg_names:
+                raise ValueError(f'{name}: {text!r} is not leg:' +
+                                 ':'.join(['number'] * (fields - 1)) + f' with a leg of '
+                                 f'{leg_names}')
+            yield parts[0], [float(p) for p in parts[1:]]
+    for leg, (start, end, value) in entries('force_spikes', 4):
+        result.setdefault(leg, Disturbances()).force_spikes.append((start, end, value))
+    for leg, (start, end) in entries('force_dropouts', 3):
+        result.setdefault(leg, Disturbances()).force_dropouts.append((start, end))
+    for leg, (when,) in entries('heartbeat_stops', 2):
+        result.setdefault(leg, Disturbances()).heartbeat_stop = when
+    for leg, (when,) in entries('board_resets', 2):
+        result.setdefault(leg, Disturbances()).reset_at = when
+    if values.get('force_noise_n', 0.0) > 0.0:
+        for leg in leg_names:
+            result.setdefault(leg, Disturbances()).noise_n = values['force_noise_n']
+    return result

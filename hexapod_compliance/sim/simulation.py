@@ -51,11 +51,13 @@ class HardwareSimulation:
         :class:`~hexapod_compliance.sim.boards.Disturbances`.
     gui : bool
         Open PyBullet's window instead of running headless.
+    seed : int
+        Seeds the boards' sensor noise (one stream per board).
 
     """
 
     def __init__(self, robot='rig', terrain='hard', bus=None, physics_rate_hz=1000.0,
-                 board_options=None, disturbances=None, gui=False, body_height=None):
+                 board_options=None, disturbances=None, gui=False, body_height=None, seed=0):
         self.robot = robot
         self.geometry = geometry_for(robot)
         self.terrain = terrain if isinstance(terrain, Terrain) else Terrain(terrain)
@@ -96,15 +98,19 @@ class HardwareSimulation:
                                               self.joint_index[name])[0]
                              for name in ('rail_x', 'rail_z') if name in self.joint_index}
         self._released = False
+        self._terrain_drawn = False
         options = dict(board_options or {})
         disturbances = dict(disturbances or {})
         self.boards = {leg: SimulatedBoard(node, self.geometry.leg(leg).kinematics.limits,
-                                           disturbances=disturbances.get(leg), seed=node,
+                                           disturbances=disturbances.get(leg),
+                                           seed=1000 * int(seed) + node,
                                            **options)
                        for node, leg in enumerate(self.geometry.leg_names, start=1)}
         self.board_by_node = {board.node: board for board in self.boards.values()}
         self.contacts = {leg: self.terrain.contact(FOOT_RADIUS) for leg in self.geometry.leg_names}
         self.foot_wrench = {leg: np.zeros(5) for leg in self.geometry.leg_names}
+        self.foot_positions = {leg: np.zeros(3) for leg in self.geometry.leg_names}
+        """World position (m) of each foot centre at the last step."""
         self.rejected_frames = 0
         self.frames_sent = 0
         self._all_leg_joints = [j for leg in self.geometry.leg_names for j in self.leg_joints[leg]]
@@ -217,6 +223,7 @@ class HardwareSimulation:
         to_body = np.array(pybullet.getMatrixFromQuaternion(orientation)).reshape(3, 3).T
         for leg, state in zip(self.geometry.leg_names, feet):
             position, velocity = state[4], state[6]
+            self.foot_positions[leg] = np.array(position)
             force = self.contacts[leg].force(position, velocity)
             if force.any():
                 self._call(pybullet.applyExternalForce, self.body, self.foot_links[leg],
@@ -243,6 +250,37 @@ class HardwareSimulation:
         """Advance the simulation by ``seconds`` of simulated time."""
         for _ in range(int(math.ceil(seconds / self.dt - 1e-9))):
             self.step()
+
+    def render(self, width=640, height=360):
+        """
+        Return an RGB picture (height, width, 3) of the robot on its terrain.
+
+        PyBullet's tiny renderer works headless. The soil patches are drawn as flat coloured
+        slabs (sand yellow, hard grey, soft green) the first time; they have no collision.
+        """
+        if not self._terrain_drawn:
+            self._draw_terrain()
+        position = self.body_pose()[0]
+        view = pybullet.computeViewMatrixFromYawPitchRoll(
+            [float(position[0]), 0.0, 0.12], 0.9, 35.0, -20.0, 0.0, 2)
+        projection = pybullet.computeProjectionMatrixFOV(50.0, width / height, 0.05, 10.0)
+        image = self._call(pybullet.getCameraImage, width, height, view, projection,
+                           renderer=pybullet.ER_TINY_RENDERER)
+        return np.reshape(np.asarray(image[2], dtype=np.uint8), (height, width, 4))[:, :, :3]
+
+    def _draw_terrain(self):
+        colours = {'sand': [0.93, 0.82, 0.55, 1.0], 'hard': [0.55, 0.55, 0.58, 1.0],
+                   'soft': [0.45, 0.7, 0.45, 1.0]}
+        patches = self.terrain.patches
+        for index, (kind, start) in enumerate(patches):
+            end = patches[index + 1][1] if index + 1 < len(patches) else 20.0
+            start = max(start, -20.0)
+            shape = self._call(pybullet.createVisualShape, pybullet.GEOM_BOX,
+                               halfExtents=[(end - start) / 2.0, 1.0, 0.005],
+                               rgbaColor=colours[kind])
+            self._call(pybullet.createMultiBody, baseMass=0.0, baseVisualShapeIndex=shape,
+                       basePosition=[(end + start) / 2.0, 0.0, -0.005])
+        self._terrain_drawn = True
 
     def energy_j(self):
         """Return the electrical energy drawn by all boards so far (J)."""

@@ -1,0 +1,126 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+A recorded bag as a :class:`~hexapod_compliance.experiments.timeseries.Trace`, and its measures.
+
+Times are the bag's receive timestamps (the recorder's clock: simulated time when it ran with
+``use_sim_time``), in seconds from the first message. A leg's samples are its
+``/<leg>/force/filtered`` messages; the other per-leg topics (raw force, desired force, stance,
+contact, estimator state) are taken as their latest value at each sample (zero-order hold,
+NaN before the first one). The body comes from ``/body/odom``, the joints from
+``/joint_states``. Any bag with these topics can be judged, from simulation or the robot.
+"""
+
+import math
+from pathlib import Path
+
+from hexapod_compliance.bags.storage import BagError, TYPESTORE
+from hexapod_compliance.experiments.metrics import evaluate
+from hexapod_compliance.experiments.timeseries import LEG_CHANNELS, roll_pitch_yaw, Trace
+from hexapod_compliance.locomotion.body import HEXAPOD_LEGS, joint_names, RIG_LEGS
+import numpy as np
+
+PER_LEG = {
+    'force/filtered': lambda m: {'force': m.wrench.force.z},
+    'force/raw': lambda m: {'raw_force': m.wrench.force.z},
+    'force/reference': lambda m: {'desired_force': m.wrench.force.z},
+    'stance': lambda m: {'stance': float(m.data)},
+    'contact': lambda m: {'contact': float(m.data)},
+    'impedance/state': lambda m: dict(zip(('k_e_hat', 'x_e_hat', 'xi'), m.data[:3])),
+}
+
+
+def _leg_and_channel(topic):
+    parts = topic.strip('/').split('/', 1)
+    if len(parts) == 2 and parts[0] in RIG_LEGS + HEXAPOD_LEGS and parts[1] in PER_LEG:
+        return parts[0], parts[1]
+    return None, None
+
+
+def read_series(path):
+    """
+    Read a bag's judged topics: ``(start ns, legs, body, joints)``.
+
+    ``legs[leg][channel] = (times s, {field: values})``; ``body`` and ``joints`` are lists of
+    ``(time s, values)``. Raises :class:`BagError` when the bag cannot be read.
+    """
+    from rosbags.highlevel import AnyReader
+    path = Path(path)
+    if not (path / 'metadata.yaml').exists():
+        raise BagError(f'{path} is not a closed rosbag2 bag (no metadata.yaml)')
+    legs, body, joints = {}, [], []
+    with AnyReader([path], default_typestore=TYPESTORE) as reader:
+        start = reader.start_time
+        wanted = [c for c in reader.connections
+                  if _leg_and_channel(c.topic)[0] or c.topic in ('/body/odom', '/joint_states')]
+        for connection, timestamp, data in reader.messages(connections=wanted):
+            message = reader.deserialize(data, connection.msgtype)
+            seconds = (timestamp - start) * 1e-9
+            leg, channel = _leg_and_channel(connection.topic)
+            if leg is not None:
+                times, fields = legs.setdefault(leg, {}).setdefault(channel, ([], {}))
+                times.append(seconds)
+                for name, value in PER_LEG[channel](message).items():
+                    fields.setdefault(name, []).append(float(value))
+            elif connection.topic == '/body/odom':
+                pose = message.pose.pose
+                q = pose.orientation
+                body.append((seconds, (pose.position.x, pose.position.y, pose.position.z,
+                                       *roll_pitch_yaw((q.x, q.y, q.z, q.w)))))
+            else:
+                joints.append((seconds, message))
+    return start, legs, body, joints
+
+
+def _hold(sample_times, times, values):
+    """Latest value at or before each sample time; NaN before the first."""
+    if not times:
+        return np.full(len(sample_times), math.nan)
+    index = np.searchsorted(np.asarray(times), sample_times, side='right') - 1
+    held = np.asarray(values, dtype=float)[np.clip(index, 0, None)]
+    held[index < 0] = math.nan
+    return held
+
+
+def read_trace(path):
+    """Return the bag at ``path`` as a Trace (see module docstring)."""
+    _, legs, body, joints = read_series(path)
+    if not legs:
+        raise BagError(f'{path} has no /<leg>/force/filtered topics to judge')
+    robot = 'rig' if set(legs) <= set(RIG_LEGS) else 'hexapod'
+    leg_names = RIG_LEGS if robot == 'rig' else HEXAPOD_LEGS
+    names = tuple(name for leg in leg_names for name in joint_names(leg))
+    trace = Trace(robot, names, metadata={'bag': str(path), 'runner': 'bag'})
+    for leg, channels in legs.items():
+        if 'force/filtered' not in channels:
+            continue
+        sample_times = np.asarray(channels['force/filtered'][0])
+        columns = {}
+        for channel, (times, fields) in channels.items():
+            for name, values in fields.items():
+                columns[name] = _hold(sample_times, times, values)
+        series = trace.leg(leg)
+        for index, moment in enumerate(sample_times):
+            series.append(moment, tuple(columns[name][index] if name in columns else math.nan
+                                        for name in LEG_CHANNELS))
+    for moment, values in body:
+        trace.body.append(moment, values)
+    for moment, message in joints:
+        lookup = {name: i for i, name in enumerate(message.name)}
+        row = []
+        for name in names:
+            i = lookup.get(name)
+            for array in (message.position, message.velocity, message.effort):
+                row.append(float(array[i]) if i is not None and i < len(array) else math.nan)
+        trace.joints.append(moment, row)
+    return trace
+
+
+def bag_records(path, settle_s=2.0):
+    """Measure every leg of the bag at ``path``: a list of records (DESIGN section 6)."""
+    trace = read_trace(path)
+    records = []
+    for leg in trace.legs:
+        records.append({'bag': Path(path).name, 'leg': leg, 'runner': 'bag',
+                        **evaluate(trace, leg, settle_s)})
+    return records

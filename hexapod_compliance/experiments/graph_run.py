@@ -1,0 +1,132 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+An experiment through the real node graph: separate processes, DDS topics, a recorded bag.
+
+The scenario's parameter file is copied with the experiment's changes (the controller's
+``mode``, the scenario's gait parameters, and a ``bag_recorder`` writing to the bag
+directory), the graph is brought up as processes (as ``bringup`` does) with the recorder,
+run for the scenario's duration of *simulated* time (read off ``/clock``), and stopped with
+SIGINT so the bag closes cleanly. The measures come from the bag
+(:func:`hexapod_compliance.bags.reader.bag_records`), exactly as for a recording of the robot.
+Disturbance scenarios are lockstep-only: their spikes are scheduled from the moment the robot
+leaves its stand, which only the lockstep runner knows exactly.
+"""
+
+import os
+from pathlib import Path
+import time
+
+from hexapod_compliance import bringup
+from hexapod_compliance.experiments.scenarios import scenario as find_scenario
+from hexapod_compliance.resources import resource_path
+import yaml
+
+NODES = bringup.NODES + ('bag_recorder',)
+STARTUP_TIMEOUT_S = 60.0
+RECORDED = ('/joint_states', '/body/odom', '/clock', '/diagnostics', '/tool/wrench',
+            '/body/accommodation')
+LEG_TOPICS = ('force/raw', 'force/filtered', 'force/reference', 'contact', 'stance',
+              'impedance/state', 'joint_command', 'foot/reference')
+
+
+def experiment_parameters(name, controller, bag_directory, path):
+    """Write the graph's parameter file for one experiment to ``path``; return the path."""
+    scenario = find_scenario(name)
+    if scenario.sensor_spikes or scenario.force_overrides:
+        raise ValueError(f'{name} has disturbances: run it in lockstep (without --graph)')
+    with open(resource_path(f'config/{scenario.config}.yaml'), encoding='utf-8') as stream:
+        document = yaml.safe_load(stream)
+    document.setdefault('impedance_controller', {}).setdefault('ros__parameters', {})[
+        'mode'] = controller
+    document.setdefault('gait_generator', {}).setdefault('ros__parameters', {}).update(
+        scenario.gait)
+    from hexapod_compliance.locomotion.body import geometry_for
+    legs = geometry_for(scenario.robot).leg_names
+    document['bag_recorder'] = {'ros__parameters': {
+        'output': str(bag_directory), 'storage': 'mcap',
+        'topics': list(RECORDED) + [f'/{leg}/{topic}' for leg in legs for topic in LEG_TOPICS]}}
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    with open(path, 'w', encoding='utf-8') as stream:
+        yaml.safe_dump(document, stream, sort_keys=False)
+    return path
+
+
+class ClockWatcher:
+    """A small rclpy node in this process that follows ``/clock``."""
+
+    def __init__(self):
+        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rosgraph_msgs.msg import Clock
+
+        from hexapod_compliance.nodes import topics
+        self.rclpy = rclpy
+        rclpy.init(args=[])
+        self.node = rclpy.create_node('experiment_clock')
+        self.seconds = None
+        self.node.create_subscription(Clock, topics.CLOCK, self._on_clock, topics.CLOCK_QOS)
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+
+    def _on_clock(self, message):
+        self.seconds = message.clock.sec + 1e-9 * message.clock.nanosec
+
+    def spin(self, seconds):
+        """Spin for up to ``seconds`` of wall time."""
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def close(self):
+        """Destroy the node and shut rclpy down."""
+        self.node.destroy_node()
+        self.rclpy.try_shutdown()
+
+
+def run_graph_experiment(name, controller, duration_s=None, bag_directory=None, log=print,
+                         settle_s=None):
+    """
+    Run scenario ``name`` through the node graph and measure it from its bag.
+
+    Returns the record of the scenario's measured leg (``runner: graph``, ``bag``).
+    """
+    from hexapod_compliance.bags.reader import bag_records
+    scenario = find_scenario(name)
+    duration = scenario.duration_s if duration_s is None else float(duration_s)
+    stamp = time.strftime('%Y%m%d-%H%M%S')
+    bag = Path(bag_directory or f'bags/{name}-{controller}-{stamp}')
+    logs = Path('log') / f'experiment-{name}-{controller}-{stamp}'
+    parameters = experiment_parameters(name, controller, bag.resolve(),
+                                       logs / 'parameters.yaml')
+    processes = bringup.start_processes(name, logs, NODES, parameter_file=parameters)
+    log(f'{name} / {controller}: {len(processes)} processes, logs in {logs}, bag {bag}')
+    watcher = ClockWatcher()
+    try:
+        started = time.monotonic()
+        start_clock = None
+        while True:
+            watcher.spin(0.2)
+            dead = [n for n, p in processes.items() if p.poll() is not None]
+            if dead:
+                raise RuntimeError(f'node(s) {dead} stopped; see {logs}')
+            if watcher.seconds is None:
+                if time.monotonic() - started > STARTUP_TIMEOUT_S:
+                    raise RuntimeError(f'no /clock after {STARTUP_TIMEOUT_S} s; see {logs}')
+                continue
+            start_clock = watcher.seconds if start_clock is None else start_clock
+            if watcher.seconds - start_clock >= duration:
+                break
+    finally:
+        watcher.close()
+        codes = bringup.stop_processes(processes)
+    log('stopped: ' + ', '.join(f'{n} ({c})' for n, c in codes.items()))
+    settle = scenario.settle_s if settle_s is None else settle_s
+    records = {r['leg']: r for r in bag_records(bag, settle)}
+    record = {'scenario': name, 'controller': controller, 'runner': 'graph',
+              'figure': scenario.figure, 'bag': str(bag), 'measured_leg': scenario.measured_leg,
+              'duration_s': duration,
+              **{k: v for k, v in records[scenario.measured_leg].items()
+                 if k not in ('bag', 'leg', 'runner')}}
+    return record

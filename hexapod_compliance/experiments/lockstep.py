@@ -1,0 +1,236 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Lockstep experiments: the simulation and the graph's core classes stepped together, no DDS.
+
+The same pieces as the node graph, in one thread: the PyBullet stand-in with its boards on a
+python-can ``virtual`` bus, the driver logic on the other end of that bus
+(:class:`~hexapod_compliance.hardware.driver.LegDriver`: protocol, clamping, watchdog), one
+:class:`~hexapod_compliance.sensing.foot_force.FootForceFilter` and one
+:class:`~hexapod_compliance.control.leg_controller.LegController` per leg, and the
+:class:`~hexapod_compliance.locomotion.gait.GaitGenerator`, all configured from the scenario's
+parameter file. Every control period the physics advances ``physics_rate / control_rate``
+steps, the frames on the bus are decoded, the new force samples filtered, the gait planned and
+each leg's command sent as a setpoint frame. Deterministic for a seed (the sensor noise), and
+as fast as the machine allows.
+"""
+
+import itertools
+import math
+import os
+import sys
+
+import can
+from hexapod_compliance.control.force_tracking import ForceTrackingConfig
+from hexapod_compliance.control.leg_controller import LegController
+from hexapod_compliance.experiments.timeseries import roll_pitch_yaw, Trace
+from hexapod_compliance.hardware.driver import LegDriver
+from hexapod_compliance.hardware.motor import MotorParameters
+from hexapod_compliance.hardware.protocol import BoardState, Command, Frame
+from hexapod_compliance.locomotion.body import geometry_for, joint_names
+from hexapod_compliance.locomotion.gait import GaitGenerator, GaitParameters
+from hexapod_compliance.sensing.foot_force import FootForceFilter
+from hexapod_compliance.sim.boards import parse_disturbances
+from hexapod_compliance.sim.simulation import HardwareSimulation
+import numpy as np
+
+_channels = itertools.count()
+STARTUP_TIMEOUT_S = 2.0
+"""Simulated time allowed for every board's first heartbeat."""
+
+
+BOARD_RATES = ('feedback_rate_hz', 'force_rate_hz', 'heartbeat_rate_hz')
+"""``sim_hardware`` parameters that set the simulated boards' frame rates."""
+
+
+def _gait_parameters(values):
+    names = GaitParameters.__dataclass_fields__
+    return GaitParameters(**{k: v for k, v in values.items() if k in names})
+
+
+class LockstepExperiment:
+    """
+    One scenario under one controller (see module docstring).
+
+    Parameters
+    ----------
+    scenario : Scenario
+    controller : {'open_loop', 'adaptive', 'fuzzy_adaptive'}
+    seed : int
+        Seeds the force sensors' noise.
+    overrides : dict
+        ``impedance_controller`` parameters replacing the scenario's (e.g. ``xi_update``).
+    delay_cycles : int
+        Control periods between a force sample and the setpoint it leads to: 1 stands for the
+        node graph with ``trigger: timer`` (the sample waits for the controller's tick, the
+        command for the driver's), 0 for an ideal loop.
+
+    """
+
+    def __init__(self, scenario, controller, seed=0, overrides=None, delay_cycles=1):
+        self.scenario = scenario
+        self.pending = [[] for _ in range(int(delay_cycles))]
+        sim_values = scenario.parameters('sim_hardware')
+        filter_values = scenario.parameters('force_filter')
+        control_values = {**scenario.parameters('impedance_controller'), **(overrides or {}),
+                          'mode': controller}
+        gait_values = scenario.parameters('gait_generator')
+        self.robot = scenario.robot
+        self.geometry = geometry_for(self.robot)
+        self.legs = self.geometry.leg_names
+        self.control_rate_hz = float(control_values.get('control_rate_hz', 100.0))
+        physics_rate_hz = float(sim_values.get('physics_rate_hz', 1000.0))
+        self.steps_per_cycle = max(1, round(physics_rate_hz / self.control_rate_hz))
+        self.dt = self.steps_per_cycle / physics_rate_hz
+        channel = f'lockstep-{os.getpid()}-{next(_channels)}'
+        self.board_bus = can.Bus(interface='virtual', channel=channel)
+        self.driver_bus = can.Bus(interface='virtual', channel=channel)
+        self.simulation = HardwareSimulation(
+            self.robot, sim_values.get('terrain', 'hard'), self.board_bus, physics_rate_hz,
+            board_options={name: float(sim_values[name]) for name in BOARD_RATES
+                           if name in sim_values},
+            disturbances=parse_disturbances(sim_values, self.legs), seed=seed)
+        self.driver = LegDriver({leg: (index + 1, self.geometry.leg(leg).kinematics.limits)
+                                 for index, leg in enumerate(self.legs)})
+        self.filters = {leg: FootForceFilter(
+            int(filter_values.get('order', 2)), float(filter_values.get('cutoff_hz', 20.0)),
+            float(filter_values.get('sample_rate_hz', 100.0)),
+            float(filter_values.get('contact_threshold_n', 0.5)),
+            float(filter_values.get('contact_hysteresis_n', 0.2))) for leg in self.legs}
+        config = ForceTrackingConfig.from_mapping(control_values)
+        self.controllers = {leg: LegController(self.geometry.leg(leg), config)
+                            for leg in self.legs}
+        self.gait = GaitGenerator(self.geometry, _gait_parameters(gait_values))
+        self.walking = bool(gait_values.get('walking', False))
+        self.filtered = {leg: np.zeros(6) for leg in self.legs}
+        self.raw = {leg: np.zeros(6) for leg in self.legs}
+        self.contacts = dict.fromkeys(self.legs, False)
+        self.torque_per_amp = MotorParameters().joint_torque_per_amp
+        names = tuple(name for leg in self.legs for name in joint_names(leg))
+        self.trace = Trace(self.robot, names, metadata={
+            'scenario': scenario.name, 'controller': controller, 'seed': int(seed),
+            'control_rate_hz': self.control_rate_hz, 'runner': 'lockstep'})
+        self.start_time = None
+
+    def close(self):
+        """Release PyBullet and the buses."""
+        self.simulation.close()
+        self.board_bus.shutdown()
+        self.driver_bus.shutdown()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *_):
+        self.close()
+
+    @property
+    def time(self):
+        """Seconds since the robot left its stand (negative before)."""
+        return self.simulation.time - (self.start_time if self.start_time is not None else 0.0)
+
+    def _send(self, frame):
+        if frame is not None:
+            self.driver_bus.send(can.Message(arbitration_id=frame.arbitration_id,
+                                             data=frame.data, is_extended_id=False))
+
+    def _receive(self, now):
+        while True:
+            message = self.driver_bus.recv(timeout=0.0)
+            if message is None:
+                return
+            self.driver.handle_frame(Frame(message.arbitration_id, bytes(message.data)), now)
+
+    def _advance(self):
+        for _ in range(self.steps_per_cycle):
+            self.simulation.step()
+        self._receive(self.simulation.time)
+
+    def start(self):
+        """Wait for every board's heartbeat, enable them all; time 0 is when the stand lets go."""
+        while not all(board.alive for board in self.driver.boards.values()):
+            if self.simulation.time > STARTUP_TIMEOUT_S:
+                raise RuntimeError('the simulated boards sent no heartbeat')
+            self._advance()
+        self._send(self.driver.command(Command.ENABLE, self.simulation.time))
+        while self.simulation.on_stand:
+            self._advance()
+        self.start_time = self.simulation.time
+        self._schedule_spikes()
+
+    def _schedule_spikes(self):
+        for leg, start, end, value in self.scenario.sensor_spikes:
+            self.simulation.boards[leg].disturbances.force_spikes.append(
+                (start + self.start_time, end + self.start_time, value))
+
+    def _commanded_force(self, leg, planned, now):
+        for override_leg, start, end, value in self.scenario.force_overrides:
+            if override_leg == leg and start <= now < end:
+                return value
+        return planned
+
+    def cycle(self):
+        """One control period: physics, frames, filter, gait, control, setpoints, record."""
+        self._advance()
+        now = self.simulation.time
+        t = self.time
+        for leg in self.legs:
+            board = self.driver.boards[leg]
+            if board.new_force:
+                board.new_force = False
+                self.raw[leg] = np.r_[board.foot_force, board.foot_moment, 0.0]
+                filtered, contact, _ = self.filters[leg].step(self.raw[leg])
+                self.filtered[leg], self.contacts[leg] = filtered.copy(), contact
+        position, orientation, linear, _ = self.simulation.body_pose()
+        forward = self.gait.parameters.nominal_speed if self.walking and self.gait.started \
+            else 0.0
+        outgoing = []
+        plans = self.gait.update(self.dt, np.array([forward, 0.0, 0.0]), 0.0, self.contacts,
+                                 {leg: float(self.filtered[leg][0]) for leg in self.legs},
+                                 float(position[2]), float(linear[2]), walking=self.walking)
+        for leg, plan in plans.items():
+            board = self.driver.boards[leg]
+            desired = self._commanded_force(leg, plan.desired_force, t)
+            command = self.controllers[leg].update(board.positions, self.filtered[leg],
+                                                   self.contacts[leg], plan.stance,
+                                                   plan.reference, desired, self.dt)
+            outgoing.append(self.driver.setpoint(leg, command.joints, now))
+            state = self.controllers[leg].tracking.state()
+            self.trace.leg(leg).append(t, (
+                self.filtered[leg][2], self.raw[leg][2], desired, plan.stance,
+                self.contacts[leg], state[0], state[1], state[2]))
+        self.pending.append(outgoing)
+        for frame in self.pending.pop(0) + self.driver.watchdog(now):
+            self._send(frame)
+        self.trace.body.append(t, (*position, *roll_pitch_yaw(orientation)))
+        row = []
+        for leg in self.legs:
+            board = self.driver.boards[leg]
+            for i in range(3):
+                row += [board.positions[i], board.velocities[i],
+                        self.torque_per_amp * board.currents[i]]
+        self.trace.joints.append(t, row)
+
+    def run(self, duration_s=None, progress=False):
+        """Run the scenario for ``duration_s`` (default: its own) and return the :class:`Trace`."""
+        duration = self.scenario.duration_s if duration_s is None else float(duration_s)
+        if self.start_time is None:
+            self.start()
+        cycles = int(math.ceil(duration / self.dt - 1e-9))
+        report_every = max(1, int(round(5.0 / self.dt)))
+        for index in range(cycles):
+            self.cycle()
+            if progress and (index + 1) % report_every == 0:
+                print(f'  {self.scenario.name} / {self.trace.metadata["controller"]}: '
+                      f'{self.time:5.1f} of {duration:.1f} s', file=sys.stderr, flush=True)
+        boards = self.simulation.boards.values()
+        self.trace.metadata['simulated_energy_j'] = self.simulation.energy_j()
+        self.trace.metadata['boards_enabled'] = all(b.state is BoardState.ENABLED
+                                                    for b in boards)
+        return self.trace
+
+
+def run_lockstep(scenario, controller, duration_s=None, seed=0, overrides=None, progress=False):
+    """Run one lockstep experiment and return its :class:`Trace`."""
+    with LockstepExperiment(scenario, controller, seed, overrides) as experiment:
+        return experiment.run(duration_s, progress)

@@ -1,0 +1,133 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Pictures that mirror the rig paper's figures, as PNG files (matplotlib, headless).
+
+Every function takes data (traces, the fuzzy tuner) and a path, draws one figure and returns
+the path. Force against time for several controllers (Fig. 7-9), body height, power and
+energy (Fig. 10), the membership functions (Fig. 5), the control surface (Fig. 6), the
+adaptation gain and the ground estimates, and a rendered frame of the simulated robot.
+"""
+
+from hexapod_compliance.control.fuzzy import CENTRES, FuzzyTuner, gaussian, LABELS
+from hexapod_compliance.experiments.metrics import joint_power_w
+import matplotlib
+import numpy as np
+
+matplotlib.use('Agg')
+import matplotlib.pyplot as plt  # noqa: E402,I100  (after choosing the headless backend)
+
+COLOURS = {'open_loop': '#7f7f7f', 'adaptive': '#1f77b4', 'fuzzy_adaptive': '#d62728'}
+
+
+def _save(figure, path):
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+    return path
+
+
+def force_plot(traces, leg, path, title='', events=()):
+    """Draw the filtered normal force of ``leg`` against time per controller, and F_r."""
+    figure, axis = plt.subplots(figsize=(8, 3.6))
+    desired_drawn = False
+    for controller, trace in traces.items():
+        series = trace.legs[leg]
+        axis.plot(series['time'], series['force'], color=COLOURS.get(controller), lw=1.1,
+                  label=controller)
+        if not desired_drawn:
+            axis.plot(series['time'], series['desired_force'], 'k--', lw=0.9, label='F_r')
+            desired_drawn = True
+    for moment, label in events:
+        axis.axvline(moment, color='#999999', lw=0.7, ls=':')
+        axis.text(moment, axis.get_ylim()[1], label, fontsize=7, va='top', ha='right')
+    axis.set_xlabel('time [s]')
+    axis.set_ylabel(f'{leg} foot force [N]')
+    axis.set_title(title)
+    axis.grid(alpha=0.3)
+    axis.legend(fontsize=8, ncol=4, loc='lower right')
+    return _save(figure, path)
+
+
+def height_plot(traces, path, target=None, title=''):
+    """Draw the body height against time, one line per controller."""
+    figure, axis = plt.subplots(figsize=(8, 3.2))
+    for controller, trace in traces.items():
+        axis.plot(trace.body['time'], 1000.0 * trace.body['z'], color=COLOURS.get(controller),
+                  lw=1.1, label=controller)
+    if target is not None:
+        axis.axhline(1000.0 * target, color='k', ls='--', lw=0.8, label='set height')
+    axis.set_xlabel('time [s]')
+    axis.set_ylabel('body height [mm]')
+    axis.set_title(title)
+    axis.grid(alpha=0.3)
+    axis.legend(fontsize=8)
+    return _save(figure, path)
+
+
+def power_energy_plot(traces, path, title=''):
+    """Draw the electrical power of all joints and its integral, the energy (Fig. 10)."""
+    figure, (top, bottom) = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+    for controller, trace in traces.items():
+        time, power = joint_power_w(trace)
+        energy = np.concatenate([[0.0], np.cumsum(0.5 * (power[1:] + power[:-1]) *
+                                                  np.diff(time))])
+        top.plot(time, power, color=COLOURS.get(controller), lw=0.8, label=controller)
+        bottom.plot(time, energy, color=COLOURS.get(controller), lw=1.2, label=controller)
+    top.set_ylabel('power [W]')
+    bottom.set_ylabel('energy [J]')
+    bottom.set_xlabel('time [s]')
+    top.set_title(title)
+    for axis in (top, bottom):
+        axis.grid(alpha=0.3)
+    top.legend(fontsize=8)
+    return _save(figure, path)
+
+
+def estimates_plot(trace, leg, path, title=''):
+    """Draw xi, k_e_hat and x_e_hat of ``leg`` against time."""
+    series = trace.legs[leg]
+    figure, axes = plt.subplots(3, 1, figsize=(8, 6), sharex=True)
+    for axis, (name, label, scale) in zip(axes, (('xi', 'xi', 1.0),
+                                                 ('k_e_hat', 'k_e_hat [kN/m]', 1e-3),
+                                                 ('x_e_hat', 'x_e_hat [mm]', 1e3))):
+        axis.plot(series['time'], scale * series[name], lw=1.0)
+        axis.set_ylabel(label)
+        axis.grid(alpha=0.3)
+    axes[0].set_title(title)
+    axes[-1].set_xlabel('time [s]')
+    return _save(figure, path)
+
+
+def membership_plot(path):
+    """Draw the seven Gaussian sets NB..PB on the normalised universe (Fig. 5)."""
+    universe = np.linspace(-1.0, 1.0, 401)
+    figure, axis = plt.subplots(figsize=(6, 2.8))
+    for centre, label in zip(CENTRES, LABELS):
+        axis.plot(universe, gaussian(universe, centre), lw=1.2)
+        axis.text(centre, 1.03, label, ha='center', fontsize=8)
+    axis.set_ylim(0.0, 1.12)
+    axis.set_xlabel('normalised devF, incF and delta xi')
+    axis.set_ylabel('membership')
+    axis.grid(alpha=0.3)
+    return _save(figure, path)
+
+
+def surface_plot(path, tuner=None):
+    """Draw the fuzzy control surface u(devF, incF) on the normalised inputs (Fig. 6)."""
+    tuner = FuzzyTuner() if tuner is None else tuner
+    grid = tuner.grid
+    dev, inc = np.meshgrid(grid, grid)
+    figure = plt.figure(figsize=(6, 4.6))
+    axis = figure.add_subplot(projection='3d')
+    axis.plot_surface(dev, inc, tuner.surface_table, cmap='viridis', linewidth=0)
+    axis.set_xlabel('devF (normalised)')
+    axis.set_ylabel('incF (normalised)')
+    axis.set_zlabel('u')
+    return _save(figure, path)
+
+
+def save_image(pixels, path):
+    """Write an RGB array (height, width, 3) as PNG."""
+    plt.imsave(path, np.asarray(pixels, dtype=np.uint8))
+    return path

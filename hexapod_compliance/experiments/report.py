@@ -1,0 +1,262 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Experiments, comparisons and the report: the answer to "does it do what the paper shows?".
+
+:func:`run_experiment` runs one scenario under one controller in lockstep and measures it;
+:func:`compare` runs every controller; :func:`write_plots` draws the paper's figures for a
+comparison; :func:`write_report` ties a table of every scenario, the readings of the paper
+that were tried, the pictures and (optionally) the measures of a recorded bag into
+``report.md``.
+"""
+
+from dataclasses import replace
+import json
+import math
+from pathlib import Path
+
+from hexapod_compliance.experiments import plots
+from hexapod_compliance.experiments.lockstep import LockstepExperiment
+from hexapod_compliance.experiments.metrics import evaluate
+from hexapod_compliance.experiments.scenarios import CONTROLLERS, scenario as find_scenario
+
+METRIC_COLUMNS = (
+    ('rise_time_s', 'rise [s]', '{:.2f}'), ('overshoot_pct', 'overshoot [%]', '{:.1f}'),
+    ('steady_state_error_pct', 'steady err [%]', '{:.2f}'),
+    ('force_rms_error_n', 'rms err [N]', '{:.2f}'),
+    ('body_height_fluctuation_mm', 'height p-p [mm]', '{:.1f}'),
+    ('attitude_fluctuation_deg', 'attitude p-p [deg]', '{:.2f}'),
+    ('energy_j', 'energy [J]', '{:.1f}'), ('slip_m', 'slip [mm]', '{:.2f}'))
+"""Columns of the tables: metric name, header, format (slip is shown in mm)."""
+
+READINGS = (
+    ('as built (defaults)', {}, {}),
+    ('xi(k) = xi0 + dxi (absolute)', {'xi_update': 'absolute'}, {}),
+    ('beta = 1 mm^2 (1e-6 m^2)', {'beta': 1.0e-6}, {}),
+    ('k_e_hat(0) = 2e5 N/m', {'k_e0': 2.0e5}, {}),
+    ('fixed contact stiffness (no pressing observer)', {'pressing_stiffness': 'fixed'}, {}),
+    ('x_r as a trajectory (eq. 3 literally)', {'reference_form': 'trajectory'}, {}),
+    ('F_r stepped at touchdown (50 ms ramp)', {}, {'load_ramp_s': 0.05}),
+)
+"""Readings of the paper tried on the walk on sand: label, controller and gait parameters."""
+
+
+def run_experiment(name, controller, duration_s=None, seed=0, progress=False, overrides=None,
+                   gait=None, keep_frame=False):
+    """
+    Run scenario ``name`` under ``controller`` in lockstep.
+
+    Returns ``(record, trace, frame)``: the JSON record (``scenario``, ``controller``, the run's
+    settings and every measure), the :class:`~hexapod_compliance.experiments.timeseries.Trace`,
+    and a rendered picture of the end of the run (None unless ``keep_frame``).
+    """
+    scenario = find_scenario(name)
+    if gait:
+        scenario = replace(scenario, gait={**scenario.gait, **gait})
+    with LockstepExperiment(scenario, controller, seed, overrides) as experiment:
+        trace = experiment.run(duration_s, progress)
+        frame = experiment.simulation.render() if keep_frame else None
+    record = {'scenario': name, 'controller': controller, 'seed': int(seed),
+              'runner': 'lockstep', 'figure': scenario.figure,
+              'duration_s': float(trace.body['time'][-1]) if len(trace.body) else 0.0,
+              'measured_leg': scenario.measured_leg,
+              **evaluate(trace, scenario.measured_leg, scenario.settle_s, scenario.step_time)}
+    if overrides:
+        record['overrides'] = dict(overrides)
+    if gait:
+        record['gait'] = dict(gait)
+    return record, trace, frame
+
+
+def compare(name, duration_s=None, seed=0, progress=False, controllers=CONTROLLERS):
+    """Run every controller on scenario ``name``; return ``{controller: (record, trace)}``."""
+    results = {}
+    for controller in controllers:
+        record, trace, _ = run_experiment(name, controller, duration_s, seed, progress)
+        results[controller] = (record, trace)
+    return results
+
+
+def _cell(value, form):
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return '-'
+    return form.format(value)
+
+
+def format_table(records, first=('scenario', 'controller')):
+    """Format records (dicts of measures) as a Markdown table."""
+    header = list(first) + [title for _, title, _ in METRIC_COLUMNS]
+    lines = ['| ' + ' | '.join(header) + ' |', '|' + '---|' * len(header)]
+    for record in records:
+        cells = [str(record.get(name, '')) for name in first]
+        for metric, _, form in METRIC_COLUMNS:
+            value = record.get(metric)
+            if metric == 'slip_m' and value is not None:
+                value = 1000.0 * value
+            cells.append(_cell(value, form))
+        lines.append('| ' + ' | '.join(cells) + ' |')
+    return '\n'.join(lines)
+
+
+def write_plots(name, results, directory):
+    """Draw the figures of one comparison into ``directory``; return the file names."""
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    scenario = find_scenario(name)
+    traces = {controller: trace for controller, (_, trace) in results.items()}
+    events = [(start, f'{value:g} N') for _, start, _, value in
+              scenario.sensor_spikes + scenario.force_overrides]
+    files = [
+        plots.force_plot(traces, scenario.measured_leg, directory / f'{name}_force.png',
+                         f'{name}: {scenario.measured_leg} foot force ({scenario.figure})',
+                         events),
+        plots.height_plot(traces, directory / f'{name}_height.png',
+                          title=f'{name}: body height'),
+        plots.power_energy_plot(traces, directory / f'{name}_energy.png',
+                                title=f'{name}: power and energy'),
+    ]
+    if 'fuzzy_adaptive' in traces:
+        files.append(plots.estimates_plot(traces['fuzzy_adaptive'], scenario.measured_leg,
+                                          directory / f'{name}_estimates.png',
+                                          f'{name}: xi and ground estimates (fuzzy_adaptive)'))
+    return [Path(f).name for f in files]
+
+
+def readings_study(duration_s=None, seed=0, progress=False, name='rig_sand'):
+    """Run adaptive and fuzzy_adaptive under each of :data:`READINGS`; return records."""
+    records = []
+    for label, overrides, gait in READINGS:
+        for controller in ('adaptive', 'fuzzy_adaptive'):
+            record, _, _ = run_experiment(name, controller, duration_s, seed, progress,
+                                          overrides, gait)
+            record['reading'] = label
+            records.append(record)
+    return records
+
+
+def write_json(record, path):
+    """Write one record (or a list) as JSON, NaN written as null."""
+    def clean(value):
+        if isinstance(value, float) and not math.isfinite(value):
+            return None
+        if isinstance(value, dict):
+            return {k: clean(v) for k, v in value.items()}
+        if isinstance(value, (list, tuple)):
+            return [clean(v) for v in value]
+        return value
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    Path(path).write_text(json.dumps(clean(record), indent=2) + '\n', encoding='utf-8')
+    return path
+
+
+def _find(records, scenario, controller):
+    return next((r for r in records if r['scenario'] == scenario and
+                 r['controller'] == controller), None)
+
+
+def _value(record, name):
+    value = None if record is None else record.get(name)
+    return value if isinstance(value, (int, float)) and math.isfinite(value) else math.nan
+
+
+def the_bar(records):
+    """
+    Judge the paper's findings (DESIGN section 5) on the records: ``[(finding, measured, met)]``.
+
+    ``met`` is None where the records needed are missing.
+    """
+    checks = []
+
+    def check(finding, needed, measured, met):
+        if any(r is None for r in needed):
+            checks.append((finding, 'not run', None))
+        else:
+            checks.append((finding, measured, bool(met)))
+    fuzzy, adaptive, open_loop = (_find(records, 'rig_sand', c) for c in
+                                  ('fuzzy_adaptive', 'adaptive', 'open_loop'))
+    rise_f, rise_a = _value(fuzzy, 'rise_time_s'), _value(adaptive, 'rise_time_s')
+    check('rise time on sand, fuzzy_adaptive, about 0.4 s or better', [fuzzy],
+          f'{rise_f:.2f} s', rise_f <= 0.45)
+    check('fuzzy_adaptive rises clearly faster than adaptive on sand (by 10 % or more)',
+          [fuzzy, adaptive], f'{rise_f:.2f} s against {rise_a:.2f} s', rise_f <= 0.9 * rise_a)
+    static = _find(records, 'rig_static_sand', 'fuzzy_adaptive')
+    error = _value(static, 'steady_state_error_pct')
+    check('steady-state error under 0.4 % in static support', [static], f'{error:.2f} %',
+          error < 0.4)
+    height_f = _value(fuzzy, 'body_height_fluctuation_mm')
+    height_o = _value(open_loop, 'body_height_fluctuation_mm')
+    check('body height fluctuation far below open loop on sand (a third or less)',
+          [fuzzy, open_loop], f'{height_f:.1f} mm against {height_o:.1f} mm open loop',
+          height_f <= height_o / 3.0)
+    energy_f, energy_o = _value(fuzzy, 'energy_j'), _value(open_loop, 'energy_j')
+    check('energy lower than open loop on sand', [fuzzy, open_loop],
+          f'{energy_f:.1f} J against {energy_o:.1f} J', energy_f < energy_o)
+    slip = _value(fuzzy, 'slip_m')
+    check('no slip on sand (a loaded foot moves under 2 mm)', [fuzzy],
+          f'{1000.0 * slip:.2f} mm', slip < 2e-3)
+    for name in ('rig_sand_sensor_disturbance', 'rig_sand_command_disturbance'):
+        disturbed = _find(records, name, 'fuzzy_adaptive')
+        ratio = _value(disturbed, 'body_height_fluctuation_mm')
+        error = _value(disturbed, 'steady_state_error_pct')
+        check(f'{name}: only small deviations (height p-p under 5 mm, steady error under 2 %)',
+              [disturbed], f'height {ratio:.1f} mm, steady error {error:.2f} %',
+              ratio < 5.0 and error < 2.0)
+    return checks
+
+
+def write_report(directory, scenarios, duration_scale=1.0, seed=0, progress=False,
+                 bag_records=(), readings=True, command=''):
+    """
+    Run ``scenarios`` under every controller, draw and write ``directory/report.md``.
+
+    ``duration_scale`` shortens every run (1: the scenarios' own durations); ``bag_records``
+    are measures of recorded bags (``hexapod-compliance report BAG``) to include. Returns the
+    report's path.
+    """
+    directory = Path(directory)
+    figures = directory / 'figures'
+    figures.mkdir(parents=True, exist_ok=True)
+    records, sections = [], []
+    for name in scenarios:
+        duration = find_scenario(name).duration_s * duration_scale
+        results = compare(name, duration, seed, progress)
+        records += [record for record, _ in results.values()]
+        files = write_plots(name, results, figures)
+        scenario = find_scenario(name)
+        sections.append(f'### {name} ({scenario.figure})\n\n{scenario.description}.\n\n' +
+                        '\n'.join(f'![{f}](figures/{f})' for f in files))
+    frame_scenario = scenarios[0] if scenarios else 'rig_mixed'
+    _, _, frame = run_experiment(frame_scenario, 'fuzzy_adaptive',
+                                 find_scenario(frame_scenario).duration_s * duration_scale / 2,
+                                 seed, keep_frame=True)
+    plots.save_image(frame, figures / 'frame.png')
+    plots.membership_plot(figures / 'membership.png')
+    plots.surface_plot(figures / 'surface.png')
+    study = readings_study(find_scenario('rig_sand').duration_s * duration_scale, seed,
+                           progress) if readings else []
+    write_json({'records': records, 'readings': study, 'bags': list(bag_records)},
+               directory / 'results.json')
+    lines = ['# hexapod_compliance: the rig paper, reproduced in simulation', '']
+    if command:
+        lines += [f'Made by `{command}`; every number below is measured in this run '
+                  '(lockstep simulation unless marked as a bag).', '']
+    lines += ["## The paper's findings", '', '| finding | measured | met |', '|---|---|---|']
+    for finding, measured, met in the_bar(records):
+        lines.append(f'| {finding} | {measured} | '
+                     f'{"-" if met is None else ("yes" if met else "**no**")} |')
+    lines += ['', '## Every scenario and controller', '', format_table(records), '']
+    if study:
+        lines += ['## Readings of the paper (walking on sand)', '',
+                  'Each line changes one reading of the paper against the defaults; the '
+                  'defaults are the best found (see README, Known limits).', '',
+                  format_table(study, first=('reading', 'controller')), '']
+    if bag_records:
+        lines += ['## Recorded bags (measured from the topics)', '',
+                  format_table(bag_records, first=('bag', 'leg')), '']
+    lines += ['## Figures', '', '![the robot on its terrain](figures/frame.png)', '',
+              'Membership functions (Fig. 5) and control surface (Fig. 6) of the fuzzy tuner:',
+              '', '![membership](figures/membership.png) ![surface](figures/surface.png)', '']
+    lines += sections
+    path = directory / 'report.md'
+    path.write_text('\n'.join(lines) + '\n', encoding='utf-8')
+    return path

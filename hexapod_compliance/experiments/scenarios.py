@@ -1,0 +1,114 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+The experiments of the rig paper (and the hexapod's flat walk) as data.
+
+Each scenario names the parameter file its graph runs with (``config/<config>.yaml``, the same
+file ``bringup`` uses) and what the experiment changes on top of it: the gait, the
+disturbances, how long it runs and which leg it judges. Times are seconds from the moment the
+boards are enabled and the robot leaves its stand.
+"""
+
+from dataclasses import dataclass, field
+import math
+
+from hexapod_compliance.resources import load_parameters
+
+CONTROLLERS = ('open_loop', 'adaptive', 'fuzzy_adaptive')
+SPIKE_S = 0.05
+"""Length of one sensor or command spike (five samples at 100 Hz)."""
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """
+    One experiment.
+
+    Attributes
+    ----------
+    name, figure, description : str
+    config : str
+        Parameter file stem under ``config/``.
+    duration_s : float
+        Simulated time of a full run.
+    measured_leg : str
+        The leg whose force is judged (the paper plots one leg).
+    gait : dict
+        ``gait_generator`` parameters replacing the file's.
+    sensor_spikes : tuple of (leg, start, end, value)
+        The leg's force reading is replaced by ``value`` (N) in ``[start, end)``.
+    force_overrides : tuple of (leg, start, end, value)
+        The leg's desired force is replaced by ``value`` (N) in ``[start, end)``: command
+        spikes, or a load step.
+    step_time : float or None
+        A static run with a load step at this time is judged on the step.
+    settle_s : float
+        Body height and energy are judged after this time.
+
+    """
+
+    name: str
+    config: str
+    duration_s: float
+    figure: str
+    description: str
+    measured_leg: str = 'rear'
+    gait: dict = field(default_factory=dict)
+    sensor_spikes: tuple = ()
+    force_overrides: tuple = ()
+    settle_s: float = 4.0
+    step_time: float = None
+
+    def parameters(self, node):
+        """Return the ``ros__parameters`` of ``node`` for this scenario (file + overrides)."""
+        try:
+            values = load_parameters(f'config/{self.config}.yaml', node)
+        except KeyError:
+            values = {}
+        try:
+            values = {**load_parameters(f'config/{self.config}.yaml', '/**'), **values}
+        except KeyError:
+            pass
+        if node == 'gait_generator':
+            values.update(self.gait)
+        return values
+
+    @property
+    def robot(self):
+        """Return ``rig`` or ``hexapod``."""
+        return self.parameters('sim_hardware').get('robot', 'rig')
+
+
+def _spikes(leg, *events):
+    return tuple((leg, start, start + SPIKE_S, value) for start, value in events)
+
+
+SCENARIOS = {s.name: s for s in (
+    Scenario('rig_static_sand', 'rig_sand', 8.0, 'Fig. 7b',
+             'Static support on sand: both feet stand on half the body weight each; at 3 s '
+             'the load shifts to the rear foot (F_r 12 -> 18 N, the front 12 -> 6 N)',
+             gait={'gait': 'stand', 'walking': False}, settle_s=3.0, step_time=3.0,
+             force_overrides=(('rear', 3.0, math.inf, 18.0), ('front', 3.0, math.inf, 6.0))),
+    Scenario('rig_sand', 'rig_sand', 16.0, 'Fig. 7c, 8a', 'Walking on sand, two gait cycles'),
+    Scenario('rig_hard', 'rig_hard', 16.0, 'Fig. 8b', 'Walking on hard ground, two gait cycles'),
+    Scenario('rig_soft', 'rig_soft', 16.0, '-', 'Walking on soft (foam-like) ground'),
+    Scenario('rig_sand_sensor_disturbance', 'rig_sand', 10.0, 'Fig. 9a',
+             'Walking on sand; the rear foot force reading jumps to 35 N at 5.8 s and 0 N at '
+             '7.4 s', sensor_spikes=_spikes('rear', (5.8, 35.0), (7.4, 0.0))),
+    Scenario('rig_sand_command_disturbance', 'rig_sand', 10.0, 'Fig. 9b',
+             'Walking on sand; the rear foot desired force jumps to 35 N at 5.2 s and 0 N at '
+             '7.2 s', force_overrides=_spikes('rear', (5.2, 35.0), (7.2, 0.0))),
+    Scenario('rig_mixed', 'rig_mixed', 24.0, 'Fig. 10',
+             'Walking across sand, hard and soft ground, three gait cycles', settle_s=2.0),
+    Scenario('hexapod_flat', 'hexapod_flat', 12.0, '-',
+             'The hexapod walking a tripod gait on hard flat ground', measured_leg='lm',
+             settle_s=3.0),
+)}
+
+
+def scenario(name):
+    """Return the scenario called ``name``; ValueError lists the known ones."""
+    try:
+        return SCENARIOS[name]
+    except KeyError:
+        raise ValueError(f'no scenario {name!r}; scenarios: {sorted(SCENARIOS)}') from None

@@ -1,0 +1,195 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+``bag_recorder``: record topics into a rosbag2 bag (``ros2 bag record`` without rosbag2_py).
+
+Topics are chosen by ``topics`` (a list) or ``topic_regex`` (default: all) minus
+``exclude_regex``, and discovered as they appear (every ``discovery_period_s``). Each is
+subscribed raw (serialized CDR, nothing decoded) with a QoS its publishers are compatible with;
+their offered QoS profiles go into the bag's metadata. Messages are written with their receive
+time on the node's clock (simulated time under ``use_sim_time``). Storage ``mcap`` (default)
+or ``sqlite3`` in ``output`` (default ``bags/rosbag2_<date>-<time>``); the bag is flushed
+every ``flush_period_s``, so a SIGKILL loses at most that much
+(``hexapod-compliance bag salvage DIR`` mends such a bag); SIGINT/SIGTERM close it completely.
+A directory that cannot be written, or a disk that fills up, stops the recording with an
+ERROR in ``/diagnostics`` and the log; the node stays up and the graph is not affected.
+"""
+
+from datetime import datetime
+import importlib
+import re
+
+from diagnostic_msgs.msg import DiagnosticArray
+from hexapod_compliance.bags.storage import BagError, BagWriter, known_type, STORAGES
+from hexapod_compliance.nodes import topics
+from hexapod_compliance.nodes.messages import diagnostic_status
+from hexapod_compliance.nodes.parameters import declare, ParameterSpec
+from hexapod_compliance.nodes.runner import run
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, \
+    QosTime
+
+SETTINGS = [
+    ParameterSpec('topics', [''], 'Topics to record (empty: use topic_regex)', read_only=True),
+    ParameterSpec('topic_regex', '.*', 'Record the topics whose names match', read_only=True),
+    ParameterSpec('exclude_regex', '', 'Leave out the topics whose names match',
+                  read_only=True),
+    ParameterSpec('storage', 'mcap', 'Storage plugin', choices=tuple(STORAGES),
+                  read_only=True),
+    ParameterSpec('output', '', 'Bag directory (default bags/rosbag2_<date>-<time>)',
+                  read_only=True),
+    ParameterSpec('flush_period_s', 0.25, 'Write everything to disk this often, s', 0.01,
+                  10.0, read_only=True),
+    ParameterSpec('discovery_period_s', 0.5, 'Look for new topics this often, s', 0.05, 60.0,
+                  read_only=True),
+]
+
+
+def message_class(msgtype):
+    """Import the rclpy message class of ``pkg/msg/Name``."""
+    package, kind, name = msgtype.split('/')
+    return getattr(importlib.import_module(f'{package}.{kind}'), name)
+
+
+def _seconds(duration):
+    nanoseconds = duration.nanoseconds
+    return QosTime(nanoseconds // 1_000_000_000, nanoseconds % 1_000_000_000)
+
+
+def bag_qos(profile):
+    """Convert an rclpy QoSProfile into the rosbags one written into the metadata."""
+    return Qos(QosHistory(int(profile.history)), int(profile.depth),
+               QosReliability(int(profile.reliability)), QosDurability(int(profile.durability)),
+               _seconds(profile.deadline), _seconds(profile.lifespan),
+               QosLiveliness(int(profile.liveliness)),
+               _seconds(profile.liveliness_lease_duration),
+               bool(profile.avoid_ros_namespace_conventions))
+
+
+def subscription_qos(offered):
+    """Return a QoS every offered profile serves: reliable/transient only if all offer it."""
+    reliable = all(p.reliability == ReliabilityPolicy.RELIABLE for p in offered)
+    transient = bool(offered) and all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                                      for p in offered)
+    return QoSProfile(depth=100,
+                      reliability=ReliabilityPolicy.RELIABLE if reliable
+                      else ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if transient
+                      else DurabilityPolicy.VOLATILE)
+
+
+class BagRecorderNode(Node):
+    """The ``bag_recorder`` node (see module docstring)."""
+
+    NAME = 'bag_recorder'
+
+    def __init__(self, **kwargs):
+        super().__init__(self.NAME, **kwargs)
+        self.settings = declare(self, SETTINGS)
+        s = self.settings
+        self.chosen = [t for t in s['topics'] if t]
+        self.include = re.compile(s['topic_regex'])
+        self.exclude = re.compile(s['exclude_regex']) if s['exclude_regex'] else None
+        self.path = s['output'] or datetime.now().strftime('bags/rosbag2_%Y_%m_%d-%H_%M_%S')
+        self.subscriptions_by_topic = {}
+        self.skipped = {}
+        self.error = None
+        self.writer = None
+        try:
+            self.writer = BagWriter(self.path, s['storage'])
+            self.get_logger().info(f'recording into {self.path} ({s["storage"]})')
+        except BagError as error:
+            self._fail(str(error))
+        self.diagnostics_publisher = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
+                                                           topics.STATE_QOS)
+        self.create_timer(s['discovery_period_s'], self._discover)
+        self.create_timer(s['flush_period_s'], self._flush)
+        self.create_timer(1.0, self._publish_diagnostics)
+        self._discover()
+
+    def _fail(self, reason):
+        self.error = reason
+        self.get_logger().error(f'recording stopped: {reason}')
+        if self.writer is not None:
+            try:
+                self.writer.close()
+            except OSError:
+                pass
+            self.writer = None
+        for subscription in self.subscriptions_by_topic.values():
+            self.destroy_subscription(subscription)
+        self.subscriptions_by_topic = {}
+
+    def _wanted(self, topic):
+        if self.chosen:
+            return topic in self.chosen
+        return bool(self.include.fullmatch(topic)) and not (
+            self.exclude and self.exclude.fullmatch(topic))
+
+    def _discover(self):
+        if self.writer is None:
+            return
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self.subscriptions_by_topic or topic in self.skipped or \
+                    not self._wanted(topic):
+                continue
+            msgtype = types[0]
+            if len(types) > 1 or not known_type(msgtype):
+                self.skipped[topic] = f'type {types} cannot be recorded'
+                self.get_logger().warning(f'{topic}: {self.skipped[topic]}')
+                continue
+            offered = [info.qos_profile for info in self.get_publishers_info_by_topic(topic)]
+            if not offered:
+                continue                            # no publisher yet: its QoS is unknown
+            self.writer.add_topic(topic, msgtype, [bag_qos(p) for p in offered])
+            self.subscriptions_by_topic[topic] = self.create_subscription(
+                message_class(msgtype), topic,
+                lambda data, topic=topic: self._write(topic, data),
+                subscription_qos(offered), raw=True)
+
+    def _write(self, topic, data):
+        if self.writer is None:
+            return
+        try:
+            self.writer.write(topic, self.get_clock().now().nanoseconds, data)
+        except OSError as error:
+            self._fail(f'cannot write {self.path}: {error.strerror or error}')
+
+    def _flush(self):
+        if self.writer is None:
+            return
+        try:
+            self.writer.flush()
+        except OSError as error:
+            self._fail(f'cannot write {self.path}: {error.strerror or error}')
+
+    def _publish_diagnostics(self):
+        array = DiagnosticArray()
+        array.header.stamp = self.get_clock().now().to_msg()
+        counts = {} if self.writer is None else self.writer.counts
+        level, message = (2, f'not recording: {self.error}') if self.error else \
+            (0, f'recording {len(counts)} topics, {sum(counts.values())} messages')
+        array.status.append(diagnostic_status(level, 'bag_recorder', message, self.path,
+                                              {'bag': self.path, **counts}))
+        self.diagnostics_publisher.publish(array)
+
+    def destroy_node(self):
+        """Close the bag completely (summary, metadata.yaml), then destroy the node."""
+        if self.writer is not None:
+            try:
+                self.writer.close()
+                self.get_logger().info(f'bag closed: {self.path}')
+            except OSError as error:
+                self.get_logger().error(f'closing {self.path} failed: {error}')
+            self.writer = None
+        super().destroy_node()
+
+
+def main(args=None):
+    """Run the ``bag_recorder`` node."""
+    run(BagRecorderNode, SETTINGS, args)
+
+
+if __name__ == '__main__':
+    main()
