@@ -24,6 +24,7 @@ from std_srvs.srv import SetBool
 
 FRONT = 'leg_driver: front board'
 BUS = 'leg_driver: CAN bus'
+POWERED = ('ENABLED', 'HOLDING')
 
 
 def free_port():
@@ -72,8 +73,9 @@ def test_separate_processes_over_socketcand_and_a_bus_that_goes_away_and_returns
     graph = Graph(probe.node)
     publisher = probe.node.create_publisher(JointState, '/front/joint_command', 1)
     try:
-        assert graph.spin_until(lambda: probe.value(FRONT, 'state') == 'ENABLED', 60.0), \
-            sim.stderr.read() if sim.poll() is not None else 'no ENABLED board'
+        # Enabled, or already holding for want of setpoints: powered either way.
+        assert graph.spin_until(lambda: probe.value(FRONT, 'state') in POWERED, 60.0), \
+            sim.stderr.read() if sim.poll() is not None else 'no enabled board'
         start = np.array(probe.latest['/joint_states'].position[:3])
         target = start + np.radians([0.0, 4.0, -4.0])
         graph.spin_until(lambda: False, 1.5,
@@ -94,7 +96,7 @@ def test_separate_processes_over_socketcand_and_a_bus_that_goes_away_and_returns
         assert client.wait_for_service(timeout_sec=5.0)
         future = client.call_async(SetBool.Request(data=True))
         assert graph.spin_until(future.done, 5.0) and future.result().success
-        assert graph.spin_until(lambda: probe.value(FRONT, 'state') == 'ENABLED', 5.0)
+        assert graph.spin_until(lambda: probe.value(FRONT, 'state') in POWERED, 5.0)
         graph.spin_until(lambda: False, 1.5,
                          every=lambda: publisher.publish(joint_command('front', target)))
         resumed = np.array(probe.latest['/joint_states'].position[:3])

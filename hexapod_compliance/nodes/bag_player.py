@@ -43,7 +43,7 @@ SETTINGS = [
     ParameterSpec('start_paused', False, 'Wait for ~/pause false before playing',
                   read_only=True),
 ]
-SPIN_S = 0.0005
+SPIN_S = 0.002
 """The last stretch before a message is due is waited by spinning, not sleeping."""
 
 
