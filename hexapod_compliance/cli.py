@@ -3,25 +3,72 @@
 """The ``hexapod-compliance`` command: demo, bring-up, experiments, reports and benchmarks."""
 
 import argparse
+from pathlib import Path
+import shutil
 import sys
 import time
 
+RIG_SCENARIOS = ('rig_static_sand', 'rig_sand', 'rig_hard', 'rig_soft',
+                 'rig_sand_sensor_disturbance', 'rig_sand_command_disturbance', 'rig_mixed')
 
-def run_demo(_arguments):
-    """Print the force tracking of the control core on sand, hard and soft ground."""
-    from hexapod_compliance.experiments.point_foot_demo import (
-        DESIRED_FORCE, format_table, run_point_foot_comparison, SURFACE_DEPTH)
-    print(f'One foot, 100 Hz control, pressing to F_r = {DESIRED_FORCE} N on ground '
-          f'{SURFACE_DEPTH} m below the mount\n(point-foot loop: servo, soil, Butterworth '
-          'sensor filter, contact detector, force tracking).\n')
-    print(format_table(run_point_foot_comparison()))
+
+def run_demo(arguments):
+    """
+    Bring the graph up on rig_mixed, record a bag, stop, and write the report.
+
+    The report has the measures of the bag and the lockstep comparison of the three
+    controllers on every rig scenario, with the paper's figures.
+    """
+    from hexapod_compliance.bags.reader import bag_records
+    from hexapod_compliance.experiments import report
+    from hexapod_compliance.experiments.graph_run import run_graph_experiment
+    out = Path(arguments.out)
+    bag = out / 'rig_mixed_graph'
+    if bag.exists():
+        shutil.rmtree(bag)
+    print(f'1/2  the node graph on rig_mixed under fuzzy_adaptive, recorded to {bag}',
+          flush=True)
+    run_graph_experiment('rig_mixed', 'fuzzy_adaptive', arguments.duration, bag)
+    records = bag_records(bag, settle_s=2.0)
+    for record in records:
+        _print_record(record)
+    print('2/2  lockstep comparison of open_loop, adaptive and fuzzy_adaptive', flush=True)
+    path = report.write_report(out, RIG_SCENARIOS, arguments.duration_scale, progress=True,
+                               bag_records=records, readings=not arguments.no_readings,
+                               command='hexapod-compliance ' + ' '.join(arguments.argv))
+    print(f'report: {path.resolve()}')
+    return 0
+
+
+def run_bag(arguments):
+    """Salvage a killed recording, or print what a bag holds."""
+    from hexapod_compliance.bags.storage import BagError, salvage
+    try:
+        if arguments.action == 'salvage':
+            counts = salvage(arguments.path)
+            print('nothing to salvage: the bag is closed' if not counts else
+                  f'salvaged {arguments.path}: ' +
+                  ', '.join(f'{topic} {count}' for topic, count in sorted(counts.items())))
+        else:
+            from hexapod_compliance.bags.replay import load_messages
+            topics, messages = load_messages(arguments.path)
+            span = (messages[-1][0] - messages[0][0]) * 1e-9 if messages else 0.0
+            print(f'{arguments.path}: {len(messages)} messages, {span:.2f} s')
+            for name, topic in sorted(topics.items()):
+                count = sum(1 for m in messages if m[1] == name)
+                print(f'  {name:<32} {topic.msgtype:<36} {count:8d}')
+    except BagError as error:
+        print(f'error: {error}', file=sys.stderr)
+        return 2
     return 0
 
 
 def run_bench(_arguments):
-    """Print the core's benchmarks."""
+    """Print the benchmarks, measured side by side in one run."""
     from hexapod_compliance.experiments import bench
     print(bench.format_bench(bench.bench_fuzzy(), bench.bench_force_tracking()))
+    print(bench.format_lockstep_bench([bench.bench_lockstep('rig_sand'),
+                                       bench.bench_lockstep('hexapod_flat')]))
     simulations = {robot: bench.bench_simulation(robot) for robot in ('rig', 'hexapod')}
     print(bench.format_hardware_bench(simulations, bench.bench_driver_frames()))
     from hexapod_compliance.experiments.latency import bench_latency, format_latency
@@ -40,7 +87,8 @@ def run_bringup(arguments):
 
 def _print_record(record):
     from hexapod_compliance.experiments.report import format_table
-    print(format_table([record]))
+    print(format_table([record], first=('bag', 'leg') if 'bag' in record and 'leg' in record
+                       else ('scenario', 'controller')))
 
 
 def run_experiment(arguments):
@@ -97,9 +145,7 @@ def run_report(arguments):
     if arguments.json and bag_records:
         report.write_json(bag_records, arguments.json)
     if arguments.scenarios or not arguments.bags:
-        scenarios = arguments.scenarios or [
-            'rig_static_sand', 'rig_sand', 'rig_hard', 'rig_soft', 'rig_sand_sensor_disturbance',
-            'rig_sand_command_disturbance', 'rig_mixed']
+        scenarios = arguments.scenarios or list(RIG_SCENARIOS)
         path = report.write_report(arguments.out, scenarios, arguments.duration_scale,
                                    arguments.seed, progress=True, bag_records=bag_records,
                                    readings=not arguments.no_readings,
@@ -114,8 +160,19 @@ def build_parser():
         prog='hexapod-compliance',
         description='Fuzzy-adaptive compliance control for a hexapod and its two-leg test rig.')
     commands = parser.add_subparsers(dest='command', required=True, metavar='COMMAND')
-    demo = commands.add_parser('demo', help='run the control core on simulated ground')
+    demo = commands.add_parser('demo', help='graph on rig_mixed with a bag, then the report')
+    demo.add_argument('--out', default='report', help='directory of the report and the bag')
+    demo.add_argument('--duration', type=float, default=24.0,
+                      help='simulated seconds of the graph run')
+    demo.add_argument('--duration-scale', type=float, default=1.0,
+                      help='shorten every lockstep run by this factor')
+    demo.add_argument('--no-readings', action='store_true',
+                      help='leave out the study of the readings of the paper')
     demo.set_defaults(handler=run_demo)
+    bags = commands.add_parser('bag', help='salvage a killed recording, or show a bag')
+    bags.add_argument('action', choices=('salvage', 'info'))
+    bags.add_argument('path', help='the bag directory')
+    bags.set_defaults(handler=run_bag)
     bench = commands.add_parser('bench', help='benchmarks, measured side by side')
     bench.set_defaults(handler=run_bench)
     up = commands.add_parser('bringup', help='start the node graph of a scenario')

@@ -86,7 +86,7 @@ def read_with_rosbags(path):
 @pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
 def test_a_killed_recording_is_salvaged_up_to_its_last_flush(tmp_path, storage):
     path = tmp_path / 'killed'
-    code = textwrap.dedent(f'''
+    code = textwrap.dedent(f"""
         import os
         from hexapod_compliance.bags.storage import BagWriter
         from test_bags import wrench_bytes
@@ -97,7 +97,7 @@ def test_a_killed_recording_is_salvaged_up_to_its_last_flush(tmp_path, storage):
             if i == 599:
                 writer.flush()
         os._exit(0)                        # as abrupt as SIGKILL: nothing closes
-    ''')
+    """)
     subprocess.run([sys.executable, '-c', code], check=True, cwd=Path(__file__).parent)
     assert not (path / 'metadata.yaml').exists()
     assert salvage(path) == {'/front/force/raw': 600}

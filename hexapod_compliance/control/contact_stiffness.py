@@ -11,7 +11,9 @@ along the contact normal, into the ground)::
 within ``[k_min, k_max]``, when the foot has travelled at least ``min_travel`` into the
 ground (travel without a force rise, as when both feet of the rig lift the body, is ``k_min``);
 otherwise (no measurable travel, or the foot retreating) the ground counts as the stiffest
-one assumed, ``k_max``: stiff until shown soft. The force impedance uses it to
+one assumed, ``k_max``: stiff until shown soft. A foot that comes back by more than half of
+``min_travel`` forgets what it saw (reloading sand below its largest load meets the stiff
+elastic branch). The force impedance uses it to
 predict the force of its next step (:mod:`hexapod_compliance.control.impedance`): on ground
 that yields (fresh sand, foam) the foot then follows the load at the ground's pace instead of
 the stiff ground's, and the step that unloads meets ``k_max`` again.
@@ -58,6 +60,10 @@ class PressingStiffness:
 
     def update(self, x, force):
         """Add one sample (m, N) and return the pressing stiffness (N/m)."""
+        if self.history and x < max(h[0] for h in self.history) - self.min_travel / 2.0:
+            # The foot came back: reloading goes up the ground's stiff elastic branch (sand
+            # below its largest load so far), so it is stiff again until shown soft anew.
+            self.history.clear()
         self.history.append((float(x), float(force)))
         self.stiffness = self.k_max
         if len(self.history) == self.history.maxlen:

@@ -82,6 +82,7 @@ class ForceTrackingConfig:
     pressing_window_s: float = 0.1
     pressing_travel_m: float = 1.0e-4
     reference_form: str = 'setpoint'
+    search_speed_mps: float = 0.02
     k_e_min: float = 50.0
     k_e_max: float = 1.0e7
     x_e_min: float = -0.1
@@ -108,7 +109,8 @@ class ForceTrackingConfig:
                 raise ValueError(f'{field.name} must be finite, got {value}')
         for name in ('m_d', 'b_d', 'k_d', 'beta', 'xi_min', 'k_e_min', 'contact_stiffness',
                      'stiffness_margin', 'pressing_stiffness_min', 'pressing_window_s',
-                     'pressing_travel_m', 'gamma_dev_f', 'gamma_inc_f', 'gamma_delta_xi'):
+                     'pressing_travel_m', 'search_speed_mps', 'gamma_dev_f', 'gamma_inc_f',
+                     'gamma_delta_xi'):
             if getattr(self, name) <= 0.0:
                 raise ValueError(f'{name} must be positive, got {getattr(self, name)}')
         if not self.xi_min <= self.xi0 <= self.xi_max:
@@ -241,18 +243,18 @@ class ForceTrackingController:
         if not all(math.isfinite(v) for v in (f, x, x_reference, desired_force)) or \
                 not (math.isfinite(dt) and dt > 0.0):
             raise ValueError('force tracking needs finite force, positions and F_r, and dt > 0')
-        touchdown = False
+        first_contact = False
         increment = 0.0 if self._last_force is None else f - self._last_force
         self._last_force = f
         if not stance:
             self._estimate_valid = False
         if in_contact and stance:
-            if not self._was_in_contact or not self._estimate_valid:
+            if not self._estimate_valid:         # the stance's first contact (not a bounce)
+                first_contact = True
                 self._estimate_valid = True
                 self.estimator.reset(x)
                 self.xi_schedule.reset()
                 self.pressing.reset()
-                touchdown = True
             window = max(1, round(c.pressing_window_s / dt))
             if window != self.pressing.window:
                 self.pressing.configure(self.pressing.k_max, self.pressing.k_min, window,
@@ -267,12 +269,17 @@ class ForceTrackingController:
         force_tracking = stance and self._estimate_valid and c.mode != 'open_loop'
         source = 'estimate' if force_tracking else 'reference'
         x_r = self.estimator.reference(desired_force, c.k_d) if force_tracking else x_reference
-        if self._depth is None or (touchdown and c.mode != 'open_loop'):
+        if self._depth is None or (first_contact and c.mode != 'open_loop'):
             self.impedance.reset(x - x_r)          # at touchdown the foot stops where it is
         elif source != self._source or self._reconfigured or \
                 (force_tracking and c.reference_form == 'setpoint'):
             self.impedance.reset(self._depth - x_r, self.impedance.velocity[0])
-        if c.mode == 'open_loop':
+        if force_tracking and not in_contact:
+            # Contact lost in stance: search down at a bounded speed, not with the pull of
+            # the impedance towards x_r (which lies F_r / k_d below the ground): no slam.
+            depth = self._depth + c.search_speed_mps * dt
+            self.impedance.reset(depth - x_r, c.search_speed_mps)
+        elif c.mode == 'open_loop':
             # No force feedback: a deviation left by a switch decays as in free space.
             depth = float(self.impedance.update([0.0], dt, [x_r])[0])
         else:

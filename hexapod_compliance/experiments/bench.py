@@ -180,3 +180,24 @@ def format_bench(fuzzy, tracking):
     lines.append(f'  {tracking["legs"]} legs        {tracking["all_legs"] * 1e6:10.2f} us '
                  '(goal: well under 1 ms)')
     return '\n'.join(lines)
+
+
+def bench_lockstep(name, seconds=4.0):
+    """Return the real-time factor of a lockstep experiment (simulation + every core class)."""
+    from hexapod_compliance.experiments.lockstep import LockstepExperiment
+    from hexapod_compliance.experiments.scenarios import scenario
+    with LockstepExperiment(scenario(name), 'fuzzy_adaptive') as experiment:
+        experiment.start()
+        start = time.perf_counter()
+        experiment.run(seconds)
+        wall = time.perf_counter() - start
+    return {'scenario': name, 'real_time_factor': seconds / wall}
+
+
+def format_lockstep_bench(results, goals=(('rig_sand', 20.0), ('hexapod_flat', 5.0))):
+    """Format lockstep real-time factors against their goals."""
+    lines = ['lockstep experiments (1 kHz physics, CAN protocol, driver, filter, control, gait):']
+    for result, (_, goal) in zip(results, goals):
+        lines.append(f'  {result["scenario"]:<13} real-time factor '
+                     f'{result["real_time_factor"]:5.1f}   (goal {goal:g})')
+    return '\n'.join(lines)

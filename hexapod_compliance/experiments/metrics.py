@@ -220,7 +220,10 @@ def evaluate(trace, measured_leg, settle_s=0.0, step_time=None):
     stance, contact = series['stance'], series['contact']
     after = time >= settle_s
     results = {}
-    if step_time is not None:
+    if step_time is not None and not np.any(time >= step_time):
+        results.update(rise_time_s=math.nan, overshoot_pct=math.nan,
+                       steady_state_error_pct=math.nan)     # the run ended before the step
+    elif step_time is not None:
         before = (time < step_time) & (time >= step_time - 0.5)
         step = time >= step_time
         initial = float(np.mean(force[before])) if np.any(before) else 0.0

@@ -28,16 +28,14 @@ def _save(figure, path):
 
 
 def force_plot(traces, leg, path, title='', events=()):
-    """Draw the filtered normal force of ``leg`` against time per controller, and F_r."""
+    """Draw the filtered normal force of ``leg`` against time and F_r (dashed), per controller."""
     figure, axis = plt.subplots(figsize=(8, 3.6))
-    desired_drawn = False
     for controller, trace in traces.items():
         series = trace.legs[leg]
-        axis.plot(series['time'], series['force'], color=COLOURS.get(controller), lw=1.1,
-                  label=controller)
-        if not desired_drawn:
-            axis.plot(series['time'], series['desired_force'], 'k--', lw=0.9, label='F_r')
-            desired_drawn = True
+        colour = COLOURS.get(controller)
+        axis.plot(series['time'], series['force'], color=colour, lw=1.1, label=controller)
+        axis.plot(series['time'], series['desired_force'], color=colour, ls='--', lw=0.8,
+                  alpha=0.8, label=f'F_r ({controller})')
     for moment, label in events:
         axis.axvline(moment, color='#999999', lw=0.7, ls=':')
         axis.text(moment, axis.get_ylim()[1], label, fontsize=7, va='top', ha='right')

@@ -10,9 +10,12 @@ that were tried, the pictures and (optionally) the measures of a recorded bag in
 ``report.md``.
 """
 
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 import json
 import math
+import multiprocessing
+import os
 from pathlib import Path
 
 from hexapod_compliance.experiments import plots
@@ -68,13 +71,33 @@ def run_experiment(name, controller, duration_s=None, seed=0, progress=False, ov
     return record, trace, frame
 
 
+def _run_job(job):
+    record, trace, _ = run_experiment(*job)
+    return record, trace
+
+
+def run_many(jobs, workers=None):
+    """
+    Run ``run_experiment`` argument tuples, in parallel processes; return ``[(record, trace)]``.
+
+    Each lockstep run is independent and single-threaded, so they share the machine's cores
+    (``workers``: default the number of cores). Processes are spawned, not forked: the caller
+    may hold DDS threads.
+    """
+    jobs = list(jobs)
+    workers = min(len(jobs), workers or os.cpu_count() or 1)
+    if workers <= 1:
+        return [_run_job(job) for job in jobs]
+    context = multiprocessing.get_context('spawn')
+    with ProcessPoolExecutor(workers, mp_context=context) as pool:
+        return list(pool.map(_run_job, jobs))
+
+
 def compare(name, duration_s=None, seed=0, progress=False, controllers=CONTROLLERS):
     """Run every controller on scenario ``name``; return ``{controller: (record, trace)}``."""
-    results = {}
-    for controller in controllers:
-        record, trace, _ = run_experiment(name, controller, duration_s, seed, progress)
-        results[controller] = (record, trace)
-    return results
+    results = run_many((name, controller, duration_s, seed, progress)
+                       for controller in controllers)
+    return dict(zip(controllers, results))
 
 
 def _cell(value, form):
@@ -124,13 +147,15 @@ def write_plots(name, results, directory):
 
 def readings_study(duration_s=None, seed=0, progress=False, name='rig_sand'):
     """Run adaptive and fuzzy_adaptive under each of :data:`READINGS`; return records."""
-    records = []
+    jobs, labels = [], []
     for label, overrides, gait in READINGS:
         for controller in ('adaptive', 'fuzzy_adaptive'):
-            record, _, _ = run_experiment(name, controller, duration_s, seed, progress,
-                                          overrides, gait)
-            record['reading'] = label
-            records.append(record)
+            jobs.append((name, controller, duration_s, seed, progress, overrides, gait))
+            labels.append(label)
+    records = []
+    for label, (record, _) in zip(labels, run_many(jobs)):
+        record['reading'] = label
+        records.append(record)
     return records
 
 
@@ -196,11 +221,12 @@ def the_bar(records):
           f'{1000.0 * slip:.2f} mm', slip < 2e-3)
     for name in ('rig_sand_sensor_disturbance', 'rig_sand_command_disturbance'):
         disturbed = _find(records, name, 'fuzzy_adaptive')
-        ratio = _value(disturbed, 'body_height_fluctuation_mm')
+        height = _value(disturbed, 'body_height_fluctuation_mm')
         error = _value(disturbed, 'steady_state_error_pct')
-        check(f'{name}: only small deviations (height p-p under 5 mm, steady error under 2 %)',
-              [disturbed], f'height {ratio:.1f} mm, steady error {error:.2f} %',
-              ratio < 5.0 and error < 2.0)
+        check(f'{name}: only small deviations (height p-p within 1.5 x the undisturbed '
+              "walk's, steady error under 2 %)", [disturbed, fuzzy],
+              f'height {height:.1f} mm against {height_f:.1f} mm, steady error {error:.2f} %',
+              height <= 1.5 * height_f and error < 2.0)
     return checks
 
 

@@ -1,0 +1,127 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Experiments: the lockstep runner, the measures, the report and the command line.
+
+Short runs with margins: the ordering of the controllers the rig paper reports, not its
+numbers (those are in the report).
+"""
+
+import json
+import math
+
+from hexapod_compliance import cli
+from hexapod_compliance.experiments import metrics
+from hexapod_compliance.experiments.lockstep import LockstepExperiment
+from hexapod_compliance.experiments.report import run_experiment, write_report
+from hexapod_compliance.experiments.scenarios import scenario, SCENARIOS
+from hexapod_compliance.experiments.timeseries import Trace
+import numpy as np
+import pytest
+
+
+def test_rise_time_overshoot_and_steady_error_of_a_step():
+    time = np.arange(0.0, 2.0, 0.01)
+    force = 12.0 + 6.0 * (1.0 - np.exp(-time / 0.1))          # 12 N -> 18 N, tau 0.1 s
+    assert metrics.rise_time_s(time, force, 18.0, initial_force=12.0) == \
+        pytest.approx(0.1 * math.log(9.0), abs=0.011)          # 10 % to 90 %: tau ln 9
+    assert metrics.overshoot_pct(force, 18.0, 12.0) == 0.0
+    assert metrics.steady_state_error_pct(force, 18.0) < 0.01
+    assert math.isnan(metrics.rise_time_s(time, np.zeros_like(time), 18.0))
+
+
+def test_touchdowns_are_judged_against_the_first_plateau():
+    time = np.arange(0.0, 3.0, 0.01)
+    desired = np.clip((time - 1.0) / 0.5, 0.0, 1.0) * 12.0
+    desired[time >= 1.0] = np.maximum(desired[time >= 1.0], 2.0)   # least touchdown force
+    stance = time >= 1.0
+    force = np.interp(time - 0.05, time, desired)               # 50 ms behind
+    (touchdown, rise, overshoot, plateau), = metrics.touchdown_rises(time, force, desired,
+                                                                     stance)
+    assert touchdown == pytest.approx(1.0) and plateau == pytest.approx(12.0)
+    # From the least force right after touchdown (above 10 %) to 90 % of the ramp, 50 ms late.
+    assert rise == pytest.approx(0.45, abs=0.011) and overshoot == 0.0
+    steady = metrics.steady_mask(time, desired)
+    assert steady[time > 2.1].all() and not steady[(time > 1.0) & (time < 1.9)].any()
+
+
+def test_energy_of_the_joints_is_the_motor_model_integrated():
+    trace = Trace('rig', ('front_root',))
+    for t in np.arange(0.0, 1.0001, 0.01):
+        trace.joints.append(t, (0.0, 0.0, 2.38))               # 1 A, joint at rest
+    time, power = metrics.joint_power_w(trace)
+    assert power == pytest.approx(np.full(len(time), 9.72), rel=1e-3)   # R i^2
+    assert metrics.energy_j(time, power) == pytest.approx(9.72, rel=1e-3)
+
+
+@pytest.fixture(scope='module')
+def short_runs():
+    """rig_sand (two gait cycles) under every controller, and the static load step."""
+    runs = {c: run_experiment('rig_sand', c, 12.0)[0] for c in
+            ('open_loop', 'adaptive', 'fuzzy_adaptive')}
+    runs['static'] = run_experiment('rig_static_sand', 'fuzzy_adaptive', 6.0)[0]
+    return runs
+
+
+def test_compliance_holds_the_force_and_the_body_far_better_than_open_loop(short_runs):
+    open_loop = short_runs['open_loop']
+    for controller in ('adaptive', 'fuzzy_adaptive'):
+        run = short_runs[controller]
+        assert run['steady_state_error_pct'] < 5.0 < open_loop['steady_state_error_pct']
+        assert run['body_height_fluctuation_mm'] < open_loop['body_height_fluctuation_mm'] / 3
+        assert run['force_rms_error_n'] < open_loop['force_rms_error_n'] / 2
+        assert run['energy_j'] < open_loop['energy_j']
+        assert run['slip_m'] < 2e-3
+        assert run['rise_time_s'] < 0.6
+
+
+def test_static_support_tracks_a_load_step_within_the_papers_error(short_runs):
+    static = short_runs['static']
+    assert static['steady_state_error_pct'] < 0.4               # the rig paper's bar
+    assert static['rise_time_s'] < 0.3
+
+
+def test_lockstep_is_deterministic_for_a_seed():
+    def forces(seed):
+        with LockstepExperiment(scenario('rig_static_sand'), 'adaptive', seed) as experiment:
+            return experiment.run(1.0).leg('front')['raw_force']
+    np.testing.assert_array_equal(forces(1), forces(1))
+    assert not np.array_equal(forces(1), forces(2))
+
+
+def test_sensor_spikes_reach_the_filter_and_command_spikes_the_controller():
+    record, trace, _ = run_experiment('rig_sand_sensor_disturbance', 'fuzzy_adaptive', 7.6)
+    rear = trace.leg('rear')
+    raw = rear['raw_force'][(rear['time'] >= 5.8) & (rear['time'] < 5.85)]
+    assert np.all(np.abs(raw - 35.0) < 0.1)
+    _, trace, _ = run_experiment('rig_sand_command_disturbance', 'fuzzy_adaptive', 5.4)
+    rear = trace.leg('rear')
+    assert np.all(rear['desired_force'][(rear['time'] >= 5.21) & (rear['time'] < 5.25)] == 35.0)
+    assert record['scenario'] == 'rig_sand_sensor_disturbance'
+
+
+def test_every_scenario_names_a_parameter_file_and_a_measured_leg():
+    from hexapod_compliance.locomotion.body import geometry_for
+    for name, item in SCENARIOS.items():
+        assert item.parameters('sim_hardware')['terrain'], name
+        assert item.measured_leg in geometry_for(item.robot).leg_names, name
+
+
+def test_the_command_line_writes_the_measures_and_the_report(tmp_path, capsys):
+    output = tmp_path / 'run.json'
+    assert cli.main(['experiment', '--scenario', 'rig_static_sand', '--controller', 'adaptive',
+                     '--duration', '4', '--json', str(output), '--plots',
+                     str(tmp_path / 'plots')]) == 0
+    record = json.loads(output.read_text())
+    for name in ('scenario', 'controller', 'rise_time_s', 'overshoot_pct',
+                 'steady_state_error_pct', 'force_rms_error_n', 'body_height_fluctuation_mm',
+                 'attitude_fluctuation_deg', 'energy_j', 'slip_m'):
+        assert name in record
+    assert (tmp_path / 'plots' / 'rig_static_sand_force.png').stat().st_size > 1000
+    assert 'rig_static_sand' in capsys.readouterr().out
+    report = write_report(tmp_path / 'report', ['rig_static_sand'], duration_scale=0.5,
+                          readings=False)
+    text = report.read_text()
+    assert 'steady-state error under 0.4 % in static support' in text
+    for figure in ('frame.png', 'membership.png', 'surface.png', 'rig_static_sand_force.png'):
+        assert (tmp_path / 'report' / 'figures' / figure).exists()
