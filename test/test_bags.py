@@ -311,7 +311,8 @@ def test_a_replay_into_the_filter_reproduces_its_output(tmp_path, ros):
                                 "legs:=['front']")
     player = None
     try:
-        spin(2.0)
+        assert spin(60.0, lambda: node.count_subscribers('/front/force/raw') >= 1 and
+                    node.count_publishers('/front/force/filtered') >= 1), 'no force_filter'
         player = start_player(node, spin, tmp_path / 'player.log', f'bag:={tmp_path / "raw"}',
                               'publish_clock:=false')
         assert spin(30.0, lambda: len(received) >= len(samples)), f'{len(received)} filtered'
