@@ -5,6 +5,7 @@
 import itertools
 import math
 import os
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
@@ -47,7 +48,11 @@ def start(driver_parameters=(), sim_parameters=()):
                                 (DiagnosticArray, '/diagnostics')):
         probe.subscribe(message_type, topic)
     graph = Graph(sim, driver, probe.node)
-    assert graph.spin_until(lambda: probe.value(FRONT, 'state') == 'ENABLED', 5.0)
+    # Enabled, or already holding for want of setpoints (0.5 s later): powered either way.
+    if not graph.spin_until(lambda: probe.value(FRONT, 'state') in ('ENABLED', 'HOLDING'),
+                            5.0):
+        graph.close()                       # no node thread may outlive a failed start
+        pytest.fail('the simulated boards were not enabled')
     return graph, sim, driver, probe
 
 
@@ -182,7 +187,12 @@ def test_bus_load_and_frame_counts_are_in_the_diagnostics(rig):
     graph, sim, driver, probe = rig
     graph.spin_for(1.2)
     assert graph.spin_until(lambda: float(probe.value(BUS, 'bus_load') or 0.0) > 0.0, 2.0)
+    # Two boards: 3 feedback + 2 force frames per 10 ms of simulated time and a heartbeat
+    # per 100 ms each, ~1000 frames per simulated second: per wall second, as fast as the
+    # simulation runs on this machine just now.
+    wall, simulated = time.monotonic(), sim.simulation.time
+    graph.spin_for(1.0)
+    speed = (sim.simulation.time - simulated) / (time.monotonic() - wall)
     rate = int(probe.value(BUS, 'frames_per_s'))
-    # Two boards: 3 feedback + 2 force frames at 100 Hz and a 10 Hz heartbeat each.
-    assert 800 <= rate <= 1200
+    assert 800 * speed <= rate <= 1200 * max(speed, 1.0)
     assert probe.diagnostics()[BUS].message == 'bus open'
