@@ -63,6 +63,16 @@ def run_bag(arguments):
     return 0
 
 
+def run_retune(arguments):
+    """Replay a recorded walk into the control nodes with other parameters; compare."""
+    from hexapod_compliance.experiments import retune
+    from hexapod_compliance.experiments.report import write_json
+    records = retune.retune(arguments.bag, retune.parse_changes(arguments.set), arguments.out)
+    print(retune.format_comparison(records))
+    write_json(records, Path(arguments.out) / 'comparison.json')
+    return 0
+
+
 def run_bench(_arguments):
     """Print the benchmarks, measured side by side in one run."""
     from hexapod_compliance.experiments import bench
@@ -169,6 +179,13 @@ def build_parser():
     demo.add_argument('--no-readings', action='store_true',
                       help='leave out the study of the readings of the paper')
     demo.set_defaults(handler=run_demo)
+    tuning = commands.add_parser('retune', help='replay a bag into the control nodes with '
+                                 'other parameters and compare their answers')
+    tuning.add_argument('bag', help="a recording with the control loop's inputs and outputs")
+    tuning.add_argument('--set', action='append', default=[], metavar='[NODE:]NAME=VALUE',
+                        help='a changed parameter (node: impedance_controller by default)')
+    tuning.add_argument('--out', default='retune', help='where the new recording goes')
+    tuning.set_defaults(handler=run_retune)
     bags = commands.add_parser('bag', help='salvage a killed recording, or show a bag')
     bags.add_argument('action', choices=('salvage', 'info'))
     bags.add_argument('path', help='the bag directory')

@@ -24,6 +24,7 @@ from hexapod_compliance.nodes.bag_recorder import message_class
 from hexapod_compliance.nodes.messages import diagnostic_status
 from hexapod_compliance.nodes.parameters import declare, ParameterSpec
 from hexapod_compliance.nodes.runner import run
+import rclpy.clock
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.interfaces import QosDurability, QosReliability
@@ -93,7 +94,8 @@ class BagPlayerNode(Node):
         self.done = False
         self.running = True
         self.create_service(SetBool, '~/pause', self._on_pause)
-        self.create_timer(1.0, self._publish_diagnostics)
+        steady = rclpy.clock.Clock(clock_type=rclpy.clock.ClockType.STEADY_TIME)
+        self.create_timer(1.0, self._publish_diagnostics, clock=steady)
         self.get_logger().info(f'replaying {len(self.messages)} messages of '
                                f'{len(self.bag_topics)} topics from {s["bag"]} at rate '
                                f'{s["rate"]}')

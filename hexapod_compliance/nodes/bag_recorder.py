@@ -25,6 +25,7 @@ from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import diagnostic_status
 from hexapod_compliance.nodes.parameters import declare, ParameterSpec
 from hexapod_compliance.nodes.runner import run
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, \
@@ -103,9 +104,12 @@ class BagRecorderNode(Node):
             self._fail(str(error))
         self.diagnostics_publisher = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                                            topics.STATE_QOS)
-        self.create_timer(s['discovery_period_s'], self._discover)
-        self.create_timer(s['flush_period_s'], self._flush)
-        self.create_timer(1.0, self._publish_diagnostics)
+        # On the wall clock: discovery and flushing must go on when simulated time stands
+        # still (a paused replay, a simulator not started yet).
+        wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(s['discovery_period_s'], self._discover, clock=wall)
+        self.create_timer(s['flush_period_s'], self._flush, clock=wall)
+        self.create_timer(1.0, self._publish_diagnostics, clock=wall)
         self._discover()
 
     def _fail(self, reason):
