@@ -321,3 +321,21 @@ def test_a_replay_into_the_filter_reproduces_its_output(tmp_path, ros):
             stop(player)
         stop(force_filter)
     np.testing.assert_allclose(received, expected, atol=1e-9)
+
+
+@pytest.mark.slow
+def test_an_unwritable_bag_directory_is_reported_and_the_recorder_stays_up(tmp_path, ros):
+    node, spin = ros
+    from diagnostic_msgs.msg import DiagnosticArray
+    statuses = {}
+    node.create_subscription(DiagnosticArray, '/diagnostics',
+                             lambda m: statuses.update({s.name: s for s in m.status}), 10)
+    recorder = node_process('bag_recorder', tmp_path / 'recorder.log',
+                            'output:=/dev/null/bag')      # below a file: cannot be created
+    try:
+        assert spin(60.0, lambda: 'bag_recorder' in statuses), 'no diagnostics'
+        status = statuses['bag_recorder']
+        assert status.level == b'\x02' and 'cannot write' in status.message
+        assert recorder.poll() is None, 'the recorder must stay up'
+    finally:
+        assert stop(recorder) == 0
