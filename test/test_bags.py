@@ -111,16 +111,8 @@ def test_bag_writer_refuses_what_it_cannot_do(tmp_path):
     (tmp_path / 'taken').mkdir()
     with pytest.raises(BagError, match='exists'):
         BagWriter(tmp_path / 'taken')
-    readonly = tmp_path / 'readonly'
-    readonly.mkdir()
-    readonly.chmod(0o500)
-    try:
-        if os.access(readonly, os.W_OK):
-            pytest.skip('running as a user who can write anywhere')
-        with pytest.raises(BagError, match='cannot write'):
-            BagWriter(readonly / 'bag')
-    finally:
-        readonly.chmod(0o700)
+    with pytest.raises(BagError, match='cannot write'):
+        BagWriter('/dev/null/bag')                  # below a file: cannot be created
     writer = BagWriter(tmp_path / 'ok')
     with pytest.raises(BagError, match='not a ROS 2 Jazzy message type'):
         writer.add_topic('/x', 'my_msgs/msg/Nothing')
