@@ -180,7 +180,6 @@ class ForceTrackingController:
         self.pressing.reset()
         self.estimator.reset(0.0 if x_e_hat is None else x_e_hat,
                              self.config.k_e0 if k_e_hat is None else k_e_hat)
-        self._was_in_contact = x_e_hat is not None
         self._estimate_valid = x_e_hat is not None
         self._last_force = None
         self._x_r = None
@@ -264,7 +263,6 @@ class ForceTrackingController:
                 deviation = force_deviation(desired_force, f, in_contact)
                 self.xi_schedule.update(self.tuner.delta_xi(deviation, increment))
             self.estimator.update(x, f, self.xi, dt)
-        self._was_in_contact = bool(in_contact and stance)
         self._f_error = desired_force - f if stance and self._estimate_valid else 0.0
         force_tracking = stance and self._estimate_valid and c.mode != 'open_loop'
         source = 'estimate' if force_tracking else 'reference'

@@ -43,11 +43,6 @@ BOARD_RATES = ('feedback_rate_hz', 'force_rate_hz', 'heartbeat_rate_hz')
 """``sim_hardware`` parameters that set the simulated boards' frame rates."""
 
 
-def _gait_parameters(values):
-    names = GaitParameters.__dataclass_fields__
-    return GaitParameters(**{k: v for k, v in values.items() if k in names})
-
-
 class LockstepExperiment:
     """
     One scenario under one controller (see module docstring).
@@ -100,7 +95,7 @@ class LockstepExperiment:
         config = ForceTrackingConfig.from_mapping(control_values)
         self.controllers = {leg: LegController(self.geometry.leg(leg), config)
                             for leg in self.legs}
-        self.gait = GaitGenerator(self.geometry, _gait_parameters(gait_values))
+        self.gait = GaitGenerator(self.geometry, GaitParameters.from_mapping(gait_values))
         self.walking = bool(gait_values.get('walking', False))
         self.filtered = {leg: np.zeros(6) for leg in self.legs}
         self.raw = {leg: np.zeros(6) for leg in self.legs}

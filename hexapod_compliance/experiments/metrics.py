@@ -80,16 +80,6 @@ def force_rms_error_n(force, desired_force):
     return float(np.sqrt(np.mean(error ** 2))) if error.size else math.nan
 
 
-def force_tracking_metrics(time, force, desired_force, steady_window=None):
-    """Compute the four force-tracking measures of a step from zero, keyed by contract names."""
-    return {
-        'rise_time_s': rise_time_s(time, force, desired_force),
-        'overshoot_pct': overshoot_pct(force, desired_force),
-        'steady_state_error_pct': steady_state_error_pct(force, desired_force, steady_window),
-        'force_rms_error_n': force_rms_error_n(force, desired_force),
-    }
-
-
 def stance_intervals(stance):
     """Return ``[(first, last + 1), ...]``: the index ranges where ``stance`` is true."""
     flags = np.concatenate([[False], np.asarray(stance, dtype=bool), [False]])

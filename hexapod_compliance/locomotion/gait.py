@@ -59,6 +59,11 @@ class GaitParameters:
     height_damping_n_s_per_m: float = 40.0
     touchdown_force_n: float = 2.0
 
+    @classmethod
+    def from_mapping(cls, values):
+        """Build from a mapping such as ``gait_generator``'s parameters; other keys are ignored."""
+        return cls(**{k: v for k, v in values.items() if k in GAIT_FIELDS})
+
     def validated(self, legs):
         """Return self, or raise :class:`ValueError` saying what is wrong."""
         if self.gait not in PHASE_OFFSETS:
@@ -81,6 +86,10 @@ class GaitParameters:
     def nominal_speed(self):
         """Body speed (m/s) that advances one stride per gait cycle: ``stride / cycle``."""
         return self.stride_m / self.cycle_s
+
+
+GAIT_FIELDS = frozenset(GaitParameters.__dataclass_fields__)
+"""Names of the gait's parameters."""
 
 
 @dataclass

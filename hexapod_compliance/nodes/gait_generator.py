@@ -11,12 +11,10 @@ from the filtered foot forces; the body height from ``/body/odom``. Publishes, a
 ``/<leg>/stance``. The gait itself is :class:`~hexapod_compliance.locomotion.gait.GaitGenerator`.
 """
 
-from dataclasses import fields
-
 from geometry_msgs.msg import PointStamped, Twist, TwistStamped, WrenchStamped
 from hexapod_compliance.locomotion.body import geometry_for
 from hexapod_compliance.locomotion.gait import (
-    body_velocity, GaitGenerator, GaitParameters, PHASE_OFFSETS)
+    body_velocity, GAIT_FIELDS, GaitGenerator, GaitParameters, PHASE_OFFSETS)
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import node_seconds, wrench_message
 from hexapod_compliance.nodes.parameters import (
@@ -66,7 +64,6 @@ TUNABLE = [
     ParameterSpec('max_speed_mps', 0.1, 'Largest body speed, m/s', 0.0, 1.0),
     ParameterSpec('max_yaw_rate', 0.3, 'Largest body yaw rate, rad/s', 0.0, 3.0),
 ]
-GAIT_FIELDS = {f.name for f in fields(GaitParameters)}
 
 
 class GaitGeneratorNode(Node):
@@ -82,7 +79,7 @@ class GaitGeneratorNode(Node):
         if set(self.legs) != set(self.geometry.leg_names):
             raise ValueError('the gait plans every leg of the robot together')
         self.values = declare(self, TUNABLE)
-        self.gait = GaitGenerator(self.geometry, self._gait_parameters(self.values))
+        self.gait = GaitGenerator(self.geometry, GaitParameters.from_mapping(self.values))
         self.add_on_set_parameters_callback(validating_callback(TUNABLE, self._apply))
         self.dt = 1.0 / settings['control_rate_hz']
         self.velocity = {}
@@ -114,9 +111,6 @@ class GaitGeneratorNode(Node):
                 self.create_publisher(Bool, topics.leg_topic(leg, topics.STANCE),
                                       topics.STATE_QOS))
         self.create_timer(self.dt, self._plan)
-
-    def _gait_parameters(self, values):
-        return GaitParameters(**{k: v for k, v in values.items() if k in GAIT_FIELDS})
 
     def _apply(self, changes):
         merged = {**self.values, **changes}
