@@ -226,11 +226,17 @@ def test_recording_a_running_graph_and_salvaging_a_killed_one(tmp_path, ros):
         stamps = [header_seconds(data) for _, _, data in messages]
         span = stamps[-1] - stamps[0]                   # as the driver stamped them
         assert counts[f'/{leg}/force/raw'] == pytest.approx(100.0 * span + 1, rel=0.05)
-    # The filter answers each raw sample (a loaded machine may make it drop a few).
+    # The filter answers each raw sample with its stamp (a loaded machine may make the filter
+    # or the recorder drop a few): told apart by the driver's stamps, not by receive times.
     _, raw = load_messages(tmp_path / 'closed', ['/front/force/raw'])
     _, filtered = load_messages(tmp_path / 'closed', ['/front/force/filtered'])
-    during = [m for m in raw if filtered[0][0] <= m[0] <= filtered[-1][0]]
-    assert len(filtered) == pytest.approx(len(during), rel=0.05)
+    raw_stamps = {header_seconds(data) for _, _, data in raw}
+    filtered_stamps = [header_seconds(data) for _, _, data in filtered]
+    echoed = sum(stamp in raw_stamps for stamp in filtered_stamps)
+    assert echoed >= 0.95 * len(filtered_stamps), 'filtered samples carry no raw sample stamp'
+    span = filtered_stamps[-1] - filtered_stamps[0]
+    assert len(filtered_stamps) == pytest.approx(100.0 * span + 1, rel=0.05)
+    assert all(later >= earlier for earlier, later in zip(filtered_stamps, filtered_stamps[1:]))
     salvaged = salvage(tmp_path / 'killed')
     assert set(salvaged) == set(topics)
     _, messages = load_messages(tmp_path / 'killed', ['/front/force/raw'])

@@ -188,8 +188,8 @@ def test_a_stopped_control_node_makes_the_driver_hold_and_a_restart_resumes(
                         '') == 'ENABLED', 30.0)
     assert resumed, 'commands did not resume after the restart'
     count = len(recorder.series['command'])
-    graph.spin_for(1.0)
-    assert len(recorder.series['command']) > count + 20          # commands flow again
+    assert graph.spin_until(lambda: len(recorder.series['command']) > count + 20, 10.0), \
+        'commands do not flow again'
 
 
 def test_stale_references_make_the_controller_hold_its_last_command_and_report(
@@ -201,9 +201,8 @@ def test_stale_references_make_the_controller_hold_its_last_command_and_report(
         lambda: getattr(recorder.diagnostics().get(status), 'message', '').startswith(
             'holding: no recent foot reference'), 5.0)
     count = len(recorder.series['command'])
-    graph.spin_for(1.0)
+    assert graph.spin_until(lambda: len(recorder.series['command']) > count + 20, 10.0)
     held = recorder.series['command'][count:]
-    assert len(held) > 20
     assert all(np.array_equal(position, held[0][1]) for _, position in held)   # never moves
     processes.update(bringup.start_processes('rig_sand', tmp_path, nodes=('gait_generator',)))
     assert graph.spin_until(

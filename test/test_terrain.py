@@ -3,7 +3,7 @@
 """Soil behaviours at the foot: plastic sand, elastic ground, patches and friction."""
 
 from hexapod_compliance.sim.soil import ElasticSoil, PlasticSoil
-from hexapod_compliance.sim.terrain import parse_terrain, Terrain
+from hexapod_compliance.sim.terrain import parse_obstacles, parse_terrain, Terrain
 from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
@@ -76,3 +76,39 @@ def test_a_foot_landing_elsewhere_meets_fresh_sand():
     contact.force([0.1, 0.0, 0.05], [0.0, 0.0, 0.0])              # move
     contact.force([0.1, 0.0, 0.015 - 0.001], [0.0, 0.0, 0.0])     # land
     assert contact.soil.sinkage < 0.001
+
+
+def test_foam_sinks_a_hexapod_foot_by_centimetres_and_springs_back():
+    contact = Terrain('foam').contact(foot_radius=0.015)
+    load = 48.3 / 3                                              # a tripod's share
+    depth = load / 4.0e2
+    assert 0.03 < depth <= 0.05
+    assert contact.force([0.0, 0.0, 0.015 - depth], [0.0, 0.0, 0.0])[2] == pytest.approx(load)
+    assert contact.force([0.0, 0.0, 0.015 - depth / 2], [0.0, 0.0, 0.0])[2] == \
+        pytest.approx(load / 2)
+
+
+def test_a_block_is_ground_on_top_and_a_wall_in_front():
+    terrain = Terrain('sand', '0.40:0.50:0.03')
+    radius = 0.015
+    assert terrain.surface_height(0.45) == 0.03 and terrain.surface_height(0.3) == 0.0
+    assert terrain.kind_at(0.45) == 'hard' and terrain.kind_at(0.3) == 'sand'
+    # A swing foot 1 mm into the front face is pushed back along -x; above the top, free.
+    assert terrain.face_force(0.40 - radius + 0.001, 0.02, radius) == pytest.approx(-100.0)
+    assert terrain.face_force(0.40 - radius + 0.001, 0.03 + radius + 0.001, radius) == 0.0
+    assert terrain.face_force(0.50 + radius - 0.001, 0.02, radius) == pytest.approx(100.0)
+    contact = terrain.contact(radius)
+    on_top = contact.force([0.45, 0.0, 0.03 + radius - 1e-4], [0.0, 0.0, 0.0])
+    assert on_top[2] == pytest.approx(10.0) and on_top[0] == 0.0
+    against = terrain.contact(radius).force([0.40 - radius + 0.002, 0.0, 0.02], [0.1, 0.0, 0.0])
+    assert against[0] == pytest.approx(-200.0) and against[2] == 0.0
+
+
+def test_obstacles_are_checked():
+    assert parse_obstacles('') == []
+    assert parse_obstacles('0.4:0.5:0.02, 1:1.2:0.01')[1].height == 0.01
+    for bad, reason in (('0.4:0.5', 'x_start:x_end:height'), ('0.5:0.4:0.02', 'below x_end'),
+                        ('0.4:0.5:0', 'height'), ('0.4:0.5:nan', 'height'),
+                        ('a:b:c', 'x_start:x_end:height')):
+        with pytest.raises(ValueError, match=reason):
+            parse_obstacles(bad)

@@ -84,7 +84,8 @@ class LockstepExperiment:
             self.robot, sim_values.get('terrain', 'hard'), self.board_bus, physics_rate_hz,
             board_options={name: float(sim_values[name]) for name in BOARD_RATES
                            if name in sim_values},
-            disturbances=parse_disturbances(sim_values, self.legs), seed=seed)
+            disturbances=parse_disturbances(sim_values, self.legs), seed=seed,
+            obstacles=sim_values.get('obstacles', ''))
         self.driver = LegDriver({leg: (index + 1, self.geometry.leg(leg).kinematics.limits)
                                  for index, leg in enumerate(self.legs)})
         self.filters = {leg: FootForceFilter(

@@ -21,7 +21,7 @@ from hexapod_compliance.bags.replay import load_messages, parse_remaps, ReplayTi
 from hexapod_compliance.bags.storage import BagError
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.bag_recorder import message_class
-from hexapod_compliance.nodes.messages import diagnostic_status
+from hexapod_compliance.nodes.messages import diagnostic_status, time_message
 from hexapod_compliance.nodes.parameters import declare, ParameterSpec
 from hexapod_compliance.nodes.runner import run
 import rclpy.clock
@@ -120,10 +120,7 @@ class BagPlayerNode(Node):
     def _publish_clock(self, bag_seconds):
         if self.clock_publisher is None:
             return
-        message = Clock()
-        nanoseconds = int(round(bag_seconds * 1e9))
-        message.clock.sec, message.clock.nanosec = divmod(nanoseconds, 1_000_000_000)
-        self.clock_publisher.publish(message)
+        self.clock_publisher.publish(Clock(clock=time_message(bag_seconds)))
 
     def _wait_until(self, bag_seconds):
         """Wait until the message of ``bag_seconds`` is due; False when stopping."""

@@ -2,6 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """Conversions between the package's ROS messages and numpy arrays (one place for each)."""
 
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 import numpy as np
@@ -11,6 +12,17 @@ from sensor_msgs.msg import JointState
 def node_seconds(node):
     """Return the node's time in seconds (simulated time under ``use_sim_time``)."""
     return node.get_clock().now().nanoseconds * 1e-9
+
+
+def time_message(seconds):
+    """
+    Return ``seconds`` as a builtin_interfaces/Time, split from whole nanoseconds.
+
+    Splitting the float instead (``int(s)`` and the rounded fraction) turns 1.9999999996 s
+    into 1 s + 1e9 ns, i.e. a stamp a second early.
+    """
+    sec, nanosec = divmod(round(seconds * 1e9), 1_000_000_000)
+    return Time(sec=int(sec), nanosec=int(nanosec))
 
 
 def wrench_message(stamp, frame_id, force, torque):

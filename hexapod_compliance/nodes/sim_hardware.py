@@ -16,12 +16,13 @@ import time
 import can
 from hexapod_compliance.locomotion.body import geometry_for
 from hexapod_compliance.nodes import topics
+from hexapod_compliance.nodes.messages import time_message
 from hexapod_compliance.nodes.parameters import declare, ParameterSpec, validating_callback
 from hexapod_compliance.nodes.runner import run
 from hexapod_compliance.sim.boards import parse_disturbances
 from hexapod_compliance.sim.simulation import HardwareSimulation
 from hexapod_compliance.sim.socketcand_server import SocketcandServer
-from hexapod_compliance.sim.terrain import parse_terrain
+from hexapod_compliance.sim.terrain import parse_obstacles, parse_terrain
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -31,6 +32,8 @@ STRUCTURAL = [
                   read_only=True),
     ParameterSpec('terrain', 'hard', 'Soil patches along x, e.g. sand or sand:0,hard:0.6',
                   read_only=True),
+    ParameterSpec('obstacles', '', 'Hard blocks across the path, x_start:x_end:height (m), '
+                  'comma-separated', read_only=True),
     ParameterSpec('physics_rate_hz', 1000.0, 'PyBullet step rate, Hz', 200.0, 10000.0,
                   read_only=True),
     ParameterSpec('feedback_rate_hz', 100.0, "Rate of the boards' joint feedback, Hz",
@@ -79,6 +82,7 @@ class SimHardwareNode(Node):
         self.tunable = declare(self, TUNABLE)
         self.add_on_set_parameters_callback(validating_callback(TUNABLE, self.tunable.update))
         parse_terrain(self.settings['terrain'])
+        parse_obstacles(self.settings['obstacles'])
         channel = self.settings['can_channel']
         self.server = None
         if self.settings['can_interface'] == 'socketcand':
@@ -92,7 +96,7 @@ class SimHardwareNode(Node):
             board_options={'feedback_rate_hz': s['feedback_rate_hz'],
                            'force_rate_hz': s['force_rate_hz'],
                            'heartbeat_rate_hz': s['heartbeat_rate_hz']},
-            disturbances=parse_disturbances(s, legs), gui=s['gui'])
+            disturbances=parse_disturbances(s, legs), gui=s['gui'], obstacles=s['obstacles'])
         self.clock_publisher = self.create_publisher(Clock, topics.CLOCK, topics.CLOCK_QOS)
         self.odom_publisher = self.create_publisher(Odometry, topics.BODY_ODOM, topics.STATE_QOS)
         self.running = True
@@ -123,16 +127,12 @@ class SimHardwareNode(Node):
                 wall_start, sim_start = time.monotonic(), sim.time
 
     def _publish_clock(self, seconds):
-        message = Clock()
-        message.clock.sec = int(seconds)
-        message.clock.nanosec = int(round((seconds - int(seconds)) * 1e9)) % 1_000_000_000
-        self.clock_publisher.publish(message)
+        self.clock_publisher.publish(Clock(clock=time_message(seconds)))
 
     def _publish_odom(self):
         position, orientation, linear, angular = self.simulation.body_pose()
         message = Odometry()
-        message.header.stamp.sec = int(self.simulation.time)
-        message.header.stamp.nanosec = int((self.simulation.time % 1.0) * 1e9)
+        message.header.stamp = time_message(self.simulation.time)
         message.header.frame_id = 'odom'
         message.child_frame_id = 'base_link'
         pose, twist = message.pose.pose, message.twist.twist

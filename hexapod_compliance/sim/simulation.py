@@ -41,6 +41,9 @@ class HardwareSimulation:
     robot : {'rig', 'hexapod'}
     terrain : str or Terrain
         Soil patches, e.g. ``'sand'`` or ``'sand:0,hard:0.6,soft:1.2'``.
+    obstacles : str
+        Hard blocks on a terrain given as a string, e.g. ``'0.45:0.55:0.02'``
+        (:func:`~hexapod_compliance.sim.terrain.parse_obstacles`).
     bus : can.BusABC or None
         The bus the boards answer on; None runs the physics without a bus (tests, benchmarks).
     physics_rate_hz : float
@@ -57,10 +60,11 @@ class HardwareSimulation:
     """
 
     def __init__(self, robot='rig', terrain='hard', bus=None, physics_rate_hz=1000.0,
-                 board_options=None, disturbances=None, gui=False, body_height=None, seed=0):
+                 board_options=None, disturbances=None, gui=False, body_height=None, seed=0,
+                 obstacles=''):
         self.robot = robot
         self.geometry = geometry_for(robot)
-        self.terrain = terrain if isinstance(terrain, Terrain) else Terrain(terrain)
+        self.terrain = terrain if isinstance(terrain, Terrain) else Terrain(terrain, obstacles)
         self.bus = bus
         self.dt = 1.0 / physics_rate_hz
         self.time = 0.0
@@ -255,8 +259,9 @@ class HardwareSimulation:
         """
         Return an RGB picture (height, width, 3) of the robot on its terrain.
 
-        PyBullet's tiny renderer works headless. The soil patches are drawn as flat coloured
-        slabs (sand yellow, hard grey, soft green) the first time; they have no collision.
+        PyBullet's tiny renderer works headless. The soil patches are drawn the first time as
+        flat coloured slabs (sand yellow, hard grey, soft green, foam blue), the blocks brown;
+        they have no collision.
         """
         if not self._terrain_drawn:
             self._draw_terrain()
@@ -270,7 +275,7 @@ class HardwareSimulation:
 
     def _draw_terrain(self):
         colours = {'sand': [0.93, 0.82, 0.55, 1.0], 'hard': [0.55, 0.55, 0.58, 1.0],
-                   'soft': [0.45, 0.7, 0.45, 1.0]}
+                   'soft': [0.45, 0.7, 0.45, 1.0], 'foam': [0.35, 0.6, 0.75, 1.0]}
         patches = self.terrain.patches
         for index, (kind, start) in enumerate(patches):
             end = patches[index + 1][1] if index + 1 < len(patches) else 20.0
@@ -280,6 +285,14 @@ class HardwareSimulation:
                                rgbaColor=colours[kind])
             self._call(pybullet.createMultiBody, baseMass=0.0, baseVisualShapeIndex=shape,
                        basePosition=[(end + start) / 2.0, 0.0, -0.005])
+        for block in self.terrain.blocks:
+            shape = self._call(pybullet.createVisualShape, pybullet.GEOM_BOX,
+                               halfExtents=[(block.x_end - block.x_start) / 2.0, 1.0,
+                                            block.height / 2.0],
+                               rgbaColor=[0.6, 0.35, 0.25, 1.0])
+            self._call(pybullet.createMultiBody, baseMass=0.0, baseVisualShapeIndex=shape,
+                       basePosition=[(block.x_end + block.x_start) / 2.0, 0.0,
+                                     block.height / 2.0])
         self._terrain_drawn = True
 
     def energy_j(self):

@@ -10,8 +10,13 @@ ground applies: the normal force from the patch's soil model (:mod:`hexapod_comp
 and a tangential friction force from a stick-slip anchor (a stiff spring to the point of
 touchdown that slides once the force reaches the friction cone), so feet can slip. A foot that
 lifts off and lands elsewhere meets fresh soil.
+
+Obstacles are hard blocks across the whole width, ``x_start:x_end:height`` (m): on top of a
+block the ground is at its height (hard soil); its front and rear faces push a foot that runs
+into them back along x, so a swing foot meets the force it must detect.
 """
 
+from dataclasses import dataclass
 import math
 
 from hexapod_compliance.sim.soil import ElasticSoil, PlasticSoil
@@ -20,11 +25,58 @@ import numpy as np
 SOIL_KINDS = {
     'hard': lambda: ElasticSoil(1.0e5, damping=200.0),
     'soft': lambda: ElasticSoil(3.0e3, damping=20.0),
+    'foam': lambda: ElasticSoil(4.0e2, damping=10.0),
     'sand': lambda: PlasticSoil(damping=20.0),
 }
-"""Soil of each terrain kind: hard 100 kN/m; soft foam 3 kN/m; dry sand (Bekker, plastic)."""
-FRICTION = {'hard': 0.8, 'soft': 0.9, 'sand': 0.6}
+"""
+Soil of each terrain kind: hard 100 kN/m; soft 3 kN/m; foam 400 N/m (the hexapod paper's soft
+soil: a hexapod foot carrying a third of 48 N sinks 4 cm); dry sand (Bekker, plastic).
+"""
+FRICTION = {'hard': 0.8, 'soft': 0.9, 'foam': 0.9, 'sand': 0.6}
 """Coulomb friction coefficient of each kind."""
+BLOCK_STIFFNESS = 1.0e5
+"""Stiffness of a block's faces, N/m (as hard ground)."""
+
+
+@dataclass(frozen=True)
+class Block:
+    """A hard block across the whole width: from ``x_start`` to ``x_end``, ``height`` tall (m)."""
+
+    x_start: float
+    x_end: float
+    height: float
+
+    def covers(self, x):
+        """Tell whether world ``x`` (m) lies over the block's top."""
+        return self.x_start <= x <= self.x_end
+
+    def face_force(self, x, z, radius):
+        """Return the force along x (N) of the block's faces on a foot centred at (x, z)."""
+        if z - radius >= self.height or self.covers(x):
+            return 0.0
+        if x < self.x_start:
+            return -BLOCK_STIFFNESS * max(0.0, x + radius - self.x_start)
+        return BLOCK_STIFFNESS * max(0.0, self.x_end - (x - radius))
+
+
+def parse_obstacles(description):
+    """
+    Parse ``''`` or ``'0.45:0.55:0.02,1.2:1.3:0.01'`` into a list of :class:`Block`.
+
+    Raises :class:`ValueError` naming the bad part.
+    """
+    blocks = []
+    for part in filter(None, (p.strip() for p in str(description).split(','))):
+        try:
+            x_start, x_end, height = (float(v) for v in part.split(':'))
+        except ValueError:
+            raise ValueError(f'obstacle {part!r} is not x_start:x_end:height (m)') from None
+        if not (math.isfinite(x_start) and math.isfinite(x_end) and x_start < x_end):
+            raise ValueError(f'obstacle {part!r}: x_start must be below x_end')
+        if not (math.isfinite(height) and 0.0 < height <= 0.2):
+            raise ValueError(f'obstacle {part!r}: height must lie in (0, 0.2] m')
+        blocks.append(Block(x_start, x_end, height))
+    return blocks
 
 
 def parse_terrain(description):
@@ -52,18 +104,35 @@ def parse_terrain(description):
 
 
 class Terrain:
-    """Soil patches along x (see module docstring)."""
+    """Soil patches along x and hard blocks on them (see module docstring)."""
 
-    def __init__(self, patches):
+    def __init__(self, patches, obstacles=()):
         self.patches = parse_terrain(patches) if isinstance(patches, str) else list(patches)
+        self.blocks = parse_obstacles(obstacles) if isinstance(obstacles, str) \
+            else list(obstacles)
+
+    def block_at(self, x):
+        """Return the :class:`Block` whose top lies over world ``x``, or None."""
+        return next((block for block in self.blocks if block.covers(x)), None)
 
     def kind_at(self, x):
-        """Return the terrain kind at world ``x`` (m)."""
+        """Return the terrain kind at world ``x`` (m): ``hard`` on a block."""
+        if self.block_at(x) is not None:
+            return 'hard'
         kind = self.patches[0][0]
         for patch_kind, start in self.patches:
             if x >= start:
                 kind = patch_kind
         return kind
+
+    def surface_height(self, x):
+        """Return the height (m) of the ground's surface at world ``x``."""
+        block = self.block_at(x)
+        return 0.0 if block is None else block.height
+
+    def face_force(self, x, z, radius):
+        """Return the force along x (N) of all blocks' faces on a foot centred at (x, z)."""
+        return sum(block.face_force(x, z, radius) for block in self.blocks)
 
     def contact(self, foot_radius):
         """Return a new :class:`FootContact` for a foot of ``foot_radius`` (m)."""
@@ -94,7 +163,8 @@ class FootContact:
 
     def force(self, position, velocity):
         """Compute the ground's force on a foot at ``position``: N, world frame."""
-        penetration = self.radius - position[2]
+        face = self.terrain.face_force(position[0], position[2], self.radius)
+        penetration = self.radius - (position[2] - self.terrain.surface_height(position[0]))
         self.penetration = penetration
         horizontal = np.array(position[:2], dtype=float)
         if self.footprint is None or (
@@ -103,7 +173,7 @@ class FootContact:
         normal = self.soil.reaction(penetration, -velocity[2]) if penetration > 0.0 else 0.0
         if normal <= 0.0:
             self.anchor = None
-            return np.zeros(3)
+            return np.array([face, 0.0, 0.0])
         if self.anchor is None:
             self.anchor = horizontal.copy()
         tangential = -self.tangential_stiffness * (horizontal - self.anchor) \
@@ -115,7 +185,7 @@ class FootContact:
             new_anchor = horizontal + tangential / self.tangential_stiffness
             self.slip += float(np.linalg.norm(new_anchor - self.anchor))
             self.anchor = new_anchor
-        return np.array([tangential[0], tangential[1], normal])
+        return np.array([tangential[0] + face, tangential[1], normal])
 
     def _new_footprint(self, horizontal):
         self.footprint = horizontal.copy()
