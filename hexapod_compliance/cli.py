@@ -199,10 +199,11 @@ def build_parser():
     up.add_argument('--duration', type=float, help='stop after this many seconds')
     up.add_argument('--log-dir', help='where each node writes its output')
     up.set_defaults(handler=run_bringup)
-    from hexapod_compliance.experiments.scenarios import CONTROLLERS, SCENARIOS
+    from hexapod_compliance.control.force_tracking import MODES
+    from hexapod_compliance.experiments.scenarios import SCENARIOS
     experiment = commands.add_parser('experiment', help='run one scenario under one controller')
     experiment.add_argument('--scenario', required=True, choices=sorted(SCENARIOS))
-    experiment.add_argument('--controller', default='fuzzy_adaptive', choices=CONTROLLERS)
+    experiment.add_argument('--controller', default='fuzzy_adaptive', choices=MODES)
     experiment.add_argument('--duration', type=float, help='simulated seconds (default: the '
                             "scenario's own)")
     experiment.add_argument('--seed', type=int, default=0, help='seeds the sensor noise')

@@ -11,6 +11,7 @@ import json
 import math
 
 from hexapod_compliance import cli
+from hexapod_compliance.control.force_distribution import inside_cone
 from hexapod_compliance.experiments import metrics
 from hexapod_compliance.experiments.lockstep import LockstepExperiment
 from hexapod_compliance.experiments.report import run_experiment, write_report
@@ -125,3 +126,28 @@ def test_the_command_line_writes_the_measures_and_the_report(tmp_path, capsys):
     assert 'steady-state error under 0.4 % in static support' in text
     for figure in ('frame.png', 'membership.png', 'surface.png', 'rig_static_sand_force.png'):
         assert (tmp_path / 'report' / 'figures' / figure).exists()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('controller', ['fuzzy_adaptive', 'active_compliance'])
+def test_the_hexapod_walks_level_on_distributed_forces_inside_the_friction_cones(controller):
+    """Tripod on hard ground: attitude held by the distribution's moments, forces in cones."""
+    hexapod = scenario('hexapod_flat')
+    supports = []
+    with LockstepExperiment(hexapod, controller) as experiment:
+        experiment.start()
+        for _ in range(int(round(8.0 / experiment.dt))):
+            experiment.cycle()
+            supports.append(experiment.gait.support)
+        trace = experiment.trace
+    mu = experiment.gait.parameters.friction_coefficient
+    assert experiment.gait.started
+    assert all(inside_cone(f, mu, slack=1e-6) for s in supports for f in s.forces.values())
+    # A foot that lands a few cycles late leaves two legs on the ground: then (only then) the
+    # wrench cannot be balanced, which the distribution reports, and the gait waits.
+    assert np.mean([s.balanced for s in supports]) > 0.98
+    assert all(s.margin_m < 0.0 for s in supports if not s.balanced)
+    record = metrics.evaluate(trace, hexapod.measured_leg, hexapod.settle_s)
+    limit = 0.5 if controller == 'fuzzy_adaptive' else 2.0      # measured 0.2 and 1.3 deg
+    assert record['attitude_fluctuation_deg'] < limit
+    assert record['body_height_fluctuation_mm'] < (5.0 if controller == 'fuzzy_adaptive' else 15.0)

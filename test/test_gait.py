@@ -12,7 +12,8 @@ DT = 0.01
 HEIGHT = 0.2 + 0.015
 
 
-def walk(gait, seconds, ground=-0.2, velocity=None, transfer_forces=None, height=HEIGHT):
+def walk(gait, seconds, ground=-0.2, velocity=None, transfer_forces=None, height=HEIGHT,
+         supports=None):
     """Step ``gait`` with contact wherever a foot reaches ``ground`` (z in base_link)."""
     log = []
     for _ in range(int(round(seconds / DT))):
@@ -23,6 +24,8 @@ def walk(gait, seconds, ground=-0.2, velocity=None, transfer_forces=None, height
                     for leg, state in gait.legs.items()}
         plans = gait.update(DT, v, 0.0, contacts, transfer_forces or {}, height, 0.0)
         log.append(plans)
+        if supports is not None:
+            supports.append(gait.support)
     return log
 
 
@@ -40,9 +43,10 @@ def test_rig_gait_timing_stride_and_single_support():
     assert front_x[touchdowns[0]] - front_x[touchdowns[0] + 599] == pytest.approx(travel,
                                                                                   abs=2e-3)
     forces = np.array([[plans[leg].desired_force for leg in ('front', 'rear')] for plans in log])
-    touchdown = gait.parameters.touchdown_force_n        # a landing foot's least force
-    assert np.all((forces.sum(axis=1) >= 24.0 - 1e-9) &
-                  (forces.sum(axis=1) <= 24.0 + touchdown + 1e-9))
+    assert forces.sum(axis=1) == pytest.approx(np.full(len(log), 24.0), abs=1e-6)
+    # A landing foot's least force comes out of the other leg's share.
+    touchdown = gait.parameters.touchdown_force_n
+    assert forces[touchdowns[0], 0] == pytest.approx(touchdown, abs=1e-6)
     single = ~stance[:, 1]
     assert np.allclose(forces[single, 0], 24.0)
 
@@ -104,14 +108,23 @@ def test_hexapod_gaits_keep_enough_legs_on_the_ground(name):
                                 else 5 / 6 if name == 'wave' else 2 / 3, stride_m=0.08,
                                 load_ramp_s=0.2, body_weight_n=48.3)
     gait = GaitGenerator(hexapod_geometry(), parameters)
-    log = walk(gait, 8.0)
+    supports = []
+    log = walk(gait, 8.0, supports=supports)
     in_stance = np.array([[plans[leg].stance for leg in PHASE_OFFSETS[name]] for plans in log])
     assert in_stance.sum(axis=1).min() >= 3
     forces = np.array([[plans[leg].desired_force for leg in PHASE_OFFSETS[name]]
                        for plans in log])
-    touchdown = gait.parameters.touchdown_force_n
-    assert np.all((forces.sum(axis=1) >= 48.3 - 1e-9) &
-                  (forces.sum(axis=1) <= 48.3 + 3 * touchdown + 1e-9))
+    assert forces.sum(axis=1) == pytest.approx(np.full(len(log), 48.3), abs=1e-6)
+    # The level body needs no moment: the weight is balanced about the centre every cycle;
+    # once the legs are in their gait (a cycle after the start at mid-stance) the support
+    # polygon keeps the centre well inside, but for the single cycles in which one foot
+    # lifts off before the one ahead of it has reported its touchdown (the gait slows then).
+    assert all(support.balanced for support in supports)
+    assert max(np.abs(support.residual).max() for support in supports) < 1e-3
+    margins = np.array([support.margin_m for support in supports[-int(4.0 / DT):]])
+    assert margins.min() > 0.0 and np.mean(margins > 0.02) >= 0.98
+    assert gait.speed_scale == 1.0
+    assert np.all(forces >= -1e-9)
 
 
 def test_parameter_changes_keep_phase_and_references_continuous_and_bad_ones_are_refused():

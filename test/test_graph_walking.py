@@ -77,7 +77,8 @@ def rig_on_sand(tmp_path_factory):
     graph.close()
     codes = bringup.stop_processes(processes)
     rclpy.try_shutdown()
-    assert all(code == 0 for code in codes.values()), codes
+    assert all(code == 0 for code in codes.values()), \
+        'exit codes: ' + ', '.join(f'{name} {code}' for name, code in codes.items())
 
 
 def test_the_rig_walks_forward_by_a_stride_each_cycle(rig_on_sand):

@@ -16,8 +16,8 @@ from pathlib import Path
 
 from hexapod_compliance.bags.storage import BagError, TYPESTORE
 from hexapod_compliance.experiments.metrics import evaluate
-from hexapod_compliance.experiments.timeseries import LEG_CHANNELS, roll_pitch_yaw, Trace
-from hexapod_compliance.locomotion.body import HEXAPOD_LEGS, joint_names, RIG_LEGS
+from hexapod_compliance.experiments.timeseries import LEG_CHANNELS, Trace
+from hexapod_compliance.locomotion.body import HEXAPOD_LEGS, joint_names, RIG_LEGS, roll_pitch_yaw
 import numpy as np
 
 PER_LEG = {

@@ -14,6 +14,12 @@ ground reaction on the foot in the mount frame. Per cycle, in contact:
 * the impedance (:class:`~hexapod_compliance.control.impedance.ImpedanceFilter`, contact
   stiffness k_e_hat) gives ``x_c = x_r + e``.
 
+* ``active_compliance`` (hexapod paper eq. 3-4,
+  :mod:`~hexapod_compliance.control.active_compliance`): no force tracking estimate; the
+  impedance is eq. 3's first-order compliance (stiffness ``1 / compliance_m_per_n``, damping
+  ``compliance_time_s / compliance_m_per_n``) about ``x_r = x_p + Lambda F_r``, x_p the
+  reference foot position, which the gait has already lowered by the expected sinkage s_p.
+
 For a swing leg, before a stance leg's first touchdown, and in ``open_loop``, x_r is the
 reference foot position along n; a stance leg that loses contact keeps its x_r and so pushes
 down to find the ground again. ``open_loop`` has no force feedback (the impedance sees zero
@@ -36,6 +42,7 @@ therefore start at or above the stiffest ground the foot will meet
 from dataclasses import dataclass, fields, replace
 import math
 
+from hexapod_compliance.control.active_compliance import compliance_reference
 from hexapod_compliance.control.adaptive import GroundEstimator
 from hexapod_compliance.control.contact_stiffness import PressingStiffness
 from hexapod_compliance.control.fuzzy import (
@@ -43,7 +50,7 @@ from hexapod_compliance.control.fuzzy import (
 from hexapod_compliance.control.impedance import ImpedanceFilter
 import numpy as np
 
-MODES = ('open_loop', 'adaptive', 'fuzzy_adaptive')
+MODES = ('open_loop', 'adaptive', 'fuzzy_adaptive', 'active_compliance')
 PRESSING_STIFFNESS = ('observed', 'fixed')
 REFERENCE_FORMS = ('setpoint', 'trajectory')
 STATE_LABELS = ('k_e_hat', 'x_e_hat', 'xi', 'x_r', 'f_error')
@@ -83,6 +90,8 @@ class ForceTrackingConfig:
     pressing_travel_m: float = 1.0e-4
     reference_form: str = 'setpoint'
     search_speed_mps: float = 0.02
+    compliance_m_per_n: float = 2.0e-3
+    compliance_time_s: float = 0.08
     k_e_min: float = 50.0
     k_e_max: float = 1.0e7
     x_e_min: float = -0.1
@@ -110,7 +119,7 @@ class ForceTrackingConfig:
         for name in ('m_d', 'b_d', 'k_d', 'beta', 'xi_min', 'k_e_min', 'contact_stiffness',
                      'stiffness_margin', 'pressing_stiffness_min', 'pressing_window_s',
                      'pressing_travel_m', 'search_speed_mps', 'gamma_dev_f', 'gamma_inc_f',
-                     'gamma_delta_xi'):
+                     'gamma_delta_xi', 'compliance_m_per_n', 'compliance_time_s'):
             if getattr(self, name) <= 0.0:
                 raise ValueError(f'{name} must be positive, got {getattr(self, name)}')
         if not self.xi_min <= self.xi0 <= self.xi_max:
@@ -158,7 +167,7 @@ class ForceTrackingController:
         self.normal = n / np.linalg.norm(n)
         self.config = ForceTrackingConfig() if config is None else config.validated()
         c = self.config
-        self.impedance = ImpedanceFilter(c.m_d, c.b_d, c.k_d)
+        self.impedance = ImpedanceFilter(*self._impedance_gains(c))
         self.estimator = GroundEstimator(c.k_e0, c.beta, (c.k_e_min, c.k_e_max),
                                          (c.x_e_min, c.x_e_max))
         self.tuner = FuzzyTuner(c.gamma_dev_f, c.gamma_inc_f, c.gamma_delta_xi)
@@ -198,7 +207,7 @@ class ForceTrackingController:
         """
         new = replace(self.config, **changes).validated()
         self.config = new
-        self.impedance.configure(new.m_d, new.b_d, new.k_d)
+        self.impedance.configure(*self._impedance_gains(new))
         self.estimator.configure(new.k_e0, new.beta, (new.k_e_min, new.k_e_max),
                                  (new.x_e_min, new.x_e_max))
         self.tuner.set_gains(new.gamma_dev_f, new.gamma_inc_f, new.gamma_delta_xi)
@@ -207,6 +216,14 @@ class ForceTrackingController:
                                 min(new.pressing_stiffness_min, new.contact_stiffness),
                                 self.pressing.window, new.pressing_travel_m)
         self._reconfigured = True
+
+    @staticmethod
+    def _impedance_gains(config):
+        """``(m, b, k)`` of the impedance: eq. 3's compliance in ``active_compliance``."""
+        if config.mode == 'active_compliance':
+            stiffness = 1.0 / config.compliance_m_per_n
+            return config.m_d, config.compliance_time_s * stiffness, stiffness
+        return config.m_d, config.b_d, config.k_d
 
     def update(self, force, in_contact, foot_position, reference_position, desired_force, dt,
                stance=True):
@@ -265,8 +282,13 @@ class ForceTrackingController:
             self.estimator.update(x, f, self.xi, dt)
         self._f_error = desired_force - f if stance and self._estimate_valid else 0.0
         force_tracking = stance and self._estimate_valid and c.mode != 'open_loop'
-        source = 'estimate' if force_tracking else 'reference'
-        x_r = self.estimator.reference(desired_force, c.k_d) if force_tracking else x_reference
+        if not force_tracking:
+            source, x_r = 'reference', x_reference
+        elif c.mode == 'active_compliance':
+            source = 'compliance'
+            x_r = compliance_reference(x_reference, c.compliance_m_per_n, desired_force)
+        else:
+            source, x_r = 'estimate', self.estimator.reference(desired_force, c.k_d)
         if self._depth is None or (first_contact and c.mode != 'open_loop'):
             self.impedance.reset(x - x_r)          # at touchdown the foot stops where it is
         elif source != self._source or self._reconfigured or \

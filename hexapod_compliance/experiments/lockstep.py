@@ -23,11 +23,11 @@ import sys
 import can
 from hexapod_compliance.control.force_tracking import ForceTrackingConfig
 from hexapod_compliance.control.leg_controller import LegController
-from hexapod_compliance.experiments.timeseries import roll_pitch_yaw, Trace
+from hexapod_compliance.experiments.timeseries import Trace
 from hexapod_compliance.hardware.driver import LegDriver
 from hexapod_compliance.hardware.motor import MotorParameters
 from hexapod_compliance.hardware.protocol import BoardState, Command, Frame
-from hexapod_compliance.locomotion.body import geometry_for, joint_names
+from hexapod_compliance.locomotion.body import geometry_for, joint_names, roll_pitch_yaw
 from hexapod_compliance.locomotion.gait import GaitGenerator, GaitParameters
 from hexapod_compliance.sensing.foot_force import FootForceFilter
 from hexapod_compliance.sim.boards import parse_disturbances
@@ -177,13 +177,19 @@ class LockstepExperiment:
                 self.raw[leg] = np.r_[board.foot_force, board.foot_moment, 0.0]
                 filtered, contact, _ = self.filters[leg].step(self.raw[leg])
                 self.filtered[leg], self.contacts[leg] = filtered.copy(), contact
-        position, orientation, linear, _ = self.simulation.body_pose()
+        position, orientation, linear, angular = self.simulation.body_pose()
         forward = self.gait.parameters.nominal_speed if self.walking and self.gait.started \
             else 0.0
         outgoing = []
+        roll, pitch, _ = roll_pitch_yaw(orientation)
         plans = self.gait.update(self.dt, np.array([forward, 0.0, 0.0]), 0.0, self.contacts,
                                  {leg: float(self.filtered[leg][0]) for leg in self.legs},
-                                 float(position[2]), float(linear[2]), walking=self.walking)
+                                 float(position[2]), float(linear[2]), walking=self.walking,
+                                 attitude=(roll, pitch, angular[0], angular[1]),
+                                 feet={leg: self.geometry.leg(leg).foot_in_body(
+                                     self.driver.boards[leg].positions) for leg in self.legs},
+                                 normal_forces={leg: float(self.filtered[leg][2])
+                                                for leg in self.legs})
         for leg, plan in plans.items():
             board = self.driver.boards[leg]
             desired = self._commanded_force(leg, plan.desired_force, t)
@@ -198,7 +204,7 @@ class LockstepExperiment:
         self.pending.append(outgoing)
         for frame in self.pending.pop(0) + self.driver.watchdog(now):
             self._send(frame)
-        self.trace.body.append(t, (*position, *roll_pitch_yaw(orientation)))
+        self.trace.body.append(t, (*position, roll, pitch, roll_pitch_yaw(orientation)[2]))
         row = []
         for leg in self.legs:
             board = self.driver.boards[leg]

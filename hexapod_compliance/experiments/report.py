@@ -21,7 +21,7 @@ from pathlib import Path
 from hexapod_compliance.experiments import plots
 from hexapod_compliance.experiments.lockstep import LockstepExperiment
 from hexapod_compliance.experiments.metrics import evaluate
-from hexapod_compliance.experiments.scenarios import CONTROLLERS, scenario as find_scenario
+from hexapod_compliance.experiments.scenarios import scenario as find_scenario
 
 METRIC_COLUMNS = (
     ('rise_time_s', 'rise [s]', '{:.2f}'), ('overshoot_pct', 'overshoot [%]', '{:.1f}'),
@@ -93,8 +93,9 @@ def run_many(jobs, workers=None):
         return list(pool.map(_run_job, jobs))
 
 
-def compare(name, duration_s=None, seed=0, progress=False, controllers=CONTROLLERS):
-    """Run every controller on scenario ``name``; return ``{controller: (record, trace)}``."""
+def compare(name, duration_s=None, seed=0, progress=False, controllers=None):
+    """Run the controllers compared on scenario ``name``; ``{controller: (record, trace)}``."""
+    controllers = find_scenario(name).controllers if controllers is None else controllers
     results = run_many((name, controller, duration_s, seed, progress)
                        for controller in controllers)
     return dict(zip(controllers, results))

@@ -15,6 +15,9 @@ import math
 from hexapod_compliance.resources import load_parameters
 
 CONTROLLERS = ('open_loop', 'adaptive', 'fuzzy_adaptive')
+"""The rig paper's three controllers, compared on every rig scenario."""
+HEXAPOD_CONTROLLERS = ('open_loop', 'fuzzy_adaptive', 'active_compliance')
+"""Compared on the hexapod: the rig paper's controller against the hexapod paper's."""
 SPIKE_S = 0.05
 """Length of one sensor or command spike (five samples at 100 Hz)."""
 
@@ -44,6 +47,8 @@ class Scenario:
         A static run with a load step at this time is judged on the step.
     settle_s : float
         Body height and energy are judged after this time.
+    controllers : tuple
+        The controllers compared on it.
 
     """
 
@@ -58,6 +63,7 @@ class Scenario:
     force_overrides: tuple = ()
     settle_s: float = 4.0
     step_time: float = None
+    controllers: tuple = CONTROLLERS
 
     def parameters(self, node):
         """Return the ``ros__parameters`` of ``node`` for this scenario (file + overrides)."""
@@ -102,7 +108,20 @@ SCENARIOS = {s.name: s for s in (
              'Walking across sand, hard and soft ground, three gait cycles', settle_s=2.0),
     Scenario('hexapod_flat', 'hexapod_flat', 12.0, '-',
              'The hexapod walking a tripod gait on hard flat ground', measured_leg='lm',
-             settle_s=3.0),
+             settle_s=3.0, controllers=HEXAPOD_CONTROLLERS),
+    Scenario('hexapod_soft', 'hexapod_soft', 12.0, 'hexapod paper, soft soil',
+             'The hexapod walking a tripod gait on foam (400 N/m: a support foot sinks '
+             '4-5 cm)', measured_leg='lm', settle_s=3.0, controllers=HEXAPOD_CONTROLLERS),
+    Scenario('hexapod_sand', 'hexapod_sand', 12.0, '-',
+             'The hexapod walking a tripod gait on dry sand (plastic sinkage)',
+             measured_leg='lm', settle_s=3.0, controllers=HEXAPOD_CONTROLLERS),
+    Scenario('hexapod_obstacle', 'hexapod_obstacle', 16.0, 'hexapod paper, obstacle',
+             'The hexapod walking into a 2 cm block across its path (x 0.30-0.40 m): each '
+             'foot detects it and steps onto and over it', measured_leg='lm', settle_s=3.0,
+             controllers=HEXAPOD_CONTROLLERS),
+    Scenario('hexapod_mixed', 'hexapod_mixed', 24.0, '-',
+             'The hexapod walking from hard ground onto foam (x 0.35 m) and sand (x 0.75 m)',
+             measured_leg='lm', settle_s=3.0, controllers=HEXAPOD_CONTROLLERS),
 )}
 
 

@@ -90,12 +90,3 @@ class Trace:
         values = np.column_stack([self.joints[f'{name}.{kind}'] for name in self.joint_names]) \
             if len(self.joints) else np.zeros((0, len(self.joint_names)))
         return self.joints['time'], values
-
-
-def roll_pitch_yaw(quaternion):
-    """Return ``(roll, pitch, yaw)`` (rad) of a unit quaternion ``(x, y, z, w)`` (ZYX order)."""
-    x, y, z, w = quaternion
-    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return roll, pitch, yaw

@@ -9,6 +9,7 @@ the feet straight under the mounts at the nominal body height. Frames follow REP
 """
 
 from dataclasses import dataclass
+import math
 
 from hexapod_compliance.locomotion.kinematics import LegKinematics
 import numpy as np
@@ -18,6 +19,21 @@ HEXAPOD_LEGS = ('lf', 'lm', 'lr', 'rf', 'rm', 'rr')
 JOINT_SUFFIXES = ('root', 'hip', 'knee')
 FOOT_RADIUS = 0.015
 """Radius of the semi-round foot, m; the kinematic foot point is its centre."""
+
+
+def roll_pitch_yaw(quaternion):
+    """Return ``(roll, pitch, yaw)`` (rad) of a unit quaternion ``(x, y, z, w)`` (ZYX order)."""
+    x, y, z, w = quaternion
+    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
+    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return roll, pitch, yaw
+
+
+def level_rotation(roll, pitch):
+    """Return ``R_y(pitch) R_x(roll)``: base_link vectors in the level (yaw-aligned) frame."""
+    cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+    return np.array([[cp, sp * sr, sp * cr], [0.0, cr, -sr], [-sp, cp * sr, cp * cr]])
 
 
 def joint_names(leg):

@@ -19,15 +19,33 @@ force in the transfer direction above ``obstacle_force`` stops the foot's forwar
 lifts it.
 
 Desired forces: the body's weight plus a body-height term, ``F = W + k_h (h_ref - h) - d_h h'``,
-shared among the stance legs by their load weights; a leg's weight ramps up over
-``load_ramp`` after touchdown (never below ``touchdown_force``, so that a foot that has just
-landed is not lifted off again by a force loop asked for nothing) and down over the last
-``load_ramp`` of its stance, so the load moves smoothly from leg to leg.
+and on a free body (the hexapod) the attitude moments ``M = -k_a (roll, pitch) - d_a (roll',
+pitch')``, distributed among the stance legs by
+:class:`~hexapod_compliance.control.force_distribution.ForceDistribution`: the least norm
+weighted by each leg's load weight, inside friction cones, below the legs' force limit. A leg's
+weight ramps up over ``load_ramp`` after touchdown (its force never below ``touchdown_force``,
+so that a foot that has just landed is not lifted off again by a force loop asked for
+nothing) and down over the last ``load_ramp`` of its stance, so the load moves smoothly from
+leg to leg; on the rig (rails carry the moments) the weights alone share the force. When the
+support polygon leaves the centre of mass less than ``support_margin`` the gait slows down in
+proportion (the phase and the body stop at the edge), and the distribution reports what it
+could not balance.
+
+Sinkage (hexapod paper eq. 4): given the measured feet, each stance foot's drop in world height
+since its touchdown is fitted against its measured load
+(:class:`~hexapod_compliance.control.active_compliance.SinkageEstimator`); a stance foot is
+planned ``s_p = c_hat F_p`` lower (at most ``max_sinkage``), and a swing rises that much higher
+than ``clearance`` (the foot climbs out of what the soil gave under its load). ``max_sinkage``
+is 0 by default: measured on the foam scenario, the compensation as it stands lets the tripod
+roll over (README, hexapod section).
 """
 
 from dataclasses import dataclass, replace
 import math
 
+from hexapod_compliance.control.active_compliance import SinkageEstimator
+from hexapod_compliance.control.force_distribution import ForceDistribution, LEAST_WEIGHT
+from hexapod_compliance.locomotion.body import level_rotation
 import numpy as np
 
 PHASE_OFFSETS = {
@@ -58,6 +76,13 @@ class GaitParameters:
     height_gain_n_per_m: float = 200.0
     height_damping_n_s_per_m: float = 40.0
     touchdown_force_n: float = 2.0
+    attitude_gain_nm_per_rad: float = 30.0
+    attitude_damping_nm_s_per_rad: float = 3.0
+    friction_coefficient: float = 0.5
+    max_leg_force_n: float = 60.0
+    support_margin_m: float = 0.02
+    sinkage_forgetting: float = 0.995
+    max_sinkage_m: float = 0.0
 
     @classmethod
     def from_mapping(cls, values):
@@ -71,9 +96,15 @@ class GaitParameters:
         offsets = PHASE_OFFSETS[self.gait]
         if offsets and set(offsets) != set(legs):
             raise ValueError(f'gait {self.gait} is for legs {sorted(offsets)}, not {legs}')
+        if not 0.0 < self.sinkage_forgetting <= 1.0:
+            raise ValueError(f'sinkage_forgetting must lie in (0, 1], got '
+                             f'{self.sinkage_forgetting}')
+        if not 0.0 <= self.max_sinkage_m <= 0.1:
+            raise ValueError(f'max_sinkage_m must lie in [0, 0.1], got {self.max_sinkage_m}')
         if not 0.5 <= self.duty_factor < 1.0:
             raise ValueError(f'duty_factor must lie in [0.5, 1), got {self.duty_factor}')
-        for name in ('cycle_s', 'stride_m', 'body_height_m', 'load_ramp_s', 'body_weight_n'):
+        for name in ('cycle_s', 'stride_m', 'body_height_m', 'load_ramp_s', 'body_weight_n',
+                     'friction_coefficient', 'max_leg_force_n'):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f'{name} must be positive, got {getattr(self, name)}')
         stance_s = self.duty_factor * self.cycle_s
@@ -102,6 +133,8 @@ class LegPlan:
     load_weight: float
     searching: bool = False
     blocked: bool = False
+    ground_force: np.ndarray = None
+    """The distributed force on the foot (N, base_link axes); ``desired_force`` is its z."""
 
 
 class _LegState:
@@ -138,7 +171,22 @@ class GaitGenerator:
         self.legs = {}
         self.started = False
         self._standing_since = None
+        self.support = None
+        """The last :class:`~hexapod_compliance.control.force_distribution.Distribution`."""
+        self.speed_scale = 1.0
+        """Fraction of the commanded speed walked (below 1 on a poor support polygon)."""
+        self.sinkage = {name: SinkageEstimator() for name in self.geometry.leg_names}
+        """Each leg's load-sinkage fit of the soil under it."""
         self._reset_legs()
+        self._configure_distribution()
+
+    def _configure_distribution(self):
+        p = self.parameters
+        self.distribution = ForceDistribution(p.friction_coefficient, p.max_leg_force_n,
+                                              balance_moments=self.geometry.robot != 'rig')
+        for estimator in self.sinkage.values():
+            estimator.forgetting = p.sinkage_forgetting
+            estimator.max_sinkage = p.max_sinkage_m
 
     def _reset_legs(self):
         p = self.parameters
@@ -158,6 +206,7 @@ class GaitGenerator:
         if new.body_height_m != old.body_height_m:
             for name, leg in self.legs.items():
                 leg.neutral = self.geometry.nominal_foot(name, new.body_height_m)
+        self._configure_distribution()
 
     def _start_stepping(self):
         """
@@ -191,17 +240,20 @@ class GaitGenerator:
         return (self.phase - self.legs[name].offset) % 1.0
 
     def update(self, dt, velocity, yaw_rate, contacts, transfer_forces, height, height_rate,
-               walking=True):
+               walking=True, attitude=(0.0, 0.0, 0.0, 0.0), feet=None, normal_forces=None):
         """
         Advance by ``dt`` (s) and return ``{leg: LegPlan}``.
 
         ``velocity`` (m/s, base_link) and ``yaw_rate`` (rad/s) are the commanded body motion;
         ``contacts`` and ``transfer_forces`` (N, force along the body's x on each foot) come
-        from the force sensors; ``height`` and ``height_rate`` are the body's (m, m/s).
+        from the force sensors; ``height`` and ``height_rate`` are the body's (m, m/s);
+        ``attitude`` its ``(roll, pitch, roll rate, pitch rate)`` (rad, rad/s). With the
+        measured foot positions ``feet`` (m, base_link) and ``normal_forces`` (N) the soil's
+        sinkage is learnt, and the stance feet are planned that much lower.
         """
         p = self.parameters
-        v = np.asarray(velocity, dtype=float)
-        omega = np.array([0.0, 0.0, float(yaw_rate)])
+        v = np.asarray(velocity, dtype=float) * self.speed_scale
+        omega = np.array([0.0, 0.0, float(yaw_rate) * self.speed_scale])
         stepping = walking and p.gait != 'stand'
         if stepping and not self.started:
             standing = all(contacts.get(name, False) for name in self.legs)
@@ -213,7 +265,7 @@ class GaitGenerator:
                 stepping = False                 # not standing on every foot yet: wait
         before = {name: self.leg_phase(name) for name in self.legs}
         if stepping:
-            self.phase = (self.phase + dt / p.cycle_s) % 1.0
+            self.phase = (self.phase + self.speed_scale * dt / p.cycle_s) % 1.0
         self.time += dt
         swing_s = (1.0 - p.duty_factor) * p.cycle_s
         for name, leg in self.legs.items():
@@ -224,10 +276,35 @@ class GaitGenerator:
                     self._lift_off(leg, swing_s)
             else:
                 self._swing(leg, dt / leg.swing_time, v, contacts.get(name, False),
-                            transfer_forces.get(name, 0.0), dt, height)
-        return self._plan_loads(height, height_rate, stepping)
+                            transfer_forces.get(name, 0.0), dt, height,
+                            self._clearance(name))
+        to_level = level_rotation(*(float(a) for a in attitude[:2]))
+        if feet is not None and normal_forces is not None:
+            self._learn_sinkage(feet, normal_forces, contacts, height, to_level)
+        return self._plan_loads(height, height_rate, stepping, attitude, to_level)
 
-    def _swing(self, leg, progress_step, velocity, in_contact, transfer_force, dt, height):
+    def _learn_sinkage(self, feet, normal_forces, contacts, height, to_level):
+        """Fit each stance foot's world height drop since its touchdown against its load."""
+        for name, leg in self.legs.items():
+            estimator = self.sinkage[name]
+            if not (leg.stance and contacts.get(name, False)) or name not in feet:
+                if not leg.stance:
+                    estimator.lift_off()
+                continue
+            foot_height = height + float((to_level @ np.asarray(feet[name], dtype=float))[2])
+            if estimator.surface is None:
+                estimator.touch_down(foot_height)
+            else:
+                estimator.update(foot_height, float(normal_forces.get(name, 0.0)))
+
+    def _clearance(self, name):
+        """Swing clearance (m): the set one plus the sinkage the leg's soil gave its load."""
+        p = self.parameters
+        share = p.body_weight_n * 2.0 / len(self.legs)     # a foot's load in a tripod or rig
+        return p.clearance_m + self.sinkage[name].expected_sinkage(share)
+
+    def _swing(self, leg, progress_step, velocity, in_contact, transfer_force, dt, height,
+               clearance):
         p = self.parameters
         landing = leg.neutral + velocity * (p.duty_factor * p.cycle_s / 2.0)
         # Land on the ground where the body's height puts it (within the search band).
@@ -251,7 +328,7 @@ class GaitGenerator:
         s = leg.swing_progress
         blend = 0.5 - 0.5 * math.cos(math.pi * s)
         reference = leg.swing_start + blend * (landing - leg.swing_start)
-        reference[2] += p.clearance_m * math.sin(math.pi * s) ** 2
+        reference[2] += clearance * math.sin(math.pi * s) ** 2
         leg.reference = reference
         if s >= 1.0:
             if in_contact:
@@ -275,22 +352,38 @@ class GaitGenerator:
         fall = min(1.0, stance_left / p.load_ramp_s)
         return max(0.0, min(rise, fall))
 
-    def _plan_loads(self, height, height_rate, stepping):
+    def _plan_loads(self, height, height_rate, stepping, attitude, to_level):
         p = self.parameters
         weights = {name: self._load_weight(name, leg, stepping) for name, leg in self.legs.items()}
-        total_weight = sum(weights.values())
         target = p.body_height_m + self.geometry.foot_radius
         total_force = p.body_weight_n + p.height_gain_n_per_m * (target - height) \
             - p.height_damping_n_s_per_m * height_rate
         total_force = min(2.0 * p.body_weight_n, max(0.0, total_force))
+        roll, pitch, roll_rate, pitch_rate = (float(a) for a in attitude)
+        moment = -p.attitude_gain_nm_per_rad * np.array([roll, pitch, 0.0]) \
+            - p.attitude_damping_nm_s_per_rad * np.array([roll_rate, pitch_rate, 0.0])
+        contact_offset = np.array([0.0, 0.0, self.geometry.foot_radius])
+        # Every stance foot may help to balance (a foot ramping in or out at a high price).
+        supporting = {name: max(weights[name], LEAST_WEIGHT) if leg.stance else 0.0
+                      for name, leg in self.legs.items()}
+        floors = {name: p.touchdown_force_n for name, leg in self.legs.items()
+                  if leg.stance and self.time - leg.touchdown_time < p.load_ramp_s}
+        self.support = self.distribution.solve(
+            {name: to_level @ (leg.reference - contact_offset) for name, leg in self.legs.items()},
+            supporting, (0.0, 0.0, total_force), moment, floors)
+        if self.distribution.balance_moments and stepping and p.support_margin_m > 0.0:
+            self.speed_scale = min(1.0, max(0.0, self.support.margin_m / p.support_margin_m))
+        else:
+            self.speed_scale = 1.0
         plans = {}
         for name, leg in self.legs.items():
-            share = weights[name] / total_weight if total_weight > 0.0 else 0.0
-            force = total_force * share
-            if leg.stance and self.time - leg.touchdown_time < p.load_ramp_s:
-                force = max(force, p.touchdown_force_n)    # keep the new foot on the ground
-            plans[name] = LegPlan(leg.reference.copy(), force, leg.stance,
-                                  weights[name], leg.searching, leg.blocked)
+            ground = self.support.forces.get(name, np.zeros(3))
+            in_body = to_level.T @ ground
+            reference = leg.reference.copy()
+            if leg.stance:                     # eq. 4: lower the foot by the expected sinkage
+                reference[2] -= self.sinkage[name].expected_sinkage(in_body[2])
+            plans[name] = LegPlan(reference, float(in_body[2]), leg.stance,
+                                  weights[name], leg.searching, leg.blocked, in_body)
         return plans
 
 

@@ -6,17 +6,22 @@
 The body velocity is ``/cmd_vel`` plus ``/body/accommodation`` (each ignored when older than
 ``velocity_timeout_s``), plus the gait's nominal forward speed once it walks; it is limited
 to ``max_speed_mps`` and ``max_yaw_rate``. Contact and the force in the transfer direction come
-from the filtered foot forces; the body height from ``/body/odom``. Publishes, at
-``control_rate_hz``, ``/<leg>/foot/reference``, ``/<leg>/force/reference`` and
-``/<leg>/stance``. The gait itself is :class:`~hexapod_compliance.locomotion.gait.GaitGenerator`.
+from the filtered foot forces; the body height and attitude from ``/body/odom``. Publishes, at
+``control_rate_hz``, ``/<leg>/foot/reference``, ``/<leg>/force/reference`` (the distributed
+force on the foot, base_link axes: the controllers track its z) and ``/<leg>/stance``, and once
+a second on ``/diagnostics`` the support: polygon margin, whether the body's wrench could be
+balanced inside the friction cones, and the speed scale (WARN when slowed or unbalanced). The
+gait itself is :class:`~hexapod_compliance.locomotion.gait.GaitGenerator`; sinkage is not
+learnt here (no foot positions are fed: ``max_sinkage_m`` has no effect in the graph yet).
 """
 
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, Twist, TwistStamped, WrenchStamped
-from hexapod_compliance.locomotion.body import geometry_for
+from hexapod_compliance.locomotion.body import geometry_for, roll_pitch_yaw
 from hexapod_compliance.locomotion.gait import (
     body_velocity, GAIT_FIELDS, GaitGenerator, GaitParameters, PHASE_OFFSETS)
 from hexapod_compliance.nodes import topics
-from hexapod_compliance.nodes.messages import node_seconds, wrench_message
+from hexapod_compliance.nodes.messages import diagnostic_status, node_seconds, wrench_message
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.runner import run
@@ -59,6 +64,20 @@ TUNABLE = [
                   0.0, 1e5),
     ParameterSpec('height_damping_n_s_per_m', _GAIT.height_damping_n_s_per_m,
                   'Body height damping, N s/m', 0.0, 1e4),
+    ParameterSpec('attitude_gain_nm_per_rad', _GAIT.attitude_gain_nm_per_rad, 'Body attitude '
+                  'gain of the force distribution, N m/rad', 0.0, 1e3),
+    ParameterSpec('attitude_damping_nm_s_per_rad', _GAIT.attitude_damping_nm_s_per_rad,
+                  'Body attitude damping, N m s/rad', 0.0, 1e2),
+    ParameterSpec('friction_coefficient', _GAIT.friction_coefficient, 'Friction cone of the '
+                  "force distribution (below the ground's)", 0.05, 2.0),
+    ParameterSpec('max_leg_force_n', _GAIT.max_leg_force_n, 'Largest normal force asked of a '
+                  'leg, N', 1.0, 1000.0),
+    ParameterSpec('support_margin_m', _GAIT.support_margin_m, 'Support polygon margin below '
+                  'which the gait slows down, m', 0.0, 0.2),
+    ParameterSpec('sinkage_forgetting', _GAIT.sinkage_forgetting, 'Per-cycle forgetting of the '
+                  'load-sinkage fit', 0.5, 1.0),
+    ParameterSpec('max_sinkage_m', _GAIT.max_sinkage_m, 'Largest sinkage compensated, m (0: '
+                  'none)', 0.0, 0.1),
     ParameterSpec('velocity_timeout_s', 0.5, 'Velocity commands older than this are dropped',
                   0.01, 10.0),
     ParameterSpec('max_speed_mps', 0.1, 'Largest body speed, m/s', 0.0, 1.0),
@@ -86,6 +105,7 @@ class GaitGeneratorNode(Node):
         self.contacts = dict.fromkeys(self.legs, False)
         self.transfer_forces = dict.fromkeys(self.legs, 0.0)
         self.height = None
+        self.attitude = (0.0, 0.0, 0.0, 0.0)
         self.create_subscription(Twist, topics.CMD_VEL,
                                  lambda m: self._store_velocity('cmd_vel', m),
                                  topics.COMMAND_QOS)
@@ -110,7 +130,10 @@ class GaitGeneratorNode(Node):
                                       topics.STATE_QOS),
                 self.create_publisher(Bool, topics.leg_topic(leg, topics.STANCE),
                                       topics.STATE_QOS))
+        self.diagnostics_publisher = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
+                                                           topics.STATE_QOS)
         self.create_timer(self.dt, self._plan)
+        self.create_timer(1.0, self._publish_diagnostics)
 
     def _apply(self, changes):
         merged = {**self.values, **changes}
@@ -129,7 +152,32 @@ class GaitGeneratorNode(Node):
             self.velocity[source] = (self.now(), np.array(values))
 
     def _on_odom(self, message):
-        self.height = (message.pose.pose.position.z, message.twist.twist.linear.z)
+        pose, twist = message.pose.pose, message.twist.twist
+        q = pose.orientation
+        roll, pitch, _ = roll_pitch_yaw((q.x, q.y, q.z, q.w))
+        values = (pose.position.z, twist.linear.z, roll, pitch, twist.angular.x,
+                  twist.angular.y)
+        if not all(np.isfinite(values)):
+            return                                   # keep the last good pose
+        self.height = values[:2]
+        self.attitude = values[2:]
+
+    def _publish_diagnostics(self):
+        support = self.gait.support
+        if support is None:
+            return
+        slowed = self.gait.speed_scale < 1.0
+        level = 0 if support.balanced and not slowed else 1
+        message = 'ok' if level == 0 else (
+            'support polygon too small: slowed down' if slowed else
+            'body wrench not balanced inside the friction cones')
+        array = DiagnosticArray()
+        array.header.stamp = self.get_clock().now().to_msg()
+        array.status.append(diagnostic_status(level, 'gait_generator: support', message, 'body', {
+            'margin_m': f'{support.margin_m:.4f}', 'balanced': support.balanced,
+            'speed_scale': f'{self.gait.speed_scale:.2f}',
+            'residual': ' '.join(f'{v:.2f}' for v in support.residual)}))
+        self.diagnostics_publisher.publish(array)
 
     def body_velocity(self, now):
         """Return ``(linear velocity, yaw rate)`` from the fresh commands, limited."""
@@ -147,7 +195,8 @@ class GaitGeneratorNode(Node):
         linear, yaw = self.body_velocity(now)
         walking = self.values['walking'] or bool(np.any(linear) or yaw)
         plans = self.gait.update(self.dt, linear, yaw, self.contacts, self.transfer_forces,
-                                 self.height[0], self.height[1], walking=walking)
+                                 self.height[0], self.height[1], walking=walking,
+                                 attitude=self.attitude)
         stamp = self.get_clock().now().to_msg()
         for leg, plan in plans.items():
             reference_publisher, force_publisher, stance_publisher = self.publishers_by_leg[leg]
@@ -156,8 +205,7 @@ class GaitGeneratorNode(Node):
             point.header.frame_id = 'base_link'
             point.point.x, point.point.y, point.point.z = (float(v) for v in plan.reference)
             reference_publisher.publish(point)
-            force_publisher.publish(wrench_message(stamp, f'{leg}_foot',
-                                                   (0.0, 0.0, plan.desired_force),
+            force_publisher.publish(wrench_message(stamp, f'{leg}_foot', plan.ground_force,
                                                    (0.0, 0.0, 0.0)))
             stance_publisher.publish(Bool(data=bool(plan.stance)))
 

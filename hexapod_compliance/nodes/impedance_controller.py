@@ -73,6 +73,10 @@ GAINS = [
     ParameterSpec('gamma_inc_f', _DEFAULTS.gamma_inc_f, 'Fuzzy input gain of incF, N/cycle',
                   1e-4, 1e3),
     ParameterSpec('gamma_delta_xi', _DEFAULTS.gamma_delta_xi, 'Fuzzy output gain', 1e-4, 1e4),
+    ParameterSpec('compliance_m_per_n', _DEFAULTS.compliance_m_per_n, 'Active compliance '
+                  'Lambda of eq. 3, m/N', 1e-6, 0.1),
+    ParameterSpec('compliance_time_s', _DEFAULTS.compliance_time_s, 'Time constant of the '
+                  'active compliance, s', 1e-3, 5.0),
 ]
 TUNABLE = TIMEOUTS + GAINS
 

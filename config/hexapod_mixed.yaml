@@ -1,0 +1,33 @@
+# Scenario hexapod_mixed
+#   hexapod-compliance bringup --scenario hexapod_mixed
+/**:
+  ros__parameters:
+    use_sim_time: true
+    robot: hexapod
+sim_hardware:
+  ros__parameters:
+    use_sim_time: false
+    terrain: "hard:0,foam:0.35,sand:0.75"
+    can_interface: socketcand
+    socketcand_port: 29537
+leg_driver:
+  ros__parameters:
+    can_interface: socketcand
+    socketcand_port: 29537
+    enable_on_start: true
+impedance_controller:
+  ros__parameters:
+    mode: fuzzy_adaptive
+gait_generator:
+  ros__parameters:
+    gait: tripod
+    walking: true
+    cycle_s: 3.0
+    duty_factor: 0.55
+    stride_m: 0.12
+    body_height_m: 0.2
+    body_weight_n: 48.3
+    load_ramp_s: 0.3
+body_accommodation:
+  ros__parameters:
+    source: feet

@@ -1,0 +1,33 @@
+# Scenario hexapod_soft
+#   hexapod-compliance bringup --scenario hexapod_soft
+/**:
+  ros__parameters:
+    use_sim_time: true
+    robot: hexapod
+sim_hardware:
+  ros__parameters:
+    use_sim_time: false
+    terrain: foam
+    can_interface: socketcand
+    socketcand_port: 29537
+leg_driver:
+  ros__parameters:
+    can_interface: socketcand
+    socketcand_port: 29537
+    enable_on_start: true
+impedance_controller:
+  ros__parameters:
+    mode: fuzzy_adaptive
+gait_generator:
+  ros__parameters:
+    gait: tripod
+    walking: true
+    cycle_s: 4.0
+    duty_factor: 0.55
+    stride_m: 0.08
+    body_height_m: 0.2
+    body_weight_n: 48.3
+    load_ramp_s: 0.3
+body_accommodation:
+  ros__parameters:
+    source: feet
