@@ -1,4 +1,4 @@
-# Scenario hexapod_mixed
+# Scenario hexapod_mixed: hard ground, then foam from x = 0.3 m, sand from x = 0.55 m.
 #   hexapod-compliance bringup --scenario hexapod_mixed
 /**:
   ros__parameters:
@@ -7,7 +7,7 @@
 sim_hardware:
   ros__parameters:
     use_sim_time: false
-    terrain: "hard:0,foam:0.35,sand:0.75"
+    terrain: "hard:0,foam:0.3,sand:0.55"
     can_interface: socketcand
     socketcand_port: 29537
 leg_driver:
@@ -17,17 +17,20 @@ leg_driver:
     enable_on_start: true
 impedance_controller:
   ros__parameters:
-    mode: fuzzy_adaptive
+    mode: active_compliance
 gait_generator:
   ros__parameters:
     gait: tripod
     walking: true
-    cycle_s: 3.0
-    duty_factor: 0.55
+    cycle_s: 6.0                   # soft soil: slow, long double support
+    duty_factor: 0.65
     stride_m: 0.12
-    body_height_m: 0.2
+    body_height_m: 0.16            # low: leaves the legs reach to compensate 4-5 cm sinkage
     body_weight_n: 48.3
     load_ramp_s: 0.3
+    attitude_gain_nm_per_rad: 30.0
+    attitude_damping_nm_s_per_rad: 10.0
+    max_sinkage_m: 0.06            # eq. 4: plan the stance feet lower by the sinkage learnt
 body_accommodation:
   ros__parameters:
     source: feet

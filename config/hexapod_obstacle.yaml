@@ -1,4 +1,4 @@
-# Scenario hexapod_obstacle
+# Scenario hexapod_obstacle: hard ground with a 2 cm block across the path at x 0.30-0.40 m.
 #   hexapod-compliance bringup --scenario hexapod_obstacle
 /**:
   ros__parameters:
@@ -18,7 +18,7 @@ leg_driver:
     enable_on_start: true
 impedance_controller:
   ros__parameters:
-    mode: fuzzy_adaptive
+    mode: active_compliance
 gait_generator:
   ros__parameters:
     gait: tripod

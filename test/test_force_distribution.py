@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-GEOMETRY = hexapod_geometry()
+GEOMETRY = hexapod_geometry(spread=0.0)                # feet under the mounts: round numbers
 FEET = {leg: GEOMETRY.nominal_foot(leg) - np.array([0.0, 0.0, 0.015])
         for leg in GEOMETRY.leg_names}
 TRIPOD = ('lf', 'rm', 'lr')

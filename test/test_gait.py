@@ -159,8 +159,13 @@ def test_walking_starts_at_mid_stance_so_no_stance_overreaches():
         offsets = [plans[leg].reference[0] - neutral for plans in log if plans[leg].stance]
         assert max(abs(x) for x in offsets) <= half_travel + 2e-3, leg
     start = next(k for k, plans in enumerate(log) if not plans['rear'].stance)
-    assert start * DT == pytest.approx(0.5, abs=0.02)    # after standing for a load ramp
-    assert log[start]['front'].stance                    # the rear finishes a swing first
+    # After standing for a load ramp the rear unloads over another, then lifts off and
+    # finishes a swing first.
+    assert start * DT == pytest.approx(1.0, abs=0.02)
+    assert log[start]['front'].stance
+    unloading = [log[k]['rear'].desired_force for k in range(start - 50, start)]
+    assert unloading[0] > 10.0 and unloading[-1] < 0.5
+    assert np.all(np.diff(unloading) <= 1e-9)
 
 
 def test_the_swing_lands_softly_on_the_ground_the_body_height_shows():

@@ -21,7 +21,7 @@ from hexapod_compliance.locomotion.body import HEXAPOD_LEGS, joint_names, RIG_LE
 import numpy as np
 
 PER_LEG = {
-    'force/filtered': lambda m: {'force': m.wrench.force.z},
+    'force/filtered': lambda m: {'force': m.wrench.force.z, 'transfer_force': m.wrench.force.x},
     'force/raw': lambda m: {'raw_force': m.wrench.force.z},
     'force/reference': lambda m: {'desired_force': m.wrench.force.z},
     'stance': lambda m: {'stance': float(m.data)},

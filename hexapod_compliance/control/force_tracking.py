@@ -90,7 +90,7 @@ class ForceTrackingConfig:
     pressing_travel_m: float = 1.0e-4
     reference_form: str = 'setpoint'
     search_speed_mps: float = 0.02
-    compliance_m_per_n: float = 2.0e-3
+    compliance_m_per_n: float = 2.0e-4
     compliance_time_s: float = 0.08
     k_e_min: float = 50.0
     k_e_max: float = 1.0e7

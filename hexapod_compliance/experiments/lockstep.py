@@ -200,7 +200,7 @@ class LockstepExperiment:
             state = self.controllers[leg].tracking.state()
             self.trace.leg(leg).append(t, (
                 self.filtered[leg][2], self.raw[leg][2], desired, plan.stance,
-                self.contacts[leg], state[0], state[1], state[2]))
+                self.contacts[leg], state[0], state[1], state[2], self.filtered[leg][0]))
         self.pending.append(outgoing)
         for frame in self.pending.pop(0) + self.driver.watchdog(now):
             self._send(frame)

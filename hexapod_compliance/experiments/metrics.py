@@ -20,7 +20,9 @@ How a walking run is judged (one leg, after ``settle_s``):
 * body height and attitude: peak-to-peak; energy: the electrical energy drawn by every joint
   (from ``/joint_states`` current = effort / (eta N_G k_M) and velocity through the motor
   model); slip: the largest horizontal travel of a loaded stance foot in the world (forward
-  kinematics on the joint angles, placed by the body pose).
+  kinematics on the joint angles, placed by the body pose);
+* ``swing_force_peak_n`` (beyond DESIGN section 6): the largest force along the body's x on a
+  swinging foot, the hit an obstacle gives before the foot is stopped.
 
 A static run with a load step at ``step_time`` is judged on that step instead (rise time
 10 % to 90 % of the change, overshoot per cent of the change, steady-state error over the last
@@ -198,6 +200,18 @@ def slip_m(trace, leg, start_s):
     return worst
 
 
+def swing_force_peak_n(trace, settle_s=0.0):
+    """Return the largest force (N) along the body's x on a swinging foot: an obstacle's hit."""
+    peaks = []
+    for series in trace.legs.values():
+        swinging = (series['stance'] < 0.5) & (series['time'] >= settle_s)
+        values = np.abs(series['transfer_force'][swinging])
+        values = values[np.isfinite(values)]
+        if len(values):
+            peaks.append(float(values.max()))
+    return max(peaks) if peaks else math.nan
+
+
 def evaluate(trace, measured_leg, settle_s=0.0, step_time=None):
     """
     Compute every measure of DESIGN section 6 for ``trace`` (see module docstring).
@@ -243,4 +257,5 @@ def evaluate(trace, measured_leg, settle_s=0.0, step_time=None):
     results['attitude_fluctuation_deg'] = math.degrees(float(max(attitude)))
     results['energy_j'] = energy_j(*joint_power_w(trace), start_s=settle_s)
     results['slip_m'] = max(slip_m(trace, leg, settle_s) for leg in trace.legs)
+    results['swing_force_peak_n'] = swing_force_peak_n(trace)
     return results

@@ -29,7 +29,8 @@ METRIC_COLUMNS = (
     ('force_rms_error_n', 'rms err [N]', '{:.2f}'),
     ('body_height_fluctuation_mm', 'height p-p [mm]', '{:.1f}'),
     ('attitude_fluctuation_deg', 'attitude p-p [deg]', '{:.2f}'),
-    ('energy_j', 'energy [J]', '{:.1f}'), ('slip_m', 'slip [mm]', '{:.2f}'))
+    ('energy_j', 'energy [J]', '{:.1f}'), ('slip_m', 'slip [mm]', '{:.2f}'),
+    ('swing_force_peak_n', 'swing F_x peak [N]', '{:.1f}'))
 """Columns of the tables: metric name, header, format (slip is shown in mm)."""
 
 READINGS = (

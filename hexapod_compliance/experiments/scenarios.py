@@ -109,18 +109,18 @@ SCENARIOS = {s.name: s for s in (
     Scenario('hexapod_flat', 'hexapod_flat', 12.0, '-',
              'The hexapod walking a tripod gait on hard flat ground', measured_leg='lm',
              settle_s=3.0, controllers=HEXAPOD_CONTROLLERS),
-    Scenario('hexapod_soft', 'hexapod_soft', 12.0, 'hexapod paper, soft soil',
+    Scenario('hexapod_soft', 'hexapod_soft', 18.0, 'hexapod paper, soft soil',
              'The hexapod walking a tripod gait on foam (400 N/m: a support foot sinks '
              '4-5 cm)', measured_leg='lm', settle_s=3.0, controllers=HEXAPOD_CONTROLLERS),
-    Scenario('hexapod_sand', 'hexapod_sand', 12.0, '-',
+    Scenario('hexapod_sand', 'hexapod_sand', 18.0, '-',
              'The hexapod walking a tripod gait on dry sand (plastic sinkage)',
              measured_leg='lm', settle_s=3.0, controllers=HEXAPOD_CONTROLLERS),
     Scenario('hexapod_obstacle', 'hexapod_obstacle', 16.0, 'hexapod paper, obstacle',
              'The hexapod walking into a 2 cm block across its path (x 0.30-0.40 m): each '
              'foot detects it and steps onto and over it', measured_leg='lm', settle_s=3.0,
              controllers=HEXAPOD_CONTROLLERS),
-    Scenario('hexapod_mixed', 'hexapod_mixed', 24.0, '-',
-             'The hexapod walking from hard ground onto foam (x 0.35 m) and sand (x 0.75 m)',
+    Scenario('hexapod_mixed', 'hexapod_mixed', 30.0, '-',
+             'The hexapod walking from hard ground onto foam (x 0.3 m) and sand (x 0.55 m)',
              measured_leg='lm', settle_s=3.0, controllers=HEXAPOD_CONTROLLERS),
 )}
 

@@ -17,8 +17,11 @@ import math
 import numpy as np
 
 LEG_CHANNELS = ('force', 'raw_force', 'desired_force', 'stance', 'contact', 'k_e_hat',
-                'x_e_hat', 'xi')
-"""Per-leg series: N, N, N, 0/1, 0/1, N/m, m, 1 (NaN where a source was not recorded)."""
+                'x_e_hat', 'xi', 'transfer_force')
+"""
+Per-leg series: N, N, N, 0/1, 0/1, N/m, m, 1, N (NaN where a source was not recorded);
+``transfer_force`` is the filtered force along the body's x (what an obstacle pushes back).
+"""
 
 
 class Series:

@@ -3,8 +3,9 @@
 """
 Body geometry of the two robots: where each leg is mounted and how it stands.
 
-Mammal-like stance: every leg hangs below its mount in the body's sagittal plane (root angle 0),
-the feet straight under the mounts at the nominal body height. Frames follow REP-103
+Stance: the rig's legs hang below their mounts in the body's sagittal plane (root angle 0), the
+feet straight under the mounts at the nominal body height; the hexapod's feet stand further out
+(``spread``), for a wider support polygon. Frames follow REP-103
 (``base_link``: x forward, y left, z up); mount positions are in ``base_link``.
 """
 
@@ -48,6 +49,8 @@ class LegMount:
     name: str
     mount: np.ndarray
     kinematics: LegKinematics
+    spread: float = 0.0
+    """Sideways offset (m, base_link y) of the nominal foot from below the mount."""
 
     def foot_in_body(self, joints):
         """Return the foot position in ``base_link`` (m) for the leg's joint angles (rad)."""
@@ -96,7 +99,7 @@ class BodyGeometry:
         """Return leg ``name``'s nominal foot position in ``base_link`` (m): below its mount."""
         leg = self.leg(name)
         h = self.nominal_height if height is None else float(height)
-        return leg.mount + np.array([0.0, 0.0, -h])
+        return leg.mount + np.array([0.0, leg.spread, -h])
 
 
 def rig_geometry(nominal_height=0.2, leg_spacing=0.3):
@@ -113,17 +116,20 @@ def rig_geometry(nominal_height=0.2, leg_spacing=0.3):
     return BodyGeometry('rig', legs, float(nominal_height))
 
 
-def hexapod_geometry(nominal_height=0.2, leg_pitch=0.2, half_width=0.1):
+def hexapod_geometry(nominal_height=0.2, leg_pitch=0.2, half_width=0.1, spread=0.1):
     """
     Build the six-legged robot: three legs a side, ``leg_pitch`` (m) apart.
 
     Mounts are ``half_width`` (m) off the centre line; right legs are mirror images (``side=-1``)
-    so that a positive root angle is always outward.
+    so that a positive root angle is always outward. The feet stand ``spread`` (m) outside
+    their mounts (root angle about 27 deg at 0.2 m): a support polygon twice as wide as the
+    body resists roll four times as well on soft soil.
     """
     legs = []
     for prefix, y, side in (('l', half_width, 1), ('r', -half_width, -1)):
         for suffix, x in (('f', leg_pitch), ('m', 0.0), ('r', -leg_pitch)):
-            legs.append(LegMount(prefix + suffix, np.array([x, y, 0.0]), LegKinematics(side=side)))
+            legs.append(LegMount(prefix + suffix, np.array([x, y, 0.0]), LegKinematics(side=side),
+                                 spread=side * spread))
     return BodyGeometry('hexapod', tuple(legs), float(nominal_height))
 
 

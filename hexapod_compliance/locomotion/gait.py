@@ -29,7 +29,9 @@ nothing) and down over the last ``load_ramp`` of its stance, so the load moves s
 leg to leg; on the rig (rails carry the moments) the weights alone share the force. When the
 support polygon leaves the centre of mass less than ``support_margin`` the gait slows down in
 proportion (the phase and the body stop at the edge), and the distribution reports what it
-could not balance.
+could not balance. A lift-off that would leave the feet in contact with less margin than that
+waits (the phase holds, the body stops) until the feet that are to carry the body are down:
+on soft ground a landing can take longer than planned.
 
 Sinkage (hexapod paper eq. 4): given the measured feet, each stance foot's drop in world height
 since its touchdown is fitted against its measured load
@@ -44,7 +46,8 @@ from dataclasses import dataclass, replace
 import math
 
 from hexapod_compliance.control.active_compliance import SinkageEstimator
-from hexapod_compliance.control.force_distribution import ForceDistribution, LEAST_WEIGHT
+from hexapod_compliance.control.force_distribution import (
+    ForceDistribution, LEAST_WEIGHT, support_margin)
 from hexapod_compliance.locomotion.body import level_rotation
 import numpy as np
 
@@ -146,6 +149,8 @@ class _LegState:
         self.swing_start = neutral.copy()
         self.swing_progress = 0.0
         self.swing_time = None
+        self.lift_at = None
+        self.pending_swing_s = None
         self.searching = False
         self.blocked = False
         self.touchdown_time = -math.inf
@@ -175,6 +180,8 @@ class GaitGenerator:
         """The last :class:`~hexapod_compliance.control.force_distribution.Distribution`."""
         self.speed_scale = 1.0
         """Fraction of the commanded speed walked (below 1 on a poor support polygon)."""
+        self.waiting = False
+        """The gait holds its phase: a lift-off would leave too poor a support."""
         self.sinkage = {name: SinkageEstimator() for name in self.geometry.leg_names}
         """Each leg's load-sinkage fit of the soil under it."""
         self._reset_legs()
@@ -217,8 +224,9 @@ class GaitGenerator:
 
         The legs whose phase is then in stance stand at mid-stance (their feet are at the
         neutral stance, where the gait's first stance would otherwise begin: a whole stance
-        from there overreaches by half a stride); the others lift off at once and finish the
-        rest of their swing phase, so every foot is where the gait expects it within a cycle.
+        from there overreaches by half a stride); the others unload over ``load_ramp``, lift
+        off and finish the rest of their swing phase, so every foot is where the gait expects
+        it within a cycle.
         """
         p = self.parameters
         self.started = True
@@ -226,9 +234,18 @@ class GaitGenerator:
         for name, leg in self.legs.items():
             phase = self.leg_phase(name)
             if leg.stance and phase >= p.duty_factor:
-                self._lift_off(leg, (1.0 - phase) * p.cycle_s)
+                leg.lift_at = self.time + p.load_ramp_s
+                leg.pending_swing_s = max((1.0 - phase) * p.cycle_s - p.load_ramp_s,
+                                          0.25 * (1.0 - p.duty_factor) * p.cycle_s)
+
+    def _support_after(self, lifting, contacts):
+        """Return the support margin (m) of the stance feet in contact but for ``lifting``."""
+        return support_margin([leg.reference[:2] for name, leg in self.legs.items()
+                               if leg.stance and contacts.get(name, False)
+                               and name not in lifting])
 
     def _lift_off(self, leg, swing_time):
+        leg.lift_at = None
         leg.stance = False
         leg.swing_start = leg.reference.copy()
         leg.swing_progress = 0.0
@@ -265,7 +282,18 @@ class GaitGenerator:
                 stepping = False                 # not standing on every foot yet: wait
         before = {name: self.leg_phase(name) for name in self.legs}
         if stepping:
+            previous = self.phase
             self.phase = (self.phase + self.speed_scale * dt / p.cycle_s) % 1.0
+            lifting = {name for name, leg in self.legs.items()
+                       if leg.stance and before[name] < p.duty_factor <= self.leg_phase(name)}
+            if lifting and self.distribution.balance_moments and \
+                    self._support_after(lifting, contacts) < p.support_margin_m:
+                # The feet that should carry the body are not down yet: wait for them.
+                self.phase = previous
+                v, omega = np.zeros(3), np.zeros(3)
+                self.waiting = True
+            else:
+                self.waiting = False
         self.time += dt
         swing_s = (1.0 - p.duty_factor) * p.cycle_s
         for name, leg in self.legs.items():
@@ -274,6 +302,8 @@ class GaitGenerator:
                 leg.reference = leg.reference - (v + np.cross(omega, leg.reference)) * dt
                 if lift_off:
                     self._lift_off(leg, swing_s)
+                elif leg.lift_at is not None and self.time >= leg.lift_at:
+                    self._lift_off(leg, leg.pending_swing_s)
             else:
                 self._swing(leg, dt / leg.swing_time, v, contacts.get(name, False),
                             transfer_forces.get(name, 0.0), dt, height,
@@ -281,7 +311,7 @@ class GaitGenerator:
         to_level = level_rotation(*(float(a) for a in attitude[:2]))
         if feet is not None and normal_forces is not None:
             self._learn_sinkage(feet, normal_forces, contacts, height, to_level)
-        return self._plan_loads(height, height_rate, stepping, attitude, to_level)
+        return self._plan_loads(height, height_rate, stepping, attitude, to_level, contacts)
 
     def _learn_sinkage(self, feet, normal_forces, contacts, height, to_level):
         """Fit each stance foot's world height drop since its touchdown against its load."""
@@ -349,10 +379,12 @@ class GaitGenerator:
         if not stepping:
             return rise
         stance_left = ((p.duty_factor - self.leg_phase(name)) % 1.0) * p.cycle_s
+        if leg.lift_at is not None:
+            stance_left = leg.lift_at - self.time
         fall = min(1.0, stance_left / p.load_ramp_s)
         return max(0.0, min(rise, fall))
 
-    def _plan_loads(self, height, height_rate, stepping, attitude, to_level):
+    def _plan_loads(self, height, height_rate, stepping, attitude, to_level, contacts):
         p = self.parameters
         weights = {name: self._load_weight(name, leg, stepping) for name, leg in self.legs.items()}
         target = p.body_height_m + self.geometry.foot_radius
@@ -363,11 +395,14 @@ class GaitGenerator:
         moment = -p.attitude_gain_nm_per_rad * np.array([roll, pitch, 0.0]) \
             - p.attitude_damping_nm_s_per_rad * np.array([roll_rate, pitch_rate, 0.0])
         contact_offset = np.array([0.0, 0.0, self.geometry.foot_radius])
-        # Every stance foot may help to balance (a foot ramping in or out at a high price).
-        supporting = {name: max(weights[name], LEAST_WEIGHT) if leg.stance else 0.0
+        # Every stance foot in contact may help to balance (one ramping in or out at a high
+        # price); a stance foot that has lost contact cannot push: it is asked for the
+        # touchdown force only, and searches for the ground.
+        supporting = {name: max(weights[name], LEAST_WEIGHT)
+                      if leg.stance and contacts.get(name, False) else 0.0
                       for name, leg in self.legs.items()}
         floors = {name: p.touchdown_force_n for name, leg in self.legs.items()
-                  if leg.stance and self.time - leg.touchdown_time < p.load_ramp_s}
+                  if supporting[name] > 0.0 and self.time - leg.touchdown_time < p.load_ramp_s}
         self.support = self.distribution.solve(
             {name: to_level @ (leg.reference - contact_offset) for name, leg in self.legs.items()},
             supporting, (0.0, 0.0, total_force), moment, floors)
@@ -378,6 +413,8 @@ class GaitGenerator:
         plans = {}
         for name, leg in self.legs.items():
             ground = self.support.forces.get(name, np.zeros(3))
+            if leg.stance and supporting[name] == 0.0:
+                ground = np.array([0.0, 0.0, p.touchdown_force_n])
             in_body = to_level.T @ ground
             reference = leg.reference.copy()
             if leg.stance:                     # eq. 4: lower the foot by the expected sinkage
