@@ -30,6 +30,7 @@ gait_generator:
     load_ramp_s: 0.3
     attitude_gain_nm_per_rad: 30.0
     attitude_damping_nm_s_per_rad: 10.0
+    attitude_integral_nm_per_rad_s: 10.0   # levels a body that uneven sinkage tilts
     max_sinkage_m: 0.06            # eq. 4: plan the stance feet lower by the sinkage learnt
 body_accommodation:
   ros__parameters:

@@ -12,7 +12,7 @@ import math
 
 from hexapod_compliance import cli
 from hexapod_compliance.control.force_distribution import inside_cone
-from hexapod_compliance.experiments import metrics
+from hexapod_compliance.experiments import metrics, plots
 from hexapod_compliance.experiments.lockstep import LockstepExperiment
 from hexapod_compliance.experiments.report import run_experiment, write_report
 from hexapod_compliance.experiments.scenarios import scenario, SCENARIOS
@@ -130,7 +130,8 @@ def test_the_command_line_writes_the_measures_and_the_report(tmp_path, capsys):
 
 @pytest.mark.slow
 @pytest.mark.parametrize('controller', ['fuzzy_adaptive', 'active_compliance'])
-def test_the_hexapod_walks_level_on_distributed_forces_inside_the_friction_cones(controller):
+def test_the_hexapod_walks_level_on_distributed_forces_inside_the_friction_cones(controller,
+                                                                                 tmp_path):
     """Tripod on hard ground: attitude held by the distribution's moments, forces in cones."""
     hexapod = scenario('hexapod_flat')
     supports = []
@@ -151,3 +152,8 @@ def test_the_hexapod_walks_level_on_distributed_forces_inside_the_friction_cones
     limit = 0.5 if controller == 'fuzzy_adaptive' else 2.0      # measured 0.2 and 1.3 deg
     assert record['attitude_fluctuation_deg'] < limit
     assert record['body_height_fluctuation_mm'] < (5.0 if controller == 'fuzzy_adaptive' else 15.0)
+    # The hexapod's figures: roll and pitch, every leg's force, the stance feet's sinkage.
+    for figure in (plots.attitude_plot({controller: trace}, tmp_path / 'attitude.png'),
+                   plots.leg_forces_plot(trace, tmp_path / 'legs.png'),
+                   plots.sinkage_plot(trace, tmp_path / 'sinkage.png')):
+        assert figure.stat().st_size > 10_000

@@ -2,6 +2,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """Gait generation without ROS: timing, support-leg motion, step adaptation, load sharing."""
 
+import math
+
 from hexapod_compliance.locomotion.body import hexapod_geometry, rig_geometry
 from hexapod_compliance.locomotion.gait import (
     body_velocity, GaitGenerator, GaitParameters, PHASE_OFFSETS)
@@ -87,10 +89,19 @@ def test_a_force_against_the_swing_stops_the_foot():
     walk(gait, 4.0)                                       # the front leg is in swing now
     assert not gait.legs['front'].stance
     x_before = gait.legs['front'].reference[0]
+    z_before = gait.legs['front'].reference[2]
+    progress = gait.legs['front'].swing_progress
     log = walk(gait, 0.3, transfer_forces={'front': -20.0})
     assert all(plans['front'].blocked for plans in log)
-    assert gait.legs['front'].reference[0] == pytest.approx(x_before, abs=1e-9)
-    assert gait.legs['front'].reference[2] > log[0]['front'].reference[2]   # lifted
+    assert gait.legs['front'].swing_progress == progress            # stopped ...
+    speed = gait.parameters.obstacle_lift_speed_mps
+    assert gait.legs['front'].reference[0] == pytest.approx(x_before - 0.25 * speed * 0.3)
+    assert gait.legs['front'].reference[2] == pytest.approx(z_before + speed * 0.3)  # ... rises
+    # Free again: the swing goes on and keeps the detour (it does not drop onto the obstacle).
+    lift = gait.legs['front'].detour[2]
+    plans = walk(gait, 0.01)[-1]['front']
+    assert not plans.blocked and gait.legs['front'].swing_progress > progress
+    assert gait.legs['front'].detour[2] == lift and lift == pytest.approx(speed * 0.3)
 
 
 def test_body_height_term_and_limits_of_the_desired_force():
@@ -187,3 +198,31 @@ def test_walking_waits_until_every_foot_stands():
                                        for p in plans.values())
     walk(gait, 0.6)                                      # standing for a load ramp: go
     assert gait.started and gait.phase != phase
+
+
+def test_a_steady_tilt_is_levelled_by_the_attitude_integral_within_its_limit():
+    """Rolled 1 deg (left side up), the right legs are asked for more, more with time."""
+    def gait_with(integral_gain):
+        parameters = GaitParameters(gait='stand', body_weight_n=48.3,
+                                    attitude_gain_nm_per_rad=0.0,
+                                    attitude_damping_nm_s_per_rad=0.0,
+                                    attitude_integral_nm_per_rad_s=integral_gain,
+                                    attitude_integral_limit_nm=0.5)
+        return GaitGenerator(hexapod_geometry(), parameters)
+
+    def right_minus_left(gait, seconds):
+        contacts = dict.fromkeys(gait.legs, True)
+        for _ in range(int(round(seconds / DT))):
+            plans = gait.update(DT, np.zeros(3), 0.0, contacts, {}, HEIGHT, 0.0,
+                                walking=False, attitude=(math.radians(1.0), 0.0, 0.0, 0.0))
+        return sum(plans[leg].desired_force for leg in ('rf', 'rm', 'rr')) - \
+            sum(plans[leg].desired_force for leg in ('lf', 'lm', 'lr'))
+    # Without the integral the tilted feet alone shift some load to the right (the centre of
+    # mass moves over them); the integral adds to that.
+    geometric = right_minus_left(gait_with(0.0), 1.0)
+    gait = gait_with(10.0)
+    early, later, saturated = (right_minus_left(gait, t) - geometric for t in (0.5, 1.0, 10.0))
+    assert 0.0 < early < later < saturated
+    # At the limit the moment is 0.5 N m: the extra force difference times the feet's lever.
+    lever = abs(gait.legs['lf'].reference[1])
+    assert saturated * lever == pytest.approx(0.5, rel=0.05)

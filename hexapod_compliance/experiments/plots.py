@@ -6,18 +6,21 @@ Pictures that mirror the rig paper's figures, as PNG files (matplotlib, headless
 Every function takes data (traces, the fuzzy tuner) and a path, draws one figure and returns
 the path. Force against time for several controllers (Fig. 7-9), body height, power and
 energy (Fig. 10), the membership functions (Fig. 5), the control surface (Fig. 6), the
-adaptation gain and the ground estimates, and a rendered frame of the simulated robot.
+adaptation gain and the ground estimates, and a rendered frame of the simulated robot; for the
+hexapod, roll and pitch, every leg's force and every stance foot's height (its sinkage).
 """
 
 from hexapod_compliance.control.fuzzy import CENTRES, FuzzyTuner, gaussian, LABELS
-from hexapod_compliance.experiments.metrics import joint_power_w
+from hexapod_compliance.experiments.metrics import foot_world_positions, joint_power_w
+from hexapod_compliance.locomotion.body import FOOT_RADIUS
 import matplotlib
 import numpy as np
 
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402,I100  (after choosing the headless backend)
 
-COLOURS = {'open_loop': '#7f7f7f', 'adaptive': '#1f77b4', 'fuzzy_adaptive': '#d62728'}
+COLOURS = {'open_loop': '#7f7f7f', 'adaptive': '#1f77b4', 'fuzzy_adaptive': '#d62728',
+           'active_compliance': '#2ca02c'}
 
 
 def _save(figure, path):
@@ -60,6 +63,54 @@ def height_plot(traces, path, target=None, title=''):
     axis.set_title(title)
     axis.grid(alpha=0.3)
     axis.legend(fontsize=8)
+    return _save(figure, path)
+
+
+def attitude_plot(traces, path, title=''):
+    """Draw the body's roll and pitch (deg) against time, one colour per controller."""
+    figure, axis = plt.subplots(figsize=(8, 3.2))
+    for controller, trace in traces.items():
+        colour = COLOURS.get(controller)
+        axis.plot(trace.body['time'], np.degrees(trace.body['roll']), color=colour, lw=1.1,
+                  label=f'roll ({controller})')
+        axis.plot(trace.body['time'], np.degrees(trace.body['pitch']), color=colour, lw=0.9,
+                  ls='--', label=f'pitch ({controller})')
+    axis.set_xlabel('time [s]')
+    axis.set_ylabel('attitude [deg]')
+    axis.set_title(title)
+    axis.grid(alpha=0.3)
+    axis.legend(fontsize=7, ncol=3)
+    return _save(figure, path)
+
+
+def leg_forces_plot(trace, path, title=''):
+    """Draw every leg's filtered normal force and its F_r (dashed), one panel per leg."""
+    legs = list(trace.legs)
+    figure, axes = plt.subplots(len(legs), 1, figsize=(8, 1.3 * len(legs) + 0.6), sharex=True)
+    for axis, leg in zip(np.atleast_1d(axes), legs):
+        series = trace.legs[leg]
+        axis.plot(series['time'], series['force'], lw=0.9, color='#1f77b4')
+        axis.plot(series['time'], series['desired_force'], lw=0.8, ls='--', color='k')
+        axis.set_ylabel(f'{leg} [N]', fontsize=8)
+        axis.grid(alpha=0.3)
+    np.atleast_1d(axes)[0].set_title(title)
+    np.atleast_1d(axes)[-1].set_xlabel('time [s]')
+    return _save(figure, path)
+
+
+def sinkage_plot(trace, path, title=''):
+    """Draw each foot's height in the world while it stands (below 0: sunk into the soil)."""
+    figure, axis = plt.subplots(figsize=(8, 3.2))
+    for leg, series in trace.legs.items():
+        time, world = foot_world_positions(trace, leg)
+        standing = np.interp(time, series['time'], series['stance']) > 0.5
+        height = np.where(standing, world[:, 2] - FOOT_RADIUS, np.nan)
+        axis.plot(time, 1000.0 * height, lw=1.0, label=leg)
+    axis.set_xlabel('time [s]')
+    axis.set_ylabel('stance foot bottom [mm]')
+    axis.set_title(title)
+    axis.grid(alpha=0.3)
+    axis.legend(fontsize=7, ncol=6)
     return _save(figure, path)
 
 

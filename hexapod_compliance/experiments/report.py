@@ -140,6 +140,16 @@ def write_plots(name, results, directory):
         plots.power_energy_plot(traces, directory / f'{name}_energy.png',
                                 title=f'{name}: power and energy'),
     ]
+    if scenario.robot == 'hexapod':
+        files.append(plots.attitude_plot(traces, directory / f'{name}_attitude.png',
+                                         f'{name}: roll and pitch'))
+        for controller, trace in traces.items():
+            files.append(plots.leg_forces_plot(
+                trace, directory / f'{name}_{controller}_leg_forces.png',
+                f"{name}: every leg's force and F_r ({controller})"))
+            files.append(plots.sinkage_plot(
+                trace, directory / f'{name}_{controller}_sinkage.png',
+                f'{name}: stance feet in the soil ({controller})'))
     if 'fuzzy_adaptive' in traces:
         files.append(plots.estimates_plot(traces['fuzzy_adaptive'], scenario.measured_leg,
                                           directory / f'{name}_estimates.png',

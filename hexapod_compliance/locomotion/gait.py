@@ -15,12 +15,16 @@ by ``clearance sin^2(pi s)``, so the foot lifts off and lands with zero velocity
 hard ground) on the ground where the measured body height puts it (within ``search_depth`` of
 the neutral stance); the swing ends at contact once past its top, or, when the ground is
 lower, the foot keeps searching downward (up to ``search_depth``) until it finds contact; a
-force in the transfer direction above ``obstacle_force`` stops the foot's forward motion and
-lifts it.
+force in the transfer direction above ``obstacle_force`` stops the foot's forward motion,
+backs it off and lifts it at ``obstacle_lift_speed`` until the force is gone; the rest of the
+swing keeps that detour, so the foot passes over the obstacle and lands on or beyond it. A foot
+that meets a face while searching for the ground climbs it (up and a little forward while the
+force lasts, down again when it is gone) and lands on top.
 
 Desired forces: the body's weight plus a body-height term, ``F = W + k_h (h_ref - h) - d_h h'``,
 and on a free body (the hexapod) the attitude moments ``M = -k_a (roll, pitch) - d_a (roll',
-pitch')``, distributed among the stance legs by
+pitch') - i_a int (roll, pitch) dt`` (the integral within ``attitude_integral_limit``: it levels
+a body that soil of uneven sinkage tilts), distributed among the stance legs by
 :class:`~hexapod_compliance.control.force_distribution.ForceDistribution`: the least norm
 weighted by each leg's load weight, inside friction cones, below the legs' force limit. A leg's
 weight ramps up over ``load_ramp`` after touchdown (its force never below ``touchdown_force``,
@@ -75,12 +79,15 @@ class GaitParameters:
     search_depth_m: float = 0.03
     search_speed_mps: float = 0.02
     obstacle_force_n: float = 8.0
+    obstacle_lift_speed_mps: float = 0.1
     body_weight_n: float = 24.0
     height_gain_n_per_m: float = 200.0
     height_damping_n_s_per_m: float = 40.0
     touchdown_force_n: float = 2.0
     attitude_gain_nm_per_rad: float = 30.0
     attitude_damping_nm_s_per_rad: float = 3.0
+    attitude_integral_nm_per_rad_s: float = 0.0
+    attitude_integral_limit_nm: float = 3.0
     friction_coefficient: float = 0.5
     max_leg_force_n: float = 60.0
     support_margin_m: float = 0.02
@@ -107,7 +114,7 @@ class GaitParameters:
         if not 0.5 <= self.duty_factor < 1.0:
             raise ValueError(f'duty_factor must lie in [0.5, 1), got {self.duty_factor}')
         for name in ('cycle_s', 'stride_m', 'body_height_m', 'load_ramp_s', 'body_weight_n',
-                     'friction_coefficient', 'max_leg_force_n'):
+                     'friction_coefficient', 'max_leg_force_n', 'attitude_integral_limit_nm'):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f'{name} must be positive, got {getattr(self, name)}')
         stance_s = self.duty_factor * self.cycle_s
@@ -151,6 +158,7 @@ class _LegState:
         self.swing_time = None
         self.lift_at = None
         self.pending_swing_s = None
+        self.detour = np.zeros(3)
         self.searching = False
         self.blocked = False
         self.touchdown_time = -math.inf
@@ -182,6 +190,7 @@ class GaitGenerator:
         """Fraction of the commanded speed walked (below 1 on a poor support polygon)."""
         self.waiting = False
         """The gait holds its phase: a lift-off would leave too poor a support."""
+        self._attitude_integral = np.zeros(3)
         self.sinkage = {name: SinkageEstimator() for name in self.geometry.leg_names}
         """Each leg's load-sinkage fit of the soil under it."""
         self._reset_legs()
@@ -246,6 +255,7 @@ class GaitGenerator:
 
     def _lift_off(self, leg, swing_time):
         leg.lift_at = None
+        leg.detour = np.zeros(3)
         leg.stance = False
         leg.swing_start = leg.reference.copy()
         leg.swing_progress = 0.0
@@ -311,7 +321,8 @@ class GaitGenerator:
         to_level = level_rotation(*(float(a) for a in attitude[:2]))
         if feet is not None and normal_forces is not None:
             self._learn_sinkage(feet, normal_forces, contacts, height, to_level)
-        return self._plan_loads(height, height_rate, stepping, attitude, to_level, contacts)
+        return self._plan_loads(dt, height, height_rate, stepping, attitude, to_level,
+                                contacts)
 
     def _learn_sinkage(self, feet, normal_forces, contacts, height, to_level):
         """Fit each stance foot's world height drop since its touchdown against its load."""
@@ -341,25 +352,32 @@ class GaitGenerator:
         ground = self.geometry.foot_radius - height
         landing[2] = min(leg.neutral[2] + p.search_depth_m,
                          max(leg.neutral[2] - p.search_depth_m, ground))
-        leg.blocked = abs(transfer_force) > p.obstacle_force_n and leg.swing_progress < 0.9
+        leg.blocked = abs(transfer_force) > p.obstacle_force_n
         if leg.searching:
             if in_contact or leg.reference[2] <= leg.neutral[2] - p.search_depth_m:
                 self._touch_down(leg)
             else:
-                leg.reference = leg.reference - np.array([0.0, 0.0, p.search_speed_mps * dt])
+                # Down to the ground; up and on over an obstacle's face it lands against.
+                step = np.array([0.25, 0.0, 1.0]) * (p.obstacle_lift_speed_mps * dt) \
+                    if leg.blocked else np.array([0.0, 0.0, -p.search_speed_mps * dt])
+                leg.reference = leg.reference + step
             return
         if in_contact and leg.swing_progress > 0.5:
             self._touch_down(leg)
             return
         if leg.blocked:
-            leg.reference = leg.reference + np.array([0.0, 0.0, p.search_speed_mps * dt])
-            return
-        leg.swing_progress = min(1.0, leg.swing_progress + progress_step)
+            # Stopped by an obstacle: back off a little and rise over it; the swing goes on
+            # from there at this height (the offsets stay until the foot lands).
+            leg.detour += np.array([-0.25, 0.0, 1.0]) * (p.obstacle_lift_speed_mps * dt)
+        else:
+            leg.swing_progress = min(1.0, leg.swing_progress + progress_step)
         s = leg.swing_progress
         blend = 0.5 - 0.5 * math.cos(math.pi * s)
-        reference = leg.swing_start + blend * (landing - leg.swing_start)
+        reference = leg.swing_start + blend * (landing - leg.swing_start) + leg.detour
         reference[2] += clearance * math.sin(math.pi * s) ** 2
         leg.reference = reference
+        if leg.blocked:
+            return
         if s >= 1.0:
             if in_contact:
                 self._touch_down(leg)
@@ -384,7 +402,7 @@ class GaitGenerator:
         fall = min(1.0, stance_left / p.load_ramp_s)
         return max(0.0, min(rise, fall))
 
-    def _plan_loads(self, height, height_rate, stepping, attitude, to_level, contacts):
+    def _plan_loads(self, dt, height, height_rate, stepping, attitude, to_level, contacts):
         p = self.parameters
         weights = {name: self._load_weight(name, leg, stepping) for name, leg in self.legs.items()}
         target = p.body_height_m + self.geometry.foot_radius
@@ -392,8 +410,14 @@ class GaitGenerator:
             - p.height_damping_n_s_per_m * height_rate
         total_force = min(2.0 * p.body_weight_n, max(0.0, total_force))
         roll, pitch, roll_rate, pitch_rate = (float(a) for a in attitude)
+        if p.attitude_integral_nm_per_rad_s > 0.0 and any(
+                leg.stance and contacts.get(name, False) for name, leg in self.legs.items()):
+            bound = p.attitude_integral_limit_nm / p.attitude_integral_nm_per_rad_s
+            self._attitude_integral = np.clip(
+                self._attitude_integral + np.array([roll, pitch, 0.0]) * dt, -bound, bound)
         moment = -p.attitude_gain_nm_per_rad * np.array([roll, pitch, 0.0]) \
-            - p.attitude_damping_nm_s_per_rad * np.array([roll_rate, pitch_rate, 0.0])
+            - p.attitude_damping_nm_s_per_rad * np.array([roll_rate, pitch_rate, 0.0]) \
+            - p.attitude_integral_nm_per_rad_s * self._attitude_integral
         contact_offset = np.array([0.0, 0.0, self.geometry.foot_radius])
         # Every stance foot in contact may help to balance (one ramping in or out at a high
         # price); a stance foot that has lost contact cannot push: it is asked for the

@@ -58,6 +58,8 @@ TUNABLE = [
                   0.001, 0.2),
     ParameterSpec('obstacle_force_n', _GAIT.obstacle_force_n, 'Force against the swing that '
                   'stops the foot, N', 0.5, 200.0),
+    ParameterSpec('obstacle_lift_speed_mps', _GAIT.obstacle_lift_speed_mps, 'Speed at which a '
+                  'stopped swing foot rises over the obstacle, m/s', 0.001, 1.0),
     ParameterSpec('body_weight_n', _GAIT.body_weight_n, 'Body weight the stance legs carry, N',
                   1.0, 2000.0),
     ParameterSpec('height_gain_n_per_m', _GAIT.height_gain_n_per_m, 'Body height gain, N/m',
@@ -68,6 +70,10 @@ TUNABLE = [
                   'gain of the force distribution, N m/rad', 0.0, 1e3),
     ParameterSpec('attitude_damping_nm_s_per_rad', _GAIT.attitude_damping_nm_s_per_rad,
                   'Body attitude damping, N m s/rad', 0.0, 1e2),
+    ParameterSpec('attitude_integral_nm_per_rad_s', _GAIT.attitude_integral_nm_per_rad_s,
+                  'Body attitude integral gain, N m/(rad s)', 0.0, 1e3),
+    ParameterSpec('attitude_integral_limit_nm', _GAIT.attitude_integral_limit_nm,
+                  'Largest moment of the attitude integral, N m', 0.01, 100.0),
     ParameterSpec('friction_coefficient', _GAIT.friction_coefficient, 'Friction cone of the '
                   "force distribution (below the ground's)", 0.05, 2.0),
     ParameterSpec('max_leg_force_n', _GAIT.max_leg_force_n, 'Largest normal force asked of a '
