@@ -1,21 +1,25 @@
 # Copyright 2026 The hexapod_compliance authors
 # SPDX-License-Identifier: Apache-2.0
-"""force_filter and body_accommodation on a real rclpy graph (no simulator needed)."""
+"""force_filter, body_accommodation and gait_generator on a real rclpy graph (no simulator)."""
 
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import TwistStamped, WrenchStamped
+from geometry_msgs.msg import PointStamped, TwistStamped, WrenchStamped
+from hexapod_compliance.locomotion.body import hexapod_geometry, joint_names
 from hexapod_compliance.nodes.body_accommodation import BodyAccommodationNode
 from hexapod_compliance.nodes.force_filter import ForceFilterNode
+from hexapod_compliance.nodes.gait_generator import GaitGeneratorNode
 from hexapod_compliance.nodes.messages import wrench_message
 from hexapod_compliance.sensing.foot_force import FootForceFilter
+from nav_msgs.msg import Odometry
 import numpy as np
 import pytest
 import rclpy
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from ros_graph import Graph, Probe
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 
 
@@ -105,5 +109,53 @@ def test_body_accommodation_publishes_the_law_and_zero_without_fresh_force():
         graph.spin_for(0.5)                                # the force goes stale
         twist = probe.latest['/body/accommodation'].twist.linear
         assert (twist.x, twist.y, twist.z) == (0.0, 0.0, 0.0)
+    finally:
+        graph.close()
+
+
+def test_gait_generator_learns_the_sinkage_from_joint_states_and_forces_and_plans_lower():
+    """Feet sunk 1 cm under 4 N (400 N/m foam): the node's fit finds it; the plan goes lower."""
+    geometry = hexapod_geometry()
+    node = GaitGeneratorNode(parameter_overrides=[
+        Parameter('robot', value='hexapod'), Parameter('gait', value='stand'),
+        Parameter('body_weight_n', value=48.3), Parameter('max_sinkage_m', value=0.06)])
+    probe = Probe('gait_probe')
+    probe.subscribe(PointStamped, '/lf/foot/reference')
+    graph = Graph(node, probe.node)
+    odom = probe.node.create_publisher(Odometry, '/body/odom', 10)
+    joints = probe.node.create_publisher(JointState, '/joint_states', 10)
+    contacts = {leg: probe.node.create_publisher(Bool, f'/{leg}/contact', 10)
+                for leg in geometry.leg_names}
+    forces = {leg: probe.node.create_publisher(WrenchStamped, f'/{leg}/force/filtered', 10)
+              for leg in geometry.leg_names}
+    assert graph.spin_until(lambda: joints.get_subscription_count() > 0 and
+                            odom.get_subscription_count() > 0, 5.0)
+
+    def publish(sink, load):
+        message = Odometry()
+        message.pose.pose.position.z = 0.215
+        message.pose.pose.orientation.w = 1.0
+        odom.publish(message)
+        names, positions = [], []
+        for leg in geometry.leg_names:
+            mount = geometry.leg(leg)
+            target = mount.body_to_leg(geometry.nominal_foot(leg) - [0.0, 0.0, sink])
+            names += list(joint_names(leg))
+            positions += [float(a) for a in mount.kinematics.inverse(target).joints]
+            contacts[leg].publish(Bool(data=True))
+            forces[leg].publish(wrench_message(rclpy.time.Time().to_msg(), f'{leg}_foot',
+                                               (0.0, 0.0, load), (0.0, 0.0, 0.0)))
+        joints.publish(JointState(name=names, position=positions))
+    try:
+        graph.spin_until(lambda: False, 0.5, every=lambda: publish(0.0, 0.0))   # touchdown
+        # Sunk first, loaded after (topics arrive in no fixed order): every loaded sample
+        # the fit sees has the foot 1 cm down (within the spread leg's reach).
+        graph.spin_until(lambda: False, 0.3, every=lambda: publish(0.01, 0.0))
+        graph.spin_until(lambda: False, 1.0, every=lambda: publish(0.01, 4.0))
+        assert node.gait.sinkage['lf'].stiffness == pytest.approx(400.0, rel=0.02)
+        planned = probe.latest['/lf/foot/reference'].point.z
+        desired = node.gait.support.forces['lf'][2]
+        assert planned == pytest.approx(geometry.nominal_foot('lf')[2] - desired / 400.0,
+                                        abs=1e-3)
     finally:
         graph.close()

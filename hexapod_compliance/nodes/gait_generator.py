@@ -11,23 +11,25 @@ from the filtered foot forces; the body height and attitude from ``/body/odom``.
 force on the foot, base_link axes: the controllers track its z) and ``/<leg>/stance``, and once
 a second on ``/diagnostics`` the support: polygon margin, whether the body's wrench could be
 balanced inside the friction cones, and the speed scale (WARN when slowed or unbalanced). The
-gait itself is :class:`~hexapod_compliance.locomotion.gait.GaitGenerator`; sinkage is not
-learnt here (no foot positions are fed: ``max_sinkage_m`` has no effect in the graph yet).
+gait itself is :class:`~hexapod_compliance.locomotion.gait.GaitGenerator`; the feet (forward
+kinematics of ``/joint_states``) and the filtered normal forces feed its load-sinkage fit.
 """
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, Twist, TwistStamped, WrenchStamped
-from hexapod_compliance.locomotion.body import geometry_for, roll_pitch_yaw
+from hexapod_compliance.locomotion.body import geometry_for, joint_names, roll_pitch_yaw
 from hexapod_compliance.locomotion.gait import (
     body_velocity, GAIT_FIELDS, GaitGenerator, GaitParameters, PHASE_OFFSETS)
 from hexapod_compliance.nodes import topics
-from hexapod_compliance.nodes.messages import diagnostic_status, node_seconds, wrench_message
+from hexapod_compliance.nodes.messages import (
+    diagnostic_status, joint_positions, node_seconds, wrench_message)
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.runner import run
 from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.node import Node
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 
 _GAIT = GaitParameters()
@@ -110,6 +112,8 @@ class GaitGeneratorNode(Node):
         self.velocity = {}
         self.contacts = dict.fromkeys(self.legs, False)
         self.transfer_forces = dict.fromkeys(self.legs, 0.0)
+        self.normal_forces = dict.fromkeys(self.legs, 0.0)
+        self.feet = {}
         self.height = None
         self.attitude = (0.0, 0.0, 0.0, 0.0)
         self.create_subscription(Twist, topics.CMD_VEL,
@@ -119,6 +123,8 @@ class GaitGeneratorNode(Node):
                                  lambda m: self._store_velocity('accommodation', m.twist),
                                  topics.COMMAND_QOS)
         self.create_subscription(Odometry, topics.BODY_ODOM, self._on_odom, topics.STATE_QOS)
+        self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints,
+                                 topics.SENSOR_QOS)
         self.publishers_by_leg = {}
         for leg in self.legs:
             self.create_subscription(Bool, topics.leg_topic(leg, topics.CONTACT),
@@ -126,8 +132,7 @@ class GaitGeneratorNode(Node):
                                      topics.SENSOR_QOS)
             self.create_subscription(
                 WrenchStamped, topics.leg_topic(leg, topics.FORCE_FILTERED),
-                lambda m, leg=leg: self.transfer_forces.__setitem__(leg, m.wrench.force.x),
-                topics.SENSOR_QOS)
+                lambda m, leg=leg: self._on_force(leg, m), topics.SENSOR_QOS)
             self.publishers_by_leg[leg] = (
                 self.create_publisher(PointStamped, topics.leg_topic(leg, topics.FOOT_REFERENCE),
                                       topics.STATE_QOS),
@@ -156,6 +161,18 @@ class GaitGeneratorNode(Node):
         values = [twist.linear.x, twist.linear.y, twist.linear.z, twist.angular.z]
         if all(np.isfinite(values)):
             self.velocity[source] = (self.now(), np.array(values))
+
+    def _on_force(self, leg, message):
+        force = message.wrench.force
+        if np.isfinite(force.x) and np.isfinite(force.z):
+            self.transfer_forces[leg] = force.x
+            self.normal_forces[leg] = force.z
+
+    def _on_joints(self, message):
+        for leg in self.legs:
+            joints = joint_positions(message, joint_names(leg))
+            if np.all(np.isfinite(joints)):
+                self.feet[leg] = self.geometry.leg(leg).foot_in_body(joints)
 
     def _on_odom(self, message):
         pose, twist = message.pose.pose, message.twist.twist
@@ -202,7 +219,8 @@ class GaitGeneratorNode(Node):
         walking = self.values['walking'] or bool(np.any(linear) or yaw)
         plans = self.gait.update(self.dt, linear, yaw, self.contacts, self.transfer_forces,
                                  self.height[0], self.height[1], walking=walking,
-                                 attitude=self.attitude)
+                                 attitude=self.attitude, feet=self.feet,
+                                 normal_forces=self.normal_forces)
         stamp = self.get_clock().now().to_msg()
         for leg, plan in plans.items():
             reference_publisher, force_publisher, stance_publisher = self.publishers_by_leg[leg]
