@@ -26,6 +26,8 @@ gait_generator:
     cycle_s: 3.0
     duty_factor: 0.55
     stride_m: 0.12
+    clearance_m: 0.05
+    swing_lift_fraction: 0.3       # rise before moving on, come down from above
     body_height_m: 0.2
     body_weight_n: 48.3
     load_ramp_s: 0.3

@@ -157,3 +157,25 @@ def test_the_hexapod_walks_level_on_distributed_forces_inside_the_friction_cones
                    plots.leg_forces_plot(trace, tmp_path / 'legs.png'),
                    plots.sinkage_plot(trace, tmp_path / 'sinkage.png')):
         assert figure.stat().st_size > 10_000
+
+
+@pytest.mark.slow
+def test_the_hexapod_detects_a_block_and_steps_onto_and_over_it():
+    """hexapod_obstacle: a 2 cm block at x 0.30-0.40 m across the path of every foot."""
+    obstacle = scenario('hexapod_obstacle')
+    blocked = set()
+    with LockstepExperiment(obstacle, 'fuzzy_adaptive') as experiment:
+        experiment.start()
+        for _ in range(int(round(obstacle.duration_s / experiment.dt))):
+            experiment.cycle()
+            blocked |= {leg for leg, state in experiment.gait.legs.items() if state.blocked}
+        feet = {leg: experiment.simulation.foot_positions[leg] for leg in experiment.legs}
+        trace = experiment.trace
+    assert blocked, 'no foot detected the block'
+    # Every foot has reached the block: the front and middle ones are past it, the rear ones
+    # stand on it or beyond.
+    assert all(position[0] > 0.30 for position in feet.values()), feet
+    assert all(feet[leg][0] > 0.40 for leg in ('lf', 'rf', 'lm', 'rm')), feet
+    record = metrics.evaluate(trace, obstacle.measured_leg, obstacle.settle_s)
+    assert record['swing_force_peak_n'] < 60.0                     # measured 33 N
+    assert record['attitude_fluctuation_deg'] < 3.0

@@ -226,3 +226,19 @@ def test_a_steady_tilt_is_levelled_by_the_attitude_integral_within_its_limit():
     # At the limit the moment is 0.5 N m: the extra force difference times the feet's lever.
     lever = abs(gait.legs['lf'].reference[1])
     assert saturated * lever == pytest.approx(0.5, rel=0.05)
+
+
+def test_a_swing_can_rise_before_it_moves_on_and_come_down_from_above():
+    gait = GaitGenerator(rig_geometry(), GaitParameters(swing_lift_fraction=0.3))
+    log = walk(gait, 16.0)
+    front = [plans['front'] for plans in log]
+    lift_off = next(k for k in range(1, len(front)) if front[k - 1].stance and not front[k].stance)
+    landing = next(k for k in range(lift_off, len(front)) if front[k].stance)
+    swing = np.array([p.reference for p in front[lift_off:landing]])
+    steps = len(swing) - 1
+    rising, falling = swing[:int(0.3 * steps)], swing[-int(0.3 * steps):]
+    assert np.ptp(rising[:, 0]) < 1e-9 and rising[-1, 2] > rising[0, 2] + 0.01   # only up
+    assert np.ptp(falling[:, 0]) < 1e-9 and falling[0, 2] > falling[-1, 2] + 0.01  # only down
+    assert swing[-1, 0] - swing[0, 0] > 0.1                                     # and on
+    with pytest.raises(ValueError, match='swing_lift_fraction'):
+        GaitParameters(swing_lift_fraction=0.5).validated(('front', 'rear'))

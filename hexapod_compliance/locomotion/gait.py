@@ -10,8 +10,10 @@ decides (early, on time, or after searching). Walking begins from the standing p
 mid-stance (see :meth:`GaitGenerator._start_stepping`). In stance the foot reference moves as
 the support-leg law (hexapod paper eq. 2) dictates, ``dr/dt + omega x r = -V`` in
 ``base_link``. A swing runs from the lift-off point to a landing point half a stance's travel
-ahead of the neutral stance (``V duty cycle / 2``): forward along a raised cosine, up and down
-by ``clearance sin^2(pi s)``, so the foot lifts off and lands with zero velocity (no impact on
+ahead of the neutral stance (``V duty cycle / 2``): forward along a raised cosine (which starts
+after the first and ends before the last ``swing_lift_fraction`` of the swing, so that over
+rough ground the foot rises before it moves on and comes down from above), up and down by
+``clearance sin^2(pi s)``, so the foot lifts off and lands with zero velocity (no impact on
 hard ground) on the ground where the measured body height puts it (within ``search_depth`` of
 the neutral stance); the swing ends at contact once past its top, or, when the ground is
 lower, the foot keeps searching downward (up to ``search_depth``) until it finds contact; a
@@ -75,6 +77,7 @@ class GaitParameters:
     stride_m: float = 0.15
     body_height_m: float = 0.2
     clearance_m: float = 0.03
+    swing_lift_fraction: float = 0.0
     load_ramp_s: float = 0.5
     search_depth_m: float = 0.03
     search_speed_mps: float = 0.02
@@ -111,6 +114,9 @@ class GaitParameters:
                              f'{self.sinkage_forgetting}')
         if not 0.0 <= self.max_sinkage_m <= 0.1:
             raise ValueError(f'max_sinkage_m must lie in [0, 0.1], got {self.max_sinkage_m}')
+        if not 0.0 <= self.swing_lift_fraction <= 0.4:
+            raise ValueError(f'swing_lift_fraction must lie in [0, 0.4], got '
+                             f'{self.swing_lift_fraction}')
         if not 0.5 <= self.duty_factor < 1.0:
             raise ValueError(f'duty_factor must lie in [0.5, 1), got {self.duty_factor}')
         for name in ('cycle_s', 'stride_m', 'body_height_m', 'load_ramp_s', 'body_weight_n',
@@ -372,7 +378,9 @@ class GaitGenerator:
         else:
             leg.swing_progress = min(1.0, leg.swing_progress + progress_step)
         s = leg.swing_progress
-        blend = 0.5 - 0.5 * math.cos(math.pi * s)
+        lift = p.swing_lift_fraction                # the foot rises before it moves on
+        transfer = min(1.0, max(0.0, (s - lift) / (1.0 - 2.0 * lift)))
+        blend = 0.5 - 0.5 * math.cos(math.pi * transfer)
         reference = leg.swing_start + blend * (landing - leg.swing_start) + leg.detour
         reference[2] += clearance * math.sin(math.pi * s) ** 2
         leg.reference = reference

@@ -50,6 +50,8 @@ TUNABLE = [
     ParameterSpec('body_height_m', _GAIT.body_height_m, 'Mount-to-foot distance in stance, m',
                   0.12, 0.24),
     ParameterSpec('clearance_m', _GAIT.clearance_m, 'Swing foot clearance, m', 0.0, 0.08),
+    ParameterSpec('swing_lift_fraction', _GAIT.swing_lift_fraction, 'Fraction of the swing at '
+                  'each end spent rising or landing without moving on', 0.0, 0.4),
     ParameterSpec('load_ramp_s', _GAIT.load_ramp_s, 'Load ramp at touchdown and lift-off, s',
                   0.01, 5.0),
     ParameterSpec('touchdown_force_n', _GAIT.touchdown_force_n, 'Least desired force of a foot '
