@@ -41,7 +41,9 @@ class SinkageEstimator:
     Parameters
     ----------
     forgetting : float
-        Per-sample factor on the old sums (0.995 at 100 Hz: about 2 s of loading remembered).
+        Per-sample factor on the old sums (0.95 at 100 Hz: about 0.2 s of loading remembered,
+        so the fit follows the soil under the stance in progress: a foot that steps from foam
+        onto sand is not pushed 6 cm into the sand by what the foam taught).
     min_load : float
         Samples below this load (N) are not fitted (contact noise).
     max_sinkage : float
@@ -49,7 +51,7 @@ class SinkageEstimator:
 
     """
 
-    def __init__(self, forgetting=0.995, min_load=2.0, max_sinkage=0.06):
+    def __init__(self, forgetting=0.95, min_load=2.0, max_sinkage=0.06):
         if not 0.0 < forgetting <= 1.0:
             raise ValueError(f'forgetting must lie in (0, 1], got {forgetting}')
         if not (math.isfinite(min_load) and min_load >= 0.0):

@@ -94,7 +94,7 @@ class GaitParameters:
     friction_coefficient: float = 0.5
     max_leg_force_n: float = 60.0
     support_margin_m: float = 0.02
-    sinkage_forgetting: float = 0.995
+    sinkage_forgetting: float = 0.95
     max_sinkage_m: float = 0.0
 
     @classmethod
