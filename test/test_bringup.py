@@ -9,8 +9,10 @@ import subprocess
 import sys
 import time
 
+from conftest import fresh_ros_domain
 from hexapod_compliance.bringup import NODES
 import pytest
+import rclpy
 
 pytestmark = pytest.mark.slow
 
@@ -44,6 +46,29 @@ def start(tmp_path, *arguments):
     return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
+def wait_until_in_the_graph(names, timeout=60.0):
+    """
+    Wait until every node in ``names`` is in the ROS graph; return whether they all came.
+
+    A signal sent before a node process is up may be lost in its start-up (the ROS wheels
+    re-exec Python once), so the tests stop a graph only once it is up; on a loaded machine
+    that takes longer than any fixed wait.
+    """
+    context = rclpy.context.Context()
+    rclpy.init(context=context)
+    probe = rclpy.create_node('bringup_probe', context=context)
+    try:
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if set(names) <= set(probe.get_node_names()):
+                return True
+            time.sleep(0.2)
+        return False
+    finally:
+        probe.destroy_node()
+        rclpy.shutdown(context=context)
+
+
 def wait_for_children(process, count, timeout=30.0):
     end = time.monotonic() + timeout
     while time.monotonic() < end:
@@ -55,9 +80,11 @@ def wait_for_children(process, count, timeout=30.0):
 
 
 def test_ctrl_c_stops_every_node_cleanly(tmp_path):
+    fresh_ros_domain()                                 # the bring-up's nodes are its own
     bringup = start(tmp_path)
     children = wait_for_children(bringup, len(NODES))
-    time.sleep(4.0)                                    # let the graph come up and run
+    assert wait_until_in_the_graph(NODES), 'the graph did not come up'
+    time.sleep(1.0)                                    # and let it run
     bringup.send_signal(signal.SIGINT)
     output, _ = bringup.communicate(timeout=30)
     assert bringup.returncode == 0, output
