@@ -169,12 +169,19 @@ def stop(process, sig=signal.SIGINT):
     return process.wait(timeout=15)
 
 
-def start_player(node, spin, log, *parameters):
-    """Start a paused bag_player, let discovery settle, then resume it; return the process."""
+def start_player(node, spin, log, *parameters, topics=()):
+    """
+    Start a paused bag_player, let discovery settle, then resume it; return the process.
+
+    ``topics`` are the player's outputs: it resumes only once they are seen published (a
+    sample sent before its subscribers are matched is lost), and a second later.
+    """
     from std_srvs.srv import SetBool
     player = node_process('bag_player', log, *parameters, 'start_paused:=true')
     client = node.create_client(SetBool, '/bag_player/pause')
     assert spin(30.0, client.service_is_ready), 'no player'
+    assert spin(30.0, lambda: all(node.count_publishers(t) >= 1 for t in topics)), \
+        'the player does not publish its topics'
     spin(1.0)
     future = client.call_async(SetBool.Request(data=False))
     assert spin(10.0, future.done) and future.result().success
@@ -275,7 +282,7 @@ def test_replay_reproduces_the_timing(tmp_path, ros, rate, record_property):
     node.create_subscription(PointStamped, '/replay/points',
                              lambda m: arrivals.append((time.perf_counter(), m.point.x)), 100)
     player = start_player(node, spin, tmp_path / 'player.log', f'bag:={tmp_path / "points"}',
-                          f'rate:={rate}', 'publish_clock:=false')
+                          f'rate:={rate}', 'publish_clock:=false', topics=['/replay/points'])
     try:
         assert spin(30.0, lambda: len(arrivals) == len(gaps)), f'{len(arrivals)} arrived'
     finally:
@@ -315,7 +322,7 @@ def test_a_replay_into_the_filter_reproduces_its_output(tmp_path, ros):
         assert spin(60.0, lambda: node.count_subscribers('/front/force/raw') >= 1 and
                     node.count_publishers('/front/force/filtered') >= 1), 'no force_filter'
         player = start_player(node, spin, tmp_path / 'player.log', f'bag:={tmp_path / "raw"}',
-                              'publish_clock:=false')
+                              'publish_clock:=false', topics=['/front/force/raw'])
         assert spin(30.0, lambda: len(received) >= len(samples)), f'{len(received)} filtered'
     finally:
         if player is not None:

@@ -121,6 +121,7 @@ def test_gait_generator_learns_the_sinkage_from_joint_states_and_forces_and_plan
         Parameter('body_weight_n', value=48.3), Parameter('max_sinkage_m', value=0.06)])
     probe = Probe('gait_probe')
     probe.subscribe(PointStamped, '/lf/foot/reference')
+    probe.subscribe(DiagnosticArray, '/diagnostics')
     graph = Graph(node, probe.node)
     odom = probe.node.create_publisher(Odometry, '/body/odom', 10)
     joints = probe.node.create_publisher(JointState, '/joint_states', 10)
@@ -157,5 +158,9 @@ def test_gait_generator_learns_the_sinkage_from_joint_states_and_forces_and_plan
         desired = node.gait.support.forces['lf'][2]
         assert planned == pytest.approx(geometry.nominal_foot('lf')[2] - desired / 400.0,
                                         abs=1e-3)
+        # The support is reported: six feet down, the body balanced, full speed.
+        assert graph.spin_until(lambda: 'gait_generator: support' in probe.diagnostics(), 3.0)
+        assert probe.value('gait_generator: support', 'balanced') == 'True'
+        assert probe.diagnostics()['gait_generator: support'].message == 'ok'
     finally:
         graph.close()

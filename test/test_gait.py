@@ -242,3 +242,21 @@ def test_a_swing_can_rise_before_it_moves_on_and_come_down_from_above():
     assert swing[-1, 0] - swing[0, 0] > 0.1                                     # and on
     with pytest.raises(ValueError, match='swing_lift_fraction'):
         GaitParameters(swing_lift_fraction=0.5).validated(('front', 'rear'))
+
+
+def test_a_lift_off_waits_while_the_feet_to_carry_the_body_are_not_down():
+    """Tripod: the second tripod never reports contact, so the first never lifts off."""
+    parameters = GaitParameters(gait='tripod', cycle_s=4.0, duty_factor=0.55, stride_m=0.08,
+                                load_ramp_s=0.2, body_weight_n=48.3)
+    gait = GaitGenerator(hexapod_geometry(), parameters)
+    first, second = ('lf', 'rm', 'lr'), ('rf', 'lm', 'rr')
+    lifted = set()
+    for _ in range(int(round(8.0 / DT))):
+        lifted |= {leg for leg, state in gait.legs.items() if not state.stance}
+        contacts = {leg: leg in first or (leg not in lifted) for leg in gait.legs}
+        v = [gait.parameters.nominal_speed if gait.started else 0.0, 0.0, 0.0]
+        plans = gait.update(DT, v, 0.0, contacts, {}, HEIGHT, 0.0)
+    assert gait.started and set(second) <= lifted       # the second tripod stepped ...
+    assert not lifted & set(first)                       # ... the first never left the ground
+    assert gait.waiting and gait.support.balanced        # it waits, carrying the body
+    assert sum(plans[leg].desired_force for leg in first) == pytest.approx(48.3, abs=1e-4)

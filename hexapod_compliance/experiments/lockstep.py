@@ -181,7 +181,7 @@ class LockstepExperiment:
         forward = self.gait.parameters.nominal_speed if self.walking and self.gait.started \
             else 0.0
         outgoing = []
-        roll, pitch, _ = roll_pitch_yaw(orientation)
+        roll, pitch, yaw = roll_pitch_yaw(orientation)
         plans = self.gait.update(self.dt, np.array([forward, 0.0, 0.0]), 0.0, self.contacts,
                                  {leg: float(self.filtered[leg][0]) for leg in self.legs},
                                  float(position[2]), float(linear[2]), walking=self.walking,
@@ -204,7 +204,7 @@ class LockstepExperiment:
         self.pending.append(outgoing)
         for frame in self.pending.pop(0) + self.driver.watchdog(now):
             self._send(frame)
-        self.trace.body.append(t, (*position, roll, pitch, roll_pitch_yaw(orientation)[2]))
+        self.trace.body.append(t, (*position, roll, pitch, yaw))
         row = []
         for leg in self.legs:
             board = self.driver.boards[leg]

@@ -30,6 +30,16 @@ def _save(figure, path):
     return path
 
 
+def _finish_time_plot(figure, axis, path, ylabel, title, **legend):
+    """Label a single-axis plot against time, add grid and legend, and save it."""
+    axis.set_xlabel('time [s]')
+    axis.set_ylabel(ylabel)
+    axis.set_title(title)
+    axis.grid(alpha=0.3)
+    axis.legend(**legend)
+    return _save(figure, path)
+
+
 def force_plot(traces, leg, path, title='', events=()):
     """Draw the filtered normal force of ``leg`` against time and F_r (dashed), per controller."""
     figure, axis = plt.subplots(figsize=(8, 3.6))
@@ -42,12 +52,8 @@ def force_plot(traces, leg, path, title='', events=()):
     for moment, label in events:
         axis.axvline(moment, color='#999999', lw=0.7, ls=':')
         axis.text(moment, axis.get_ylim()[1], label, fontsize=7, va='top', ha='right')
-    axis.set_xlabel('time [s]')
-    axis.set_ylabel(f'{leg} foot force [N]')
-    axis.set_title(title)
-    axis.grid(alpha=0.3)
-    axis.legend(fontsize=8, ncol=4, loc='lower right')
-    return _save(figure, path)
+    return _finish_time_plot(figure, axis, path, f'{leg} foot force [N]', title, fontsize=8,
+                             ncol=4, loc='lower right')
 
 
 def height_plot(traces, path, target=None, title=''):
@@ -58,12 +64,7 @@ def height_plot(traces, path, target=None, title=''):
                   lw=1.1, label=controller)
     if target is not None:
         axis.axhline(1000.0 * target, color='k', ls='--', lw=0.8, label='set height')
-    axis.set_xlabel('time [s]')
-    axis.set_ylabel('body height [mm]')
-    axis.set_title(title)
-    axis.grid(alpha=0.3)
-    axis.legend(fontsize=8)
-    return _save(figure, path)
+    return _finish_time_plot(figure, axis, path, 'body height [mm]', title, fontsize=8)
 
 
 def attitude_plot(traces, path, title=''):
@@ -75,12 +76,7 @@ def attitude_plot(traces, path, title=''):
                   label=f'roll ({controller})')
         axis.plot(trace.body['time'], np.degrees(trace.body['pitch']), color=colour, lw=0.9,
                   ls='--', label=f'pitch ({controller})')
-    axis.set_xlabel('time [s]')
-    axis.set_ylabel('attitude [deg]')
-    axis.set_title(title)
-    axis.grid(alpha=0.3)
-    axis.legend(fontsize=7, ncol=3)
-    return _save(figure, path)
+    return _finish_time_plot(figure, axis, path, 'attitude [deg]', title, fontsize=7, ncol=3)
 
 
 def leg_forces_plot(trace, path, title=''):
@@ -106,12 +102,8 @@ def sinkage_plot(trace, path, title=''):
         standing = np.interp(time, series['time'], series['stance']) > 0.5
         height = np.where(standing, world[:, 2] - FOOT_RADIUS, np.nan)
         axis.plot(time, 1000.0 * height, lw=1.0, label=leg)
-    axis.set_xlabel('time [s]')
-    axis.set_ylabel('stance foot bottom [mm]')
-    axis.set_title(title)
-    axis.grid(alpha=0.3)
-    axis.legend(fontsize=7, ncol=6)
-    return _save(figure, path)
+    return _finish_time_plot(figure, axis, path, 'stance foot bottom [mm]', title, fontsize=7,
+                             ncol=6)
 
 
 def power_energy_plot(traces, path, title=''):

@@ -44,8 +44,7 @@ since its touchdown is fitted against its measured load
 (:class:`~hexapod_compliance.control.active_compliance.SinkageEstimator`); a stance foot is
 planned ``s_p = c_hat F_p`` lower (at most ``max_sinkage``), and a swing rises that much higher
 than ``clearance`` (the foot climbs out of what the soil gave under its load). ``max_sinkage``
-is 0 by default: measured on the foam scenario, the compensation as it stands lets the tripod
-roll over (README, hexapod section).
+is 0 by default (hard ground needs none); the soft-soil scenario files turn it on.
 """
 
 from dataclasses import dataclass, replace

@@ -10,9 +10,10 @@ from the filtered foot forces; the body height and attitude from ``/body/odom``.
 ``control_rate_hz``, ``/<leg>/foot/reference``, ``/<leg>/force/reference`` (the distributed
 force on the foot, base_link axes: the controllers track its z) and ``/<leg>/stance``, and once
 a second on ``/diagnostics`` the support: polygon margin, whether the body's wrench could be
-balanced inside the friction cones, and the speed scale (WARN when slowed or unbalanced). The
-gait itself is :class:`~hexapod_compliance.locomotion.gait.GaitGenerator`; the feet (forward
-kinematics of ``/joint_states``) and the filtered normal forces feed its load-sinkage fit.
+balanced inside the friction cones, and the speed scale (WARN when slowed, waiting for landing
+feet, or unbalanced). The gait itself is
+:class:`~hexapod_compliance.locomotion.gait.GaitGenerator`; the feet (forward kinematics of
+``/joint_states``) and the filtered normal forces feed its load-sinkage fit.
 """
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -192,8 +193,9 @@ class GaitGeneratorNode(Node):
         if support is None:
             return
         slowed = self.gait.speed_scale < 1.0
-        level = 0 if support.balanced and not slowed else 1
+        level = 0 if support.balanced and not slowed and not self.gait.waiting else 1
         message = 'ok' if level == 0 else (
+            'waiting for the landing feet before a lift-off' if self.gait.waiting else
             'support polygon too small: slowed down' if slowed else
             'body wrench not balanced inside the friction cones')
         array = DiagnosticArray()
