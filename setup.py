@@ -36,6 +36,7 @@ setup(
             'body_accommodation = hexapod_compliance.nodes.body_accommodation:main',
             'bag_recorder = hexapod_compliance.nodes.bag_recorder:main',
             'bag_player = hexapod_compliance.nodes.bag_player:main',
+            'insertion_teleop = hexapod_compliance.nodes.insertion_teleop:main',
         ],
     },
 )

@@ -104,6 +104,15 @@ def _print_record(record):
 def run_experiment(arguments):
     """Run one scenario under one controller; print and write its measures."""
     from hexapod_compliance.experiments import report
+    from hexapod_compliance.experiments.scenarios import INSERTION_LAWS, scenario
+    insertion = scenario(arguments.scenario).insertion_start_s is not None
+    if arguments.controller is None:
+        arguments.controller = INSERTION_LAWS[0] if insertion else 'fuzzy_adaptive'
+    if insertion != (arguments.controller in INSERTION_LAWS):
+        print(f'--controller {arguments.controller} does not fit scenario '
+              f'{arguments.scenario}: an insertion takes {", ".join(INSERTION_LAWS)}, the other '
+              'scenarios a leg mode', file=sys.stderr)
+        return 2
     if arguments.graph:
         from hexapod_compliance.experiments.graph_run import run_graph_experiment
         record = run_graph_experiment(arguments.scenario, arguments.controller,
@@ -200,10 +209,12 @@ def build_parser():
     up.add_argument('--log-dir', help='where each node writes its output')
     up.set_defaults(handler=run_bringup)
     from hexapod_compliance.control.force_tracking import MODES
-    from hexapod_compliance.experiments.scenarios import SCENARIOS
+    from hexapod_compliance.experiments.scenarios import INSERTION_LAWS, SCENARIOS
     experiment = commands.add_parser('experiment', help='run one scenario under one controller')
     experiment.add_argument('--scenario', required=True, choices=sorted(SCENARIOS))
-    experiment.add_argument('--controller', default='fuzzy_adaptive', choices=MODES)
+    experiment.add_argument('--controller', choices=MODES + INSERTION_LAWS,
+                            help="the legs' mode (default fuzzy_adaptive), or on the insertion "
+                            'the law (default normal_tangent)')
     experiment.add_argument('--duration', type=float, help='simulated seconds (default: the '
                             "scenario's own)")
     experiment.add_argument('--seed', type=int, default=0, help='seeds the sensor noise')

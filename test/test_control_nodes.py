@@ -94,16 +94,17 @@ def test_filter_settings_change_at_run_time_and_bad_ones_are_refused(filter_rig)
 
 def test_body_accommodation_publishes_the_law_and_zero_without_fresh_force():
     node = BodyAccommodationNode(parameter_overrides=[
-        Parameter('source', value='tool'), Parameter('gains', value=[0.01, 0.01, 0.001]),
+        Parameter('source', value='feet'), Parameter('legs', value=['front']),
+        Parameter('gains', value=[0.01, 0.01, 0.001]),
         Parameter('programmed_force', value=[0.0, 0.0, 10.0])])
     probe = Probe('accommodation_probe')
     probe.subscribe(TwistStamped, '/body/accommodation')
-    publisher = probe.node.create_publisher(WrenchStamped, '/tool/wrench', 10)
+    publisher = probe.node.create_publisher(WrenchStamped, '/front/force/filtered', 10)
     graph = Graph(node, probe.node)
     try:
         stamp = probe.node.get_clock().now().to_msg()
         graph.spin_until(lambda: False, 0.5, every=lambda: publisher.publish(
-            wrench_message(stamp, 'tool', (1.0, -2.0, 15.0), (0.0, 0.0, 0.0))))
+            wrench_message(stamp, 'front_foot', (1.0, -2.0, 15.0), (0.0, 0.0, 0.0))))
         twist = probe.latest['/body/accommodation'].twist.linear
         np.testing.assert_allclose([twist.x, twist.y, twist.z], [0.01, -0.02, 0.005])
         graph.spin_for(0.5)                                # the force goes stale

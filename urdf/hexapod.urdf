@@ -4,11 +4,31 @@
   <link name="base_link">
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
-      <mass value="3"/>
-      <inertia ixx="0.0109" iyy="0.0634" izz="0.0725" ixy="0" ixz="0" iyz="0"/>
+      <mass value="2.95"/>
+      <inertia ixx="0.0107183" iyy="0.0623433" izz="0.0712917" ixy="0" ixz="0" iyz="0"/>
     </inertial>
     <visual><geometry><box size="0.5 0.2 0.06"/></geometry></visual>
     <collision><geometry><box size="0.5 0.2 0.06"/></geometry></collision>
+  </link>
+  <joint name="tool_joint" type="fixed">
+    <parent link="base_link"/>
+    <child link="tool"/>
+    <origin xyz="0.25 0 0" rpy="0 0 0"/>
+  </joint>
+  <link name="tool">
+    <inertial>
+      <origin xyz="0.1 0 0" rpy="0 0 0"/>
+      <mass value="0.05"/>
+      <inertia ixx="4.5e-05" iyy="0.000189167" izz="0.000189167" ixy="0" ixz="0" iyz="0"/>
+    </inertial>
+    <visual>
+      <origin xyz="0.1 0 0" rpy="0 1.570796 0"/>
+      <geometry><cylinder radius="0.03" length="0.2"/></geometry>
+    </visual>
+    <collision>
+      <origin xyz="0.1 0 0" rpy="0 1.570796 0"/>
+      <geometry><cylinder radius="0.03" length="0.2"/></geometry>
+    </collision>
   </link>
   <joint name="lf_root" type="revolute">
     <parent link="base_link"/>

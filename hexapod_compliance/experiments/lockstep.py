@@ -22,15 +22,18 @@ import sys
 
 import can
 from hexapod_compliance.control.force_tracking import ForceTrackingConfig
+from hexapod_compliance.control.insertion import (
+    axial_position, InsertionController, InsertionParameters, Phase)
 from hexapod_compliance.control.leg_controller import LegController
 from hexapod_compliance.experiments.timeseries import Trace
 from hexapod_compliance.hardware.driver import LegDriver
 from hexapod_compliance.hardware.motor import MotorParameters
 from hexapod_compliance.hardware.protocol import BoardState, Command, Frame
-from hexapod_compliance.locomotion.body import geometry_for, joint_names, roll_pitch_yaw
+from hexapod_compliance.locomotion.body import (
+    geometry_for, joint_names, roll_pitch_yaw, TUBE_RADIUS)
 from hexapod_compliance.locomotion.gait import GaitGenerator, GaitParameters
 from hexapod_compliance.sensing.foot_force import FootForceFilter
-from hexapod_compliance.sim.boards import parse_disturbances
+from hexapod_compliance.sim.boards import parse_disturbances, TOOL_NODE
 from hexapod_compliance.sim.simulation import HardwareSimulation
 import numpy as np
 
@@ -50,7 +53,12 @@ class LockstepExperiment:
     Parameters
     ----------
     scenario : Scenario
-    controller : {'open_loop', 'adaptive', 'fuzzy_adaptive'}
+    controller : str
+        The legs' ``mode`` (``open_loop``, ``adaptive``, ``fuzzy_adaptive``,
+        ``active_compliance``); on an insertion scenario the insertion ``law`` instead
+        (``normal_tangent`` or ``linear``: the legs keep the file's mode), run as
+        ``body_accommodation`` would: started at the scenario's ``insertion_start_s``, the
+        tool force from the bus, its body velocity into the gait.
     seed : int
         Seeds the force sensors' noise.
     overrides : dict
@@ -67,9 +75,13 @@ class LockstepExperiment:
         self.pending = [[] for _ in range(int(delay_cycles))]
         sim_values = scenario.parameters('sim_hardware')
         filter_values = scenario.parameters('force_filter')
-        control_values = {**scenario.parameters('impedance_controller'), **(overrides or {}),
-                          'mode': controller}
+        control_values = {**scenario.parameters('impedance_controller'), **(overrides or {})}
+        if scenario.insertion_start_s is None:
+            control_values['mode'] = controller
         gait_values = scenario.parameters('gait_generator')
+        self.insertion = None if scenario.insertion_start_s is None else InsertionController(
+            InsertionParameters.from_mapping({**scenario.parameters('body_accommodation'),
+                                              'law': controller}))
         self.robot = scenario.robot
         self.geometry = geometry_for(self.robot)
         self.legs = self.geometry.leg_names
@@ -85,9 +97,11 @@ class LockstepExperiment:
             board_options={name: float(sim_values[name]) for name in BOARD_RATES
                            if name in sim_values},
             disturbances=parse_disturbances(sim_values, self.legs), seed=seed,
-            obstacles=sim_values.get('obstacles', ''))
+            obstacles=sim_values.get('obstacles', ''),
+            funnel_offset=sim_values['funnel_offset_m'] if sim_values.get('funnel') else None)
         self.driver = LegDriver({leg: (index + 1, self.geometry.leg(leg).kinematics.limits)
-                                 for index, leg in enumerate(self.legs)})
+                                 for index, leg in enumerate(self.legs)},
+                                tool_node=None if self.insertion is None else TOOL_NODE)
         self.filters = {leg: FootForceFilter(
             int(filter_values.get('order', 2)), float(filter_values.get('cutoff_hz', 20.0)),
             float(filter_values.get('sample_rate_hz', 100.0)),
@@ -106,6 +120,8 @@ class LockstepExperiment:
         self.trace = Trace(self.robot, names, metadata={
             'scenario': scenario.name, 'controller': controller, 'seed': int(seed),
             'control_rate_hz': self.control_rate_hz, 'runner': 'lockstep'})
+        if self.insertion is not None:
+            self.trace.metadata['normal_force_n'] = self.insertion.parameters.normal_force_n
         self.start_time = None
 
     def close(self):
@@ -180,16 +196,20 @@ class LockstepExperiment:
         position, orientation, linear, angular = self.simulation.body_pose()
         forward = self.gait.parameters.nominal_speed if self.walking and self.gait.started \
             else 0.0
+        velocity = np.array([forward, 0.0, 0.0])
+        if self.insertion is not None:
+            velocity = velocity + self._insert(t, position, orientation)
         outgoing = []
         roll, pitch, yaw = roll_pitch_yaw(orientation)
-        plans = self.gait.update(self.dt, np.array([forward, 0.0, 0.0]), 0.0, self.contacts,
+        plans = self.gait.update(self.dt, velocity, 0.0, self.contacts,
                                  {leg: float(self.filtered[leg][0]) for leg in self.legs},
-                                 float(position[2]), float(linear[2]), walking=self.walking,
+                                 float(position[2]), float(linear[2]),
+                                 walking=self.walking or bool(np.any(velocity)),
                                  attitude=(roll, pitch, angular[0], angular[1]),
                                  feet={leg: self.geometry.leg(leg).foot_in_body(
                                      self.driver.boards[leg].positions) for leg in self.legs},
                                  normal_forces={leg: float(self.filtered[leg][2])
-                                                for leg in self.legs})
+                                                for leg in self.legs}, yaw=yaw)
         for leg, plan in plans.items():
             board = self.driver.boards[leg]
             desired = self._commanded_force(leg, plan.desired_force, t)
@@ -213,6 +233,16 @@ class LockstepExperiment:
                         self.torque_per_amp * board.currents[i]]
         self.trace.joints.append(t, row)
 
+    def _insert(self, t, position, orientation):
+        """One cycle of the insertion on the tool force the driver decoded; its velocity."""
+        if self.insertion.phase is Phase.IDLE and t >= self.scenario.insertion_start_s:
+            self.insertion.start()
+        force = self.driver.tool_wrench[:3]
+        status = self.insertion.update(self.dt, force, axial_position(position, orientation))
+        self.trace.tool.append(t, (*force, status.normal_force, status.in_contact,
+                                   list(Phase).index(status.phase)))
+        return status.velocity
+
     def run(self, duration_s=None, progress=False):
         """Run the scenario for ``duration_s`` (default: its own) and return the :class:`Trace`."""
         duration = self.scenario.duration_s if duration_s is None else float(duration_s)
@@ -229,6 +259,10 @@ class LockstepExperiment:
         self.trace.metadata['simulated_energy_j'] = self.simulation.energy_j()
         self.trace.metadata['boards_enabled'] = all(b.state is BoardState.ENABLED
                                                     for b in boards)
+        if self.insertion is not None:
+            depth = 0.5 * self.insertion.parameters.insertion_depth_m
+            self.trace.metadata['tube_in_bore'] = self.simulation.funnel.holds(
+                self.simulation.tube_tip, TUBE_RADIUS, depth)
         return self.trace
 
 

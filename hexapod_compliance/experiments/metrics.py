@@ -24,6 +24,13 @@ How a walking run is judged (one leg, after ``settle_s``):
 * ``swing_force_peak_n`` (beyond DESIGN section 6): the largest force along the body's x on a
   swinging foot, the hit an obstacle gives before the foot is stopped.
 
+An insertion (the trace's ``tool`` series) is judged on its phases
+(:class:`~hexapod_compliance.control.insertion.Phase`): ``contact_lost_s``, the time out of
+contact between the first contact and the entry into the bore (following the funnel);
+``normal_force_rms_error_n``, the RMS of ``F_n - F_p`` over the same samples (F_p the
+programmed normal force, ``normal_force_n`` in the trace's metadata); ``inserted``, whether
+the insertion reached ``done``; ``insertion_time_s`` from its start to ``done``.
+
 A static run with a load step at ``step_time`` is judged on that step instead (rise time
 10 % to 90 % of the change, overshoot per cent of the change, steady-state error over the last
 20 % of the run).
@@ -31,6 +38,7 @@ A static run with a load step at ``step_time`` is judged on that step instead (r
 
 import math
 
+from hexapod_compliance.control.insertion import Phase
 from hexapod_compliance.hardware.motor import MotorParameters
 from hexapod_compliance.locomotion.body import geometry_for, joint_names
 import numpy as np
@@ -212,6 +220,27 @@ def swing_force_peak_n(trace, settle_s=0.0):
     return max(peaks) if peaks else math.nan
 
 
+def insertion_measures(tool, programmed_force):
+    """Return the insertion's measures (see module docstring) from its ``tool`` series."""
+    phases = list(Phase)
+    phase = np.rint(tool['phase']).astype(int) if len(tool) else np.zeros(0, dtype=int)
+    time = tool['time']
+    following = phase == phases.index(Phase.FOLLOWING)
+    steps = np.diff(time, append=time[-1] if len(time) else 0.0)
+    lost = following & (tool['contact'] < 0.5)
+    started = np.flatnonzero(phase == phases.index(Phase.APPROACH))
+    done = np.flatnonzero(phase == phases.index(Phase.DONE))
+    error = tool['normal_force'][following] - programmed_force
+    return {
+        'contact_lost_s': float(np.sum(steps[lost])) if np.any(following) else math.nan,
+        'normal_force_rms_error_n': float(np.sqrt(np.mean(error ** 2))) if len(error)
+        else math.nan,
+        'inserted': bool(len(done)),
+        'insertion_time_s': float(time[done[0]] - time[started[0]])
+        if len(done) and len(started) else math.nan,
+    }
+
+
 def evaluate(trace, measured_leg, settle_s=0.0, step_time=None):
     """
     Compute every measure of DESIGN section 6 for ``trace`` (see module docstring).
@@ -258,4 +287,7 @@ def evaluate(trace, measured_leg, settle_s=0.0, step_time=None):
     results['energy_j'] = energy_j(*joint_power_w(trace), start_s=settle_s)
     results['slip_m'] = max(slip_m(trace, leg, settle_s) for leg in trace.legs)
     results['swing_force_peak_n'] = swing_force_peak_n(trace)
+    if len(trace.tool):
+        programmed = trace.metadata.get('normal_force_n', math.nan)
+        results.update(insertion_measures(trace.tool, programmed))
     return results

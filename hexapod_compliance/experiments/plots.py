@@ -7,7 +7,8 @@ Every function takes data (traces, the fuzzy tuner) and a path, draws one figure
 the path. Force against time for several controllers (Fig. 7-9), body height, power and
 energy (Fig. 10), the membership functions (Fig. 5), the control surface (Fig. 6), the
 adaptation gain and the ground estimates, and a rendered frame of the simulated robot; for the
-hexapod, roll and pitch, every leg's force and every stance foot's height (its sinkage).
+hexapod, roll and pitch, every leg's force and every stance foot's height (its sinkage); for
+the insertion, the hexapod paper's Fig. 8 (tool forces and body displacements, per law).
 """
 
 from hexapod_compliance.control.fuzzy import CENTRES, FuzzyTuner, gaussian, LABELS
@@ -77,6 +78,46 @@ def attitude_plot(traces, path, title=''):
         axis.plot(trace.body['time'], np.degrees(trace.body['pitch']), color=colour, lw=0.9,
                   ls='--', label=f'pitch ({controller})')
     return _finish_time_plot(figure, axis, path, 'attitude [deg]', title, fontsize=7, ncol=3)
+
+
+def insertion_plot(traces, path, title=''):
+    """
+    Draw Fig. 8: tool forces Fx, Fy, Fz and F_n (top) and body displacements (bottom), per law.
+
+    The insertion's phases shade the background (following: grey, entry: green).
+    """
+    laws = list(traces)
+    figure, axes = plt.subplots(2, len(laws), figsize=(5.5 * len(laws), 6.0), sharex=True,
+                                squeeze=False)
+    for column, law in enumerate(laws):
+        trace = traces[law]
+        tool, body = trace.tool, trace.body
+        top, bottom = axes[0][column], axes[1][column]
+        for name, colour in (('fx', '#1f77b4'), ('fy', '#d62728'), ('fz', '#2ca02c')):
+            top.plot(tool['time'], tool[name], lw=0.9, color=colour, label=name.upper())
+        top.plot(tool['time'], tool['normal_force'], lw=0.8, color='k', label='F_n')
+        programmed = trace.metadata.get('normal_force_n')
+        if programmed is not None:
+            top.axhline(programmed, color='k', ls='--', lw=0.7, label='F_p')
+        phase = np.rint(tool['phase']).astype(int)
+        for index, colour in ((2, '#dddddd'), (3, '#cdeccd')):     # following, entry
+            inside = phase == index
+            if np.any(inside):
+                for axis in (top, bottom):
+                    axis.fill_between(tool['time'], 0, 1, where=inside, color=colour, alpha=0.6,
+                                      transform=axis.get_xaxis_transform(), lw=0)
+        for name, colour in (('x', '#1f77b4'), ('y', '#d62728'), ('z', '#2ca02c')):
+            values = body[name]
+            bottom.plot(body['time'], 1000.0 * (values - values[0]), lw=1.0, color=colour,
+                        label=name)
+        top.set_title(f'{title} ({law})')
+        top.set_ylabel('tool force [N]')
+        bottom.set_ylabel('body displacement [mm]')
+        bottom.set_xlabel('time [s]')
+        for axis in (top, bottom):
+            axis.grid(alpha=0.3)
+            axis.legend(fontsize=7, ncol=5)
+    return _save(figure, path)
 
 
 def leg_forces_plot(trace, path, title=''):

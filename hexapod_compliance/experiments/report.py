@@ -31,6 +31,12 @@ METRIC_COLUMNS = (
     ('attitude_fluctuation_deg', 'attitude p-p [deg]', '{:.2f}'),
     ('energy_j', 'energy [J]', '{:.1f}'), ('slip_m', 'slip [mm]', '{:.2f}'),
     ('swing_force_peak_n', 'swing F_x peak [N]', '{:.1f}'))
+INSERTION_COLUMNS = (
+    ('inserted', 'inserted', '{}'), ('insertion_time_s', 'time to insert [s]', '{:.1f}'),
+    ('contact_lost_s', 'contact lost [s]', '{:.2f}'),
+    ('normal_force_rms_error_n', 'F_n rms err [N]', '{:.2f}'),
+    ('attitude_fluctuation_deg', 'attitude p-p [deg]', '{:.2f}'))
+"""Columns of an insertion's table."""
 """Columns of the tables: metric name, header, format (slip is shown in mm)."""
 
 READINGS = (
@@ -109,12 +115,13 @@ def _cell(value, form):
 
 
 def format_table(records, first=('scenario', 'controller')):
-    """Format records (dicts of measures) as a Markdown table."""
-    header = list(first) + [title for _, title, _ in METRIC_COLUMNS]
+    """Format records (dicts of measures) as a Markdown table (insertion measures if any)."""
+    columns = INSERTION_COLUMNS if any('inserted' in r for r in records) else METRIC_COLUMNS
+    header = list(first) + [title for _, title, _ in columns]
     lines = ['| ' + ' | '.join(header) + ' |', '|' + '---|' * len(header)]
     for record in records:
         cells = [str(record.get(name, '')) for name in first]
-        for metric, _, form in METRIC_COLUMNS:
+        for metric, _, form in columns:
             value = record.get(metric)
             if metric == 'slip_m' and value is not None:
                 value = 1000.0 * value
@@ -129,6 +136,10 @@ def write_plots(name, results, directory):
     directory.mkdir(parents=True, exist_ok=True)
     scenario = find_scenario(name)
     traces = {controller: trace for controller, (_, trace) in results.items()}
+    if scenario.insertion_start_s is not None:
+        return [Path(plots.insertion_plot(traces, directory / f'{name}_fig8.png',
+                                          f'{name}: tool force and body ({scenario.figure})'))
+                .name]
     events = [(start, f'{value:g} N') for _, start, _, value in
               scenario.sensor_spikes + scenario.force_overrides]
     files = [

@@ -18,6 +18,8 @@ CONTROLLERS = ('open_loop', 'adaptive', 'fuzzy_adaptive')
 """The rig paper's three controllers, compared on every rig scenario."""
 HEXAPOD_CONTROLLERS = ('open_loop', 'fuzzy_adaptive', 'active_compliance')
 """Compared on the hexapod: the rig paper's controller against the hexapod paper's."""
+INSERTION_LAWS = ('normal_tangent', 'linear')
+"""Compared on an insertion: eq. 6 against eq. 5 (the legs run their file's mode)."""
 SPIKE_S = 0.05
 """Length of one sensor or command spike (five samples at 100 Hz)."""
 
@@ -48,7 +50,9 @@ class Scenario:
     settle_s : float
         Body height and energy are judged after this time.
     controllers : tuple
-        The controllers compared on it.
+        The controllers compared on it (on an insertion: the insertion laws).
+    insertion_start_s : float or None
+        An insertion scenario: the insertion starts at this time.
 
     """
 
@@ -64,6 +68,7 @@ class Scenario:
     settle_s: float = 4.0
     step_time: float = None
     controllers: tuple = CONTROLLERS
+    insertion_start_s: float = None
 
     def parameters(self, node):
         """Return the ``ros__parameters`` of ``node`` for this scenario (file + overrides)."""
@@ -122,6 +127,11 @@ SCENARIOS = {s.name: s for s in (
     Scenario('hexapod_mixed', 'hexapod_mixed', 30.0, '-',
              'The hexapod walking from hard ground onto foam (x 0.3 m) and sand (x 0.55 m)',
              measured_leg='lm', settle_s=3.0, controllers=HEXAPOD_CONTROLLERS),
+    Scenario('insertion', 'insertion', 24.0, 'hexapod paper, Fig. 8',
+             'The hexapod inserts the 60 mm tube on its front into a 65 mm hole behind a funnel '
+             "110 mm deep whose axis is 40 mm to the left of and 15 mm above the tube's, moving "
+             'its body only', measured_leg='lm', settle_s=1.0, controllers=INSERTION_LAWS,
+             insertion_start_s=1.0),
 )}
 
 

@@ -23,6 +23,13 @@ Per-leg series: N, N, N, 0/1, 0/1, N/m, m, 1, N (NaN where a source was not reco
 ``transfer_force`` is the filtered force along the body's x (what an obstacle pushes back).
 """
 
+TOOL_CHANNELS = ('fx', 'fy', 'fz', 'normal_force', 'contact', 'phase')
+"""
+Insertion series: the tool force (N, tool frame: ``/tool/wrench``), the contact normal force
+F_n the law uses (N), contact (0/1) and the insertion phase (its index in
+:class:`~hexapod_compliance.control.insertion.Phase`).
+"""
+
 
 class Series:
     """Samples of named channels at increasing times; appended as lists, read as arrays."""
@@ -66,7 +73,8 @@ class Trace:
 
     ``legs`` maps a leg to its :class:`Series` of :data:`LEG_CHANNELS`; ``body`` has
     ``x y z roll pitch yaw`` (m, rad, world); ``joints`` has, for each joint name in
-    ``joint_names``, ``<name>.position``, ``<name>.velocity``, ``<name>.effort``.
+    ``joint_names``, ``<name>.position``, ``<name>.velocity``, ``<name>.effort``; ``tool`` the
+    insertion's :data:`TOOL_CHANNELS` (empty when there was none).
     """
 
     robot: str
@@ -75,6 +83,7 @@ class Trace:
     body: Series = field(default_factory=lambda: Series(('x', 'y', 'z', 'roll', 'pitch',
                                                          'yaw')))
     joints: Series = None
+    tool: Series = field(default_factory=lambda: Series(TOOL_CHANNELS))
     metadata: dict = field(default_factory=dict)
 
     def __post_init__(self):

@@ -20,6 +20,14 @@ HEXAPOD_LEGS = ('lf', 'lm', 'lr', 'rf', 'rm', 'rr')
 JOINT_SUFFIXES = ('root', 'hip', 'knee')
 FOOT_RADIUS = 0.015
 """Radius of the semi-round foot, m; the kinematic foot point is its centre."""
+TOOL_ORIGIN = np.array([0.25, 0.0, 0.0])
+"""The hexapod's tool frame (the tube's force sensor) in ``base_link``, m: the body's front."""
+TOOL_AXIS = np.array([1.0, 0.0, 0.0])
+"""The tube's axis (base_link and tool frame: the tool frame's axes are base_link's)."""
+TUBE_LENGTH = 0.2
+"""Length of the tube from its sensor to its tip, m."""
+TUBE_RADIUS = 0.03
+"""Outer radius of the tube, m (hexapod paper: 60 mm)."""
 
 
 def roll_pitch_yaw(quaternion):

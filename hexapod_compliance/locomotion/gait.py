@@ -23,6 +23,10 @@ swing keeps that detour, so the foot passes over the obstacle and lands on or be
 that meets a face while searching for the ground climbs it (up and a little forward while the
 force lasts, down again when it is gone) and lands on top.
 
+A vertical body velocity raises or lowers the body-height target ``h_ref`` (within
+``max_height_offset`` of ``body_height``): the legs' forces, not their reference, carry the
+body's height.
+
 Desired forces: the body's weight plus a body-height term, ``F = W + k_h (h_ref - h) - d_h h'``,
 and on a free body (the hexapod) the attitude moments ``M = -k_a (roll, pitch) - d_a (roll',
 pitch') - i_a int (roll, pitch) dt`` (the integral within ``attitude_integral_limit``: it levels
@@ -95,6 +99,8 @@ class GaitParameters:
     support_margin_m: float = 0.02
     sinkage_forgetting: float = 0.95
     max_sinkage_m: float = 0.0
+    max_height_offset_m: float = 0.03
+    heading_gain_per_s: float = 0.0
 
     @classmethod
     def from_mapping(cls, values):
@@ -111,6 +117,12 @@ class GaitParameters:
         if not 0.0 < self.sinkage_forgetting <= 1.0:
             raise ValueError(f'sinkage_forgetting must lie in (0, 1], got '
                              f'{self.sinkage_forgetting}')
+        if not 0.0 <= self.heading_gain_per_s <= 10.0:
+            raise ValueError(f'heading_gain_per_s must lie in [0, 10], got '
+                             f'{self.heading_gain_per_s}')
+        if not 0.0 <= self.max_height_offset_m <= 0.1:
+            raise ValueError(f'max_height_offset_m must lie in [0, 0.1], got '
+                             f'{self.max_height_offset_m}')
         if not 0.0 <= self.max_sinkage_m <= 0.1:
             raise ValueError(f'max_sinkage_m must lie in [0, 0.1], got {self.max_sinkage_m}')
         if not 0.0 <= self.swing_lift_fraction <= 0.4:
@@ -196,6 +208,11 @@ class GaitGenerator:
         self.waiting = False
         """The gait holds its phase: a lift-off would leave too poor a support."""
         self._attitude_integral = np.zeros(3)
+        self.heading = None
+        """The yaw (rad) the body is to keep: the measured one at the start, turned by the
+        commanded yaw rate."""
+        self.height_offset = 0.0
+        """Body height (m) above ``body_height`` that vertical velocity commands have added."""
         self.sinkage = {name: SinkageEstimator() for name in self.geometry.leg_names}
         """Each leg's load-sinkage fit of the soil under it."""
         self._reset_legs()
@@ -272,7 +289,8 @@ class GaitGenerator:
         return (self.phase - self.legs[name].offset) % 1.0
 
     def update(self, dt, velocity, yaw_rate, contacts, transfer_forces, height, height_rate,
-               walking=True, attitude=(0.0, 0.0, 0.0, 0.0), feet=None, normal_forces=None):
+               walking=True, attitude=(0.0, 0.0, 0.0, 0.0), feet=None, normal_forces=None,
+               yaw=None):
         """
         Advance by ``dt`` (s) and return ``{leg: LegPlan}``.
 
@@ -281,11 +299,23 @@ class GaitGenerator:
         from the force sensors; ``height`` and ``height_rate`` are the body's (m, m/s);
         ``attitude`` its ``(roll, pitch, roll rate, pitch rate)`` (rad, rad/s). With the
         measured foot positions ``feet`` (m, base_link) and ``normal_forces`` (N) the soil's
-        sinkage is learnt, and the stance feet are planned that much lower.
+        sinkage is learnt, and the stance feet are planned that much lower. With the measured
+        ``yaw`` (rad) the heading is held: ``yaw rate + k_psi (heading - yaw)``, the heading
+        turning at the commanded yaw rate (a body that external forces or slip turn comes back).
         """
         p = self.parameters
         v = np.asarray(velocity, dtype=float) * self.speed_scale
-        omega = np.array([0.0, 0.0, float(yaw_rate) * self.speed_scale])
+        raised = min(p.max_height_offset_m, max(-p.max_height_offset_m,
+                                                self.height_offset + v[2] * dt))
+        v[2] = (raised - self.height_offset) / dt      # no climbing beyond the offset's bound
+        self.height_offset = raised
+        yaw_rate = float(yaw_rate) * self.speed_scale
+        if yaw is not None and p.heading_gain_per_s > 0.0:
+            # The correction turns the stance feet only: it is not slowed with the gait.
+            self.heading = float(yaw) if self.heading is None else self.heading + yaw_rate * dt
+            yaw_rate += p.heading_gain_per_s * math.remainder(self.heading - float(yaw),
+                                                              2.0 * math.pi)
+        omega = np.array([0.0, 0.0, yaw_rate])
         stepping = walking and p.gait != 'stand'
         if stepping and not self.started:
             standing = all(contacts.get(name, False) for name in self.legs)
@@ -412,7 +442,7 @@ class GaitGenerator:
     def _plan_loads(self, dt, height, height_rate, stepping, attitude, to_level, contacts):
         p = self.parameters
         weights = {name: self._load_weight(name, leg, stepping) for name, leg in self.legs.items()}
-        target = p.body_height_m + self.geometry.foot_radius
+        target = p.body_height_m + self.height_offset + self.geometry.foot_radius
         total_force = p.body_weight_n + p.height_gain_n_per_m * (target - height) \
             - p.height_damping_n_s_per_m * height_rate
         total_force = min(2.0 * p.body_weight_n, max(0.0, total_force))

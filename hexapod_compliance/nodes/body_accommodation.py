@@ -1,37 +1,89 @@
 # Copyright 2026 The hexapod_compliance authors
 # SPDX-License-Identifier: Apache-2.0
 """
-``body_accommodation``: body velocity from the force error (hexapod paper eq. 5).
+``body_accommodation``: body velocity from the force error (hexapod paper eq. 5 and 6).
 
-The measured force is ``/tool/wrench`` (``source: tool``) or the sum of every leg's
-``/<leg>/force/filtered`` (``source: feet``); the law is
-:class:`~hexapod_compliance.control.accommodation.Accommodation`. Publishes
-``/body/accommodation`` at ``rate_hz``, zero when the force is older than ``force_timeout_s``.
+``source: feet``: eq. 5, ``V_p = G_f (F - F_p)`` on the sum of every leg's
+``/<leg>/force/filtered`` (:class:`~hexapod_compliance.control.accommodation.Accommodation`).
+
+``source: tool``: the insertion of the body's tube
+(:class:`~hexapod_compliance.control.insertion.InsertionController`) on ``/tool/wrench``, with
+the law ``law`` (``normal_tangent``: eq. 6; ``linear``: eq. 5) selectable at run time. It moves
+the body only between ``/insertion/start`` and its end (done, or aborted by
+``/insertion/abort``, a force above ``max_force_n``, lost contact or a stale tool force); its
+travel along the tube's axis comes from ``/body/odom`` when that is fresh, otherwise from the
+velocity it commanded. Publishes its phase on ``/insertion/phase`` every cycle and once a
+second on ``/diagnostics`` (WARN once aborted).
+
+Publishes ``/body/accommodation`` at ``rate_hz``, zero when the force is older than
+``force_timeout_s``; every speed is limited to ``max_speed_mps`` whatever the operator sends.
 """
 
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped, WrenchStamped
 from hexapod_compliance.control.accommodation import Accommodation
+from hexapod_compliance.control.insertion import (
+    axial_position, InsertionController, InsertionParameters, LAWS, Phase)
 from hexapod_compliance.locomotion.body import geometry_for
 from hexapod_compliance.nodes import topics
-from hexapod_compliance.nodes.messages import node_seconds, wrench_array
+from hexapod_compliance.nodes.messages import diagnostic_status, node_seconds, wrench_array
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, LEGS_HELP, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.runner import run
+from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.node import Node
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
 
+_INSERTION = InsertionParameters()
 STRUCTURAL = [
     ParameterSpec('robot', 'rig', 'Robot', choices=('rig', 'hexapod'), read_only=True),
-    ParameterSpec('source', 'feet', 'Force measured: the tool sensor or the sum of the feet',
-                  choices=('tool', 'feet'), read_only=True),
+    ParameterSpec('source', 'feet', 'Force measured: the tool sensor (insertion) or the sum of '
+                  'the feet (eq. 5)', choices=('tool', 'feet'), read_only=True),
     ParameterSpec('rate_hz', 50.0, 'Publishing rate, Hz', 1.0, 1000.0, read_only=True),
 ]
 TUNABLE = [
-    ParameterSpec('gains', [0.0, 0.0, 0.0], 'Diagonal of G_f along x, y, z, (m/s)/N'),
-    ParameterSpec('programmed_force', [0.0, 0.0, 0.0], 'Programmed force F_p along x, y, z, N'),
-    ParameterSpec('max_speed_mps', 0.05, 'Limit of the accommodation speed, m/s', 0.0, 1.0),
-    ParameterSpec('force_timeout_s', 0.2, 'Force older than this: zero velocity', 0.01, 10.0),
+    ParameterSpec('gains', [0.0, 0.0, 0.0], 'Diagonal of G_f along x, y, z of eq. 5, (m/s)/N'),
+    ParameterSpec('programmed_force', [0.0, 0.0, 0.0], 'Programmed force F_p of eq. 5 along x, '
+                  'y, z, N'),
+    ParameterSpec('max_speed_mps', _INSERTION.max_speed_mps, 'Limit of the accommodation '
+                  'speed, m/s', 0.0, 0.2),
+    ParameterSpec('force_timeout_s', 0.2, 'Force older than this: zero velocity (an insertion '
+                  'aborts)', 0.01, 10.0),
+    ParameterSpec('law', _INSERTION.law, 'Insertion law: normal_tangent (eq. 6) or linear '
+                  '(eq. 5)', choices=LAWS),
+    ParameterSpec('normal_force_n', _INSERTION.normal_force_n, 'Programmed normal force F_p of '
+                  'eq. 6, N', 0.0, 50.0),
+    ParameterSpec('normal_gain_mps_per_n', _INSERTION.normal_gain_mps_per_n, 'lambda of eq. 6, '
+                  '(m/s)/N', 0.0, 0.05),
+    ParameterSpec('contour_speed_mps', _INSERTION.contour_speed_mps, 'V_tau of eq. 6, m/s', 0.0,
+                  0.1),
+    ParameterSpec('contact_force_n', _INSERTION.contact_force_n, 'Tool force that counts as '
+                  'contact, N', 0.1, 50.0),
+    ParameterSpec('entry_axial_ratio', _INSERTION.entry_axial_ratio, 'In the bore when the '
+                  "force's axial part stays below this fraction of it", 0.0, 0.95),
+    ParameterSpec('entry_dwell_s', _INSERTION.entry_dwell_s, 'How long it must stay below, s',
+                  0.0, 5.0),
+    ParameterSpec('entry_gain_mps_per_n', _INSERTION.entry_gain_mps_per_n, 'Centring gain in the '
+                  'bore (eq. 5 across the axis), (m/s)/N', 0.0, 0.05),
+    ParameterSpec('insert_speed_mps', _INSERTION.insert_speed_mps, 'Speed along the axis in '
+                  'the bore, m/s', 0.0, 0.1),
+    ParameterSpec('insertion_depth_m', _INSERTION.insertion_depth_m, 'Travel in the bore that '
+                  'completes the insertion, m', 0.0, 0.3),
+    ParameterSpec('max_force_n', _INSERTION.max_force_n, 'Tool force that aborts, N', 1.0,
+                  300.0),
+    ParameterSpec('contact_timeout_s', _INSERTION.contact_timeout_s, 'Contact lost on the funnel '
+                  'for longer than this aborts, s', 0.01, 10.0),
+    ParameterSpec('max_travel_m', _INSERTION.max_travel_m, 'Travel without entering the bore '
+                  'that aborts, m', 0.01, 2.0),
+    ParameterSpec('backoff_distance_m', _INSERTION.backoff_distance_m, 'How far an abort backs '
+                  'off along the axis, m', 0.0, 0.3),
+    ParameterSpec('backoff_speed_mps', _INSERTION.backoff_speed_mps, 'Speed of the back-off, m/s',
+                  0.001, 0.1),
 ]
+ODOM_TIMEOUT_S = 0.5
+"""A body pose older than this is not used: the travel is counted from the commands."""
 
 
 class BodyAccommodationNode(Node):
@@ -46,48 +98,124 @@ class BodyAccommodationNode(Node):
         self.values = declare(self, TUNABLE)
         self.law = Accommodation(self.values['gains'], self.values['programmed_force'],
                                  self.values['max_speed_mps'])
+        self.insertion = InsertionController(InsertionParameters.from_mapping(self.values))
         self.add_on_set_parameters_callback(validating_callback(TUNABLE, self._apply))
+        self.dt = 1.0 / settings['rate_hz']
+        self.tool = settings['source'] == 'tool'
         self.forces = {}
-        if settings['source'] == 'tool':
+        self.odom = None
+        if self.tool:
             self.create_subscription(WrenchStamped, topics.TOOL_WRENCH,
                                      lambda m: self._store('tool', m), topics.SENSOR_QOS)
+            self.create_subscription(Odometry, topics.BODY_ODOM, self._on_odom,
+                                     topics.STATE_QOS)
         else:
             for leg in legs:
                 self.create_subscription(WrenchStamped,
                                          topics.leg_topic(leg, topics.FORCE_FILTERED),
                                          lambda m, leg=leg: self._store(leg, m),
                                          topics.SENSOR_QOS)
-        self.sources = ['tool'] if settings['source'] == 'tool' else legs
+        self.sources = ['tool'] if self.tool else legs
         self.publisher = self.create_publisher(TwistStamped, topics.BODY_ACCOMMODATION,
                                                topics.COMMAND_QOS)
-        self.create_timer(1.0 / settings['rate_hz'], self._publish)
+        self.phase_publisher = self.create_publisher(String, topics.INSERTION_PHASE,
+                                                     topics.STATE_QOS)
+        self.diagnostics_publisher = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
+                                                           topics.STATE_QOS)
+        self.create_service(Trigger, topics.INSERTION_START_SERVICE, self._on_start)
+        self.create_service(Trigger, topics.INSERTION_ABORT_SERVICE, self._on_abort)
+        self.status = None
+        self.create_timer(self.dt, self._publish)
+        self.create_timer(1.0, self._publish_diagnostics)
 
     def _apply(self, changes):
         merged = {**self.values, **changes}
-        self.law.configure(merged['gains'], merged['programmed_force'], merged['max_speed_mps'])
+        law = Accommodation(merged['gains'], merged['programmed_force'], merged['max_speed_mps'])
+        self.insertion.configure(**InsertionParameters.from_mapping(merged).__dict__)
+        self.law = law
         self.values = merged
 
     def _store(self, source, message):
-        self.forces[source] = (node_seconds(self),
-                               wrench_array(message)[:3])
+        force = wrench_array(message)[:3]
+        if np.all(np.isfinite(force)):               # a bad reading counts as none
+            self.forces[source] = (node_seconds(self), force)
+
+    def _on_odom(self, message):
+        pose = message.pose.pose
+        position = (pose.position.x, pose.position.y, pose.position.z)
+        quaternion = (pose.orientation.x, pose.orientation.y, pose.orientation.z,
+                      pose.orientation.w)
+        if np.all(np.isfinite(position)) and np.all(np.isfinite(quaternion)):
+            self.odom = (node_seconds(self), axial_position(position, quaternion))
+
+    def _fresh_forces(self, seconds):
+        return [force for stamp, force in self.forces.values()
+                if seconds - stamp <= self.values['force_timeout_s']]
+
+    def _on_start(self, _request, response):
+        if not self.tool:
+            response.success, response.message = False, 'an insertion needs source: tool'
+        elif not self._fresh_forces(node_seconds(self)):
+            response.success, response.message = False, 'no fresh /tool/wrench'
+        else:
+            try:
+                self.insertion.start()
+                response.success, response.message = True, f'inserting ({self.values["law"]})'
+            except ValueError as error:
+                response.success, response.message = False, str(error)
+        self.get_logger().info(f'/insertion/start: {response.message}')
+        return response
+
+    def _on_abort(self, _request, response):
+        response.success = self.insertion.abort('asked')
+        response.message = self.insertion.reason if response.success else \
+            f'no insertion running ({self.insertion.phase.value})'
+        self.get_logger().info(f'/insertion/abort: {response.message}')
+        return response
+
+    def _velocity(self, seconds):
+        fresh = self._fresh_forces(seconds)
+        if not self.tool:
+            return self.law.velocity(np.sum(fresh, axis=0)) if len(fresh) == len(self.sources) \
+                else np.zeros(3)
+        if not self.insertion.phase.active:
+            return np.zeros(3)
+        if not fresh and self.insertion.abort('the tool force is stale'):
+            self.get_logger().warning(self.insertion.reason)
+        position = self.odom[1] if self.odom is not None and \
+            seconds - self.odom[0] <= ODOM_TIMEOUT_S else None
+        phase = self.insertion.phase
+        self.status = self.insertion.update(self.dt, fresh[0] if fresh else np.zeros(3),
+                                            position)
+        if self.status.phase is not phase and self.status.phase is not Phase.BACKING_OFF:
+            self.get_logger().info(f'insertion: {self.status.phase.value} '
+                                   f'({self.status.reason})')
+        return self.status.velocity
 
     def _publish(self):
         now = self.get_clock().now()
-        seconds = node_seconds(self)
-        fresh = [force for stamp, force in self.forces.values()
-                 if seconds - stamp <= self.values['force_timeout_s']]
-        velocity = np.zeros(3)
-        if len(fresh) == len(self.sources):
-            try:
-                velocity = self.law.velocity(np.sum(fresh, axis=0))
-            except ValueError:
-                velocity = np.zeros(3)
+        velocity = self._velocity(node_seconds(self))
         message = TwistStamped()
         message.header.stamp = now.to_msg()
         message.header.frame_id = 'base_link'
         message.twist.linear.x, message.twist.linear.y, message.twist.linear.z = \
             (float(v) for v in velocity)
         self.publisher.publish(message)
+        if self.tool:
+            self.phase_publisher.publish(String(data=self.insertion.phase.value))
+
+    def _publish_diagnostics(self):
+        if not self.tool:
+            return
+        phase = self.insertion.phase
+        level = 1 if phase in (Phase.BACKING_OFF, Phase.ABORTED) else 0
+        normal_force = self.status.normal_force if self.status is not None else 0.0
+        array = DiagnosticArray()
+        array.header.stamp = self.get_clock().now().to_msg()
+        array.status.append(diagnostic_status(
+            level, 'body_accommodation: insertion', f'{phase.value}: {self.insertion.reason}',
+            'tool', {'law': self.values['law'], 'normal_force_n': f'{normal_force:.2f}'}))
+        self.diagnostics_publisher.publish(array)
 
 
 def main(args=None):

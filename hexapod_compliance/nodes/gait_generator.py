@@ -6,7 +6,8 @@
 The body velocity is ``/cmd_vel`` plus ``/body/accommodation`` (each ignored when older than
 ``velocity_timeout_s``), plus the gait's nominal forward speed once it walks; it is limited
 to ``max_speed_mps`` and ``max_yaw_rate``. Contact and the force in the transfer direction come
-from the filtered foot forces; the body height and attitude from ``/body/odom``. Publishes, at
+from the filtered foot forces; the body height, attitude and yaw (for the heading hold,
+``heading_gain_per_s``) from ``/body/odom``. Publishes, at
 ``control_rate_hz``, ``/<leg>/foot/reference``, ``/<leg>/force/reference`` (the distributed
 force on the foot, base_link axes: the controllers track its z) and ``/<leg>/stance``, and once
 a second on ``/diagnostics`` the support: polygon margin, whether the body's wrench could be
@@ -89,6 +90,10 @@ TUNABLE = [
                   'load-sinkage fit', 0.5, 1.0),
     ParameterSpec('max_sinkage_m', _GAIT.max_sinkage_m, 'Largest sinkage compensated, m (0: '
                   'none)', 0.0, 0.1),
+    ParameterSpec('max_height_offset_m', _GAIT.max_height_offset_m, 'How far vertical velocity '
+                  'commands may raise or lower the body from body_height_m, m', 0.0, 0.1),
+    ParameterSpec('heading_gain_per_s', _GAIT.heading_gain_per_s, 'Heading hold: yaw rate per '
+                  'radian of yaw error from /body/odom, 1/s (0: off)', 0.0, 10.0),
     ParameterSpec('velocity_timeout_s', 0.5, 'Velocity commands older than this are dropped',
                   0.01, 10.0),
     ParameterSpec('max_speed_mps', 0.1, 'Largest body speed, m/s', 0.0, 1.0),
@@ -119,6 +124,7 @@ class GaitGeneratorNode(Node):
         self.feet = {}
         self.height = None
         self.attitude = (0.0, 0.0, 0.0, 0.0)
+        self.yaw = None
         self.create_subscription(Twist, topics.CMD_VEL,
                                  lambda m: self._store_velocity('cmd_vel', m),
                                  topics.COMMAND_QOS)
@@ -180,13 +186,14 @@ class GaitGeneratorNode(Node):
     def _on_odom(self, message):
         pose, twist = message.pose.pose, message.twist.twist
         q = pose.orientation
-        roll, pitch, _ = roll_pitch_yaw((q.x, q.y, q.z, q.w))
+        roll, pitch, yaw = roll_pitch_yaw((q.x, q.y, q.z, q.w))
         values = (pose.position.z, twist.linear.z, roll, pitch, twist.angular.x,
-                  twist.angular.y)
+                  twist.angular.y, yaw)
         if not all(np.isfinite(values)):
             return                                   # keep the last good pose
         self.height = values[:2]
-        self.attitude = values[2:]
+        self.attitude = values[2:6]
+        self.yaw = yaw
 
     def _publish_diagnostics(self):
         support = self.gait.support
@@ -224,7 +231,7 @@ class GaitGeneratorNode(Node):
         plans = self.gait.update(self.dt, linear, yaw, self.contacts, self.transfer_forces,
                                  self.height[0], self.height[1], walking=walking,
                                  attitude=self.attitude, feet=self.feet,
-                                 normal_forces=self.normal_forces)
+                                 normal_forces=self.normal_forces, yaw=self.yaw)
         stamp = self.get_clock().now().to_msg()
         for leg, plan in plans.items():
             reference_publisher, force_publisher, stance_publisher = self.publishers_by_leg[leg]

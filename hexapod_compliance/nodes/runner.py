@@ -43,7 +43,9 @@ def die_with_parent():
 
 def run(node_class, specs, args=None):
     """
-    Parse ``--help``, start rclpy, spin ``node_class()`` until SIGINT or SIGTERM.
+    Parse ``--help``, start rclpy, spin ``node_class()`` until SIGINT, SIGTERM or ``finished``.
+
+    A node may end its run by setting its ``finished`` attribute (a teleop's quit key).
 
     The signals only set a flag: the spin loop then ends, the node is destroyed (its threads
     stopped) and only then is rclpy shut down, so nothing runs on a context being torn down.
@@ -63,7 +65,7 @@ def run(node_class, specs, args=None):
         node = node_class()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        while not stop.is_set() and rclpy.ok():
+        while not stop.is_set() and rclpy.ok() and not getattr(node, 'finished', False):
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

@@ -56,6 +56,11 @@ STRUCTURAL = [
     ParameterSpec('can_channel', 'hexapod_compliance', 'Virtual bus channel', read_only=True),
     ParameterSpec('socketcand_port', 29536, 'TCP port of the socketcand server', 1, 65535,
                   read_only=True),
+    ParameterSpec('funnel', False, 'Hexapod: the tube on the body and the funnel-shaped hole '
+                  'ahead of it', read_only=True),
+    ParameterSpec('funnel_offset_m', [0.02, 0.0, 0.0], "Funnel mouth from the tube's tip at "
+                  'the start: x the gap, y and z the hole axis off the tube axis, m',
+                  read_only=True),
     ParameterSpec('gui', False, 'Open the PyBullet window', read_only=True),
     ParameterSpec('clock_rate_hz', 500.0, 'Rate of /clock, Hz of simulated time', 10.0, 10000.0,
                   read_only=True),
@@ -96,7 +101,8 @@ class SimHardwareNode(Node):
             board_options={'feedback_rate_hz': s['feedback_rate_hz'],
                            'force_rate_hz': s['force_rate_hz'],
                            'heartbeat_rate_hz': s['heartbeat_rate_hz']},
-            disturbances=parse_disturbances(s, legs), gui=s['gui'], obstacles=s['obstacles'])
+            disturbances=parse_disturbances(s, legs), gui=s['gui'], obstacles=s['obstacles'],
+            funnel_offset=s['funnel_offset_m'] if s['funnel'] else None)
         self.clock_publisher = self.create_publisher(Clock, topics.CLOCK, topics.CLOCK_QOS)
         self.odom_publisher = self.create_publisher(Odometry, topics.BODY_ODOM, topics.STATE_QOS)
         self.running = True

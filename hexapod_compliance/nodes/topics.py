@@ -23,9 +23,12 @@ CLOCK = '/clock'
 DIAGNOSTICS = '/diagnostics'
 CMD_VEL = '/cmd_vel'
 BODY_ACCOMMODATION = '/body/accommodation'
+INSERTION_PHASE = '/insertion/phase'
 
 ENABLE_SERVICE = '/leg_driver/enable'
 EMERGENCY_STOP_SERVICE = '/emergency_stop'
+INSERTION_START_SERVICE = '/insertion/start'
+INSERTION_ABORT_SERVICE = '/insertion/abort'
 
 
 def leg_topic(leg, name):

@@ -221,3 +221,38 @@ def parse_disturbances(values, leg_names):
         for leg in leg_names:
             result.setdefault(leg, Disturbances()).noise_n = values['force_noise_n']
     return result
+
+
+TOOL_NODE = 7
+"""CAN node of the simulated tool sensor (after the hexapod's six leg boards)."""
+
+
+class SimulatedToolSensor:
+    """
+    The tube's six-axis force/torque sensor on the bus: TOOL_FORCE and TOOL_TORQUE frames.
+
+    Sent together with one sequence number at ``rate_hz``, with white noise of ``noise_n`` (N)
+    on each force channel and a tenth of it (N m) on each torque, clipped to the sensor's
+    range (300 N, 30 N m).
+    """
+
+    def __init__(self, node=TOOL_NODE, rate_hz=100.0, noise_n=0.05, seed=0):
+        self.node = int(node)
+        self.period = 1.0 / rate_hz
+        self.noise_n = float(noise_n)
+        self.rng = np.random.default_rng(seed)
+        self.next_due = 0.0
+        self.sequence = 0
+
+    def frames_due(self, now, wrench):
+        """Return the frames due at ``now`` for the wrench ``(Fx Fy Fz Mx My Mz)`` (tool frame)."""
+        if now < self.next_due:
+            return []
+        self.next_due += self.period
+        reading = np.array(wrench, dtype=float)
+        if self.noise_n > 0.0:
+            reading += self.rng.normal(0.0, self.noise_n, 6) * np.repeat([1.0, 0.1], 3)
+        reading = np.clip(reading, -np.repeat([300.0, 30.0], 3), np.repeat([300.0, 30.0], 3))
+        self.sequence = self.sequence + 1 & 0xFF
+        return [protocol.ToolForce(self.node, tuple(reading[:3]), self.sequence).encode(),
+                protocol.ToolTorque(self.node, tuple(reading[3:]), self.sequence).encode()]

@@ -19,15 +19,18 @@ import sys
 from xml.sax.saxutils import quoteattr
 
 from hexapod_compliance.hardware.motor import MotorParameters
-from hexapod_compliance.locomotion.body import FOOT_RADIUS, hexapod_geometry, rig_geometry
+from hexapod_compliance.locomotion.body import (
+    FOOT_RADIUS, hexapod_geometry, rig_geometry, TOOL_ORIGIN, TUBE_LENGTH, TUBE_RADIUS)
 from hexapod_compliance.locomotion.kinematics import JOINT_LIMITS, L2, L3
 
 LINK_MASSES = {'coxa': 0.05, 'thigh': 0.15, 'shank': 0.1, 'foot': 0.02}
 """Leg link masses, kg (one leg: 0.32 kg)."""
 RIG_BODY_MASS = 1.805
 """Rig body mass, kg: with two legs the rig weighs 24.0 N, as in the rig paper."""
-HEXAPOD_BODY_MASS = 3.0
-"""Hexapod body mass, kg."""
+TUBE_MASS = 0.05
+"""Mass of the tube with its force sensor, kg (a thin-walled aluminium tube)."""
+HEXAPOD_BODY_MASS = 3.0 - TUBE_MASS
+"""Hexapod body mass, kg: with the tube the body weighs what it did without it."""
 JOINT_EFFORT = 5.0
 JOINT_VELOCITY = 7.0
 
@@ -129,10 +132,32 @@ def rig_urdf():
     return _document('hexapod_compliance_rig', body)
 
 
+def tube_urdf(parent):
+    """
+    Return the tube on the body's front: the ``tool`` frame (its force sensor) and the tube.
+
+    ``tool`` sits at TOOL_ORIGIN with base_link's axes; the tube runs along its +x for
+    TUBE_LENGTH. Its contact with the hole is computed by :mod:`hexapod_compliance.sim.funnel`.
+    """
+    x, y, z = TOOL_ORIGIN
+    mass, length, radius = TUBE_MASS, TUBE_LENGTH, TUBE_RADIUS
+    transverse = mass * (6 * radius ** 2 + length ** 2) / 12.0     # thin-walled
+    centre = f'{length / 2:.6g} 0 0'
+    shape = f'<cylinder radius="{radius}" length="{length}"/>'
+    return (f'  <joint name="tool_joint" type="fixed">\n    <parent link="{parent}"/>\n'
+            f'    <child link="tool"/>\n    <origin xyz="{x:.6g} {y:.6g} {z:.6g}" rpy="0 0 0"/>\n'
+            '  </joint>\n  <link name="tool">\n'
+            + _inertial(mass, mass * radius ** 2, transverse, transverse, centre)
+            + f'    <visual>\n      <origin xyz="{centre}" rpy="0 1.570796 0"/>\n'
+              f'      <geometry>{shape}</geometry>\n    </visual>\n'
+            + f'    <collision>\n      <origin xyz="{centre}" rpy="0 1.570796 0"/>\n'
+              f'      <geometry>{shape}</geometry>\n    </collision>\n  </link>\n')
+
+
 def hexapod_urdf():
-    """Build the six-legged robot with a free-floating body."""
+    """Build the six-legged robot with a free-floating body and the tube on its front."""
     geometry = hexapod_geometry()
-    body = _box_link('base_link', HEXAPOD_BODY_MASS, (0.5, 0.2, 0.06))
+    body = _box_link('base_link', HEXAPOD_BODY_MASS, (0.5, 0.2, 0.06)) + tube_urdf('base_link')
     for leg in geometry.legs:
         body += leg_urdf(leg.name, 'base_link', leg.mount, int(leg.kinematics.side))
     return _document('hexapod_compliance_hexapod', body)

@@ -22,9 +22,11 @@ import math
 import can
 from hexapod_compliance.hardware import protocol
 from hexapod_compliance.hardware.protocol import BoardState
-from hexapod_compliance.locomotion.body import FOOT_RADIUS, geometry_for, joint_names
+from hexapod_compliance.locomotion.body import (
+    FOOT_RADIUS, geometry_for, joint_names, TOOL_AXIS, TOOL_ORIGIN, TUBE_LENGTH, TUBE_RADIUS)
 from hexapod_compliance.resources import resource_path
-from hexapod_compliance.sim.boards import SimulatedBoard
+from hexapod_compliance.sim.boards import SimulatedBoard, SimulatedToolSensor
+from hexapod_compliance.sim.funnel import Funnel
 from hexapod_compliance.sim.terrain import Terrain
 import numpy as np
 import pybullet
@@ -56,12 +58,17 @@ class HardwareSimulation:
         Open PyBullet's window instead of running headless.
     seed : int
         Seeds the boards' sensor noise (one stream per board).
+    funnel_offset : array_like, shape (3,), or None
+        The hexapod only: place the funnel's mouth this far (m, world) from the tube's tip as
+        the robot stands at the start (x: the gap before the mouth; y, z: the hole's axis off
+        the tube's), and put the tube's force sensor on the bus
+        (:class:`~hexapod_compliance.sim.boards.SimulatedToolSensor`).
 
     """
 
     def __init__(self, robot='rig', terrain='hard', bus=None, physics_rate_hz=1000.0,
                  board_options=None, disturbances=None, gui=False, body_height=None, seed=0,
-                 obstacles=''):
+                 obstacles='', funnel_offset=None):
         self.robot = robot
         self.geometry = geometry_for(robot)
         self.terrain = terrain if isinstance(terrain, Terrain) else Terrain(terrain, obstacles)
@@ -118,7 +125,36 @@ class HardwareSimulation:
         self.rejected_frames = 0
         self.frames_sent = 0
         self._all_leg_joints = [j for leg in self.geometry.leg_names for j in self.leg_joints[leg]]
+        self.funnel = None
+        self.tool_sensor = None
+        self.tool_wrench = np.zeros(6)
+        """The tube's wrench in the tool frame at the last step (N, N m)."""
+        self.tube_tip = np.zeros(3)
+        """World position (m) of the centre of the tube's end at the last step."""
+        if funnel_offset is not None:
+            if robot != 'hexapod':
+                raise ValueError('only the hexapod carries the tube')
+            self.funnel = Funnel(mouth=self._tube_tip(*self._stand_base)
+                                 + np.asarray(funnel_offset, dtype=float))
+            self.tool_sensor = SimulatedToolSensor(
+                rate_hz=float(options.get('force_rate_hz', 100.0)), seed=1000 * int(seed))
         self._foot_link_list = [self.foot_links[leg] for leg in self.geometry.leg_names]
+
+    @staticmethod
+    def _tube_tip(position, orientation):
+        rotation = np.array(pybullet.getMatrixFromQuaternion(orientation)).reshape(3, 3)
+        return np.asarray(position) + rotation @ (TOOL_ORIGIN + TUBE_LENGTH * TOOL_AXIS)
+
+    def _tube_contact(self, position, orientation, linear, angular, rotation):
+        """Apply the funnel's force on the tube; keep the tool-frame wrench the sensor reads."""
+        self.tube_tip = self._tube_tip(position, orientation)
+        tip_velocity = linear + np.cross(angular, self.tube_tip - position)
+        force, point = self.funnel.contact(self.tube_tip, TUBE_RADIUS, tip_velocity)
+        if force.any():
+            self._call(pybullet.applyExternalForce, self.body, -1, force.tolist(),
+                       point.tolist(), pybullet.WORLD_FRAME)
+        sensor = position + rotation @ TOOL_ORIGIN
+        self.tool_wrench = np.r_[rotation.T @ force, rotation.T @ np.cross(point - sensor, force)]
 
     def _place_in_nominal_stance(self, height):
         for leg in self.geometry.legs:
@@ -223,8 +259,11 @@ class HardwareSimulation:
                    pybullet.TORQUE_CONTROL, forces=torques)
         feet = self._call(pybullet.getLinkStates, self.body, self._foot_link_list,
                           computeLinkVelocity=1)
-        _, orientation, _, _ = self.body_pose()
-        to_body = np.array(pybullet.getMatrixFromQuaternion(orientation)).reshape(3, 3).T
+        position, orientation, linear, angular = self.body_pose()
+        rotation = np.array(pybullet.getMatrixFromQuaternion(orientation)).reshape(3, 3)
+        to_body = rotation.T
+        if self.funnel is not None:
+            self._tube_contact(position, orientation, linear, angular, rotation)
         for leg, state in zip(self.geometry.leg_names, feet):
             position, velocity = state[4], state[6]
             self.foot_positions[leg] = np.array(position)
@@ -241,14 +280,17 @@ class HardwareSimulation:
         self._send_due_frames(states)
 
     def _send_due_frames(self, states):
+        frames = []
         for leg, board in self.boards.items():
             positions, velocities = states[leg]
-            for frame in board.frames_due(self.time, positions, velocities,
-                                          self.foot_wrench[leg]):
-                self.frames_sent += 1
-                if self.bus is not None:
-                    self.bus.send(can.Message(arbitration_id=frame.arbitration_id,
-                                              data=frame.data, is_extended_id=False))
+            frames += board.frames_due(self.time, positions, velocities, self.foot_wrench[leg])
+        if self.tool_sensor is not None:
+            frames += self.tool_sensor.frames_due(self.time, self.tool_wrench)
+        for frame in frames:
+            self.frames_sent += 1
+            if self.bus is not None:
+                self.bus.send(can.Message(arbitration_id=frame.arbitration_id,
+                                          data=frame.data, is_extended_id=False))
 
     def run(self, seconds):
         """Advance the simulation by ``seconds`` of simulated time."""
