@@ -136,6 +136,19 @@ def run_experiment(arguments):
 def run_compare(arguments):
     """Run every controller on one scenario and print the side-by-side table."""
     from hexapod_compliance.experiments import report
+    if arguments.study:
+        if arguments.scenario != 'insertion':
+            print('--study is the insertion study: --scenario insertion', file=sys.stderr)
+            return 2
+        records = report.insertion_study(seed=arguments.seed, progress=True)
+        table = report.format_table(records, first=('offset_y_m', 'offset_z_m', 'law'))
+        print(table)
+        if arguments.json:
+            report.write_json(records, arguments.json)
+        if arguments.markdown:
+            with open(arguments.markdown, 'w', encoding='utf-8') as stream:
+                stream.write(table + '\n')
+        return 0
     results = report.compare(arguments.scenario, arguments.duration, arguments.seed,
                              progress=True)
     records = [record for record, _ in results.values()]
@@ -231,6 +244,8 @@ def build_parser():
     comparison.add_argument('--json', help='write the measures to this file')
     comparison.add_argument('--markdown', help='write the table to this file')
     comparison.add_argument('--plots', help='write the figures into this directory')
+    comparison.add_argument('--study', action='store_true', help='insertion: both laws (and '
+                            'eq. 6 as written) from hole offsets across the funnel mouth')
     comparison.set_defaults(handler=run_compare)
     reporting = commands.add_parser('report', help='measure bags; write the full report')
     reporting.add_argument('bags', nargs='*', help='rosbag2 directories to measure')

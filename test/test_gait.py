@@ -260,3 +260,57 @@ def test_a_lift_off_waits_while_the_feet_to_carry_the_body_are_not_down():
     assert not lifted & set(first)                       # ... the first never left the ground
     assert gait.waiting and gait.support.balanced        # it waits, carrying the body
     assert sum(plans[leg].desired_force for leg in first) == pytest.approx(48.3, abs=1e-4)
+
+
+def stand_still(gait, seconds, **kwargs):
+    """Update a standing hexapod gait with every foot in contact; return the last plans."""
+    contacts = dict.fromkeys(gait.legs, True)
+    plans = None
+    for _ in range(int(round(seconds / DT))):
+        plans = gait.update(DT, kwargs.pop('velocity', [0.0, 0.0, 0.0]), 0.0, contacts, {},
+                            HEIGHT, 0.0, **kwargs)
+    return plans
+
+
+def test_a_vertical_velocity_raises_the_height_target_within_its_bound():
+    gait = GaitGenerator(hexapod_geometry(), GaitParameters(gait='stand', body_weight_n=48.0,
+                                                            max_height_offset_m=0.03))
+    contacts = dict.fromkeys(gait.legs, True)
+    for _ in range(100):                                   # 1 s up at 2 cm/s
+        plans = gait.update(DT, [0.0, 0.0, 0.02], 0.0, contacts, {}, HEIGHT, 0.0)
+    assert gait.height_offset == pytest.approx(0.02)
+    total = sum(plan.desired_force for plan in plans.values())
+    assert total == pytest.approx(48.0 + gait.parameters.height_gain_n_per_m * 0.02, abs=0.2)
+    for _ in range(100):                                   # 1 s more: stops at 3 cm
+        gait.update(DT, [0.0, 0.0, 0.02], 0.0, contacts, {}, HEIGHT, 0.0)
+    assert gait.height_offset == pytest.approx(0.03)
+    with pytest.raises(ValueError, match='max_height_offset_m'):
+        gait.configure(max_height_offset_m=0.5)
+
+
+def test_the_heading_is_held_against_a_measured_turn():
+    gait = GaitGenerator(hexapod_geometry(), GaitParameters(gait='stand', body_weight_n=48.0,
+                                                            heading_gain_per_s=2.0))
+    start = {leg: state.reference.copy() for leg, state in gait.legs.items()}
+    stand_still(gait, 0.01, yaw=0.0)                       # the heading to keep: 0
+    stand_still(gait, 0.5, yaw=math.radians(1.0))          # something turned the body by 1 deg
+    # The stance feet turn the body back: in base_link they move as omega = -2 x 1 deg/s.
+    turned = gait.legs['lf'].reference - start['lf']
+    expected = -np.cross([0.0, 0.0, 2.0 * math.radians(-1.0) * 0.5], start['lf'])
+    np.testing.assert_allclose(turned, expected, atol=2e-4)
+
+
+def test_a_measured_load_on_the_body_is_taken_over_by_the_feet():
+    """A 10 N push up on the tube (0.45 m ahead) unloads the front legs and loads the rear."""
+    def plans_with(wrench):
+        gait = GaitGenerator(hexapod_geometry(), GaitParameters(gait='stand',
+                                                                body_weight_n=48.0))
+        return stand_still(gait, 1.0, external_wrench=wrench)
+    free = plans_with(None)
+    pushed = plans_with((np.array([0.0, 0.0, 10.0]), np.array([0.0, -4.5, 0.0])))
+    total = sum(plan.desired_force for plan in pushed.values())
+    assert total == pytest.approx(sum(p.desired_force for p in free.values()) - 10.0, abs=0.1)
+    for leg in ('lf', 'rf'):
+        assert pushed[leg].desired_force < free[leg].desired_force - 2.0
+    for leg in ('lr', 'rr'):
+        assert pushed[leg].desired_force > free[leg].desired_force - 0.5

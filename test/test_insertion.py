@@ -206,3 +206,49 @@ def test_the_tool_sensor_sends_both_frames_with_one_sequence_number():
     assert sensor.frames_due(0.001, [0.0] * 6) == []          # not due yet at 100 Hz
     clipped = protocol.decode(sensor.frames_due(0.01, [900.0, 0, 0, 0, 0, 0])[0])
     assert clipped.values[0] == pytest.approx(300.0)
+
+
+def sliding_on_the_cone(mu):
+    """The wall's force on a tube sliding along a 24.4 deg cone at +y: normal plus friction."""
+    alpha = math.atan2(0.05, 0.11)
+    normal = np.array([-math.sin(alpha), -math.cos(alpha), 0.0])
+    tangent = np.array([math.cos(alpha), -math.sin(alpha), 0.0])
+    return normal, tangent, 5.0 * (normal - mu * tangent)
+
+
+def test_friction_compensation_finds_the_true_normal_of_a_sliding_contact():
+    normal, tangent, force = sliding_on_the_cone(0.3)
+    plain = InsertionController(InsertionParameters())
+    compensated = InsertionController(InsertionParameters(friction_coefficient=0.3))
+    for controller in (plain, compensated):
+        controller.start()
+        for _ in range(30):
+            status = controller.update(0.01, force, 0.0)
+    assert np.degrees(np.arccos(np.dot(plain.normal, normal))) == pytest.approx(
+        np.degrees(np.arctan(0.3)), abs=0.01)                # tilted by the friction angle
+    np.testing.assert_allclose(compensated.normal, normal, atol=1e-9)
+    velocity = normal_tangent_velocity(force, compensated.normal, AXIAL, compensated.parameters)
+    along = compensated.parameters.contour_speed_mps * tangent
+    np.testing.assert_allclose(velocity - along, 0.0, atol=1e-12)       # F_n = F_p here
+
+
+def test_a_false_entry_on_the_funnel_goes_back_to_following():
+    """A moment of bore-like force on the cone starts the entry; the cone's push ends it."""
+    controller = InsertionController(InsertionParameters(entry_dwell_s=0.1))
+    controller.start()
+    _, _, cone = sliding_on_the_cone(0.2)
+    bore = np.array([-0.1, -3.0, 0.0])
+    phases = []
+    for force in [cone] * 20 + [bore] * 12 + [np.zeros(3)] * 5 + [cone] * 15:
+        phases.append(controller.update(0.01, force, 0.01 * len(phases) * 0.0).phase)
+    assert Phase.ENTRY in phases
+    assert phases[-1] is Phase.FOLLOWING and 'pushed back' in controller.reason
+
+
+def test_contact_chatter_in_the_bore_still_adds_up_to_an_entry():
+    controller = InsertionController(InsertionParameters(entry_dwell_s=0.1))
+    controller.start()
+    bore = np.array([-0.1, -3.0, 0.0])
+    phases = [controller.update(0.01, force, 0.0).phase
+              for force in [bore, bore, np.zeros(3)] * 10]
+    assert phases[-1] is Phase.ENTRY

@@ -78,8 +78,8 @@ def test_the_hexapod_inserts_the_tube_by_moving_its_body(law, tmp_path):
     tool = trace.tool
     force = np.linalg.norm(np.column_stack([tool['fx'], tool['fy'], tool['fz']]), axis=1)
     assert force.max() < 40.0                              # never the abort force
-    assert record['contact_lost_s'] < 1.0
-    assert record['normal_force_rms_error_n'] < 4.0
+    assert record['contact_lost_s'] < 0.5
+    assert record['normal_force_rms_error_n'] < 3.5
     final = trace.body.window(trace.body['time'][-1] - 0.5)
     assert abs(trace.body['y'][final].mean() - 0.04) < 0.01   # the body moved to the hole
     files = write_plots('insertion', {law: (record, trace)}, tmp_path)
@@ -98,7 +98,8 @@ def test_a_tube_that_meets_the_plate_holds_the_programmed_force_until_aborted():
         assert experiment.insertion.phase is Phase.FOLLOWING
         touching = pressing & (tool['contact'] > 0.5)
         assert np.mean(touching[pressing]) > 0.7
-        assert abs(np.median(tool['normal_force'][touching]) - 5.0) < 1.0  # F_p on the face
+        programmed = experiment.insertion.parameters.normal_force_n
+        assert abs(np.median(tool['normal_force'][touching]) - programmed) < 1.0  # F_p on it
         # Square to the face: across it only friction (mu 0.2) and the sensor's noise.
         friction = 0.2 * np.abs(tool['fx'][pressing]) + 0.3
         assert np.all(np.abs(tool['fy'][pressing]) <= friction)

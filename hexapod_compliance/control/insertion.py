@@ -12,14 +12,19 @@ base_link's), ``a`` the tube's axis (the insertion direction). Two laws give the
   programmed normal force and ``V_tau`` the contour speed. Out of contact ``F_n = 0`` and ``n``
   is the last one measured (``-a`` before the first contact): the body moves towards the
   surface at ``lambda F_p``, which in the approach is along the axis.
+  Sliding on the funnel, friction tilts the force from the normal by ``phi = atan(mu)``; with
+  ``friction_coefficient`` mu > 0 (an estimate) ``n = cos(phi) f/|f| + sin(phi) t``, t the unit
+  part of ``a`` across ``f``: f turned back by phi towards the way the tube slides.
 * ``linear`` (eq. 5): ``V_p = G_f (f - F_p)``, G_f diagonal (small along the axis, large across
   it), F_p a force vector (:class:`~hexapod_compliance.control.accommodation.Accommodation`).
 
 Phases (:class:`Phase`): ``approach`` until the first contact; ``following`` the funnel; ``entry``
-once the force's axial part has stayed below ``entry_axial_ratio |f|`` for ``entry_dwell_s``
-(the tube is in the bore: only its wall touches, across the axis), where the body moves along
-the axis at ``insert_speed`` and across it as ``V = G_entry f`` (away from the wall that
-pushes); ``done`` after ``insertion_depth`` of travel in the bore. An abort (asked, a force
+once contacts whose force has an axial part below ``entry_axial_ratio |f|`` (the tube is in the
+bore: only its wall touches, across the axis) have added up to ``entry_dwell_s`` with no contact
+of the funnel's kind between them (times without contact do not count), where the body moves
+along the axis at ``insert_speed`` and across it as ``V = G_entry f`` (away from the wall that
+pushes); back to ``following`` when funnel-like contacts add up the same way (a false entry);
+``done`` after ``insertion_depth`` of travel since entering. An abort (asked, a force
 above ``max_force``, contact lost in ``following`` for longer than ``contact_timeout_s``, or
 ``max_travel`` without entering) backs the body off along ``-a`` by ``backoff_distance`` at
 ``backoff_speed`` and ends in ``aborted``. Every velocity is limited to ``max_speed``.
@@ -69,16 +74,17 @@ class InsertionParameters:
     programmed_force: tuple = (0.0, 0.0, 0.0)
     contact_force_n: float = 1.0
     entry_axial_ratio: float = 0.3
-    entry_dwell_s: float = 0.05
+    entry_dwell_s: float = 0.25
     entry_gain_mps_per_n: float = 0.002
     insert_speed_mps: float = 0.015
     insertion_depth_m: float = 0.03
     max_force_n: float = 40.0
     contact_timeout_s: float = 0.5
-    max_travel_m: float = 0.3
+    max_travel_m: float = 0.2
     backoff_distance_m: float = 0.03
     backoff_speed_mps: float = 0.02
     max_speed_mps: float = 0.03
+    friction_coefficient: float = 0.0
 
     def validated(self):
         """Return self, or raise :class:`ValueError` saying what is wrong."""
@@ -100,6 +106,9 @@ class InsertionParameters:
         if self.normal_force_n >= self.max_force_n:
             raise ValueError(f'normal_force_n ({self.normal_force_n}) must stay below '
                              f'max_force_n ({self.max_force_n})')
+        if not self.friction_coefficient < 1.0:
+            raise ValueError(f'friction_coefficient must lie below 1, got '
+                             f'{self.friction_coefficient}')
         if not self.entry_axial_ratio < 1.0:
             raise ValueError(f'entry_axial_ratio must lie below 1, got {self.entry_axial_ratio}')
         Accommodation(self.gains, self.programmed_force, self.max_speed_mps)
@@ -243,7 +252,7 @@ class InsertionController:
         magnitude = float(np.linalg.norm(f))
         in_contact = magnitude > p.contact_force_n
         if in_contact:
-            self.normal = f / magnitude
+            self.normal = self._normal(f, magnitude)
             self._since_contact = 0.0
         else:
             self._since_contact += dt
@@ -255,6 +264,34 @@ class InsertionController:
         self._last_velocity = velocity
         return InsertionStatus(self.phase, velocity, self.normal.copy(),
                                magnitude if in_contact else 0.0, in_contact, self.reason)
+
+    def _normal(self, f, magnitude):
+        """Estimate n: ``f / |f|``, turned by the friction angle while sliding on the funnel."""
+        direction = f / magnitude
+        mu = self.parameters.friction_coefficient
+        if mu > 0.0 and self.phase is Phase.FOLLOWING:
+            sliding = unit(self.axis - float(np.dot(self.axis, direction)) * direction)
+            if sliding is not None:
+                phi = math.atan(mu)
+                return math.cos(phi) * direction + math.sin(phi) * sliding
+        return direction
+
+    def _bore_evidence(self, dt, f, magnitude, in_contact, towards_bore):
+        """
+        Count the time of contacts that say the other phase: True once it reaches the dwell.
+
+        In the bore only its wall touches (the force's axial part below ``entry_axial_ratio``
+        of it); on the funnel the force also pushes back along the axis. Contacts of the
+        current phase's kind reset the count; no contact leaves it as it is.
+        """
+        if not in_contact:
+            return False
+        in_bore = abs(float(np.dot(f, self.axis))) < self.parameters.entry_axial_ratio * magnitude
+        self._entry_time = self._entry_time + dt if in_bore == towards_bore else 0.0
+        if self._entry_time < self.parameters.entry_dwell_s:
+            return False
+        self._entry_time = 0.0
+        return True
 
     def _advance_phase(self, dt, f, magnitude, in_contact):
         p = self.parameters
@@ -271,14 +308,14 @@ class InsertionController:
             if self._since_contact > p.contact_timeout_s:
                 self.abort(f'contact lost for {p.contact_timeout_s:g} s')
                 return
-            axial = abs(float(np.dot(f, self.axis)))
-            entering = in_contact and axial < p.entry_axial_ratio * magnitude
-            self._entry_time = self._entry_time + dt if entering else 0.0
-            if self._entry_time >= p.entry_dwell_s:
+            if self._bore_evidence(dt, f, magnitude, in_contact, towards_bore=True):
                 self.phase, self.reason = Phase.ENTRY, 'in the bore'
                 self._mark = self._travel
-        elif self.phase is Phase.ENTRY and self._travel - self._mark >= p.insertion_depth_m:
-            self.phase, self.reason = Phase.DONE, 'inserted'
+        elif self.phase is Phase.ENTRY:
+            if self._bore_evidence(dt, f, magnitude, in_contact, towards_bore=False):
+                self.phase, self.reason = Phase.FOLLOWING, 'pushed back along the axis again'
+            elif self._travel - self._mark >= p.insertion_depth_m:
+                self.phase, self.reason = Phase.DONE, 'inserted'
         elif self.phase is Phase.BACKING_OFF and \
                 self._mark - self._travel >= p.backoff_distance_m:
             self.phase = Phase.ABORTED
@@ -294,5 +331,4 @@ class InsertionController:
             return np.zeros(3)
         if p.law == 'linear':
             return self.linear.velocity(f)
-        return normal_tangent_velocity(f if in_contact else np.zeros(3), self.normal,
-                                       self.axis, p)
+        return normal_tangent_velocity(f if in_contact else np.zeros(3), self.normal, self.axis, p)

@@ -30,7 +30,7 @@ from hexapod_compliance.hardware.driver import LegDriver
 from hexapod_compliance.hardware.motor import MotorParameters
 from hexapod_compliance.hardware.protocol import BoardState, Command, Frame
 from hexapod_compliance.locomotion.body import (
-    geometry_for, joint_names, roll_pitch_yaw, TUBE_RADIUS)
+    geometry_for, joint_names, roll_pitch_yaw, tool_wrench_on_body, TUBE_RADIUS)
 from hexapod_compliance.locomotion.gait import GaitGenerator, GaitParameters
 from hexapod_compliance.sensing.foot_force import FootForceFilter
 from hexapod_compliance.sim.boards import parse_disturbances, TOOL_NODE
@@ -98,7 +98,8 @@ class LockstepExperiment:
                            if name in sim_values},
             disturbances=parse_disturbances(sim_values, self.legs), seed=seed,
             obstacles=sim_values.get('obstacles', ''),
-            funnel_offset=sim_values['funnel_offset_m'] if sim_values.get('funnel') else None)
+            funnel_offset=sim_values['funnel_offset_m'] if sim_values.get('funnel') else None,
+            body_height=float(sim_values.get('stand_height_m', 0.0)) or None)
         self.driver = LegDriver({leg: (index + 1, self.geometry.leg(leg).kinematics.limits)
                                  for index, leg in enumerate(self.legs)},
                                 tool_node=None if self.insertion is None else TOOL_NODE)
@@ -112,6 +113,7 @@ class LockstepExperiment:
                             for leg in self.legs}
         self.gait = GaitGenerator(self.geometry, GaitParameters.from_mapping(gait_values))
         self.walking = bool(gait_values.get('walking', False))
+        self.tool_load = bool(gait_values.get('tool_load', False)) and self.insertion is not None
         self.filtered = {leg: np.zeros(6) for leg in self.legs}
         self.raw = {leg: np.zeros(6) for leg in self.legs}
         self.contacts = dict.fromkeys(self.legs, False)
@@ -209,7 +211,9 @@ class LockstepExperiment:
                                  feet={leg: self.geometry.leg(leg).foot_in_body(
                                      self.driver.boards[leg].positions) for leg in self.legs},
                                  normal_forces={leg: float(self.filtered[leg][2])
-                                                for leg in self.legs}, yaw=yaw)
+                                                for leg in self.legs}, yaw=yaw,
+                                 external_wrench=tool_wrench_on_body(self.driver.tool_wrench)
+                                 if self.tool_load else None)
         for leg, plan in plans.items():
             board = self.driver.boards[leg]
             desired = self._commanded_force(leg, plan.desired_force, t)

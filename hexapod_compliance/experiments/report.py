@@ -52,17 +52,20 @@ READINGS = (
 
 
 def run_experiment(name, controller, duration_s=None, seed=0, progress=False, overrides=None,
-                   gait=None, keep_frame=False):
+                   gait=None, keep_frame=False, nodes=None):
     """
     Run scenario ``name`` under ``controller`` in lockstep.
 
     Returns ``(record, trace, frame)``: the JSON record (``scenario``, ``controller``, the run's
     settings and every measure), the :class:`~hexapod_compliance.experiments.timeseries.Trace`,
-    and a rendered picture of the end of the run (None unless ``keep_frame``).
+    and a rendered picture of the end of the run (None unless ``keep_frame``). ``nodes``
+    ``{node: {parameter: value}}`` replaces parameters of the scenario's file.
     """
     scenario = find_scenario(name)
     if gait:
         scenario = replace(scenario, gait={**scenario.gait, **gait})
+    if nodes:
+        scenario = replace(scenario, overrides={**scenario.overrides, **nodes})
     with LockstepExperiment(scenario, controller, seed, overrides) as experiment:
         trace = experiment.run(duration_s, progress)
         frame = experiment.simulation.render() if keep_frame else None
@@ -75,6 +78,8 @@ def run_experiment(name, controller, duration_s=None, seed=0, progress=False, ov
         record['overrides'] = dict(overrides)
     if gait:
         record['gait'] = dict(gait)
+    if nodes:
+        record['nodes'] = {node: dict(values) for node, values in nodes.items()}
     return record, trace, frame
 
 
@@ -106,6 +111,34 @@ def compare(name, duration_s=None, seed=0, progress=False, controllers=None):
     results = run_many((name, controller, duration_s, seed, progress)
                        for controller in controllers)
     return dict(zip(controllers, results))
+
+
+INSERTION_OFFSETS = ((0.04, 0.015), (-0.05, 0.0), (0.0, -0.025), (0.03, -0.02), (-0.035, 0.02),
+                     (0.045, 0.0))
+"""Hole axis offsets (y, z) from the tube's axis (m) of the insertion study: across the mouth."""
+
+
+def insertion_study(offsets=INSERTION_OFFSETS, seed=0, progress=False):
+    """
+    Run both laws, and eq. 6 with n = f/|f| as written, from each offset; return the records.
+
+    The mouth is 82.5 mm in radius: from 52 mm off on, the tube's rim meets the plate's face
+    instead of the cone. Each record has ``offset_y_m``, ``offset_z_m`` and ``law``.
+    """
+    variants = (('normal_tangent', {}), ('linear', {}),
+                ('normal_tangent', {'friction_coefficient': 0.0}))
+    jobs, labels = [], []
+    gap = find_scenario('insertion').parameters('sim_hardware')['funnel_offset_m'][0]
+    for y, z in offsets:
+        for law, accommodation in variants:
+            nodes = {'sim_hardware': {'funnel_offset_m': [gap, y, z]},
+                     'body_accommodation': accommodation}
+            jobs.append(('insertion', law, None, seed, progress, None, None, False, nodes))
+            labels.append((y, z, law if not accommodation else f'{law} (n = f/|f|)'))
+    records = []
+    for (y, z, label), (record, _) in zip(labels, run_many(jobs)):
+        records.append({**record, 'offset_y_m': y, 'offset_z_m': z, 'law': label})
+    return records
 
 
 def _cell(value, form):

@@ -40,6 +40,8 @@ class Scenario:
         The leg whose force is judged (the paper plots one leg).
     gait : dict
         ``gait_generator`` parameters replacing the file's.
+    overrides : dict
+        ``{node: {parameter: value}}`` replacing the file's (e.g. the funnel's offset).
     sensor_spikes : tuple of (leg, start, end, value)
         The leg's force reading is replaced by ``value`` (N) in ``[start, end)``.
     force_overrides : tuple of (leg, start, end, value)
@@ -63,6 +65,7 @@ class Scenario:
     description: str
     measured_leg: str = 'rear'
     gait: dict = field(default_factory=dict)
+    overrides: dict = field(default_factory=dict)
     sensor_spikes: tuple = ()
     force_overrides: tuple = ()
     settle_s: float = 4.0
@@ -82,6 +85,7 @@ class Scenario:
             pass
         if node == 'gait_generator':
             values.update(self.gait)
+        values.update(self.overrides.get(node, {}))
         return values
 
     @property

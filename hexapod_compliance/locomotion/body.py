@@ -45,6 +45,17 @@ def level_rotation(roll, pitch):
     return np.array([[cp, sp * sr, sp * cr], [0.0, cr, -sr], [-sp, cp * sr, cp * cr]])
 
 
+def tool_wrench_on_body(wrench):
+    """
+    Return ``(force, moment)`` on the body of the tool sensor's ``(Fx Fy Fz Mx My Mz)``.
+
+    The sensor's axes are base_link's; the moment is moved from the sensor to the body's origin,
+    ``M_b = M_s + TOOL_ORIGIN x F``.
+    """
+    wrench = np.asarray(wrench, dtype=float)
+    return wrench[:3], wrench[3:6] + np.cross(TOOL_ORIGIN, wrench[:3])
+
+
 def joint_names(leg):
     """Return the joint names of ``leg`` in chain order: root, hip, knee."""
     return tuple(f'{leg}_{suffix}' for suffix in JOINT_SUFFIXES)

@@ -290,7 +290,7 @@ class GaitGenerator:
 
     def update(self, dt, velocity, yaw_rate, contacts, transfer_forces, height, height_rate,
                walking=True, attitude=(0.0, 0.0, 0.0, 0.0), feet=None, normal_forces=None,
-               yaw=None):
+               yaw=None, external_wrench=None):
         """
         Advance by ``dt`` (s) and return ``{leg: LegPlan}``.
 
@@ -302,6 +302,8 @@ class GaitGenerator:
         sinkage is learnt, and the stance feet are planned that much lower. With the measured
         ``yaw`` (rad) the heading is held: ``yaw rate + k_psi (heading - yaw)``, the heading
         turning at the commanded yaw rate (a body that external forces or slip turn comes back).
+        ``external_wrench`` ``(force, moment)`` (N, N m, base_link, about the body's origin) is a
+        measured load on the body, such as the tube's: the feet's forces take it over as well.
         """
         p = self.parameters
         v = np.asarray(velocity, dtype=float) * self.speed_scale
@@ -357,7 +359,7 @@ class GaitGenerator:
         if feet is not None and normal_forces is not None:
             self._learn_sinkage(feet, normal_forces, contacts, height, to_level)
         return self._plan_loads(dt, height, height_rate, stepping, attitude, to_level,
-                                contacts)
+                                contacts, external_wrench)
 
     def _learn_sinkage(self, feet, normal_forces, contacts, height, to_level):
         """Fit each stance foot's world height drop since its touchdown against its load."""
@@ -439,7 +441,8 @@ class GaitGenerator:
         fall = min(1.0, stance_left / p.load_ramp_s)
         return max(0.0, min(rise, fall))
 
-    def _plan_loads(self, dt, height, height_rate, stepping, attitude, to_level, contacts):
+    def _plan_loads(self, dt, height, height_rate, stepping, attitude, to_level, contacts,
+                    external_wrench):
         p = self.parameters
         weights = {name: self._load_weight(name, leg, stepping) for name, leg in self.legs.items()}
         target = p.body_height_m + self.height_offset + self.geometry.foot_radius
@@ -464,9 +467,13 @@ class GaitGenerator:
                       for name, leg in self.legs.items()}
         floors = {name: p.touchdown_force_n for name, leg in self.legs.items()
                   if supporting[name] > 0.0 and self.time - leg.touchdown_time < p.load_ramp_s}
+        force = np.array([0.0, 0.0, total_force])
+        if external_wrench is not None:
+            force = force - to_level @ np.asarray(external_wrench[0], dtype=float)
+            moment = moment - to_level @ np.asarray(external_wrench[1], dtype=float)
         self.support = self.distribution.solve(
             {name: to_level @ (leg.reference - contact_offset) for name, leg in self.legs.items()},
-            supporting, (0.0, 0.0, total_force), moment, floors)
+            supporting, force, moment, floors)
         if self.distribution.balance_moments and stepping and p.support_margin_m > 0.0:
             self.speed_scale = min(1.0, max(0.0, self.support.margin_m / p.support_margin_m))
         else:

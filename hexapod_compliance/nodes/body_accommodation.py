@@ -59,12 +59,15 @@ TUNABLE = [
                   '(m/s)/N', 0.0, 0.05),
     ParameterSpec('contour_speed_mps', _INSERTION.contour_speed_mps, 'V_tau of eq. 6, m/s', 0.0,
                   0.1),
+    ParameterSpec('friction_coefficient', _INSERTION.friction_coefficient, 'Tube-funnel '
+                  'friction estimate: n of eq. 6 is f turned back by atan(mu) (0: n = f/|f|)',
+                  0.0, 0.95),
     ParameterSpec('contact_force_n', _INSERTION.contact_force_n, 'Tool force that counts as '
                   'contact, N', 0.1, 50.0),
     ParameterSpec('entry_axial_ratio', _INSERTION.entry_axial_ratio, 'In the bore when the '
                   "force's axial part stays below this fraction of it", 0.0, 0.95),
-    ParameterSpec('entry_dwell_s', _INSERTION.entry_dwell_s, 'How long it must stay below, s',
-                  0.0, 5.0),
+    ParameterSpec('entry_dwell_s', _INSERTION.entry_dwell_s, 'How long such contacts must add '
+                  'up to, s', 0.0, 5.0),
     ParameterSpec('entry_gain_mps_per_n', _INSERTION.entry_gain_mps_per_n, 'Centring gain in the '
                   'bore (eq. 5 across the axis), (m/s)/N', 0.0, 0.05),
     ParameterSpec('insert_speed_mps', _INSERTION.insert_speed_mps, 'Speed along the axis in '

@@ -7,7 +7,8 @@ The body velocity is ``/cmd_vel`` plus ``/body/accommodation`` (each ignored whe
 ``velocity_timeout_s``), plus the gait's nominal forward speed once it walks; it is limited
 to ``max_speed_mps`` and ``max_yaw_rate``. Contact and the force in the transfer direction come
 from the filtered foot forces; the body height, attitude and yaw (for the heading hold,
-``heading_gain_per_s``) from ``/body/odom``. Publishes, at
+``heading_gain_per_s``) from ``/body/odom``; with ``tool_load`` the feet also take over the
+wrench the tool's sensor measures (``/tool/wrench``). Publishes, at
 ``control_rate_hz``, ``/<leg>/foot/reference``, ``/<leg>/force/reference`` (the distributed
 force on the foot, base_link axes: the controllers track its z) and ``/<leg>/stance``, and once
 a second on ``/diagnostics`` the support: polygon margin, whether the body's wrench could be
@@ -19,12 +20,13 @@ feet, or unbalanced). The gait itself is
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, Twist, TwistStamped, WrenchStamped
-from hexapod_compliance.locomotion.body import geometry_for, joint_names, roll_pitch_yaw
+from hexapod_compliance.locomotion.body import (
+    geometry_for, joint_names, roll_pitch_yaw, tool_wrench_on_body)
 from hexapod_compliance.locomotion.gait import (
     body_velocity, GAIT_FIELDS, GaitGenerator, GaitParameters, PHASE_OFFSETS)
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import (
-    diagnostic_status, joint_positions, node_seconds, wrench_message)
+    diagnostic_status, joint_positions, node_seconds, wrench_array, wrench_message)
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.runner import run
@@ -39,6 +41,8 @@ STRUCTURAL = [
     ParameterSpec('robot', 'rig', 'Robot whose legs are planned', choices=('rig', 'hexapod'),
                   read_only=True),
     ParameterSpec('control_rate_hz', 100.0, 'Planning rate, Hz', 10.0, 2000.0, read_only=True),
+    ParameterSpec('tool_load', False, "The feet also take over the tool's measured wrench "
+                  '(/tool/wrench)', read_only=True),
 ]
 TUNABLE = [
     ParameterSpec('gait', _GAIT.gait, 'Gait: phase offsets of the legs',
@@ -132,6 +136,10 @@ class GaitGeneratorNode(Node):
                                  lambda m: self._store_velocity('accommodation', m.twist),
                                  topics.COMMAND_QOS)
         self.create_subscription(Odometry, topics.BODY_ODOM, self._on_odom, topics.STATE_QOS)
+        self.tool_wrench = None
+        if settings['tool_load']:
+            self.create_subscription(WrenchStamped, topics.TOOL_WRENCH, self._on_tool,
+                                     topics.SENSOR_QOS)
         self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints,
                                  topics.SENSOR_QOS)
         self.publishers_by_leg = {}
@@ -176,6 +184,18 @@ class GaitGeneratorNode(Node):
         if np.isfinite(force.x) and np.isfinite(force.z):
             self.transfer_forces[leg] = force.x
             self.normal_forces[leg] = force.z
+
+    def _on_tool(self, message):
+        wrench = wrench_array(message)
+        if np.all(np.isfinite(wrench)):
+            self.tool_wrench = (self.now(), tool_wrench_on_body(wrench))
+
+    def _tool_load(self, now):
+        """Return the tool's fresh wrench on the body, or None."""
+        if self.tool_wrench is None or now - self.tool_wrench[0] > \
+                self.values['velocity_timeout_s']:
+            return None
+        return self.tool_wrench[1]
 
     def _on_joints(self, message):
         for leg in self.legs:
@@ -231,7 +251,8 @@ class GaitGeneratorNode(Node):
         plans = self.gait.update(self.dt, linear, yaw, self.contacts, self.transfer_forces,
                                  self.height[0], self.height[1], walking=walking,
                                  attitude=self.attitude, feet=self.feet,
-                                 normal_forces=self.normal_forces, yaw=self.yaw)
+                                 normal_forces=self.normal_forces, yaw=self.yaw,
+                                 external_wrench=self._tool_load(now))
         stamp = self.get_clock().now().to_msg()
         for leg, plan in plans.items():
             reference_publisher, force_publisher, stance_publisher = self.publishers_by_leg[leg]

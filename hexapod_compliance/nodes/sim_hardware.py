@@ -56,6 +56,8 @@ STRUCTURAL = [
     ParameterSpec('can_channel', 'hexapod_compliance', 'Virtual bus channel', read_only=True),
     ParameterSpec('socketcand_port', 29536, 'TCP port of the socketcand server', 1, 65535,
                   read_only=True),
+    ParameterSpec('stand_height_m', 0.0, "Height of the body's origin on its stand, m (0: the "
+                  'nominal stance)', 0.0, 0.5, read_only=True),
     ParameterSpec('funnel', False, 'Hexapod: the tube on the body and the funnel-shaped hole '
                   'ahead of it', read_only=True),
     ParameterSpec('funnel_offset_m', [0.02, 0.0, 0.0], "Funnel mouth from the tube's tip at "
@@ -102,7 +104,8 @@ class SimHardwareNode(Node):
                            'force_rate_hz': s['force_rate_hz'],
                            'heartbeat_rate_hz': s['heartbeat_rate_hz']},
             disturbances=parse_disturbances(s, legs), gui=s['gui'], obstacles=s['obstacles'],
-            funnel_offset=s['funnel_offset_m'] if s['funnel'] else None)
+            funnel_offset=s['funnel_offset_m'] if s['funnel'] else None,
+            body_height=s['stand_height_m'] or None)
         self.clock_publisher = self.create_publisher(Clock, topics.CLOCK, topics.CLOCK_QOS)
         self.odom_publisher = self.create_publisher(Odometry, topics.BODY_ODOM, topics.STATE_QOS)
         self.running = True

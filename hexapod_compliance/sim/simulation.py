@@ -158,7 +158,7 @@ class HardwareSimulation:
 
     def _place_in_nominal_stance(self, height):
         for leg in self.geometry.legs:
-            target = leg.body_to_leg(self.geometry.nominal_foot(leg.name))
+            target = leg.body_to_leg(self.geometry.nominal_foot(leg.name, height - FOOT_RADIUS))
             joints = leg.kinematics.inverse(target).joints
             for index, angle in zip(self.leg_joints[leg.name], joints):
                 self._call(pybullet.resetJointState, self.body, index, float(angle), 0.0)
