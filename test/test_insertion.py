@@ -209,7 +209,7 @@ def test_the_tool_sensor_sends_both_frames_with_one_sequence_number():
 
 
 def sliding_on_the_cone(mu):
-    """The wall's force on a tube sliding along a 24.4 deg cone at +y: normal plus friction."""
+    """Return n, tau and the wall's force on a tube sliding along a 24.4 deg cone at +y."""
     alpha = math.atan2(0.05, 0.11)
     normal = np.array([-math.sin(alpha), -math.cos(alpha), 0.0])
     tangent = np.array([math.cos(alpha), -math.sin(alpha), 0.0])
@@ -223,7 +223,7 @@ def test_friction_compensation_finds_the_true_normal_of_a_sliding_contact():
     for controller in (plain, compensated):
         controller.start()
         for _ in range(30):
-            status = controller.update(0.01, force, 0.0)
+            controller.update(0.01, force, 0.0)
     assert np.degrees(np.arccos(np.dot(plain.normal, normal))) == pytest.approx(
         np.degrees(np.arctan(0.3)), abs=0.01)                # tilted by the friction angle
     np.testing.assert_allclose(compensated.normal, normal, atol=1e-9)

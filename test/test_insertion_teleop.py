@@ -97,8 +97,8 @@ def press_until(terminal, spin_until, key, condition):
 def test_keys_nudge_start_switch_abort_and_quit_with_a_zero_command(teleop):
     terminal, node, commands, spin_until = teleop
     assert 'switch the law' in terminal.screen and key_help() in terminal.screen.replace('\r', '')
-    terminal.press('w')
-    assert spin_until(lambda: any(c.linear.x > 0.0 for c in commands), 5.0)
+    # Pressed again until the probe has matched the teleop's publisher (a loaded machine).
+    assert press_until(terminal, spin_until, 'w', lambda: any(c.linear.x > 0.0 for c in commands))
     assert max(c.linear.x for c in commands) == pytest.approx(0.005)
     assert spin_until(lambda: commands[-1].linear.x == 0.0, 5.0)         # the nudge ends
     terminal.press('+')
@@ -124,8 +124,8 @@ def test_keys_nudge_start_switch_abort_and_quit_with_a_zero_command(teleop):
 
 def test_ctrl_c_also_sends_zero_and_restores_the_terminal(teleop):
     terminal, _, commands, spin_until = teleop
-    terminal.press('r')
-    assert spin_until(lambda: commands and commands[-1].linear.z > 0.0, 5.0)
+    assert press_until(terminal, spin_until, 'r',
+                       lambda: commands and commands[-1].linear.z > 0.0)
     terminal.process.send_signal(signal.SIGINT)
     assert spin_until(lambda: terminal.process.poll() is not None, 15.0)
     spin_until(lambda: False, 0.3)
