@@ -3,61 +3,33 @@
 """
 End to end: the hexapod inserts the tube through the node graph, every node its own process.
 
-Brought up as ``hexapod-compliance bringup --scenario insertion`` does; the test calls
-``/insertion/start`` as ``insertion_teleop`` does and watches the real topics: the tube's
-wrench from the CAN bus, the phases, the body's motion.
+``hexapod-compliance experiment --scenario insertion --graph`` as a test: the graph of
+``bringup --scenario insertion`` with a bag recorder, ``/insertion/start`` called as
+``insertion_teleop`` does, and the measures taken from the bag as ``report`` takes them.
 """
 
 from conftest import fresh_ros_domain
-from geometry_msgs.msg import WrenchStamped
-from hexapod_compliance import bringup
-from nav_msgs.msg import Odometry
+from hexapod_compliance.bags.reader import read_trace
+from hexapod_compliance.control.insertion import Phase
+from hexapod_compliance.experiments.graph_run import run_graph_experiment
 import numpy as np
 import pytest
-import rclpy
-from ros_graph import Graph, Probe
-from std_msgs.msg import String
-from std_srvs.srv import Trigger
 
 pytestmark = pytest.mark.slow
 
 
-def test_the_graph_inserts_the_tube_when_asked(tmp_path):
+def test_the_graph_inserts_the_tube_when_asked_and_the_bag_shows_it(tmp_path):
     fresh_ros_domain()
-    rclpy.init()
-    processes = bringup.start_processes('insertion', tmp_path)
-    probe = Probe('insertion_graph_probe')
-    phases, forces, odom = [], [], []
-    probe.node.create_subscription(
-        String, '/insertion/phase',
-        lambda m: phases.append(m.data) if not phases or phases[-1] != m.data else None, 10)
-    probe.node.create_subscription(
-        WrenchStamped, '/tool/wrench',
-        lambda m: forces.append(np.linalg.norm([m.wrench.force.x, m.wrench.force.y,
-                                                m.wrench.force.z])), 100)
-    probe.node.create_subscription(
-        Odometry, '/body/odom', lambda m: odom.append((m.header.stamp.sec + 1e-9 *
-                                                       m.header.stamp.nanosec,
-                                                       m.pose.pose.position.y)), 10)
-    start = probe.node.create_client(Trigger, '/insertion/start')
-    graph = Graph(probe.node)
-    try:
-        assert graph.spin_until(lambda: start.service_is_ready() and len(forces) > 10 and
-                                phases == ['idle'] and len(odom) > 10, 90.0), \
-            f'the graph did not come up: phases {phases}, {len(forces)} tool samples'
-        assert graph.spin_until(lambda: odom[-1][0] > 1.5, 60.0)       # standing, loaded
-        answer = start.call_async(Trigger.Request())
-        assert graph.spin_until(answer.done, 10.0) and answer.result().success, \
-            answer.result()
-        began = odom[-1][0]
-        assert graph.spin_until(lambda: 'done' in phases or 'aborted' in phases, 240.0), \
-            f'phases {phases} after {odom[-1][0] - began:.1f} s of simulated time'
-        assert phases[:3] == ['idle', 'approach', 'following'] and \
-            phases[-2:] == ['entry', 'done'], phases
-        assert max(forces) < 40.0
-        assert abs(odom[-1][1] - 0.04) < 0.012          # the body went to the hole's side
-    finally:
-        graph.close()
-        codes = bringup.stop_processes(processes)
-        rclpy.try_shutdown()
-    assert all(code == 0 for code in codes.values()), codes
+    bag = tmp_path / 'insertion'
+    record = run_graph_experiment('insertion', 'normal_tangent', 24.0, bag, log=lambda _: None)
+    trace = read_trace(bag)
+    phases = [list(Phase)[int(i)].value for i in np.rint(trace.tool['phase'])]
+    order = [p for i, p in enumerate(phases) if i == 0 or phases[i - 1] != p]
+    assert order[:3] == ['idle', 'approach', 'following'] and order[-2:] == ['entry', 'done'], \
+        order
+    assert record['inserted'], record
+    assert record['contact_lost_s'] < 1.0
+    assert record['normal_force_rms_error_n'] < 4.0
+    force = np.linalg.norm(np.column_stack([trace.tool[a] for a in ('fx', 'fy', 'fz')]), axis=1)
+    assert np.nanmax(force) < 40.0
+    assert abs(trace.body['y'][-1] - 0.04) < 0.012      # the body went to the hole's side

@@ -8,7 +8,9 @@ Times are the bag's receive timestamps (the recorder's clock: simulated time whe
 ``/<leg>/force/filtered`` messages; the other per-leg topics (raw force, desired force, stance,
 contact, estimator state) are taken as their latest value at each sample (zero-order hold,
 NaN before the first one). The body comes from ``/body/odom``, the joints from
-``/joint_states``. Any bag with these topics can be judged, from simulation or the robot.
+``/joint_states``; an insertion from ``/insertion/state`` (F_n, contact, F_p, phase), with the
+tool force of ``/tool/wrench`` held at each of its samples. Any bag with these topics can be
+judged, from simulation or the robot.
 """
 
 import math
@@ -20,6 +22,8 @@ from hexapod_compliance.experiments.timeseries import LEG_CHANNELS, Trace
 from hexapod_compliance.locomotion.body import HEXAPOD_LEGS, joint_names, RIG_LEGS, roll_pitch_yaw
 import numpy as np
 
+TOOL_WRENCH, INSERTION_STATE = '/tool/wrench', '/insertion/state'
+"""The insertion's topics (``hexapod_compliance.nodes.topics``; this module runs without ROS)."""
 PER_LEG = {
     'force/filtered': lambda m: {'force': m.wrench.force.z, 'transfer_force': m.wrench.force.x},
     'force/raw': lambda m: {'raw_force': m.wrench.force.z},
@@ -39,20 +43,22 @@ def _leg_and_channel(topic):
 
 def read_series(path):
     """
-    Read a bag's judged topics: ``(start ns, legs, body, joints)``.
+    Read a bag's judged topics: ``(start ns, legs, body, joints, tool)``.
 
     ``legs[leg][channel] = (times s, {field: values})``; ``body`` and ``joints`` are lists of
-    ``(time s, values)``. Raises :class:`BagError` when the bag cannot be read.
+    ``(time s, values)``; ``tool`` maps ``/tool/wrench`` and ``/insertion/state`` to such lists.
+    Raises :class:`BagError` when the bag cannot be read.
     """
     from rosbags.highlevel import AnyReader
     path = Path(path)
     if not (path / 'metadata.yaml').exists():
         raise BagError(f'{path} is not a closed rosbag2 bag (no metadata.yaml)')
     legs, body, joints = {}, [], []
+    tool = {TOOL_WRENCH: [], INSERTION_STATE: []}
     with AnyReader([path], default_typestore=TYPESTORE) as reader:
         start = reader.start_time
-        wanted = [c for c in reader.connections
-                  if _leg_and_channel(c.topic)[0] or c.topic in ('/body/odom', '/joint_states')]
+        wanted = [c for c in reader.connections if _leg_and_channel(c.topic)[0] or
+                  c.topic in ('/body/odom', '/joint_states') or c.topic in tool]
         for connection, timestamp, data in reader.messages(connections=wanted):
             message = reader.deserialize(data, connection.msgtype)
             seconds = (timestamp - start) * 1e-9
@@ -67,9 +73,14 @@ def read_series(path):
                 q = pose.orientation
                 body.append((seconds, (pose.position.x, pose.position.y, pose.position.z,
                                        *roll_pitch_yaw((q.x, q.y, q.z, q.w)))))
+            elif connection.topic == TOOL_WRENCH:
+                force = message.wrench.force
+                tool[TOOL_WRENCH].append((seconds, (force.x, force.y, force.z)))
+            elif connection.topic == INSERTION_STATE:
+                tool[INSERTION_STATE].append((seconds, tuple(message.data[:4])))
             else:
                 joints.append((seconds, message))
-    return start, legs, body, joints
+    return start, legs, body, joints, tool
 
 
 def _hold(sample_times, times, values):
@@ -84,7 +95,7 @@ def _hold(sample_times, times, values):
 
 def read_trace(path):
     """Return the bag at ``path`` as a Trace (see module docstring)."""
-    _, legs, body, joints = read_series(path)
+    _, legs, body, joints, tool = read_series(path)
     if not legs:
         raise BagError(f'{path} has no /<leg>/force/filtered topics to judge')
     robot = 'rig' if set(legs) <= set(RIG_LEGS) else 'hexapod'
@@ -105,6 +116,7 @@ def read_trace(path):
                                         for name in LEG_CHANNELS))
     for moment, values in body:
         trace.body.append(moment, values)
+    _insertion_series(trace, tool)
     for moment, message in joints:
         lookup = {name: i for i, name in enumerate(message.name)}
         row = []
@@ -114,6 +126,21 @@ def read_trace(path):
                 row.append(float(array[i]) if i is not None and i < len(array) else math.nan)
         trace.joints.append(moment, row)
     return trace
+
+
+def _insertion_series(trace, tool):
+    """Fill the trace's ``tool`` series at the ``/insertion/state`` samples."""
+    states = tool[INSERTION_STATE]
+    if not states:
+        return
+    sample_times = np.array([moment for moment, _ in states])
+    wrench_times = [moment for moment, _ in tool[TOOL_WRENCH]]
+    held = [_hold(sample_times, wrench_times, [values[i] for _, values in tool[TOOL_WRENCH]])
+            for i in range(3)]
+    for index, (moment, (normal_force, contact, programmed, phase)) in enumerate(states):
+        trace.tool.append(moment, (held[0][index], held[1][index], held[2][index],
+                                   normal_force, contact, phase))
+    trace.metadata['normal_force_n'] = float(states[-1][1][2])
 
 
 def bag_records(path, settle_s=2.0):

@@ -25,7 +25,7 @@ import yaml
 NODES = bringup.NODES + ('bag_recorder',)
 STARTUP_TIMEOUT_S = 60.0
 RECORDED = ('/joint_states', '/body/odom', '/clock', '/diagnostics', '/tool/wrench',
-            '/body/accommodation')
+            '/body/accommodation', '/insertion/state', '/insertion/phase', '/cmd_vel')
 LEG_TOPICS = ('force/raw', 'force/filtered', 'force/reference', 'contact', 'stance',
               'impedance/state', 'joint_command', 'foot/reference')
 
@@ -37,8 +37,9 @@ def experiment_parameters(name, controller, bag_directory, path):
         raise ValueError(f'{name} has disturbances: run it in lockstep (without --graph)')
     with open(resource_path(f'config/{scenario.config}.yaml'), encoding='utf-8') as stream:
         document = yaml.safe_load(stream)
-    document.setdefault('impedance_controller', {}).setdefault('ros__parameters', {})[
-        'mode'] = controller
+    node, name = ('body_accommodation', 'law') if scenario.insertion_start_s is not None \
+        else ('impedance_controller', 'mode')
+    document.setdefault(node, {}).setdefault('ros__parameters', {})[name] = controller
     document.setdefault('gait_generator', {}).setdefault('ros__parameters', {}).update(
         scenario.gait)
     from hexapod_compliance.locomotion.body import geometry_for
@@ -60,6 +61,7 @@ class ClockWatcher:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from rosgraph_msgs.msg import Clock
+        from std_srvs.srv import Trigger
 
         from hexapod_compliance.nodes import topics
         self.rclpy = rclpy
@@ -67,11 +69,19 @@ class ClockWatcher:
         self.node = rclpy.create_node('experiment_clock')
         self.seconds = None
         self.node.create_subscription(Clock, topics.CLOCK, self._on_clock, topics.CLOCK_QOS)
+        self.trigger = Trigger
+        self.start_insertion = self.node.create_client(Trigger, topics.INSERTION_START_SERVICE)
+        self.insertion_answer = None
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
 
     def _on_clock(self, message):
         self.seconds = message.clock.sec + 1e-9 * message.clock.nanosec
+
+    def ask_to_insert(self):
+        """Call ``/insertion/start`` once it is there (as ``insertion_teleop`` does)."""
+        if self.insertion_answer is None and self.start_insertion.service_is_ready():
+            self.insertion_answer = self.start_insertion.call_async(self.trigger.Request())
 
     def spin(self, seconds):
         """Spin for up to ``seconds`` of wall time."""
@@ -90,7 +100,8 @@ def run_graph_experiment(name, controller, duration_s=None, bag_directory=None, 
     """
     Run scenario ``name`` through the node graph and measure it from its bag.
 
-    Returns the record of the scenario's measured leg (``runner: graph``, ``bag``).
+    Returns the record of the scenario's measured leg (``runner: graph``, ``bag``). An
+    insertion is asked for through ``/insertion/start`` at the scenario's start time.
     """
     from hexapod_compliance.bags.reader import bag_records
     scenario = find_scenario(name)
@@ -116,6 +127,9 @@ def run_graph_experiment(name, controller, duration_s=None, bag_directory=None, 
                     raise RuntimeError(f'no /clock after {STARTUP_TIMEOUT_S} s; see {logs}')
                 continue
             start_clock = watcher.seconds if start_clock is None else start_clock
+            if scenario.insertion_start_s is not None and \
+                    watcher.seconds - start_clock >= scenario.insertion_start_s:
+                watcher.ask_to_insert()
             if watcher.seconds - start_clock >= duration:
                 break
     finally:

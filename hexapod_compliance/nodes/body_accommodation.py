@@ -12,7 +12,8 @@ the law ``law`` (``normal_tangent``: eq. 6; ``linear``: eq. 5) selectable at run
 the body only between ``/insertion/start`` and its end (done, or aborted by
 ``/insertion/abort``, a force above ``max_force_n``, lost contact or a stale tool force); its
 travel along the tube's axis comes from ``/body/odom`` when that is fresh, otherwise from the
-velocity it commanded. Publishes its phase on ``/insertion/phase`` every cycle and once a
+velocity it commanded. Publishes its phase on ``/insertion/phase`` and ``/insertion/state``
+(F_n, contact, F_p, phase: what an insertion is judged on from a bag) every cycle, and once a
 second on ``/diagnostics`` (WARN once aborted).
 
 Publishes ``/body/accommodation`` at ``rate_hz``, zero when the force is older than
@@ -33,7 +34,7 @@ from hexapod_compliance.nodes.runner import run
 from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.node import Node
-from std_msgs.msg import String
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 from std_srvs.srv import Trigger
 
 _INSERTION = InsertionParameters()
@@ -123,6 +124,12 @@ class BodyAccommodationNode(Node):
                                                topics.COMMAND_QOS)
         self.phase_publisher = self.create_publisher(String, topics.INSERTION_PHASE,
                                                      topics.STATE_QOS)
+        self.state_publisher = self.create_publisher(Float64MultiArray, topics.INSERTION_STATE,
+                                                     topics.STATE_QOS)
+        labels = topics.INSERTION_STATE_LABELS
+        self.state_message = Float64MultiArray()
+        self.state_message.layout.dim = [MultiArrayDimension(
+            label=' '.join(labels), size=len(labels), stride=len(labels))]
         self.diagnostics_publisher = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                                            topics.STATE_QOS)
         self.create_service(Trigger, topics.INSERTION_START_SERVICE, self._on_start)
@@ -205,7 +212,13 @@ class BodyAccommodationNode(Node):
             (float(v) for v in velocity)
         self.publisher.publish(message)
         if self.tool:
-            self.phase_publisher.publish(String(data=self.insertion.phase.value))
+            phase = self.insertion.phase
+            self.phase_publisher.publish(String(data=phase.value))
+            status = self.status if phase.active and self.status is not None else None
+            self.state_message.data = [
+                status.normal_force if status else 0.0, float(bool(status and status.in_contact)),
+                self.insertion.parameters.normal_force_n, float(list(Phase).index(phase))]
+            self.state_publisher.publish(self.state_message)
 
     def _publish_diagnostics(self):
         if not self.tool:
