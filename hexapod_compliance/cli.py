@@ -133,6 +133,18 @@ def run_experiment(arguments):
     return 0
 
 
+def _publish_table(arguments, records, first=('scenario', 'controller')):
+    """Print the records' table; write it (``--markdown``) and the records (``--json``)."""
+    from hexapod_compliance.experiments import report
+    table = report.format_table(records, first=first)
+    print(table)
+    if arguments.json:
+        report.write_json(records, arguments.json)
+    if arguments.markdown:
+        with open(arguments.markdown, 'w', encoding='utf-8') as stream:
+            stream.write(table + '\n')
+
+
 def run_compare(arguments):
     """Run every controller on one scenario and print the side-by-side table."""
     from hexapod_compliance.experiments import report
@@ -140,25 +152,12 @@ def run_compare(arguments):
         if arguments.scenario != 'insertion':
             print('--study is the insertion study: --scenario insertion', file=sys.stderr)
             return 2
-        records = report.insertion_study(seed=arguments.seed, progress=True)
-        table = report.format_table(records, first=('offset_y_m', 'offset_z_m', 'law'))
-        print(table)
-        if arguments.json:
-            report.write_json(records, arguments.json)
-        if arguments.markdown:
-            with open(arguments.markdown, 'w', encoding='utf-8') as stream:
-                stream.write(table + '\n')
+        _publish_table(arguments, report.insertion_study(seed=arguments.seed, progress=True),
+                       first=('offset_y_m', 'offset_z_m', 'law'))
         return 0
     results = report.compare(arguments.scenario, arguments.duration, arguments.seed,
                              progress=True)
-    records = [record for record, _ in results.values()]
-    table = report.format_table(records)
-    print(table)
-    if arguments.json:
-        report.write_json(records, arguments.json)
-    if arguments.markdown:
-        with open(arguments.markdown, 'w', encoding='utf-8') as stream:
-            stream.write(table + '\n')
+    _publish_table(arguments, [record for record, _ in results.values()])
     if arguments.plots:
         report.write_plots(arguments.scenario, results, arguments.plots)
     return 0

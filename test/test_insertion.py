@@ -252,3 +252,13 @@ def test_contact_chatter_in_the_bore_still_adds_up_to_an_entry():
     phases = [controller.update(0.01, force, 0.0).phase
               for force in [bore, bore, np.zeros(3)] * 10]
     assert phases[-1] is Phase.ENTRY
+
+
+def test_the_funnel_mesh_follows_the_wall_it_is_drawn_for():
+    vertices, indices = FUNNEL.mesh(segments=16)
+    points = np.array(vertices) - FUNNEL.mouth
+    radii = np.linalg.norm(points[:, 1:], axis=1)
+    for s, r in zip(points[:, 0], radii):
+        assert r == pytest.approx(FUNNEL.plate_radius if s == 0.0 and r > 0.1
+                                  else FUNNEL.wall_radius(s))
+    assert len(indices) % 3 == 0 and max(indices) == len(vertices) - 1

@@ -108,3 +108,12 @@ def test_a_tube_that_meets_the_plate_holds_the_programmed_force_until_aborted():
         experiment.run(2.5)
     assert experiment.insertion.phase is Phase.ABORTED
     assert trace.body['x'][-1] < at_the_plate - 0.02                         # backed off
+
+
+def test_the_command_line_refuses_a_leg_mode_for_the_insertion_and_a_law_elsewhere(capsys):
+    from hexapod_compliance.cli import main
+    assert main(['experiment', '--scenario', 'insertion', '--controller',
+                 'fuzzy_adaptive']) == 2
+    assert main(['experiment', '--scenario', 'rig_sand', '--controller', 'linear']) == 2
+    assert main(['compare', '--scenario', 'rig_sand', '--study']) == 2
+    assert 'an insertion takes normal_tangent, linear' in capsys.readouterr().err

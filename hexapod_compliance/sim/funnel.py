@@ -97,6 +97,27 @@ class Funnel:
         point = self.mouth + s * AXIS + radius * outward
         return normal_force * normal + friction, point
 
+    def mesh(self, segments=48):
+        """
+        Return ``(vertices, indices)`` of the inner surface, for drawing (world, m).
+
+        Rings along the axis: the plate's outer edge and the mouth in its face, the cone down
+        to the hole, the bore's end; ``indices`` are triangles (both sides: no culling).
+        """
+        profile = [(0.0, self.plate_radius), (0.0, self.mouth_radius),
+                   (self.depth, self.hole_radius), (self.depth + self.bore_length,
+                                                    self.hole_radius)]
+        angles = np.linspace(0.0, 2.0 * math.pi, segments, endpoint=False)
+        vertices = [self.mouth + s * AXIS + r * np.array([0.0, math.cos(a), math.sin(a)])
+                    for s, r in profile for a in angles]
+        indices = []
+        for ring in range(len(profile) - 1):
+            for k in range(segments):
+                a, b = ring * segments + k, ring * segments + (k + 1) % segments
+                c, d = a + segments, b + segments
+                indices += [a, b, c, b, d, c, a, c, b, b, c, d]
+        return [v.tolist() for v in vertices], indices
+
     def holds(self, tip, tube_radius, depth):
         """Tell whether the tube's end is at least ``depth`` (m) into the bore, inside it."""
         offset = np.asarray(tip, dtype=float) - self.mouth

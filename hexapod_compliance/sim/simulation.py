@@ -302,8 +302,8 @@ class HardwareSimulation:
         Return an RGB picture (height, width, 3) of the robot on its terrain.
 
         PyBullet's tiny renderer works headless. The soil patches are drawn the first time as
-        flat coloured slabs (sand yellow, hard grey, soft green, foam blue), the blocks brown;
-        they have no collision.
+        flat coloured slabs (sand yellow, hard grey, soft green, foam blue), the blocks brown,
+        the funnel as a grey surface; they have no collision.
         """
         if not self._terrain_drawn:
             self._draw_terrain()
@@ -335,6 +335,11 @@ class HardwareSimulation:
             self._call(pybullet.createMultiBody, baseMass=0.0, baseVisualShapeIndex=shape,
                        basePosition=[(block.x_end + block.x_start) / 2.0, 0.0,
                                      block.height / 2.0])
+        if self.funnel is not None:
+            vertices, indices = self.funnel.mesh()
+            shape = self._call(pybullet.createVisualShape, pybullet.GEOM_MESH, vertices=vertices,
+                               indices=indices, rgbaColor=[0.75, 0.75, 0.8, 1.0])
+            self._call(pybullet.createMultiBody, baseMass=0.0, baseVisualShapeIndex=shape)
         self._terrain_drawn = True
 
     def energy_j(self):
