@@ -28,6 +28,7 @@ from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 from rclpy.duration import Duration
 from rclpy.node import Node
+from rclpy.parameter import Parameter as RosParameter
 from std_srvs.srv import Trigger
 
 KEY_BINDINGS = (
@@ -141,9 +142,10 @@ class InsertionTeleopNode(Node):
             self.direction, self.nudge_left = argument, self.values['nudge_s']
             self._send(argument)
         elif action == 'speed':
-            self.values['speed_mps'] = min(self.values['max_speed_mps'],
-                                           self.values['speed_mps'] * argument)
-            self.show(f'nudge speed {1000.0 * self.values["speed_mps"]:.1f} mm/s')
+            speed = min(self.values['max_speed_mps'], self.values['speed_mps'] * argument)
+            result = self.set_parameters([RosParameter('speed_mps', value=speed)])[0]
+            self.show(f'nudge speed {1000.0 * self.values["speed_mps"]:.1f} mm/s'
+                      + ('' if result.successful else f' ({result.reason})'))
         elif action == 'stop':
             self.nudge_left = 0.0
             self._send((0.0, 0.0, 0.0))
