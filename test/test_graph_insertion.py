@@ -23,7 +23,8 @@ def test_the_graph_inserts_the_tube_when_asked_and_the_bag_shows_it(tmp_path):
     bag = tmp_path / 'insertion'
     record = run_graph_experiment('insertion', 'normal_tangent', 24.0, bag, log=lambda _: None)
     trace = read_trace(bag)
-    phases = [list(Phase)[int(i)].value for i in np.rint(trace.tool['phase'])]
+    by_index = {phase.index: phase.value for phase in Phase}
+    phases = [by_index[int(i)] for i in np.rint(trace.tool['phase'])]
     order = [p for i, p in enumerate(phases) if i == 0 or phases[i - 1] != p]
     assert order[:3] == ['idle', 'approach', 'following'] and order[-2:] == ['entry', 'done'], \
         order

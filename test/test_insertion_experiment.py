@@ -55,12 +55,11 @@ def test_the_rig_has_no_tube():
 
 def test_insertion_measures_count_the_contact_lost_on_the_funnel_only():
     tool = Series(TOOL_CHANNELS)
-    phases = list(Phase)
     samples = [(Phase.IDLE, 0, 0.0), (Phase.APPROACH, 0, 0.0), (Phase.FOLLOWING, 1, 4.0),
                (Phase.FOLLOWING, 0, 0.0), (Phase.FOLLOWING, 1, 6.0), (Phase.ENTRY, 0, 0.0),
                (Phase.DONE, 0, 0.0)]
     for index, (phase, contact, normal_force) in enumerate(samples):
-        tool.append(0.1 * index, (0.0, 0.0, 0.0, normal_force, contact, phases.index(phase)))
+        tool.append(0.1 * index, (0.0, 0.0, 0.0, normal_force, contact, phase.index))
     measures = insertion_measures(tool, 5.0)
     assert measures['contact_lost_s'] == pytest.approx(0.1)
     assert measures['normal_force_rms_error_n'] == pytest.approx(np.sqrt((1 + 25 + 1) / 3))

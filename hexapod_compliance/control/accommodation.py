@@ -13,6 +13,12 @@ import math
 import numpy as np
 
 
+def limit_speed(velocity, max_speed):
+    """Return ``velocity`` scaled down to ``|v| <= max_speed``, its direction kept."""
+    speed = float(np.linalg.norm(velocity))
+    return velocity * (max_speed / speed) if speed > max_speed else velocity
+
+
 class Accommodation:
     """
     Linear accommodation law.
@@ -50,6 +56,4 @@ class Accommodation:
         f = np.asarray(force, dtype=float)
         if f.shape != (3,) or not np.all(np.isfinite(f)):
             raise ValueError(f'force must be 3 finite values, got {f.tolist()}')
-        v = self.gains * (f - self.programmed_force)
-        speed = float(np.linalg.norm(v))
-        return v * (self.max_speed / speed) if speed > self.max_speed else v
+        return limit_speed(self.gains * (f - self.programmed_force), self.max_speed)

@@ -37,8 +37,8 @@ from dataclasses import dataclass, fields, replace
 import enum
 import math
 
-from hexapod_compliance.control.accommodation import Accommodation
-from hexapod_compliance.locomotion.body import TOOL_AXIS
+from hexapod_compliance.control.accommodation import Accommodation, limit_speed
+from hexapod_compliance.locomotion.body import roll_pitch_yaw, rotation_matrix, TOOL_AXIS
 import numpy as np
 
 LAWS = ('normal_tangent', 'linear')
@@ -57,9 +57,19 @@ class Phase(enum.Enum):
     ABORTED = 'aborted'
 
     @property
+    def inserting(self):
+        """Tell whether the body is on its way into the hole."""
+        return self in (Phase.APPROACH, Phase.FOLLOWING, Phase.ENTRY)
+
+    @property
     def active(self):
         """Tell whether the body is being moved by the insertion."""
-        return self in (Phase.APPROACH, Phase.FOLLOWING, Phase.ENTRY, Phase.BACKING_OFF)
+        return self.inserting or self is Phase.BACKING_OFF
+
+    @property
+    def index(self):
+        """Return the phase's number (its place in the class): how series and topics carry it."""
+        return list(Phase).index(self)
 
 
 @dataclass(frozen=True)
@@ -151,11 +161,7 @@ def normal_tangent_velocity(force, normal, axis, parameters):
 
 def axial_position(position, quaternion, axis=TOOL_AXIS):
     """Return the body's position (m) along the tube's axis in the world (odometry pose)."""
-    x, y, z, w = quaternion
-    rotation = np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    rotation = rotation_matrix(*roll_pitch_yaw(quaternion))
     return float(np.dot(rotation @ np.asarray(axis, dtype=float), position))
 
 
@@ -169,7 +175,7 @@ class InsertionStatus:
     normal: np.ndarray
     """Estimated contact normal n."""
     normal_force: float
-    """``F_n`` (N): |f| in contact, 0 out of it."""
+    """The contact force (N): |f| in contact (the normal force and the friction), 0 out of it."""
     in_contact: bool
     reason: str
 
@@ -226,7 +232,7 @@ class InsertionController:
 
     def abort(self, reason='asked'):
         """Back off along the axis; False (nothing done) when no insertion is running."""
-        if self.phase not in (Phase.APPROACH, Phase.FOLLOWING, Phase.ENTRY):
+        if not self.phase.inserting:
             return False
         self.phase, self.reason = Phase.BACKING_OFF, f'aborted: {reason}'
         self._mark = self._travel
@@ -257,10 +263,7 @@ class InsertionController:
         else:
             self._since_contact += dt
         self._advance_phase(dt, f, magnitude, in_contact)
-        velocity = self._velocity(f, in_contact)
-        speed = float(np.linalg.norm(velocity))
-        if speed > p.max_speed_mps:
-            velocity = velocity * (p.max_speed_mps / speed)
+        velocity = limit_speed(self._velocity(f, in_contact), p.max_speed_mps)
         self._last_velocity = velocity
         return InsertionStatus(self.phase, velocity, self.normal.copy(),
                                magnitude if in_contact else 0.0, in_contact, self.reason)
@@ -295,7 +298,7 @@ class InsertionController:
 
     def _advance_phase(self, dt, f, magnitude, in_contact):
         p = self.parameters
-        if self.phase in (Phase.APPROACH, Phase.FOLLOWING, Phase.ENTRY):
+        if self.phase.inserting:
             if magnitude > p.max_force_n:
                 self.abort(f'force {magnitude:.1f} N above {p.max_force_n:g} N')
                 return

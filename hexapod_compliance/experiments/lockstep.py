@@ -244,7 +244,7 @@ class LockstepExperiment:
         force = self.driver.tool_wrench[:3]
         status = self.insertion.update(self.dt, force, axial_position(position, orientation))
         self.trace.tool.append(t, (*force, status.normal_force, status.in_contact,
-                                   list(Phase).index(status.phase)))
+                                   status.phase.index))
         return status.velocity
 
     def run(self, duration_s=None, progress=False):

@@ -40,7 +40,7 @@ import math
 
 from hexapod_compliance.control.insertion import Phase
 from hexapod_compliance.hardware.motor import MotorParameters
-from hexapod_compliance.locomotion.body import geometry_for, joint_names
+from hexapod_compliance.locomotion.body import geometry_for, joint_names, rotation_matrix
 import numpy as np
 
 STEADY_S = 0.5
@@ -160,15 +160,6 @@ def energy_j(time, power, start_s=-math.inf):
         else 0.0
 
 
-def rotation_matrix(roll, pitch, yaw):
-    """Rotation body -> world for ZYX Euler angles (rad)."""
-    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch),
-                              math.cos(yaw), math.sin(yaw))
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
-
-
 def foot_world_positions(trace, leg):
     """Return ``(time, positions (n, 3))`` of ``leg``'s foot in the world, from joints + body."""
     geometry = geometry_for(trace.robot)
@@ -222,14 +213,13 @@ def swing_force_peak_n(trace, settle_s=0.0):
 
 def insertion_measures(tool, programmed_force):
     """Return the insertion's measures (see module docstring) from its ``tool`` series."""
-    phases = list(Phase)
     phase = np.rint(tool['phase']).astype(int) if len(tool) else np.zeros(0, dtype=int)
     time = tool['time']
-    following = phase == phases.index(Phase.FOLLOWING)
+    following = phase == Phase.FOLLOWING.index
     steps = np.diff(time, append=time[-1] if len(time) else 0.0)
     lost = following & (tool['contact'] < 0.5)
-    started = np.flatnonzero(phase == phases.index(Phase.APPROACH))
-    done = np.flatnonzero(phase == phases.index(Phase.DONE))
+    started = np.flatnonzero(phase == Phase.APPROACH.index)
+    done = np.flatnonzero(phase == Phase.DONE.index)
     error = tool['normal_force'][following] - programmed_force
     return {
         'contact_lost_s': float(np.sum(steps[lost])) if np.any(following) else math.nan,

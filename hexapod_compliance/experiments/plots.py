@@ -12,6 +12,7 @@ the insertion, the hexapod paper's Fig. 8 (tool forces and body displacements, p
 """
 
 from hexapod_compliance.control.fuzzy import CENTRES, FuzzyTuner, gaussian, LABELS
+from hexapod_compliance.control.insertion import Phase
 from hexapod_compliance.experiments.metrics import foot_world_positions, joint_power_w
 from hexapod_compliance.locomotion.body import FOOT_RADIUS
 import matplotlib
@@ -100,8 +101,8 @@ def insertion_plot(traces, path, title=''):
         if programmed is not None:
             top.axhline(programmed, color='k', ls='--', lw=0.7, label='F_p')
         phase = np.rint(tool['phase']).astype(int)
-        for index, colour in ((2, '#dddddd'), (3, '#cdeccd')):     # following, entry
-            inside = phase == index
+        for shaded, colour in ((Phase.FOLLOWING, '#dddddd'), (Phase.ENTRY, '#cdeccd')):
+            inside = phase == shaded.index
             if np.any(inside):
                 for axis in (top, bottom):
                     axis.fill_between(tool['time'], 0, 1, where=inside, color=colour, alpha=0.6,

@@ -25,9 +25,9 @@ Per-leg series: N, N, N, 0/1, 0/1, N/m, m, 1, N (NaN where a source was not reco
 
 TOOL_CHANNELS = ('fx', 'fy', 'fz', 'normal_force', 'contact', 'phase')
 """
-Insertion series: the tool force (N, tool frame: ``/tool/wrench``), the contact normal force
-F_n the law uses (N), contact (0/1) and the insertion phase (its index in
-:class:`~hexapod_compliance.control.insertion.Phase`).
+Insertion series: the tool force (N, tool frame: ``/tool/wrench``), the contact force F_n (N:
+|f| in contact, 0 out of it; with friction 0.2 within 2 % of the normal force), contact (0/1)
+and the insertion phase (:attr:`~hexapod_compliance.control.insertion.Phase.index`).
 """
 
 

@@ -39,6 +39,15 @@ def roll_pitch_yaw(quaternion):
     return roll, pitch, yaw
 
 
+def rotation_matrix(roll, pitch, yaw):
+    """Rotation body -> world for ZYX Euler angles (rad)."""
+    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch),
+                              math.cos(yaw), math.sin(yaw))
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
 def level_rotation(roll, pitch):
     """Return ``R_y(pitch) R_x(roll)``: base_link vectors in the level (yaw-aligned) frame."""
     cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)

@@ -23,9 +23,10 @@ swing keeps that detour, so the foot passes over the obstacle and lands on or be
 that meets a face while searching for the ground climbs it (up and a little forward while the
 force lasts, down again when it is gone) and lands on top.
 
-A vertical body velocity raises or lowers the body-height target ``h_ref`` (within
-``max_height_offset`` of ``body_height``): the legs' forces, not their reference, carry the
-body's height.
+A vertical body velocity moves the stance feet (eq. 2) and raises or lowers the body-height
+target ``h_ref`` with them (within ``max_height_offset`` of ``body_height``, beyond which it is
+dropped): under active compliance the feet's references carry the height, under force tracking
+the height term.
 
 Desired forces: the body's weight plus a body-height term, ``F = W + k_h (h_ref - h) - d_h h'``,
 and on a free body (the hexapod) the attitude moments ``M = -k_a (roll, pitch) - d_a (roll',
@@ -54,6 +55,7 @@ is 0 by default (hard ground needs none); the soft-soil scenario files turn it o
 from dataclasses import dataclass, replace
 import math
 
+from hexapod_compliance.control.accommodation import limit_speed
 from hexapod_compliance.control.active_compliance import SinkageEstimator
 from hexapod_compliance.control.force_distribution import (
     ForceDistribution, LEAST_WEIGHT, support_margin)
@@ -504,8 +506,5 @@ def body_velocity(commands, max_speed, max_yaw_rate, forward_speed=0.0):
     for command in commands:
         total += np.asarray(command, dtype=float)
     total[0] += forward_speed
-    linear = total[:3]
-    speed = float(np.linalg.norm(linear))
-    if speed > max_speed:
-        linear = linear * (max_speed / speed)
-    return linear, float(np.clip(total[3], -max_yaw_rate, max_yaw_rate))
+    return limit_speed(total[:3], max_speed), float(np.clip(total[3], -max_yaw_rate,
+                                                            max_yaw_rate))

@@ -217,7 +217,7 @@ class BodyAccommodationNode(Node):
             status = self.status if phase.active and self.status is not None else None
             self.state_message.data = [
                 status.normal_force if status else 0.0, float(bool(status and status.in_contact)),
-                self.insertion.parameters.normal_force_n, float(list(Phase).index(phase))]
+                self.insertion.parameters.normal_force_n, float(phase.index)]
             self.state_publisher.publish(self.state_message)
 
     def _publish_diagnostics(self):

@@ -42,7 +42,7 @@ STRUCTURAL = [
                   read_only=True),
     ParameterSpec('control_rate_hz', 100.0, 'Planning rate, Hz', 10.0, 2000.0, read_only=True),
     ParameterSpec('tool_load', False, "The feet also take over the tool's measured wrench "
-                  '(/tool/wrench)', read_only=True),
+                  '(/tool/wrench, dropped when older than velocity_timeout_s)', read_only=True),
 ]
 TUNABLE = [
     ParameterSpec('gait', _GAIT.gait, 'Gait: phase offsets of the legs',

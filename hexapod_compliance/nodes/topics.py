@@ -27,7 +27,7 @@ INSERTION_PHASE = '/insertion/phase'
 INSERTION_STATE = '/insertion/state'
 INSERTION_STATE_LABELS = ('normal_force', 'contact', 'programmed_normal_force', 'phase')
 """Layout of ``/insertion/state`` (std_msgs/Float64MultiArray): F_n (N), contact (0/1), F_p (N),
-the phase's index in :class:`~hexapod_compliance.control.insertion.Phase`."""
+the phase's :attr:`~hexapod_compliance.control.insertion.Phase.index`."""
 
 ENABLE_SERVICE = '/leg_driver/enable'
 EMERGENCY_STOP_SERVICE = '/emergency_stop'

@@ -34,6 +34,11 @@ import pybullet
 GRAVITY = 9.81
 
 
+def rotation_of(quaternion):
+    """Return the rotation matrix (body -> world) of a PyBullet quaternion ``(x, y, z, w)``."""
+    return np.array(pybullet.getMatrixFromQuaternion(quaternion)).reshape(3, 3)
+
+
 class HardwareSimulation:
     """
     The simulated robot on a bus.
@@ -134,20 +139,20 @@ class HardwareSimulation:
         if funnel_offset is not None:
             if robot != 'hexapod':
                 raise ValueError('only the hexapod carries the tube')
-            self.funnel = Funnel(mouth=self._tube_tip(*self._stand_base)
+            position, orientation = self._stand_base
+            self.funnel = Funnel(mouth=self._tube_tip(position, rotation_of(orientation))
                                  + np.asarray(funnel_offset, dtype=float))
             self.tool_sensor = SimulatedToolSensor(
                 rate_hz=float(options.get('force_rate_hz', 100.0)), seed=1000 * int(seed))
         self._foot_link_list = [self.foot_links[leg] for leg in self.geometry.leg_names]
 
     @staticmethod
-    def _tube_tip(position, orientation):
-        rotation = np.array(pybullet.getMatrixFromQuaternion(orientation)).reshape(3, 3)
+    def _tube_tip(position, rotation):
         return np.asarray(position) + rotation @ (TOOL_ORIGIN + TUBE_LENGTH * TOOL_AXIS)
 
-    def _tube_contact(self, position, orientation, linear, angular, rotation):
+    def _tube_contact(self, position, rotation, linear, angular):
         """Apply the funnel's force on the tube; keep the tool-frame wrench the sensor reads."""
-        self.tube_tip = self._tube_tip(position, orientation)
+        self.tube_tip = self._tube_tip(position, rotation)
         tip_velocity = linear + np.cross(angular, self.tube_tip - position)
         force, point = self.funnel.contact(self.tube_tip, TUBE_RADIUS, tip_velocity)
         if force.any():
@@ -260,10 +265,10 @@ class HardwareSimulation:
         feet = self._call(pybullet.getLinkStates, self.body, self._foot_link_list,
                           computeLinkVelocity=1)
         position, orientation, linear, angular = self.body_pose()
-        rotation = np.array(pybullet.getMatrixFromQuaternion(orientation)).reshape(3, 3)
+        rotation = rotation_of(orientation)
         to_body = rotation.T
         if self.funnel is not None:
-            self._tube_contact(position, orientation, linear, angular, rotation)
+            self._tube_contact(position, rotation, linear, angular)
         for leg, state in zip(self.geometry.leg_names, feet):
             position, velocity = state[4], state[6]
             self.foot_positions[leg] = np.array(position)
