@@ -13,13 +13,13 @@ import signal
 import subprocess
 import sys
 import textwrap
-import time
 
 from conftest import fresh_ros_domain
-from geometry_msgs.msg import PointStamped, WrenchStamped
+from geometry_msgs.msg import WrenchStamped
 from hexapod_compliance import bringup
 from hexapod_compliance.bags.replay import parse_remaps, ReplayTimeline
 from hexapod_compliance.bags.storage import BagError, BagWriter, salvage, TYPESTORE
+from hexapod_compliance.experiments import replay_timing
 from hexapod_compliance.nodes.topics import CLOCK_QOS
 from hexapod_compliance.sensing.foot_force import FootForceFilter
 import numpy as np
@@ -27,7 +27,6 @@ import pytest
 from rosgraph_msgs.msg import Clock
 
 WRENCH = 'geometry_msgs/msg/WrenchStamped'
-POINT = 'geometry_msgs/msg/PointStamped'
 
 
 def wrench_bytes(stamp_ns, fz):
@@ -44,16 +43,6 @@ def wrench_bytes(stamp_ns, fz):
     return TYPESTORE.serialize_cdr(data, WRENCH)
 
 
-def point_bytes(index):
-    message = TYPESTORE.types[POINT]
-    header = TYPESTORE.types['std_msgs/msg/Header']
-    time_type = TYPESTORE.types['builtin_interfaces/msg/Time']
-    point = TYPESTORE.types['geometry_msgs/msg/Point']
-    data = message(header=header(stamp=time_type(sec=0, nanosec=0), frame_id='base_link'),
-                   point=point(x=float(index), y=0.0, z=0.0))
-    return TYPESTORE.serialize_cdr(data, POINT)
-
-
 def header_seconds(data):
     """Return the header stamp (s) of a serialized WrenchStamped."""
     stamp = TYPESTORE.deserialize_cdr(data, WRENCH).header.stamp
@@ -61,16 +50,25 @@ def header_seconds(data):
 
 
 def read_with_mcap(path):
-    """Count messages per topic with the mcap reader and its ROS 2 decoder."""
+    """Count messages per topic with the mcap reader and its ROS 2 decoder, file by file."""
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
     counts = {}
-    with open(next(Path(path).glob('*.mcap')), 'rb') as stream:
-        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
-        for _, channel, _, decoded in reader.iter_decoded_messages():
-            assert decoded is not None
-            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+    files = sorted(Path(path).glob('*.mcap'))
+    assert files, f'no .mcap file in {path}'
+    for file in files:
+        with open(file, 'rb') as stream:
+            reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+            for _, channel, _, decoded in reader.iter_decoded_messages():
+                assert decoded is not None
+                counts[channel.topic] = counts.get(channel.topic, 0) + 1
     return counts
+
+
+def bag_information(path):
+    import yaml
+    text = (Path(path) / 'metadata.yaml').read_text(encoding='utf-8')
+    return yaml.safe_load(text)['rosbag2_bagfile_information']
 
 
 def read_with_rosbags(path):
@@ -84,13 +82,15 @@ def read_with_rosbags(path):
 
 
 @pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
-def test_a_killed_recording_is_salvaged_up_to_its_last_flush(tmp_path, storage):
+@pytest.mark.parametrize('split_s, kept', [(0, 600), (2, 800)])
+def test_a_killed_recording_is_salvaged_up_to_its_last_flush(tmp_path, storage, split_s, kept):
+    """100 Hz for 10 s, flushed at 6 s, killed at 10 s; split every 2 s, 8 s are in files."""
     path = tmp_path / 'killed'
     code = textwrap.dedent(f"""
         import os
         from hexapod_compliance.bags.storage import BagWriter
         from test_bags import wrench_bytes
-        writer = BagWriter({str(path)!r}, {storage!r})
+        writer = BagWriter({str(path)!r}, {storage!r}, max_file_duration_ns={split_s} * 10**9)
         writer.add_topic('/front/force/raw', {WRENCH!r})
         for i in range(1000):
             writer.write('/front/force/raw', i * 10**7, wrench_bytes(i * 10**7, i))
@@ -99,12 +99,61 @@ def test_a_killed_recording_is_salvaged_up_to_its_last_flush(tmp_path, storage):
         os._exit(0)                        # as abrupt as SIGKILL: nothing closes
     """)
     subprocess.run([sys.executable, '-c', code], check=True, cwd=Path(__file__).parent)
-    assert not (path / 'metadata.yaml').exists()
-    assert salvage(path) == {'/front/force/raw': 600}
-    assert read_with_rosbags(path) == {'/front/force/raw': 600}
+    assert (path / 'metadata.yaml').exists() == bool(split_s)    # lists the finished files
+    assert salvage(path) == {'/front/force/raw': kept}
+    assert read_with_rosbags(path) == {'/front/force/raw': kept}
     if storage == 'mcap':
-        assert read_with_mcap(path) == {'/front/force/raw': 600}
+        assert read_with_mcap(path) == {'/front/force/raw': kept}
+    information = bag_information(path)
+    assert information['message_count'] == kept
+    assert len(information['relative_file_paths']) == (5 if split_s else 1)
+    assert all((path / name).exists() for name in information['relative_file_paths'])
     assert salvage(path) == {}                         # a closed bag is left alone
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_a_bag_is_split_by_duration_into_files_that_read_as_one(tmp_path, storage):
+    writer = BagWriter(tmp_path / 'split', storage, max_file_duration_ns=2 * 10**9)
+    writer.add_topic('/front/force/raw', WRENCH)
+    for i in range(500):                               # 5 s at 100 Hz
+        if i == 250:
+            writer.add_topic('/rear/force/raw', WRENCH)  # a topic that appears later
+        stamp = i * 10**7
+        writer.write('/front/force/raw', stamp, wrench_bytes(stamp, i))
+        if i >= 250:
+            writer.write('/rear/force/raw', stamp, wrench_bytes(stamp, -i))
+    writer.close()
+    information = bag_information(tmp_path / 'split')
+    suffix = '.mcap' if storage == 'mcap' else '.db3'
+    assert information['relative_file_paths'] == [f'split_{i}{suffix}' for i in range(3)]
+    assert [f['message_count'] for f in information['files']] == [200, 350, 200]
+    assert all(f['duration']['nanoseconds'] < 2 * 10**9 for f in information['files'])
+    assert information['duration']['nanoseconds'] == 499 * 10**7
+    expected = {'/front/force/raw': 500, '/rear/force/raw': 250}
+    assert read_with_rosbags(tmp_path / 'split') == expected
+    if storage == 'mcap':
+        assert read_with_mcap(tmp_path / 'split') == expected
+    from hexapod_compliance.bags.replay import load_messages
+    _, messages = load_messages(tmp_path / 'split', ['/front/force/raw'])
+    assert [header_seconds(data) for _, _, data in messages] == \
+        pytest.approx([i * 0.01 for i in range(500)])   # in order across the files
+
+
+def test_a_bag_is_split_by_size_at_its_flushes(tmp_path):
+    limit = 20_000
+    writer = BagWriter(tmp_path / 'split', max_file_bytes=limit)
+    writer.add_topic('/front/force/raw', WRENCH)
+    for i in range(2000):
+        writer.write('/front/force/raw', i * 10**7, wrench_bytes(i * 10**7, i))
+        if i % 50 == 49:
+            writer.flush()
+    writer.close()
+    information = bag_information(tmp_path / 'split')
+    sizes = [(tmp_path / 'split' / name).stat().st_size
+             for name in information['relative_file_paths']]
+    assert len(sizes) > 3
+    assert all(limit <= size < 2 * limit for size in sizes[:-1]), sizes
+    assert read_with_mcap(tmp_path / 'split') == {'/front/force/raw': 2000}
 
 
 def test_bag_writer_refuses_what_it_cannot_do(tmp_path):
@@ -117,6 +166,8 @@ def test_bag_writer_refuses_what_it_cannot_do(tmp_path):
     with pytest.raises(BagError, match='not a ROS 2 Jazzy message type'):
         writer.add_topic('/x', 'my_msgs/msg/Nothing')
     writer.close()
+    with pytest.raises(BagError, match='>= 0'):
+        BagWriter(tmp_path / 'negative', max_file_bytes=-1)
 
 
 def test_replay_timeline_rate_offset_and_pause():
@@ -135,13 +186,6 @@ def test_replay_timeline_rate_offset_and_pause():
 
 # --- real processes ------------------------------------------------------------------------
 
-def node_process(module, log, *parameters):
-    command = [sys.executable, '-m', f'hexapod_compliance.nodes.{module}', '--ros-args',
-               *[item for parameter in parameters for item in ('-p', parameter)]]
-    return subprocess.Popen(command, stdout=open(log, 'w'), stderr=subprocess.STDOUT,
-                            env=bringup.loopback_environment())
-
-
 @pytest.fixture
 def ros(request):
     fresh_ros_domain()
@@ -152,14 +196,7 @@ def ros(request):
     executor = SingleThreadedExecutor()
     executor.add_node(node)
 
-    def spin(seconds, until=None):
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            executor.spin_once(timeout_sec=0.001)
-            if until is not None and until():
-                return True
-        return until is None
-    yield node, spin
+    yield node, lambda seconds, until=None: replay_timing.spin_until(executor, seconds, until)
     node.destroy_node()
     rclpy.try_shutdown()
 
@@ -167,25 +204,6 @@ def ros(request):
 def stop(process, sig=signal.SIGINT):
     process.send_signal(sig)
     return process.wait(timeout=15)
-
-
-def start_player(node, spin, log, *parameters, topics=()):
-    """
-    Start a paused bag_player, let discovery settle, then resume it; return the process.
-
-    ``topics`` are the player's outputs: it resumes only once they are seen published (a
-    sample sent before its subscribers are matched is lost), and a second later.
-    """
-    from std_srvs.srv import SetBool
-    player = node_process('bag_player', log, *parameters, 'start_paused:=true')
-    client = node.create_client(SetBool, '/bag_player/pause')
-    assert spin(30.0, client.service_is_ready), 'no player'
-    assert spin(30.0, lambda: all(node.count_publishers(t) >= 1 for t in topics)), \
-        'the player does not publish its topics'
-    spin(1.0)
-    future = client.call_async(SetBool.Request(data=False))
-    assert spin(10.0, future.done) and future.result().success
-    return player
 
 
 @pytest.mark.slow
@@ -198,11 +216,12 @@ def test_recording_a_running_graph_and_salvaging_a_killed_one(tmp_path, ros):
     topics = ['/joint_states', '/front/force/raw', '/rear/force/raw', '/front/force/filtered',
               '/front/contact', '/clock', '/body/odom']
     recorders = {}
-    for name in ('closed', 'killed'):
+    for name, split_s in (('closed', 0.0), ('killed', 1.5)):    # the killed one split in files
         recorders[name] = subprocess.Popen(
             [sys.executable, '-m', 'hexapod_compliance.nodes.bag_recorder', '--ros-args',
              '--params-file', str(scenario), '-r', f'__node:=recorder_{name}',
-             '-p', f'output:={tmp_path / name}', '-p', f'topics:={topics}'],
+             '-p', f'output:={tmp_path / name}', '-p', f'topics:={topics}',
+             '-p', f'max_bag_duration_s:={split_s}'],
             stdout=open(tmp_path / f'{name}.log', 'w'), stderr=subprocess.STDOUT,
             env=bringup.loopback_environment())
     clock = []
@@ -246,8 +265,10 @@ def test_recording_a_running_graph_and_salvaging_a_killed_one(tmp_path, ros):
     span = filtered_stamps[-1] - filtered_stamps[0]
     assert len(filtered_stamps) == pytest.approx(100.0 * span + 1, rel=0.1)
     assert all(later >= earlier for earlier, later in zip(filtered_stamps, filtered_stamps[1:]))
+    assert len(bag_information(tmp_path / 'killed')['files']) >= 2, 'finished files listed'
     salvaged = salvage(tmp_path / 'killed')
     assert set(salvaged) == set(topics)
+    assert read_with_mcap(tmp_path / 'killed') == read_with_rosbags(tmp_path / 'killed')
     _, messages = load_messages(tmp_path / 'killed', ['/front/force/raw'])
     last = messages[-1][0] * 1e-9
     assert last >= killed_at - 0.5 - 0.05, 'more than 0.5 s lost to the kill'
@@ -263,43 +284,26 @@ def test_recording_a_running_graph_and_salvaging_a_killed_one(tmp_path, ros):
     assert len(older) > 50           # enough to compare (91 seen when the recorder came up late)
 
 
-def write_point_bag(path, gaps):
-    writer = BagWriter(path)
-    writer.add_topic('/replay/points', POINT)
-    stamp = 10**9
-    for index, gap in enumerate(gaps):
-        stamp += int(gap * 1e9)
-        writer.write('/replay/points', stamp, point_bytes(index))
-    writer.close()
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize('rate', [1.0, 2.0])
 def test_replay_reproduces_the_timing(tmp_path, ros, rate, record_property):
     node, spin = ros
-    rng = np.random.default_rng(3)
-    gaps = rng.uniform(0.002, 0.03, 150)
-    write_point_bag(tmp_path / 'points', gaps)
-    arrivals = []
-    node.create_subscription(PointStamped, '/replay/points',
-                             lambda m: arrivals.append((time.perf_counter(), m.point.x)), 100)
-    player = start_player(node, spin, tmp_path / 'player.log', f'bag:={tmp_path / "points"}',
-                          f'rate:={rate}', 'publish_clock:=false', topics=['/replay/points'])
-    try:
-        assert spin(30.0, lambda: len(arrivals) == len(gaps)), f'{len(arrivals)} arrived'
-    finally:
-        stop(player)
-    times = np.array([a[0] for a in arrivals])
-    assert [a[1] for a in arrivals] == list(range(len(gaps)))
-    error = np.abs(np.diff(times) - gaps[1:] / rate)
-    record_property('gap_error_p99_ms', float(1000 * np.percentile(error, 99)))
-    # Goal: 1 ms p99. Measured at the receiving process, so its DDS and executor jitter are
-    # in it: 0.6-8 ms p99 on this shared 2-core machine under test load (recorded as a junit
-    # property), medians up to 1.3 ms seen in CI; the asserts catch a player that misses its
-    # deadlines (and the mean, one that drifts), not the machine's load.
+    gaps = np.random.default_rng(3).uniform(0.002, 0.03, 150)
+    figures = replay_timing.measure_replay(node, spin, tmp_path, gaps, rate)
+    assert figures['received'] == list(range(len(gaps))), 'lost or out of order'
+    late = figures['player_late_ms']
+    error = figures['receiver_error_s']
+    for key, value in late.items():
+        record_property(f'player_late_{key}_ms', value)
+    record_property('receiver_gap_error_p99_ms', float(1000 * np.percentile(error, 99)))
+    # Goal: 1 ms p99. `hexapod-compliance bench` prints the player's own lateness and the
+    # receiver's gap error side by side (README); on this shared 2-core machine under test
+    # load the receiver's p99 has been 0.6-8 ms. The asserts catch a player that misses its
+    # deadlines or drifts, not the machine's load.
+    assert late['p50'] < 1.0, late
     assert np.median(error) < 3e-3
-    assert np.percentile(error, 90) < 8e-3
-    assert np.mean(np.diff(times)) == pytest.approx(np.mean(gaps[1:]) / rate, rel=0.02)
+    assert np.mean(figures['arrival_gaps_s']) == pytest.approx(np.mean(gaps[1:]) / rate,
+                                                               rel=0.02)
 
 
 @pytest.mark.slow
@@ -318,14 +322,15 @@ def test_a_replay_into_the_filter_reproduces_its_output(tmp_path, ros):
     received = []
     node.create_subscription(WrenchStamped, '/front/force/filtered',
                              lambda m: received.append(m.wrench.force.z), 200)
-    force_filter = node_process('force_filter', tmp_path / 'filter.log', 'robot:=rig',
-                                "legs:=['front']")
+    force_filter = replay_timing.node_process('force_filter', tmp_path / 'filter.log',
+                                              'robot:=rig', "legs:=['front']")
     player = None
     try:
         assert spin(60.0, lambda: node.count_subscribers('/front/force/raw') >= 1 and
                     node.count_publishers('/front/force/filtered') >= 1), 'no force_filter'
-        player = start_player(node, spin, tmp_path / 'player.log', f'bag:={tmp_path / "raw"}',
-                              'publish_clock:=false', topics=['/front/force/raw'])
+        player = replay_timing.start_player(
+            node, spin, tmp_path / 'player.log', f'bag:={tmp_path / "raw"}',
+            'publish_clock:=false', topics=['/front/force/raw'])
         assert spin(30.0, lambda: len(received) >= len(samples)), f'{len(received)} filtered'
     finally:
         if player is not None:
@@ -341,8 +346,8 @@ def test_an_unwritable_bag_directory_is_reported_and_the_recorder_stays_up(tmp_p
     statuses = {}
     node.create_subscription(DiagnosticArray, '/diagnostics',
                              lambda m: statuses.update({s.name: s for s in m.status}), 10)
-    recorder = node_process('bag_recorder', tmp_path / 'recorder.log',
-                            'output:=/dev/null/bag')      # below a file: cannot be created
+    recorder = replay_timing.node_process('bag_recorder', tmp_path / 'recorder.log',
+                                          'output:=/dev/null/bag')   # below a file: refused
     try:
         assert spin(60.0, lambda: 'bag_recorder' in statuses), 'no diagnostics'
         status = statuses['bag_recorder']

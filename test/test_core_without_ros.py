@@ -22,6 +22,7 @@ CORE_MODULES = (
     'hexapod_compliance.experiments.lockstep',
     'hexapod_compliance.experiments.metrics',
     'hexapod_compliance.experiments.plots',
+    'hexapod_compliance.experiments.replay_timing',
     'hexapod_compliance.experiments.report',
     'hexapod_compliance.experiments.scenarios',
     'hexapod_compliance.experiments.timeseries',

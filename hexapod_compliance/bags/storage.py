@@ -8,8 +8,13 @@ storage, the message definitions of ROS 2 Jazzy) and adds :meth:`BagWriter.flush
 written before a flush is on disk in a readable form. With MCAP the pending chunk is closed
 and written (MCAP keeps every completed chunk readable); with sqlite3 the transaction is
 committed. What is missing after a SIGKILL is the summary and ``metadata.yaml``, which
-:func:`salvage` rebuilds: it reads every complete record of the storage file and writes a new,
-valid bag in its place (the damaged file is kept next to it as ``*.damaged``).
+:func:`salvage` rebuilds: it reads every complete record of the storage files and writes a new,
+valid bag in their place (the damaged files are kept next to it as ``*.damaged``).
+
+A bag is split into files as ``ros2 bag record --max-bag-size/--max-bag-duration`` does: one
+directory, files ``<name>_0.mcap``, ``<name>_1.mcap``, ... and one ``metadata.yaml`` that
+lists them. Each file is written by its own rosbags writer in a sub-directory ``<name>_<i>/``
+and moved up when it is complete, so that every finished file is a closed, valid storage file.
 """
 
 from pathlib import Path
@@ -20,6 +25,7 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
     QosTime
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import get_typestore, Stores
+import yaml
 
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -38,52 +44,99 @@ def known_type(msgtype):
 
 class BagWriter:
     """
-    One rosbag2 bag being written.
+    One rosbag2 bag being written, split into files by size or duration if asked.
 
     Parameters
     ----------
     path : str or Path
         The bag directory; it must not exist yet.
     storage : {'mcap', 'sqlite3'}
+    max_file_bytes : int
+        Start a new file at the first flush after the current one reached this size (0: never).
+    max_file_duration_ns : int
+        Start a new file with the first message this long after the current file's first one
+        (0: never).
 
     Raises :class:`BagError` when the directory cannot be created or written.
 
     """
 
-    def __init__(self, path, storage='mcap'):
+    def __init__(self, path, storage='mcap', max_file_bytes=0, max_file_duration_ns=0):
         if storage not in STORAGES:
             raise BagError(f'storage must be one of {sorted(STORAGES)}, got {storage!r}')
+        if max_file_bytes < 0 or max_file_duration_ns < 0:
+            raise BagError('split limits must be >= 0 (0: no split)')
         self.path = Path(path)
         self.storage = storage
-        self.connections = {}
+        self.max_file_bytes = int(max_file_bytes)
+        self.max_file_duration_ns = int(max_file_duration_ns)
+        self.topics = {}                    # topic -> (msgtype, offered QoS profiles)
         self.counts = {}
+        self.finished = []                  # bag information of each finished file
+        self.writer = None
         if self.path.exists():
             raise BagError(f'{self.path} exists already: a bag needs a new directory')
         try:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self.writer = Writer(self.path, version=9, storage_plugin=STORAGES[storage])
-            self.writer.open()
+            self.path.mkdir(parents=True)
+            self._open_file()
         except OSError as error:
             raise BagError(f'cannot write a bag at {self.path}: {error.strerror or error}') \
                 from error
 
+    def _open_file(self):
+        """Open file ``<name>_<i>`` in its own sub-directory, with every topic known so far."""
+        self.writer = Writer(self.path / f'{self.path.name}_{len(self.finished)}', version=9,
+                             storage_plugin=STORAGES[self.storage])
+        self.writer.open()
+        self.connections = {}
+        self.file_start_ns = None
+        for topic, (msgtype, profiles) in self.topics.items():
+            self._connect(topic, msgtype, profiles)
+
+    def _connect(self, topic, msgtype, profiles):
+        self.connections[topic] = self.writer.add_connection(
+            topic, msgtype, typestore=TYPESTORE, offered_qos_profiles=profiles)
+
+    def _close_file(self):
+        """Close the current file, move it up into the bag and list it in ``metadata.yaml``."""
+        self.writer.close()
+        directory = self.writer.path
+        metadata = yaml.safe_load((directory / 'metadata.yaml').read_text(encoding='utf-8'))
+        for item in directory.iterdir():
+            if item.name != 'metadata.yaml':
+                item.rename(self.path / item.name)
+        (directory / 'metadata.yaml').unlink()
+        directory.rmdir()
+        self.writer = None
+        self.finished.append(metadata['rosbag2_bagfile_information'])
+        write_metadata(self.path, self.finished)
+
     def add_topic(self, topic, msgtype, qos_profiles=()):
         """Register ``topic`` of ``msgtype`` with the QoS profiles its publishers offer."""
-        if topic in self.connections:
-            return self.connections[topic]
+        if topic in self.topics:
+            return
         if not known_type(msgtype):
             raise BagError(f'{topic}: type {msgtype} is not a ROS 2 Jazzy message type')
-        connection = self.writer.add_connection(
-            topic, msgtype, typestore=TYPESTORE,
-            offered_qos_profiles=list(qos_profiles) or [DEFAULT_QOS])
-        self.connections[topic] = connection
+        self.topics[topic] = (msgtype, list(qos_profiles) or [DEFAULT_QOS])
         self.counts[topic] = 0
-        return connection
+        self._connect(topic, *self.topics[topic])
 
     def write(self, topic, timestamp_ns, data):
         """Write one serialized (CDR) message of a registered topic; OSError on disk errors."""
-        self.writer.write(self.connections[topic], int(timestamp_ns), bytes(data))
+        timestamp_ns = int(timestamp_ns)
+        if self.file_start_ns is None:
+            self.file_start_ns = timestamp_ns
+        elif self.max_file_duration_ns and \
+                timestamp_ns - self.file_start_ns >= self.max_file_duration_ns:
+            self.split()
+            self.file_start_ns = timestamp_ns
+        self.writer.write(self.connections[topic], timestamp_ns, bytes(data))
         self.counts[topic] += 1
+
+    def split(self):
+        """Finish the current file and go on in a new one."""
+        self._close_file()
+        self._open_file()
 
     def flush(self):
         """Put everything written so far on disk, readable by :func:`salvage` after a kill."""
@@ -96,11 +149,55 @@ class BagWriter:
             storage.bio.flush()
         else:
             storage.conn.commit()
+        if self.max_file_bytes and storage.path.stat().st_size >= self.max_file_bytes:
+            self.split()
 
     def close(self):
-        """Finish the bag: summary and ``metadata.yaml``."""
-        if self.writer.storage is not None:
-            self.writer.close()
+        """Finish the bag: the last file's summary, then ``metadata.yaml`` listing every file."""
+        if self.writer is None:
+            return
+        self._close_file()
+
+
+def write_metadata(path, parts):
+    """
+    Write the ``metadata.yaml`` of the bag at ``path`` made of ``parts``.
+
+    Each part is rosbag2 bag information (as in a ``metadata.yaml``) of one or more files: a
+    finished file's own, or that of the files a killed recording had finished. Files and
+    paths are concatenated, message counts summed per topic, the time span is their union.
+    """
+    topics, counts = {}, {}
+    for part in parts:
+        for entry in part['topics_with_message_count']:
+            name = entry['topic_metadata']['name']
+            topics.setdefault(name, entry['topic_metadata'])
+            counts[name] = counts.get(name, 0) + entry['message_count']
+    spans = [(f['starting_time']['nanoseconds_since_epoch'], f['duration']['nanoseconds'])
+             for part in parts for f in part['files'] if f['message_count']]
+    start = min(begin for begin, _ in spans) if spans else 0
+    information = dict(parts[-1])
+    information.update({
+        'relative_file_paths': [name for part in parts for name in part['relative_file_paths']],
+        'files': [entry for part in parts for entry in part['files']],
+        'starting_time': {'nanoseconds_since_epoch': start},
+        'duration': {'nanoseconds': max(b + d for b, d in spans) - start if spans else 0},
+        'message_count': sum(counts.values()),
+        'topics_with_message_count': [{'topic_metadata': metadata, 'message_count': counts[name]}
+                                      for name, metadata in topics.items()],
+    })
+    temporary = path / 'metadata.yaml.tmp'
+    temporary.write_text(yaml.safe_dump({'rosbag2_bagfile_information': information},
+                                        default_flow_style=False), encoding='utf-8')
+    temporary.replace(path / 'metadata.yaml')
+
+
+def read_metadata(path):
+    """Return the bag information of ``path/metadata.yaml`` (None when there is none)."""
+    metadata = Path(path) / 'metadata.yaml'
+    if not metadata.exists():
+        return None
+    return yaml.safe_load(metadata.read_text(encoding='utf-8'))['rosbag2_bagfile_information']
 
 
 def _mcap_records(path):
@@ -139,29 +236,38 @@ def _sqlite_records(path):
         connection.close()
 
 
+def _live_file(path):
+    """Return the storage file a killed recording was writing (in ``<name>_<i>/``), or None."""
+    found = sorted(f for pattern in ('*/*.mcap', '*/*.db3') for f in path.glob(pattern)
+                   if not f.parent.name.endswith('.salvaging'))
+    return found[0] if found else None
+
+
 def salvage(path):
     """
     Rebuild a valid bag from a recording that was killed before it closed.
 
-    Returns ``{topic: messages kept}``. A bag that closed properly (``metadata.yaml`` present)
-    is left alone. Raises :class:`BagError` when the directory holds no storage file.
+    The files finished before the kill are kept as they are; the one being written is read up
+    to its last complete record and written anew. Returns ``{topic: messages in the bag}``;
+    a bag that closed properly is left alone (``{}``). Raises :class:`BagError` when the
+    directory holds no storage file.
     """
     from rosbags.rosbag2.metadata import parse_qos
     path = Path(path)
-    if (path / 'metadata.yaml').exists():
-        return {}
-    files = sorted(path.glob('*.mcap')) + sorted(path.glob('*.db3'))
-    if not files:
+    source = _live_file(path)
+    if source is None:
+        if (path / 'metadata.yaml').exists():
+            return {}
         raise BagError(f'{path} holds no .mcap or .db3 file to salvage')
-    source = files[0]
+    finished = read_metadata(path)               # the files closed before the kill
     storage = 'mcap' if source.suffix == '.mcap' else 'sqlite3'
     records = _mcap_records if storage == 'mcap' else _sqlite_records
-    rebuilt = path.with_name(path.name + '.salvaging')
+    rebuilt = path / (source.stem + '.salvaging')
     if rebuilt.exists():
         shutil.rmtree(rebuilt)
     writer = BagWriter(rebuilt, storage)
     for topic, msgtype, qos, timestamp, data in records(source):
-        if topic not in writer.connections:
+        if topic not in writer.topics:
             try:
                 profiles = parse_qos(qos) if qos else []
             except Exception:                     # noqa: BLE001 - any unreadable QoS text
@@ -169,22 +275,14 @@ def salvage(path):
             writer.add_topic(topic, msgtype, profiles)
         writer.write(topic, timestamp, data)
     writer.close()
-    counts = dict(writer.counts)
-    for leftover in [source] + [source.with_name(source.name + tail)
-                                for tail in ('-journal', '-wal', '-shm')]:
-        if leftover.exists():
-            leftover.rename(leftover.with_name(leftover.name + '.damaged'))
-    for item in rebuilt.iterdir():
-        item.rename(path / (path.name + item.suffix if item.suffix in ('.mcap', '.db3')
-                            else item.name))
-    rebuilt.rmdir()
-    _point_metadata_at(path)
-    return counts
-
-
-def _point_metadata_at(path):
-    """Rename the storage file in ``metadata.yaml`` after moving a rebuilt bag in place."""
-    metadata = path / 'metadata.yaml'
-    text = metadata.read_text(encoding='utf-8')
-    old_name = path.name + '.salvaging'
-    metadata.write_text(text.replace(old_name, path.name), encoding='utf-8')
+    for leftover in source.parent.iterdir():      # the cut file, its journal, any metadata
+        leftover.rename(path / (leftover.name + '.damaged'))
+    source.parent.rmdir()
+    information = writer.finished[0]
+    (rebuilt / information['relative_file_paths'][0]).rename(path / source.name)
+    shutil.rmtree(rebuilt)
+    information['relative_file_paths'] = [source.name]
+    information['files'] = [dict(information['files'][0], path=source.name)]
+    write_metadata(path, ([finished] if finished else []) + [information])
+    return {entry['topic_metadata']['name']: entry['message_count']
+            for entry in read_metadata(path)['topics_with_message_count']}

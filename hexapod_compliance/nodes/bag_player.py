@@ -10,9 +10,12 @@ bag's time on ``/clock`` at ``clock_rate_hz`` (and with every message), so nodes
 ``use_sim_time`` run on the bag's time. ``~/pause`` (std_srvs/SetBool: true pauses, false
 resumes) stops and restarts the bag's time. Each topic is published with the QoS its recorded
 publishers offered. The replay runs in its own thread; when it ends (and ``loop`` is off) the
-node reports ``done`` in ``/diagnostics`` and keeps its publishers.
+node reports ``done`` in ``/diagnostics`` and keeps its publishers. ``/diagnostics`` also says
+how late the messages were handed to their publisher after they were due (p50, p99, max over
+the last 10000; the time DDS then takes to deliver is not in it).
 """
 
+import collections
 import threading
 import time
 
@@ -24,6 +27,7 @@ from hexapod_compliance.nodes.bag_recorder import message_class
 from hexapod_compliance.nodes.messages import diagnostic_status, time_message
 from hexapod_compliance.nodes.parameters import declare, ParameterSpec
 from hexapod_compliance.nodes.runner import run
+import numpy as np
 import rclpy.clock
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -46,6 +50,8 @@ SETTINGS = [
 ]
 SPIN_S = 0.002
 """The last stretch before a message is due is waited by spinning, not sleeping."""
+LATENESS_WINDOW = 10000
+"""Messages over which /diagnostics reports how late they were published."""
 
 
 def publisher_qos(profiles):
@@ -59,6 +65,15 @@ def publisher_qos(profiles):
         if offered.reliability == QosReliability.BEST_EFFORT else ReliabilityPolicy.RELIABLE,
         durability=DurabilityPolicy.TRANSIENT_LOCAL
         if offered.durability == QosDurability.TRANSIENT_LOCAL else DurabilityPolicy.VOLATILE)
+
+
+def lateness_statistics(lateness):
+    """Return p50, p99 and max (ms) of how late messages were sent after they were due."""
+    if not lateness:
+        return {}
+    p50, p99 = np.percentile(lateness, [50, 99]) * 1e3
+    return {'late_p50_ms': f'{p50:.3f}', 'late_p99_ms': f'{p99:.3f}',
+            'late_max_ms': f'{max(lateness) * 1e3:.3f}'}
 
 
 class BagPlayerNode(Node):
@@ -90,6 +105,7 @@ class BagPlayerNode(Node):
         self.lock = threading.Lock()
         self.wake = threading.Event()
         self.published = 0
+        self.lateness = collections.deque(maxlen=LATENESS_WINDOW)
         self.loops = 0
         self.done = False
         self.running = True
@@ -123,7 +139,7 @@ class BagPlayerNode(Node):
         self.clock_publisher.publish(Clock(clock=time_message(bag_seconds)))
 
     def _wait_until(self, bag_seconds):
-        """Wait until the message of ``bag_seconds`` is due; False when stopping."""
+        """Wait until the message of ``bag_seconds`` is due; return when (monotonic s), or None."""
         clock_period = 1.0 / self.settings['clock_rate_hz']
         while self.running:
             with self.lock:
@@ -131,21 +147,24 @@ class BagPlayerNode(Node):
                 shown = self.timeline.bag_time(time.monotonic())
             remaining = due - time.monotonic()
             if remaining <= 0.0:
-                return True
+                return due
             if remaining > SPIN_S:
                 self.wake.wait(min(remaining - SPIN_S, clock_period))
                 self.wake.clear()
                 if not self.timeline.paused:
                     self._publish_clock(min(shown, bag_seconds))
-        return False
+        return None
 
     def _play(self):
         while self.running:
             for timestamp, topic, data in self.messages:
                 bag_seconds = timestamp * 1e-9
-                if not self._wait_until(bag_seconds):
+                due = self._wait_until(bag_seconds)
+                if due is None:
                     return
                 self._publish_clock(bag_seconds)
+                with self.lock:
+                    self.lateness.append(time.monotonic() - due)
                 self.publishers_by_topic[topic].publish(data)
                 self.published += 1
             self.loops += 1
@@ -162,8 +181,12 @@ class BagPlayerNode(Node):
         array.status.append(diagnostic_status(
             0, 'bag_player', state, self.settings['bag'],
             {'published': self.published, 'messages': len(self.messages),
-             'loops': self.loops}))
+             'loops': self.loops, **lateness_statistics(self._lateness())}))
         self.diagnostics_publisher.publish(array)
+
+    def _lateness(self):
+        with self.lock:
+            return list(self.lateness)
 
     def destroy_node(self):
         """Stop the replay thread, then destroy the node."""

@@ -11,6 +11,9 @@ time on the node's clock (simulated time under ``use_sim_time``). Storage ``mcap
 or ``sqlite3`` in ``output`` (default ``bags/rosbag2_<date>-<time>``); the bag is flushed
 every ``flush_period_s``, so a SIGKILL loses at most that much
 (``hexapod-compliance bag salvage DIR`` mends such a bag); SIGINT/SIGTERM close it completely.
+``max_bag_size_mb`` and ``max_bag_duration_s`` split the bag into files (``<name>_0.mcap``,
+``<name>_1.mcap``, ...) as ``ros2 bag record --max-bag-size/--max-bag-duration`` does; the
+size is checked at each flush.
 A directory that cannot be written, or a disk that fills up, stops the recording with an
 ERROR in ``/diagnostics`` and the log; the node stays up and the graph is not affected.
 """
@@ -42,6 +45,10 @@ SETTINGS = [
                   read_only=True),
     ParameterSpec('flush_period_s', 0.25, 'Write everything to disk this often, s', 0.01,
                   10.0, read_only=True),
+    ParameterSpec('max_bag_size_mb', 0.0, 'Start a new file of the bag at this size, MB (0: one '
+                  'file)', 0.0, 1e6, read_only=True),
+    ParameterSpec('max_bag_duration_s', 0.0, 'Start a new file of the bag after this long, s '
+                  '(0: one file)', 0.0, 1e6, read_only=True),
     ParameterSpec('discovery_period_s', 0.5, 'Look for new topics this often, s', 0.05, 60.0,
                   read_only=True),
 ]
@@ -98,7 +105,9 @@ class BagRecorderNode(Node):
         self.error = None
         self.writer = None
         try:
-            self.writer = BagWriter(self.path, s['storage'])
+            self.writer = BagWriter(self.path, s['storage'],
+                                    max_file_bytes=int(s['max_bag_size_mb'] * 1e6),
+                                    max_file_duration_ns=int(s['max_bag_duration_s'] * 1e9))
             self.get_logger().info(f'recording into {self.path} ({s["storage"]})')
         except BagError as error:
             self._fail(str(error))
