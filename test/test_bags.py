@@ -355,3 +355,51 @@ def test_an_unwritable_bag_directory_is_reported_and_the_recorder_stays_up(tmp_p
         assert recorder.poll() is None, 'the recorder must stay up'
     finally:
         assert stop(recorder) == 0
+
+
+FILLED_DISK = textwrap.dedent("""
+    import resource, runpy, sys
+    limit = int(sys.argv[1])             # files may not grow past this: writes fail with EFBIG
+    resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+    sys.argv = ['bag_recorder'] + sys.argv[2:]
+    runpy.run_module('hexapod_compliance.nodes.bag_recorder', run_name='__main__')
+""")
+
+
+@pytest.mark.slow
+def test_a_disk_that_fills_up_stops_the_recording_with_an_error_and_keeps_what_was_written(
+        tmp_path, ros):
+    """The recorder's files may not exceed 64 kB (RLIMIT_FSIZE): a full disk, for one process."""
+    node, spin = ros
+    from diagnostic_msgs.msg import DiagnosticArray
+    from hexapod_compliance.nodes.messages import wrench_message
+    statuses = []
+    node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: statuses.extend(
+        s for s in m.status if s.name == 'bag_recorder'), 10)
+    publisher = node.create_publisher(WrenchStamped, '/front/force/raw', 100)
+    recorder = subprocess.Popen(
+        [sys.executable, '-c', FILLED_DISK, '65536', '--ros-args', '-p',
+         f'output:={tmp_path / "full"}', '-p', "topics:=['/front/force/raw']"],
+        stdout=open(tmp_path / 'recorder.log', 'w'), stderr=subprocess.STDOUT,
+        env=bringup.loopback_environment())
+    try:
+        assert spin(60.0, lambda: node.count_subscribers('/front/force/raw') >= 1), 'no recorder'
+        sent = 0
+        while not any(s.level == b'\x02' for s in statuses) and sent < 20000:
+            publisher.publish(wrench_message(node.get_clock().now().to_msg(), 'front_foot',
+                                             (0.0, 0.0, float(sent)), (0.0, 0.0, 0.0)))
+            sent += 1
+            spin(0.001)
+        errors = [s for s in statuses if s.level == b'\x02']
+        assert errors, f'no error reported after {sent} messages'
+        assert 'cannot write' in errors[0].message and 'too large' in errors[0].message
+        reported = len(statuses)
+        assert spin(5.0, lambda: len(statuses) > reported + 1), 'the recorder stopped reporting'
+        assert recorder.poll() is None, 'the recorder must stay up'
+    finally:
+        assert stop(recorder) == 0
+    assert 'bag salvage' in (tmp_path / 'recorder.log').read_text()
+    salvage(tmp_path / 'full')
+    kept = read_with_rosbags(tmp_path / 'full')['/front/force/raw']
+    assert 0 < kept < sent
+    assert read_with_mcap(tmp_path / 'full') == {'/front/force/raw': kept}

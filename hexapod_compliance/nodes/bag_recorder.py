@@ -128,7 +128,8 @@ class BagRecorderNode(Node):
             try:
                 self.writer.close()
             except OSError:
-                pass
+                self.get_logger().error(f'{self.path} could not be closed; what was written is '
+                                        f'kept by: hexapod-compliance bag salvage {self.path}')
             self.writer = None
         for subscription in self.subscriptions_by_topic.values():
             self.destroy_subscription(subscription)
