@@ -8,6 +8,7 @@ from hexapod_compliance.hardware import protocol
 from hexapod_compliance.hardware.driver import LegDriver
 from hexapod_compliance.hardware.protocol import BoardState, Command, Frame
 from hexapod_compliance.locomotion.kinematics import JOINT_LIMITS
+from hexapod_compliance.sensing.guard import is_fresh
 from hypothesis import given, strategies as st
 import numpy as np
 import pytest
@@ -73,6 +74,28 @@ def test_command_timeout_holds_or_disables_once(action, command):
     assert d.board_level(d.boards['front'], 0.3)[0] == 1
     d.setpoint('front', [0.0, 2.0, 1.5], 0.35)                          # commands resume
     assert not d.timed_out
+
+
+def test_a_clock_that_jumps_back_makes_the_boards_hold_until_commands_come_again():
+    """A command from the 'future' (the clock jumped back 10 s) is stale, not fresh for 10 s."""
+    d = alive(driver(command_timeout_s=0.2), now=100.0)
+    d.setpoint('front', [0.0, 2.0, 1.5], 100.0)
+    frames = d.watchdog(90.0)
+    assert [protocol.decode(f).command for f in frames] == [Command.HOLD]
+    assert not d.boards['front'].alive                  # its heartbeat is not trusted either
+    assert d.frames_per_second(90.0) <= 1                # the traffic count starts again
+    d.handle_frame(heartbeat(1, 1, 100), 90.05)
+    assert d.setpoint('front', [0.0, 2.0, 1.5], 90.05) is not None
+    assert not d.timed_out
+
+
+FRESHNESS = [(0.0, 0.0, True), (0.0, 0.2, True), (0.0, 0.2001, False), (100.0, 90.0, False),
+             (0.1, 0.0999, False), (None, 0.0, False)]
+
+
+@pytest.mark.parametrize('stamp, now, fresh', FRESHNESS)
+def test_a_value_is_fresh_only_when_neither_too_old_nor_from_the_future(stamp, now, fresh):
+    assert is_fresh(stamp, now, 0.2) == fresh
 
 
 def test_malformed_unknown_and_stale_frames_are_counted_not_used():

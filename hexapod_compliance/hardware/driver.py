@@ -17,6 +17,7 @@ import math
 
 from hexapod_compliance.hardware import protocol
 from hexapod_compliance.hardware.protocol import BoardState, Command, Function
+from hexapod_compliance.sensing.guard import is_fresh
 import numpy as np
 
 TIMEOUT_ACTIONS = ('hold', 'disable')
@@ -100,13 +101,14 @@ class LegDriver:
         self.timeout_action = timeout_action
 
     def _count_traffic(self, now):
+        if self._traffic and self._traffic[-1] > now:
+            self._traffic.clear()                    # the clock jumped back
         self._traffic.append(now)
-        while self._traffic and self._traffic[0] < now - 1.0:
-            self._traffic.popleft()
+        self.frames_per_second(now)
 
     def frames_per_second(self, now):
         """Return the frames seen and sent on the bus during the last second."""
-        while self._traffic and self._traffic[0] < now - 1.0:
+        while self._traffic and not is_fresh(self._traffic[0], now, 1.0):
             self._traffic.popleft()
         return len(self._traffic)
 
@@ -206,12 +208,12 @@ class LegDriver:
     def watchdog(self, now):
         """Check heartbeats and command age; return the frames to send (hold or disable)."""
         for board in self.boards.values():
-            if board.alive and now - board.last_heartbeat > self.heartbeat_timeout_s:
+            if board.alive and not is_fresh(board.last_heartbeat, now, self.heartbeat_timeout_s):
                 board.alive = False
         commanded = [b.last_command for b in self.boards.values() if b.last_command is not None]
         if not commanded or self.timed_out or self.emergency_stopped:
             return []
-        if now - max(commanded) > self.command_timeout_s:
+        if not is_fresh(max(commanded), now, self.command_timeout_s):
             self.timed_out = True
             action = Command.HOLD if self.timeout_action == 'hold' else Command.DISABLE
             return [self.command(action, now)]

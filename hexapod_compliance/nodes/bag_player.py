@@ -24,11 +24,10 @@ from hexapod_compliance.bags.replay import load_messages, parse_remaps, ReplayTi
 from hexapod_compliance.bags.storage import BagError
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.bag_recorder import message_class
-from hexapod_compliance.nodes.messages import diagnostic_status, time_message
+from hexapod_compliance.nodes.messages import diagnostic_status, diagnostics_timer, time_message
 from hexapod_compliance.nodes.parameters import declare, ParameterSpec
 from hexapod_compliance.nodes.runner import run
 import numpy as np
-import rclpy.clock
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.interfaces import QosDurability, QosReliability
@@ -110,8 +109,7 @@ class BagPlayerNode(Node):
         self.done = False
         self.running = True
         self.create_service(SetBool, '~/pause', self._on_pause)
-        steady = rclpy.clock.Clock(clock_type=rclpy.clock.ClockType.STEADY_TIME)
-        self.create_timer(1.0, self._publish_diagnostics, clock=steady)
+        diagnostics_timer(self, self._publish_diagnostics)
         self.get_logger().info(f'replaying {len(self.messages)} messages of '
                                f'{len(self.bag_topics)} topics from {s["bag"]} at rate '
                                f'{s["rate"]}')

@@ -25,7 +25,7 @@ import re
 from diagnostic_msgs.msg import DiagnosticArray
 from hexapod_compliance.bags.storage import BagError, BagWriter, known_type, STORAGES
 from hexapod_compliance.nodes import topics
-from hexapod_compliance.nodes.messages import diagnostic_status
+from hexapod_compliance.nodes.messages import diagnostic_status, diagnostics_timer
 from hexapod_compliance.nodes.parameters import declare, ParameterSpec
 from hexapod_compliance.nodes.runner import run
 from rclpy.clock import Clock, ClockType
@@ -118,7 +118,7 @@ class BagRecorderNode(Node):
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(s['discovery_period_s'], self._discover, clock=wall)
         self.create_timer(s['flush_period_s'], self._flush, clock=wall)
-        self.create_timer(1.0, self._publish_diagnostics, clock=wall)
+        diagnostics_timer(self, self._publish_diagnostics)
         self._discover()
 
     def _fail(self, reason):

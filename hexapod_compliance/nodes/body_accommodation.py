@@ -27,10 +27,12 @@ from hexapod_compliance.control.insertion import (
     axial_position, InsertionController, InsertionParameters, LAWS, Phase)
 from hexapod_compliance.locomotion.body import geometry_for
 from hexapod_compliance.nodes import topics
-from hexapod_compliance.nodes.messages import diagnostic_status, node_seconds, wrench_array
+from hexapod_compliance.nodes.messages import (
+    diagnostic_status, diagnostics_timer, node_seconds, wrench_array)
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, LEGS_HELP, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.runner import run
+from hexapod_compliance.sensing.guard import is_fresh
 from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.node import Node
@@ -136,7 +138,7 @@ class BodyAccommodationNode(Node):
         self.create_service(Trigger, topics.INSERTION_ABORT_SERVICE, self._on_abort)
         self.status = None
         self.create_timer(self.dt, self._publish)
-        self.create_timer(1.0, self._publish_diagnostics)
+        diagnostics_timer(self, self._publish_diagnostics)
 
     def _apply(self, changes):
         merged = {**self.values, **changes}
@@ -160,7 +162,7 @@ class BodyAccommodationNode(Node):
 
     def _fresh_forces(self, seconds):
         return [force for stamp, force in self.forces.values()
-                if seconds - stamp <= self.values['force_timeout_s']]
+                if is_fresh(stamp, seconds, self.values['force_timeout_s'])]
 
     def _on_start(self, _request, response):
         if not self.tool:

@@ -13,7 +13,8 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from hexapod_compliance.locomotion.body import geometry_for
 from hexapod_compliance.nodes import topics
-from hexapod_compliance.nodes.messages import diagnostic_status, wrench_array, wrench_message
+from hexapod_compliance.nodes.messages import (
+    diagnostic_status, diagnostics_timer, wrench_array, wrench_message)
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, LEGS_HELP, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.runner import run
@@ -67,7 +68,7 @@ class ForceFilterNode(Node):
                                      topics.SENSOR_QOS)
         self.diagnostics_publisher = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                                            topics.STATE_QOS)
-        self.create_timer(1.0, self._publish_diagnostics)
+        diagnostics_timer(self, self._publish_diagnostics)
 
     def _apply(self, changes):
         merged = {**self.values, **changes}

@@ -26,10 +26,12 @@ from hexapod_compliance.locomotion.gait import (
     body_velocity, GAIT_FIELDS, GaitGenerator, GaitParameters, PHASE_OFFSETS)
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import (
-    diagnostic_status, joint_positions, node_seconds, wrench_array, wrench_message)
+    diagnostic_status, diagnostics_timer, joint_positions, node_seconds, wrench_array,
+    wrench_message)
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.runner import run
+from hexapod_compliance.sensing.guard import is_fresh
 from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.node import Node
@@ -161,7 +163,7 @@ class GaitGeneratorNode(Node):
         self.diagnostics_publisher = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                                            topics.STATE_QOS)
         self.create_timer(self.dt, self._plan)
-        self.create_timer(1.0, self._publish_diagnostics)
+        diagnostics_timer(self, self._publish_diagnostics)
 
     def _apply(self, changes):
         merged = {**self.values, **changes}
@@ -192,8 +194,8 @@ class GaitGeneratorNode(Node):
 
     def _tool_load(self, now):
         """Return the tool's fresh wrench on the body, or None."""
-        if self.tool_wrench is None or now - self.tool_wrench[0] > \
-                self.values['velocity_timeout_s']:
+        if self.tool_wrench is None or not is_fresh(self.tool_wrench[0], now,
+                                                    self.values['velocity_timeout_s']):
             return None
         return self.tool_wrench[1]
 
@@ -236,7 +238,7 @@ class GaitGeneratorNode(Node):
     def body_velocity(self, now):
         """Return ``(linear velocity, yaw rate)`` from the fresh commands, limited."""
         fresh = [value for stamp, value in self.velocity.values()
-                 if now - stamp <= self.values['velocity_timeout_s']]
+                 if is_fresh(stamp, now, self.values['velocity_timeout_s'])]
         walking = self.values['walking'] and self.gait.started
         forward = self.gait.parameters.nominal_speed if walking else 0.0
         return body_velocity(fresh, self.values['max_speed_mps'], self.values['max_yaw_rate'],

@@ -23,10 +23,12 @@ from hexapod_compliance.control.leg_controller import LegController
 from hexapod_compliance.locomotion.body import geometry_for, joint_names
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import (
-    diagnostic_status, joint_command_message, joint_positions, node_seconds, wrench_array)
+    diagnostic_status, diagnostics_timer, joint_command_message, joint_positions, node_seconds,
+    wrench_array)
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, LEGS_HELP, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.runner import run
+from hexapod_compliance.sensing.guard import is_fresh
 import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -150,7 +152,7 @@ class ImpedanceControllerNode(Node):
             label=' '.join(STATE_LABELS), size=len(STATE_LABELS), stride=len(STATE_LABELS))]
         self.trigger = settings['trigger']
         self.create_timer(self.dt, self._control if self.trigger == 'timer' else self._watch)
-        self.create_timer(1.0, self._publish_diagnostics)
+        diagnostics_timer(self, self._publish_diagnostics)
 
     def _apply(self, changes):
         merged = {**self.values, **changes}
@@ -190,11 +192,11 @@ class ImpedanceControllerNode(Node):
         sensor, reference = self.values['sensor_timeout_s'], self.values['reference_timeout_s']
         if self.joints[leg] is None or self.joint_time is None:
             return 'no joint states yet'
-        if now - self.joint_time > sensor:
+        if not is_fresh(self.joint_time, now, sensor):
             return f'joint states {now - self.joint_time:.3f} s old'
-        if inputs.wrench is None or now - inputs.times['wrench'] > sensor:
+        if inputs.wrench is None or not is_fresh(inputs.times['wrench'], now, sensor):
             return 'no recent filtered force'
-        if inputs.reference is None or now - inputs.times['reference'] > reference:
+        if inputs.reference is None or not is_fresh(inputs.times['reference'], now, reference):
             return 'no recent foot reference'
         return None
 

@@ -26,7 +26,7 @@ from hexapod_compliance.hardware.protocol import Command, Frame
 from hexapod_compliance.locomotion.body import geometry_for, joint_names
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import (
-    diagnostic_status, joint_positions, node_seconds, wrench_message)
+    diagnostic_status, diagnostics_timer, joint_positions, node_seconds, wrench_message)
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, LEGS_HELP, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.runner import run
@@ -119,7 +119,7 @@ class LegDriverNode(Node):
         self.create_service(SetBool, topics.ENABLE_SERVICE, self._on_enable)
         self.create_service(Trigger, topics.EMERGENCY_STOP_SERVICE, self._on_emergency_stop)
         self.create_timer(1.0 / self.settings['publish_rate_hz'], self._publish)
-        self.create_timer(0.5, self._publish_diagnostics)
+        diagnostics_timer(self, self._publish_diagnostics)
         self.running = True
         self.bus_thread = threading.Thread(target=self._bus_loop, name='can-rx', daemon=True)
         self.bus_thread.start()

@@ -6,7 +6,11 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 import numpy as np
+from rclpy.clock import Clock, ClockType
 from sensor_msgs.msg import JointState
+
+DIAGNOSTICS_PERIOD_S = 0.5
+"""Every node publishes /diagnostics this often, so that a fault shows within a second."""
 
 
 def node_seconds(node):
@@ -56,6 +60,17 @@ def joint_command_message(stamp, names, positions):
     message.name = list(names)
     message.position = [float(p) for p in positions]
     return message
+
+
+def diagnostics_timer(node, callback):
+    """
+    Call ``callback`` every :data:`DIAGNOSTICS_PERIOD_S` of wall (steady) time.
+
+    Not on the node's clock: under ``use_sim_time`` the diagnostics must go on when simulated
+    time stops (a simulator that died, a paused bag), which is when they are needed most.
+    """
+    return node.create_timer(DIAGNOSTICS_PERIOD_S, callback,
+                             clock=Clock(clock_type=ClockType.STEADY_TIME))
 
 
 def diagnostic_status(level, name, message, hardware_id, values):

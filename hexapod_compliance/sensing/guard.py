@@ -5,6 +5,16 @@
 import numpy as np
 
 
+def is_fresh(stamp, now, timeout_s):
+    """
+    Tell whether a value of time ``stamp`` may be used at ``now``: ``0 <= now - stamp <= timeout``.
+
+    A value from the future (the clock jumped back, e.g. a replayed bag looping) is not fresh:
+    it is dropped until a new one arrives, instead of being trusted until time catches up.
+    """
+    return stamp is not None and 0.0 <= now - stamp <= timeout_s
+
+
 class SampleGuard:
     """
     Pass finite samples inside ``[-limit, limit]``; hold the last good sample otherwise.
