@@ -3,11 +3,12 @@
 """The PyBullet stand-in: stance forces, boards on a real python-can bus, disturbances."""
 
 import itertools
+import math
 
 import can
 from hexapod_compliance.hardware import protocol
 from hexapod_compliance.hardware.protocol import BoardState, Command, Fault
-from hexapod_compliance.sim.boards import Disturbances
+from hexapod_compliance.sim.boards import Disturbances, parse_fault
 from hexapod_compliance.sim.simulation import GRAVITY, HardwareSimulation
 import numpy as np
 import pybullet
@@ -136,27 +137,66 @@ def test_setpoint_timeout_holds_and_emergency_stop_cuts_power(rig):
 
 def test_force_spikes_dropouts_heartbeat_stop_and_reset_are_scheduled():
     disturbances = Disturbances(force_spikes=[(0.2, 0.3, 35.0)], force_dropouts=[(0.5, 0.7)],
-                                heartbeat_stop=0.8, reset_at=0.9)
+                                heartbeat_stops=[(0.8, math.inf)], resets=[0.9])
     board = HardwareSimulation('rig', 'hard', disturbances={'front': disturbances}).boards[
         'front']
-    wrench = np.array([0.0, 0.0, 12.0, 0.0, 0.0])
-    q = np.array([0.0, 2.3, 1.9])
-
-    def frames(now):
-        board.torques(q, np.zeros(3), now, 0.001)
-        return [protocol.decode(f) for f in board.frames_due(now, q, np.zeros(3), wrench)]
-    forces = {}
-    heartbeats = []
-    for k in range(1000):
-        now = k * 0.001
-        for message in frames(now):
-            if isinstance(message, protocol.FootForce):
-                forces[round(now, 3)] = message.values[2]
-            if isinstance(message, protocol.Heartbeat):
-                heartbeats.append((now, message))
+    forces, heartbeats, _ = board_frames(board, 1.0)
     assert all(f == pytest.approx(35.0 if 0.2 <= t < 0.3 else 12.0, abs=0.01)
                for t, f in forces.items())
     assert any(0.2 <= t < 0.3 for t in forces)
     assert not any(0.5 <= t < 0.7 for t in forces)
     assert all(t < 0.8 for t, _ in heartbeats)
     assert board.faults & Fault.WATCHDOG_RESET and board.state is BoardState.DISABLED
+
+
+def board_frames(board, seconds, wrench=lambda now: (0.0, 0.0, 12.0, 0.0, 0.0)):
+    """Run a board alone for ``seconds``; return its forces, heartbeats and refused frames."""
+    q = np.array([0.0, 2.3, 1.9])
+    forces, heartbeats, refused = {}, [], []
+    for k in range(round(seconds * 1000)):
+        now = k * 0.001
+        board.torques(q, np.zeros(3), now, 0.001)
+        for frame in board.frames_due(now, q, np.zeros(3), np.array(wrench(now))):
+            try:
+                message = protocol.decode(frame)
+            except protocol.FrameError as error:
+                refused.append((now, str(error)))
+                continue
+            if isinstance(message, protocol.FootForce):
+                forces[round(now, 3)] = message.values[2]
+            if isinstance(message, protocol.Heartbeat):
+                heartbeats.append((now, message))
+    return forces, heartbeats, refused
+
+
+def test_faults_injected_at_run_time_start_now_and_end_after_their_duration():
+    board = HardwareSimulation('rig', 'hard').boards['front']
+    for text, now in (('front:invalid:0.1', 0.2), ('front:freeze:0.2', 0.4),
+                      ('front:heartbeat:0.3', 0.7), ('front:reset:0', 1.2)):
+        leg, apply = parse_fault(text, ('front', 'rear'), now)
+        assert leg == 'front'
+        apply(board.disturbances)
+    forces, heartbeats, refused = board_frames(board, 1.5, lambda now: (0, 0, 10 + now, 0, 0))
+    invalid = sorted({t for t, _ in refused})
+    assert invalid[0] == pytest.approx(0.2, abs=0.002) and invalid[-1] < 0.3
+    assert all('reserved value' in reason for _, reason in refused)
+    sensor_fault = [t for t, m in heartbeats if m.faults & Fault.SENSOR]
+    assert sensor_fault and all(0.2 <= t < 0.31 for t in sensor_fault)
+    frozen = [f for t, f in forces.items() if 0.4 <= t < 0.6]
+    assert len(frozen) > 10 and len(set(frozen)) == 1              # stuck on one value
+    thawed = min(t for t in forces if t >= 0.6)
+    assert forces[thawed] == pytest.approx(10.0 + thawed, abs=0.01)  # and back
+    assert not any(0.7 <= t < 1.0 for t, _ in heartbeats)
+    assert any(1.0 <= t < 1.2 for t, _ in heartbeats)              # the heartbeat returns
+    after_reset = [m for t, m in heartbeats if t >= 1.2]
+    assert after_reset[0].state is BoardState.DISABLED and after_reset[0].faults & \
+        Fault.WATCHDOG_RESET
+
+
+@pytest.mark.parametrize('text, reason', [
+    ('middle:spike:1:35', 'with a leg of'), ('front:melt:1', 'a kind of'),
+    ('front:spike:1', 'takes a value'), ('front:dropout:1:3', 'takes a value'),
+    ('front:dropout:-1', '0..3600'), ('front:dropout:x', 'must be numbers'), ('', 'leg:kind')])
+def test_a_malformed_fault_is_refused_saying_why(text, reason):
+    with pytest.raises(ValueError, match=reason):
+        parse_fault(text, ('front', 'rear'), 0.0)

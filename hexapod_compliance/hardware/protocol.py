@@ -162,6 +162,18 @@ class TripleMessage:
                      struct.pack('<3hBB', *counts, _sequence(self.seq), self.status))
 
 
+def invalid_reading(message_class, node, seq, status=0):
+    """
+    Return the frame of a sensor that has no valid reading: every field the reserved -32768.
+
+    What a board sends when its sensor fails (it also raises the SENSOR fault bit); receivers
+    reject the frame (:func:`decode` raises :class:`FrameError`), so it can never be taken
+    for a value.
+    """
+    return Frame(frame_id(message_class.FUNCTION, node),
+                 struct.pack('<3hBB', *[-INT16_MAX - 1] * 3, _sequence(seq), status))
+
+
 class JointSetpoint(TripleMessage):
     """``SETPOINT``: joint position setpoints (rad) root, hip, knee."""
 

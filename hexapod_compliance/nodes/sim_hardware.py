@@ -7,7 +7,10 @@ THIS IS A SIMULATOR: never run it on a bus with real boards. It steps
 :class:`~hexapod_compliance.sim.simulation.HardwareSimulation` in its own thread at
 ``real_time_factor`` (0: as fast as possible), publishes ``/clock`` and ``/body/odom``, and with
 ``can_interface: socketcand`` serves its bus on 127.0.0.1 so ``leg_driver`` can run in another
-process.
+process. Faults are scheduled at start (``force_spikes``, ``force_dropouts``,
+``heartbeat_stops``, ``board_resets``) or injected while it runs through the parameter
+``fault``: ``ros2 param set /sim_hardware fault front:freeze:1.0`` (kinds: an invalid reading,
+a spike, a frozen or silent sensor, a stopped heartbeat, a reset).
 """
 
 import threading
@@ -19,7 +22,7 @@ from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import time_message
 from hexapod_compliance.nodes.parameters import declare, ParameterSpec, validating_callback
 from hexapod_compliance.nodes.runner import run
-from hexapod_compliance.sim.boards import parse_disturbances
+from hexapod_compliance.sim.boards import FAULT_KINDS, parse_disturbances, parse_fault
 from hexapod_compliance.sim.simulation import HardwareSimulation
 from hexapod_compliance.sim.socketcand_server import SocketcandServer
 from hexapod_compliance.sim.terrain import parse_obstacles, parse_terrain
@@ -72,6 +75,8 @@ STRUCTURAL = [
 TUNABLE = [
     ParameterSpec('real_time_factor', 1.0, 'Simulated seconds per wall second (0: as fast as '
                   'possible)', 0.0, 1000.0),
+    ParameterSpec('fault', '', 'Inject a fault now, leg:kind:duration_s[:value]; kinds: ' +
+                  ', '.join(FAULT_KINDS) + ' (spike takes the force in N)'),
 ]
 
 
@@ -87,7 +92,7 @@ class SimHardwareNode(Node):
             'bus with the real robot.')
         self.settings = declare(self, STRUCTURAL)
         self.tunable = declare(self, TUNABLE)
-        self.add_on_set_parameters_callback(validating_callback(TUNABLE, self.tunable.update))
+        self.add_on_set_parameters_callback(validating_callback(TUNABLE, self._apply))
         parse_terrain(self.settings['terrain'])
         parse_obstacles(self.settings['obstacles'])
         channel = self.settings['can_channel']
@@ -111,6 +116,16 @@ class SimHardwareNode(Node):
         self.running = True
         self.thread = threading.Thread(target=self._run, name='physics', daemon=True)
         self.thread.start()
+
+    def _apply(self, changes):
+        """Take tunable changes; a ``fault`` is injected at once (ValueError: refused)."""
+        if changes.get('fault'):
+            legs = geometry_for(self.settings['robot']).leg_names
+            now = self.simulation.time
+            leg, schedule = parse_fault(changes['fault'], legs, now)
+            schedule(self.simulation.boards[leg].disturbances)
+            self.get_logger().warning(f'fault injected at {now:.3f} s: {changes["fault"]}')
+        self.tunable.update(changes)
 
     def _run(self):
         sim = self.simulation

@@ -11,6 +11,7 @@ No I/O here: the simulation hands frames in and takes frames out.
 """
 
 from dataclasses import dataclass, field
+import math
 
 from hexapod_compliance.hardware import protocol
 from hexapod_compliance.hardware.motor import JointServo
@@ -29,23 +30,66 @@ class Disturbances:
     Attributes
     ----------
     force_spikes : list of (start, end, value)
-        The normal force reading is replaced by ``value`` (N) while ``start <= t < end``.
+        The normal force reading is replaced by ``value`` (N) while ``start <= t < end``; a
+        non-finite value is an invalid reading: the board sends the protocol's reserved value
+        and raises its SENSOR fault bit.
+    force_freezes : list of (start, end)
+        The reading stays at what it was at ``start`` (a sensor stuck on one value).
     force_dropouts : list of (start, end)
         No force frames are sent in these intervals.
-    heartbeat_stop : float or None
-        From this time on the board sends no heartbeat (it keeps working otherwise).
-    reset_at : float or None
-        The board resets (disabled, counters restart, watchdog-reset fault bit) at this time.
+    heartbeat_stops : list of (start, end)
+        No heartbeat in these intervals (the board keeps working otherwise).
+    resets : list of float
+        The board resets (disabled, counters restart, watchdog-reset fault bit) at these times.
     noise_n : float
         Standard deviation of white noise on each force channel, N.
 
     """
 
     force_spikes: list = field(default_factory=list)
+    force_freezes: list = field(default_factory=list)
     force_dropouts: list = field(default_factory=list)
-    heartbeat_stop: float = None
-    reset_at: float = None
+    heartbeat_stops: list = field(default_factory=list)
+    resets: list = field(default_factory=list)
     noise_n: float = 0.0
+
+
+FAULT_KINDS = ('spike', 'invalid', 'freeze', 'dropout', 'heartbeat', 'reset')
+"""What :func:`parse_fault` injects: see :class:`Disturbances`."""
+
+
+def parse_fault(text, leg_names, now):
+    """
+    Parse a fault to inject now, ``leg:kind:duration_s[:value]``; return ``(leg, apply)``.
+
+    ``kind`` is one of :data:`FAULT_KINDS` (``spike`` takes the force ``value`` in N, ``reset``
+    ignores the duration); ``apply(disturbances)`` schedules it on a board's
+    :class:`Disturbances` from ``now`` on. Raises :class:`ValueError` saying what is wrong.
+    """
+    parts = text.split(':')
+    if len(parts) not in (3, 4) or parts[0] not in leg_names or parts[1] not in FAULT_KINDS:
+        raise ValueError(f'fault {text!r} is not leg:kind:duration_s[:value] with a leg of '
+                         f'{list(leg_names)} and a kind of {list(FAULT_KINDS)}')
+    leg, kind = parts[0], parts[1]
+    try:
+        duration = float(parts[2])
+        value = float(parts[3]) if len(parts) == 4 else None
+    except ValueError:
+        raise ValueError(f'fault {text!r}: duration and value must be numbers') from None
+    if not 0.0 <= duration <= 3600.0:
+        raise ValueError(f'fault {text!r}: duration must be 0..3600 s')
+    if (kind == 'spike') != (value is not None):
+        raise ValueError(f'fault {text!r}: a spike, and only a spike, takes a value (N)')
+    end = now + duration
+    actions = {
+        'spike': lambda d: d.force_spikes.append((now, end, value)),
+        'invalid': lambda d: d.force_spikes.append((now, end, math.nan)),
+        'freeze': lambda d: d.force_freezes.append((now, end)),
+        'dropout': lambda d: d.force_dropouts.append((now, end)),
+        'heartbeat': lambda d: d.heartbeat_stops.append((now, end)),
+        'reset': lambda d: d.resets.append(now),
+    }
+    return leg, actions[kind]
 
 
 class SimulatedBoard:
@@ -74,7 +118,9 @@ class SimulatedBoard:
         self.rng = np.random.default_rng(seed)
         self.energy_j = 0.0
         self.rejected_frames = 0
-        self._reset_done = False
+        self._resets_done = 0
+        self._frozen = None                    # (interval, reading) of a stuck sensor
+        self.sensor_ok = True
         self.power_up(0.0)
 
     def power_up(self, now):
@@ -131,9 +177,9 @@ class SimulatedBoard:
 
     def torques(self, positions, velocities, now, dt):
         """Compute the joint torques, N m, and integrate the electrical energy."""
-        if self.disturbances.reset_at is not None and not self._reset_done \
-                and now >= self.disturbances.reset_at:
-            self._reset_done = True
+        due = sorted(self.disturbances.resets)[self._resets_done:]
+        if due and now >= due[0]:
+            self._resets_done += 1
             self.power_up(now)
             self.faults |= Fault.WATCHDOG_RESET
         if self.state is BoardState.ENABLED and self.last_setpoint_time is not None \
@@ -162,27 +208,49 @@ class SimulatedBoard:
                                          seq),
                 protocol.MotorCurrents(self.node, tuple(getattr(self, 'currents', (0.0,) * 3)),
                                        seq)]
+        encoded = [message.encode() for message in frames]
         if now >= self.next_due['force']:
             self.next_due['force'] += self.periods['force']
             if not self._in_any(now, self.disturbances.force_dropouts):
-                reading = np.array(foot_wrench, dtype=float)
-                if self.disturbances.noise_n > 0.0:
-                    reading[:3] += self.rng.normal(0.0, self.disturbances.noise_n, 3)
-                for start, end, value in self.disturbances.force_spikes:
-                    if start <= now < end:
-                        reading[2] = value
-                reading = np.clip(reading, -300.0, 300.0)
-                seq = self._next_sequence('force')
-                frames += [protocol.FootForce(self.node, tuple(reading[:3]), seq),
-                           protocol.FootMoment(self.node, (reading[3], reading[4], 0.0), seq)]
+                encoded += self._force_frames(now, foot_wrench)
         if now >= self.next_due['heartbeat']:
             self.next_due['heartbeat'] += self.periods['heartbeat']
-            stop = self.disturbances.heartbeat_stop
-            if stop is None or now < stop:
+            if not self._in_any(now, self.disturbances.heartbeat_stops):
                 uptime = int(1000 * (now - self.boot_time))
-                frames.append(protocol.Heartbeat(self.node, self.state, self.faults,
-                                                 self._next_sequence('heartbeat'), uptime))
-        return [message.encode() for message in frames]
+                encoded.append(protocol.Heartbeat(self.node, self.state, self.faults,
+                                                  self._next_sequence('heartbeat'),
+                                                  uptime).encode())
+                if self.sensor_ok:
+                    self.faults &= ~Fault.SENSOR
+        return encoded
+
+    def _reading(self, now, foot_wrench):
+        """Return the sensor's reading ``(Fx Fy Fz Mx My)``: true wrench, noise, disturbances."""
+        reading = np.array(foot_wrench, dtype=float)
+        if self.disturbances.noise_n > 0.0:
+            reading[:3] += self.rng.normal(0.0, self.disturbances.noise_n, 3)
+        for start, end, value in self.disturbances.force_spikes:
+            if start <= now < end:
+                reading[2] = value
+        frozen = next(((start, end) for start, end in self.disturbances.force_freezes
+                       if start <= now < end), None)
+        if frozen is None:
+            self._frozen = None
+        elif self._frozen is None or self._frozen[0] != frozen:
+            self._frozen = (frozen, reading)
+        return self._frozen[1] if self._frozen else reading
+
+    def _force_frames(self, now, foot_wrench):
+        reading = self._reading(now, foot_wrench)
+        seq = self._next_sequence('force')
+        self.sensor_ok = bool(np.all(np.isfinite(reading)))
+        if not self.sensor_ok:
+            self.faults |= Fault.SENSOR         # latched until a heartbeat has reported it
+            return [protocol.invalid_reading(protocol.FootForce, self.node, seq),
+                    protocol.invalid_reading(protocol.FootMoment, self.node, seq)]
+        reading = np.clip(reading, -300.0, 300.0)
+        return [protocol.FootForce(self.node, tuple(reading[:3]), seq).encode(),
+                protocol.FootMoment(self.node, (reading[3], reading[4], 0.0), seq).encode()]
 
     @staticmethod
     def _in_any(now, intervals):
@@ -214,9 +282,9 @@ def parse_disturbances(values, leg_names):
     for leg, (start, end) in entries('force_dropouts', 3):
         result.setdefault(leg, Disturbances()).force_dropouts.append((start, end))
     for leg, (when,) in entries('heartbeat_stops', 2):
-        result.setdefault(leg, Disturbances()).heartbeat_stop = when
+        result.setdefault(leg, Disturbances()).heartbeat_stops.append((when, math.inf))
     for leg, (when,) in entries('board_resets', 2):
-        result.setdefault(leg, Disturbances()).reset_at = when
+        result.setdefault(leg, Disturbances()).resets.append(when)
     if values.get('force_noise_n', 0.0) > 0.0:
         for leg in leg_names:
             result.setdefault(leg, Disturbances()).noise_n = values['force_noise_n']
