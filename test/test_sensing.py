@@ -102,3 +102,39 @@ def test_guard_before_any_good_sample_holds_zero():
     assert guard.consecutive_rejections == 1
     with pytest.raises(ValueError, match='shape'):
         guard.check([1.0, 2.0, 3.0])
+
+
+def test_guard_counts_jumps_a_spike_makes_two_and_walking_makes_none():
+    guard = SampleGuard(channels=1, jump_threshold=20.0)
+    rng = np.random.default_rng(0)
+    walking = 12.0 * (np.sin(np.linspace(0, 20, 2000)) > 0) * np.minimum(
+        1.0, np.abs(np.sin(np.linspace(0, 20, 2000))) * 5) + rng.normal(0, 0.05, 2000)
+    for value in walking:
+        guard.check([value])
+    assert guard.jumps == 0
+    for value in (12.0, 35.0, 12.0, 12.1):                  # a 35 N spike in stance
+        _, accepted = guard.check([value])
+        assert accepted                                     # reported, not refused
+    assert guard.jumps == 2
+
+
+def test_guard_calls_a_sensor_frozen_after_that_many_identical_samples_but_not_at_zero():
+    guard = SampleGuard(channels=2, frozen_samples=5)
+    rng = np.random.default_rng(1)
+    for value in rng.normal(12.0, 0.05, 100):
+        guard.check([value, 0.0])
+        assert not guard.frozen                             # noise never repeats
+    for count in range(1, 8):
+        guard.check([11.97, 0.2])
+        assert guard.frozen == (count >= 5)
+    guard.check([11.98, 0.2])
+    assert not guard.frozen                                 # it lives again
+    for _ in range(20):
+        guard.check([0.0, 0.0])                             # a noiseless foot in the air
+    assert not guard.frozen
+
+
+@pytest.mark.parametrize('threshold, samples', [(0.0, 0), (-1.0, 0), (10.0, -1), (10.0, 1)])
+def test_guard_refuses_meaningless_checks(threshold, samples):
+    with pytest.raises(ValueError):
+        SampleGuard(channels=1, jump_threshold=threshold, frozen_samples=samples)

@@ -6,7 +6,9 @@
 Each leg's samples go through :class:`~hexapod_compliance.sensing.foot_force.FootForceFilter`
 (guard, Butterworth low-pass, contact detector with hysteresis). The filtered wrench keeps the
 raw sample's header. NaN/inf or out-of-range samples are dropped and counted in
-``/diagnostics``. Filter order and cutoff can change while running.
+``/diagnostics``; jumps above ``jump_threshold_n`` (spikes) and a frozen sensor (the same
+reading for ``frozen_after_s``) are reported there as WARN. Filter order and cutoff can change
+while running.
 """
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -14,7 +16,7 @@ from geometry_msgs.msg import WrenchStamped
 from hexapod_compliance.locomotion.body import geometry_for
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import (
-    diagnostic_status, diagnostics_timer, wrench_array, wrench_message)
+    diagnostic_status, diagnostics_timer, NewCounts, wrench_array, wrench_message)
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, LEGS_HELP, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.runner import run
@@ -37,7 +39,18 @@ TUNABLE = [
                   'in contact, N', 0.01, 100.0),
     ParameterSpec('contact_hysteresis_n', 0.2, 'Contact is released below threshold minus '
                   'this, N', 0.0, 100.0),
+    ParameterSpec('jump_threshold_n', 20.0, 'A raw sample that moved more than this since the '
+                  'one before is reported as a jump (a spike), N', 0.1, 10000.0),
+    ParameterSpec('frozen_after_s', 0.3, 'The very same non-zero raw sample for this long is '
+                  'reported as a frozen sensor, s (0: off)', 0.0, 60.0),
 ]
+
+
+def frozen_samples(values):
+    """Return the number of identical samples that mean a frozen sensor (0: off)."""
+    if values['frozen_after_s'] <= 0.0:
+        return 0
+    return max(2, round(values['frozen_after_s'] * values['sample_rate_hz']))
 
 
 class ForceFilterNode(Node):
@@ -54,8 +67,10 @@ class ForceFilterNode(Node):
         self.filters = {leg: FootForceFilter(v['order'], v['cutoff_hz'], v['sample_rate_hz'],
                                              v['contact_threshold_n'],
                                              v['contact_hysteresis_n'],
-                                             settings['force_limit_n'])
+                                             settings['force_limit_n'], v['jump_threshold_n'],
+                                             frozen_samples(v))
                         for leg in self.legs}
+        self.reported_jumps = {leg: NewCounts() for leg in self.legs}
         self.add_on_set_parameters_callback(validating_callback(TUNABLE, self._apply))
         self.filtered_publishers, self.contact_publishers = {}, {}
         for leg in self.legs:
@@ -79,6 +94,7 @@ class ForceFilterNode(Node):
             chain.configure_filter(merged['order'], merged['cutoff_hz'], merged['sample_rate_hz'])
             chain.contact.configure(merged['contact_threshold_n'],
                                     merged['contact_hysteresis_n'])
+            chain.guard.configure_checks(merged['jump_threshold_n'], frozen_samples(merged))
         self.values = merged
 
     def _on_raw(self, leg, message):
@@ -95,14 +111,22 @@ class ForceFilterNode(Node):
         array.header.stamp = self.get_clock().now().to_msg()
         for leg in self.legs:
             guard = self.filters[leg].guard
-            level = 0 if guard.consecutive_rejections == 0 else (
-                2 if guard.consecutive_rejections > 10 else 1)
-            message = 'ok' if level == 0 else \
-                f'{guard.consecutive_rejections} bad samples in a row (last good value held)'
+            jumps = self.reported_jumps[leg].since_last({'jumps': guard.jumps}).get('jumps', 0)
+            if guard.consecutive_rejections:
+                level = 2 if guard.consecutive_rejections > 10 else 1
+                message = (f'{guard.consecutive_rejections} bad samples in a row '
+                           '(last good value held)')
+            elif guard.frozen:
+                level, message = 1, f'sensor frozen: the same reading {guard.repeats + 1} times'
+            elif jumps:
+                level, message = 1, f'{jumps} jumps above {guard.jump_threshold:g} N (spikes?)'
+            else:
+                level, message = 0, 'ok'
             array.status.append(diagnostic_status(
                 level, f'force_filter: {leg}', message, leg, {
                     'rejected_nonfinite': guard.rejected_nonfinite,
                     'rejected_out_of_range': guard.rejected_out_of_range,
+                    'jumps': guard.jumps, 'frozen': guard.frozen,
                     'in_contact': self.filters[leg].contact.in_contact}))
         self.diagnostics_publisher.publish(array)
 

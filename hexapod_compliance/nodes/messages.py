@@ -73,6 +73,20 @@ def diagnostics_timer(node, callback):
                              clock=Clock(clock_type=ClockType.STEADY_TIME))
 
 
+class NewCounts:
+    """How much each of a set of counters rose since the last report (a fault between reports)."""
+
+    def __init__(self):
+        self.reported = {}
+
+    def since_last(self, counts):
+        """Return ``{name: rise}`` of the counters that rose since the last call."""
+        rises = {name: value - self.reported.get(name, 0) for name, value in counts.items()
+                 if value > self.reported.get(name, 0)}
+        self.reported = dict(counts)
+        return rises
+
+
 def diagnostic_status(level, name, message, hardware_id, values):
     """Build a DiagnosticStatus; ``level`` 0 OK, 1 WARN, 2 ERROR; ``values`` a dict."""
     status = DiagnosticStatus(level=bytes([level]), name=name, message=message,
