@@ -26,7 +26,7 @@ from hexapod_compliance.locomotion.gait import (
     body_velocity, GAIT_FIELDS, GaitGenerator, GaitParameters, PHASE_OFFSETS)
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import (
-    diagnostic_status, diagnostics_timer, joint_positions, node_seconds, wrench_array,
+    diagnostic_status, diagnostics_timer, joint_positions, NewCounts, node_seconds, wrench_array,
     wrench_message)
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, ParameterSpec, validating_callback)
@@ -124,6 +124,8 @@ class GaitGeneratorNode(Node):
         self.add_on_set_parameters_callback(validating_callback(TUNABLE, self._apply))
         self.dt = 1.0 / settings['control_rate_hz']
         self.velocity = {}
+        self.refused_velocities = {'cmd_vel': 0, 'accommodation': 0}
+        self.reported_refusals = NewCounts()
         self.contacts = dict.fromkeys(self.legs, False)
         self.transfer_forces = dict.fromkeys(self.legs, 0.0)
         self.normal_forces = dict.fromkeys(self.legs, 0.0)
@@ -180,6 +182,8 @@ class GaitGeneratorNode(Node):
         values = [twist.linear.x, twist.linear.y, twist.linear.z, twist.angular.z]
         if all(np.isfinite(values)):
             self.velocity[source] = (self.now(), np.array(values))
+        else:
+            self.refused_velocities[source] += 1
 
     def _on_force(self, leg, message):
         force = message.wrench.force
@@ -218,22 +222,39 @@ class GaitGeneratorNode(Node):
         self.yaw = yaw
 
     def _publish_diagnostics(self):
-        support = self.gait.support
-        if support is None:
-            return
-        slowed = self.gait.speed_scale < 1.0
-        level = 0 if support.balanced and not slowed and not self.gait.waiting else 1
-        message = 'ok' if level == 0 else (
-            'waiting for the landing feet before a lift-off' if self.gait.waiting else
-            'support polygon too small: slowed down' if slowed else
-            'body wrench not balanced inside the friction cones')
         array = DiagnosticArray()
         array.header.stamp = self.get_clock().now().to_msg()
-        array.status.append(diagnostic_status(level, 'gait_generator: support', message, 'body', {
-            'margin_m': f'{support.margin_m:.4f}', 'balanced': support.balanced,
-            'speed_scale': f'{self.gait.speed_scale:.2f}',
-            'residual': ' '.join(f'{v:.2f}' for v in support.residual)}))
+        array.status.append(self._commands_status())
+        support = self.gait.support
+        if support is not None:
+            slowed = self.gait.speed_scale < 1.0
+            level = 0 if support.balanced and not slowed and not self.gait.waiting else 1
+            message = 'ok' if level == 0 else (
+                'waiting for the landing feet before a lift-off' if self.gait.waiting else
+                'support polygon too small: slowed down' if slowed else
+                'body wrench not balanced inside the friction cones')
+            array.status.append(diagnostic_status(
+                level, 'gait_generator: support', message, 'body', {
+                    'margin_m': f'{support.margin_m:.4f}', 'balanced': support.balanced,
+                    'speed_scale': f'{self.gait.speed_scale:.2f}',
+                    'residual': ' '.join(f'{v:.2f}' for v in support.residual)}))
         self.diagnostics_publisher.publish(array)
+
+    def _commands_status(self):
+        """Report the velocity commands: the fresh ones, the refusals since the last report."""
+        now = self.now()
+        fresh = sorted(source for source, (stamp, _) in self.velocity.items()
+                       if is_fresh(stamp, now, self.values['velocity_timeout_s']))
+        refused = self.reported_refusals.since_last(self.refused_velocities)
+        level, message = (1, 'refused non-finite velocity commands: ' + ', '.join(
+            f'{count} on {source}' for source, count in refused.items())) if refused else \
+            (0, 'ok')
+        linear, yaw_rate = self.body_velocity(now)
+        return diagnostic_status(level, 'gait_generator: commands', message, 'body', {
+            'fresh': ' '.join(fresh) or 'none', 'body_velocity_mps': ' '.join(
+                f'{v:.4f}' for v in linear), 'yaw_rate': f'{yaw_rate:.4f}',
+            **{f'refused_{source}': count for source, count in
+               self.refused_velocities.items()}})
 
     def body_velocity(self, now):
         """Return ``(linear velocity, yaw rate)`` from the fresh commands, limited."""

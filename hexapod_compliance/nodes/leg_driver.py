@@ -26,7 +26,8 @@ from hexapod_compliance.hardware.protocol import Command, Frame
 from hexapod_compliance.locomotion.body import geometry_for, joint_names
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import (
-    diagnostic_status, diagnostics_timer, joint_positions, node_seconds, wrench_message)
+    diagnostic_status, diagnostics_timer, joint_positions, NewCounts, node_seconds,
+    wrench_message)
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, LEGS_HELP, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.runner import run
@@ -110,6 +111,7 @@ class LegDriverNode(Node):
                                        topics.SENSOR_QOS) for leg in self.legs}
         self.tool_publisher = self.create_publisher(WrenchStamped, topics.TOOL_WRENCH,
                                                     topics.SENSOR_QOS)
+        self.reported = {name: NewCounts() for name in (*self.legs, 'bus')}
         self.diagnostics_publisher = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                                            topics.STATE_QOS)
         for leg in self.legs:
@@ -315,6 +317,13 @@ class LegDriverNode(Node):
             for leg in self.legs:
                 board = self.driver.boards[leg]
                 level, message = self.driver.board_level(board, now)
+                new = self.reported[leg].since_last({'refused': board.refused_commands,
+                                                     'clamped': board.clamped_setpoints})
+                if new and level == 0:
+                    level, message = 1, ', '.join(
+                        f'{count} joint commands {what}' for what, count in (
+                            ('refused (not 3 finite angles)', new.get('refused')),
+                            ('clamped to the joint limits', new.get('clamped'))) if count)
                 seen = 'never' if board.last_frame is None else f'{now - board.last_frame:.3f}'
                 array.status.append(diagnostic_status(
                     level, f'leg_driver: {leg} board', message, f'node {board.node}', {
@@ -326,9 +335,13 @@ class LegDriverNode(Node):
             rejected = dict(self.driver.rejected)
             last_rejection = self.driver.last_rejection
         load = bus_load(rate, self.bus_settings.bitrate)
-        level = 0 if self.bus_status == 'open' else 2
+        level, message = (0, 'bus open') if self.bus_status == 'open' else \
+            (2, f'bus {self.bus_status}')
+        new = sum(self.reported['bus'].since_last(rejected).values())
+        if new and level == 0:
+            level, message = 1, f'bus open; {new} frames rejected (last: {last_rejection})'
         array.status.append(diagnostic_status(
-            level, 'leg_driver: CAN bus', f'bus {self.bus_status}', self.bus_settings.channel, {
+            level, 'leg_driver: CAN bus', message, self.bus_settings.channel, {
                 'interface': self.bus_settings.interface, 'frames_per_s': rate,
                 'bus_load': f'{load:.3f}', 'errors': self.bus_errors,
                 'reopens': self.bus_reopens, 'last_error': self.last_bus_error,
