@@ -246,9 +246,11 @@ class GaitGeneratorNode(Node):
         fresh = sorted(source for source, (stamp, _) in self.velocity.items()
                        if is_fresh(stamp, now, self.values['velocity_timeout_s']))
         refused = self.reported_refusals.since_last(self.refused_velocities)
-        level, message = (1, 'refused non-finite velocity commands: ' + ', '.join(
-            f'{count} on {source}' for source, count in refused.items())) if refused else \
-            (0, 'ok')
+        problems = [f'{count} non-finite velocity commands refused on {source}'
+                    for source, count in refused.items()]
+        if 'accommodation' in self.velocity and 'accommodation' not in fresh:
+            problems.append('the accommodation velocity went stale (body_accommodation down?)')
+        level, message = (1, '; '.join(problems)) if problems else (0, 'ok')
         linear, yaw_rate = self.body_velocity(now)
         return diagnostic_status(level, 'gait_generator: commands', message, 'body', {
             'fresh': ' '.join(fresh) or 'none', 'body_velocity_mps': ' '.join(

@@ -117,6 +117,8 @@ class ImpedanceControllerNode(Node):
         self.last_command = dict.fromkeys(self.legs, None)
         self.status = dict.fromkeys(self.legs, (0, 'waiting for inputs'))
         self.unreachable = dict.fromkeys(self.legs, 0)
+        self.held = dict.fromkeys(self.legs, 0)
+        self.hold_reported = dict.fromkeys(self.legs, None)
         self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints,
                                  topics.STATE_QOS)
         self.command_publishers, self.state_publishers = {}, {}
@@ -218,6 +220,8 @@ class ImpedanceControllerNode(Node):
         if reason is not None:
             self.status[leg] = (1 if self.last_command[leg] is None else 2,
                                 f'holding: {reason}')
+            self.held[leg] += 1
+            self.hold_reported[leg] = self.hold_reported[leg] or self.status[leg]
             if self.last_command[leg] is not None:
                 self.command_publishers[leg].publish(self.last_command[leg])
             return
@@ -245,10 +249,13 @@ class ImpedanceControllerNode(Node):
         array = DiagnosticArray()
         array.header.stamp = self.get_clock().now().to_msg()
         for leg in self.legs:
-            level, message = self.status[leg]
+            # A hold since the last report is reported even if it is over (a short dropout).
+            level, message = self.hold_reported[leg] or self.status[leg]
+            self.hold_reported[leg] = None
             array.status.append(diagnostic_status(
                 level, f'impedance_controller: {leg}', message, leg,
-                {'mode': self.values['mode'], 'unreachable_targets': self.unreachable[leg]}))
+                {'mode': self.values['mode'], 'unreachable_targets': self.unreachable[leg],
+                 'held_cycles': self.held[leg]}))
         self.diagnostics_publisher.publish(array)
 
 

@@ -1,0 +1,104 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+A bus monitor: every frame on the CAN bus watched, as ``candump`` would, with checks.
+
+:class:`BusMonitor` decodes what it is shown and keeps, per board node: the joint setpoints and
+every one outside that board's joint limits (a *violation*: nothing may ever send one), the
+states and faults its heartbeats report, the board commands sent, and the frames that could
+not be decoded. :func:`watch` feeds it from a python-can bus in a thread (a ``socketcand``
+client sees what every other client and the boards send). No ROS here.
+"""
+
+from collections import Counter
+import threading
+import time
+
+from hexapod_compliance.hardware import protocol
+from hexapod_compliance.hardware.protocol import Frame, Function
+import numpy as np
+
+TOLERANCE_RAD = 1e-9
+"""Slack on the limits for the float arithmetic of decoding (setpoints are whole LSBs)."""
+
+
+class BusMonitor:
+    """
+    What went over the bus (see module docstring).
+
+    Parameters
+    ----------
+    limits_by_node : dict
+        ``{node: (3, 2) array of joint limits, rad}`` of the boards to check.
+
+    """
+
+    def __init__(self, limits_by_node):
+        self.limits = {int(node): np.asarray(limits, dtype=float)
+                       for node, limits in limits_by_node.items()}
+        self.lock = threading.Lock()
+        self.frames = 0
+        self.undecodable = Counter()
+        self.setpoints = Counter()
+        self.last_setpoint = {}
+        self.violations = []
+        self.heartbeats = {node: [] for node in self.limits}
+        self.commands = []
+
+    def observe(self, frame, now):
+        """Take one frame seen at ``now`` (s)."""
+        with self.lock:
+            self.frames += 1
+            try:
+                message = protocol.decode(frame)
+            except protocol.FrameError as error:
+                self.undecodable[str(error).split(':')[0]] += 1
+                return
+            function, node = protocol.split_id(frame.arbitration_id)
+            if function is Function.SETPOINT:
+                self._setpoint(node, np.array(message.values), now)
+            elif function is Function.HEARTBEAT and node in self.heartbeats:
+                self.heartbeats[node].append((now, message.state, message.faults))
+            elif function is Function.COMMAND:
+                self.commands.append((now, node, message.command))
+
+    def _setpoint(self, node, values, now):
+        self.setpoints[node] += 1
+        self.last_setpoint[node] = now
+        limits = self.limits.get(node)
+        if limits is None or np.any(values < limits[:, 0] - TOLERANCE_RAD) or \
+                np.any(values > limits[:, 1] + TOLERANCE_RAD):
+            self.violations.append((now, node, tuple(values)))
+
+    def last_setpoint_time(self, node):
+        """Return when the last setpoint to ``node`` was seen (s), or None."""
+        with self.lock:
+            return self.last_setpoint.get(node)
+
+    def first_heartbeat(self, node, since, condition):
+        """Return when ``node`` first reported ``condition(state, faults)`` after ``since``."""
+        with self.lock:
+            return next((t for t, state, faults in self.heartbeats[node]
+                         if t >= since and condition(state, faults)), None)
+
+    def board_state(self, node):
+        """Return ``(time, state, faults)`` of the last heartbeat of ``node``, or None."""
+        with self.lock:
+            return self.heartbeats[node][-1] if self.heartbeats[node] else None
+
+
+def watch(bus, monitor, stop):
+    """Show every frame of ``bus`` to ``monitor`` until ``stop`` (an Event) is set."""
+    while not stop.is_set():
+        message = bus.recv(timeout=0.1)
+        if message is None or message.is_error_frame or message.is_remote_frame:
+            continue
+        monitor.observe(Frame(message.arbitration_id, bytes(message.data)), time.monotonic())
+
+
+def start_watching(bus, monitor):
+    """Run :func:`watch` in a daemon thread; return the Event that stops it."""
+    stop = threading.Event()
+    threading.Thread(target=watch, args=(bus, monitor, stop), name='bus-monitor',
+                     daemon=True).start()
+    return stop
