@@ -28,6 +28,7 @@ CORE_MODULES = (
     'hexapod_compliance.experiments.timeseries',
     'hexapod_compliance.hardware.bus',
     'hexapod_compliance.hardware.driver',
+    'hexapod_compliance.hardware.monitor',
     'hexapod_compliance.hardware.motor',
     'hexapod_compliance.hardware.protocol',
     'hexapod_compliance.locomotion.body',

@@ -226,9 +226,9 @@ class LegDriver:
                 f'{now - board.last_heartbeat:.2f} s ago'
             return 2, f'no heartbeat (last {age})'
         if board.state in (BoardState.FAULT, BoardState.EMERGENCY_STOP):
-            return 2, f'board {board.state.name}, faults {board.faults!r}'
+            return 2, f'board {board.state.name}, faults {board.faults.names()}'
         if self.timed_out:
             return 1, f'no joint command for {self.command_timeout_s} s: {self.timeout_action}'
         if board.faults:
-            return 1, f'faults {board.faults!r}'
+            return 1, f'faults {board.faults.names()}'
         return 0, f'{board.state.name}'

@@ -39,8 +39,7 @@ class BusMonitor:
         self.lock = threading.Lock()
         self.frames = 0
         self.undecodable = Counter()
-        self.setpoints = Counter()
-        self.last_setpoint = {}
+        self.setpoint_times = {node: [] for node in self.limits}
         self.violations = []
         self.heartbeats = {node: [] for node in self.limits}
         self.commands = []
@@ -63,17 +62,16 @@ class BusMonitor:
                 self.commands.append((now, node, message.command))
 
     def _setpoint(self, node, values, now):
-        self.setpoints[node] += 1
-        self.last_setpoint[node] = now
+        self.setpoint_times.setdefault(node, []).append(now)
         limits = self.limits.get(node)
         if limits is None or np.any(values < limits[:, 0] - TOLERANCE_RAD) or \
                 np.any(values > limits[:, 1] + TOLERANCE_RAD):
             self.violations.append((now, node, tuple(values)))
 
-    def last_setpoint_time(self, node):
-        """Return when the last setpoint to ``node`` was seen (s), or None."""
+    def setpoints_between(self, node, start, end):
+        """Return how many setpoints to ``node`` were seen in ``[start, end)``."""
         with self.lock:
-            return self.last_setpoint.get(node)
+            return sum(start <= t < end for t in self.setpoint_times.get(node, ()))
 
     def first_heartbeat(self, node, since, condition):
         """Return when ``node`` first reported ``condition(state, faults)`` after ``since``."""
@@ -97,8 +95,13 @@ def watch(bus, monitor, stop):
 
 
 def start_watching(bus, monitor):
-    """Run :func:`watch` in a daemon thread; return the Event that stops it."""
+    """Run :func:`watch` in a daemon thread; return a function that stops it and waits."""
     stop = threading.Event()
-    threading.Thread(target=watch, args=(bus, monitor, stop), name='bus-monitor',
-                     daemon=True).start()
-    return stop
+    thread = threading.Thread(target=watch, args=(bus, monitor, stop), name='bus-monitor',
+                              daemon=True)
+    thread.start()
+
+    def stop_watching():
+        stop.set()
+        thread.join(timeout=2.0)
+    return stop_watching

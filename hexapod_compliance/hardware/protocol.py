@@ -80,6 +80,10 @@ class Fault(enum.IntFlag):
     UNDERVOLTAGE = 1 << 5
     WATCHDOG_RESET = 1 << 6
 
+    def names(self):
+        """Return the set bits' names, ``'SENSOR|JOINT_LIMIT'``, or ``'none'``."""
+        return '|'.join(bit.name for bit in Fault if bit and bit in self) or 'none'
+
 
 @dataclass(frozen=True)
 class Frame:

@@ -41,8 +41,10 @@ TUNABLE = [
                   'this, N', 0.0, 100.0),
     ParameterSpec('jump_threshold_n', 20.0, 'A raw sample that moved more than this since the '
                   'one before is reported as a jump (a spike), N', 0.1, 10000.0),
-    ParameterSpec('frozen_after_s', 0.3, 'The very same non-zero raw sample for this long is '
+    ParameterSpec('frozen_after_s', 0.2, 'The very same non-zero raw sample for this long is '
                   'reported as a frozen sensor, s (0: off)', 0.0, 60.0),
+    ParameterSpec('max_sample_gap_s', 0.08, 'Raw samples further apart than this (by their '
+                  'stamps) are reported as a dropout, s', 0.001, 60.0),
 ]
 
 
@@ -71,6 +73,8 @@ class ForceFilterNode(Node):
                                              frozen_samples(v))
                         for leg in self.legs}
         self.reported_jumps = {leg: NewCounts() for leg in self.legs}
+        self.last_stamp = dict.fromkeys(self.legs)
+        self.longest_gap = dict.fromkeys(self.legs, 0.0)       # since the last report
         self.add_on_set_parameters_callback(validating_callback(TUNABLE, self._apply))
         self.filtered_publishers, self.contact_publishers = {}, {}
         for leg in self.legs:
@@ -98,6 +102,10 @@ class ForceFilterNode(Node):
         self.values = merged
 
     def _on_raw(self, leg, message):
+        stamp = message.header.stamp.sec + 1e-9 * message.header.stamp.nanosec
+        if self.last_stamp[leg] is not None and stamp > self.last_stamp[leg]:
+            self.longest_gap[leg] = max(self.longest_gap[leg], stamp - self.last_stamp[leg])
+        self.last_stamp[leg] = stamp
         filtered, in_contact, accepted = self.filters[leg].step(wrench_array(message))
         if not accepted and self.filters[leg].filtered is None:
             return                                  # nothing good seen yet: nothing to hold
@@ -112,12 +120,15 @@ class ForceFilterNode(Node):
         for leg in self.legs:
             guard = self.filters[leg].guard
             jumps = self.reported_jumps[leg].since_last({'jumps': guard.jumps}).get('jumps', 0)
+            gap, self.longest_gap[leg] = self.longest_gap[leg], 0.0
             if guard.consecutive_rejections:
                 level = 2 if guard.consecutive_rejections > 10 else 1
                 message = (f'{guard.consecutive_rejections} bad samples in a row '
                            '(last good value held)')
             elif guard.frozen:
                 level, message = 1, f'sensor frozen: the same reading {guard.repeats + 1} times'
+            elif gap > self.values['max_sample_gap_s']:
+                level, message = 1, f'samples missing: a gap of {gap:.3f} s'
             elif jumps:
                 level, message = 1, f'{jumps} jumps above {guard.jump_threshold:g} N (spikes?)'
             else:
@@ -127,6 +138,7 @@ class ForceFilterNode(Node):
                     'rejected_nonfinite': guard.rejected_nonfinite,
                     'rejected_out_of_range': guard.rejected_out_of_range,
                     'jumps': guard.jumps, 'frozen': guard.frozen,
+                    'longest_gap_s': f'{gap:.3f}',
                     'in_contact': self.filters[leg].contact.in_contact}))
         self.diagnostics_publisher.publish(array)
 

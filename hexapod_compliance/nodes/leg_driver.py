@@ -328,7 +328,7 @@ class LegDriverNode(Node):
                 array.status.append(diagnostic_status(
                     level, f'leg_driver: {leg} board', message, f'node {board.node}', {
                         'state': board.state.name if board.state is not None else 'unknown',
-                        'faults': repr(board.faults), 'frames_received': board.frames_received,
+                        'faults': board.faults.names(), 'frames_received': board.frames_received,
                         'frames_sent': board.frames_sent, 'last_seen_s': seen,
                         'clamped_setpoints': board.clamped_setpoints,
                         'refused_commands': board.refused_commands}))

@@ -9,7 +9,7 @@ import numpy as np
 from rclpy.clock import Clock, ClockType
 from sensor_msgs.msg import JointState
 
-DIAGNOSTICS_PERIOD_S = 0.5
+DIAGNOSTICS_PERIOD_S = 0.25
 """Every node publishes /diagnostics this often, so that a fault shows within a second."""
 
 

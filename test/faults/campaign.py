@@ -1,0 +1,254 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+The fault campaign's harness: the running graph, what watches it, and the table of results.
+
+:class:`RunningGraph` brings up ``rig_sand`` as separate processes (what ``hexapod-compliance
+bringup`` does), waits until the rig walks, and watches it three ways: every ``/diagnostics``
+status with its arrival time (:class:`DiagnosticsWatch`), every frame on the CAN bus through a
+socketcand client of the simulator's server (:class:`~hexapod_compliance.hardware.monitor.
+BusMonitor`: setpoints outside the joint limits), and the node processes (which are alive).
+Each fault test adds a row to :data:`ROWS`; :func:`write_table` writes them as the README's
+table.
+"""
+
+from dataclasses import dataclass
+import os
+from pathlib import Path
+import time
+
+from conftest import fresh_ros_domain
+from diagnostic_msgs.msg import DiagnosticArray
+from hexapod_compliance import bringup
+from hexapod_compliance.hardware.bus import BusSettings, open_bus
+from hexapod_compliance.hardware.monitor import BusMonitor, start_watching
+from hexapod_compliance.locomotion.body import geometry_for
+from hexapod_compliance.nodes import topics
+from nav_msgs.msg import Odometry
+import rclpy
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from ros_graph import Graph
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+SCENARIO = 'rig_sand'
+LEGS = ('front', 'rear')
+NODE_OF_LEG = {'front': 1, 'rear': 2}
+SOCKETCAND_PORT = 29536                      # config/rig_sand.yaml
+VISIBLE_WITHIN_S = 1.0
+"""The bar: every fault shows in /diagnostics within this long."""
+ROWS = []
+"""The campaign's results, one :class:`Row` per fault tried."""
+
+
+@dataclass
+class Row:
+    """One fault tried on the running graph and what happened."""
+
+    category: str
+    fault: str
+    seen_after_s: float          # simulated time from the injection to the first status
+    seen_as: str                 # that status: node and message
+    recovered: str               # how, and after how long
+    lost: str = 'nothing'
+
+
+@dataclass
+class Injection:
+    """When a fault went in: wall time (time.monotonic()) and simulated time (/clock)."""
+
+    wall: float
+    sim: float
+
+
+@dataclass
+class Status:
+    """One status of /diagnostics as it arrived."""
+
+    time: float                  # time.monotonic() at arrival
+    stamp: float                 # the reporting node's clock: simulated time
+    name: str
+    level: int
+    message: str
+    values: dict
+
+
+class DiagnosticsWatch:
+    """Every /diagnostics status, with its arrival time, and the robot's walk from odometry."""
+
+    def __init__(self, node):
+        self.statuses = []
+        self.clock = None                   # the last simulated time on /clock
+        self.odom = []                      # (monotonic, simulated time, x)
+        self.commands = {leg: [] for leg in LEGS}
+        node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diagnostics, 100)
+        node.create_subscription(Odometry, topics.BODY_ODOM, self._on_odom, 10)
+        node.create_subscription(Clock, topics.CLOCK, self._on_clock, topics.CLOCK_QOS)
+        for leg in LEGS:
+            node.create_subscription(
+                JointState, topics.leg_topic(leg, topics.JOINT_COMMAND),
+                lambda m, leg=leg: self.commands[leg].append(time.monotonic()), 10)
+
+    def _on_diagnostics(self, message):
+        now = time.monotonic()
+        stamp = message.header.stamp.sec + 1e-9 * message.header.stamp.nanosec
+        for status in message.status:
+            self.statuses.append(Status(now, stamp, status.name, status.level[0],
+                                        status.message, {v.key: v.value for v in status.values}))
+
+    def _on_clock(self, message):
+        self.clock = message.clock.sec + 1e-9 * message.clock.nanosec
+
+    def _on_odom(self, message):
+        stamp = message.header.stamp.sec + 1e-9 * message.header.stamp.nanosec
+        self.odom.append((time.monotonic(), stamp, message.pose.pose.position.x))
+
+    def first(self, since, name, condition=lambda status: status.level > 0):
+        """Return the first status named ``name`` since ``since`` meeting ``condition``."""
+        return next((s for s in self.statuses if s.time >= since and s.name == name and
+                     condition(s)), None)
+
+    def latest(self, name):
+        """Return the last status named ``name``, or None."""
+        return next((s for s in reversed(self.statuses) if s.name == name), None)
+
+
+class RunningGraph:
+    """The rig walking on sand, every node its own process, watched (see module docstring)."""
+
+    def __init__(self, log_directory):
+        fresh_ros_domain()
+        rclpy.init()
+        self.log_directory = Path(log_directory)
+        self.processes = bringup.start_processes(SCENARIO, self.log_directory)
+        self.expected_down = set()
+        self.node = rclpy.create_node('fault_campaign')
+        self.graph = Graph(self.node)
+        self.watch = DiagnosticsWatch(self.node)
+        self.clients = {}
+        limits = {NODE_OF_LEG[leg]: geometry_for('rig').leg(leg).kinematics.limits
+                  for leg in LEGS}
+        self.monitor = BusMonitor(limits)
+        self.bus = None
+        self.stop_monitor = None
+
+    def start(self):
+        """Wait for the simulator's bus and a walking rig; fail saying what is missing."""
+        deadline = time.monotonic() + 60.0
+        while self.bus is None:
+            try:
+                self.bus = open_bus(BusSettings('socketcand', port=SOCKETCAND_PORT))
+            except Exception:                 # noqa: BLE001 - not listening yet
+                if time.monotonic() > deadline:
+                    raise
+                self.graph.spin_for(0.5)
+        self.stop_monitor = start_watching(self.bus, self.monitor)
+        up = self.spin_until(lambda: self.board_message('front') == 'ENABLED' and
+                             len(self.watch.odom) > 10, 90.0)
+        assert up, 'the graph did not come up: ' + self.describe()
+        start = self.watch.odom[-1][1]
+        assert self.spin_until(lambda: self.watch.odom[-1][1] - start > 4.0, 90.0), \
+            'the simulation does not run'
+
+    def spin_until(self, condition, timeout):
+        """Spin the campaign's node until ``condition()``; return whether it came in time."""
+        return self.graph.spin_until(condition, timeout)
+
+    def board_message(self, leg):
+        status = self.watch.latest(f'leg_driver: {leg} board')
+        return None if status is None else status.message
+
+    def set_parameters(self, node_name, values):
+        """Set parameters of a running node; return ``[(successful, reason)]``."""
+        client = self.clients.get(node_name)
+        if client is None:
+            client = self.clients[node_name] = AsyncParameterClient(self.node, node_name)
+        assert self.spin_until(lambda: client.services_are_ready(), 10.0), \
+            f'{node_name} has no parameter services'
+        future = client.set_parameters([Parameter(n, value=v) for n, v in values.items()])
+        assert self.spin_until(future.done, 10.0), f'{node_name} did not answer'
+        return [(r.successful, r.reason) for r in future.result().results]
+
+    def now(self):
+        """Return the :class:`Injection` time of now."""
+        return Injection(time.monotonic(), self.watch.clock)
+
+    def inject(self, fault):
+        """Inject ``fault`` into the simulator now; return when (:class:`Injection`)."""
+        started = self.now()
+        [(successful, reason)] = self.set_parameters('sim_hardware', {'fault': fault})
+        assert successful, reason
+        return started
+
+    def real_time_factor(self):
+        """Return simulated over wall time across the odometry seen so far."""
+        (wall_0, sim_0, _), (wall_1, sim_1, _) = self.watch.odom[0], self.watch.odom[-1]
+        return (sim_1 - sim_0) / max(1e-9, wall_1 - wall_0)
+
+    def wait_for_status(self, since, name, condition, timeout=5.0):
+        """Spin until a status named ``name`` meets ``condition`` after ``since``; return it."""
+        return self.wait_for_any(since, [(name, condition)], timeout)
+
+    def wait_for_any(self, since, expected, timeout=5.0):
+        """
+        Spin until one of ``expected`` ``[(name, condition)]`` shows; return the first.
+
+        ``since`` is an :class:`Injection` or a wall time; ``timeout`` is in wall time.
+        """
+        since = getattr(since, 'wall', since)
+
+        def found():
+            seen = [self.watch.first(since, name, condition) for name, condition in expected]
+            return min((s for s in seen if s is not None), key=lambda s: s.time, default=None)
+        self.spin_until(lambda: found() is not None, timeout)
+        return found()
+
+    def dead(self):
+        """Return the node processes that died and were not expected to."""
+        return {name: process.returncode for name, process in self.processes.items()
+                if process.poll() is not None and name not in self.expected_down}
+
+    def describe(self):
+        """Say what each node last reported, for failure messages."""
+        names = sorted({s.name for s in self.watch.statuses})
+        return '; '.join(f'{n}: {self.watch.latest(n).message}' for n in names) or \
+            'no diagnostics at all'
+
+    def restart(self, name):
+        """Start node ``name`` again with the scenario's parameters."""
+        self.processes.update(bringup.start_processes(SCENARIO, self.log_directory / 'restarts',
+                                                      nodes=(name,)))
+        self.expected_down.discard(name)
+        self.clients.pop(name, None)
+
+    def close(self):
+        """Stop the graph; return the exit codes."""
+        if self.stop_monitor is not None:
+            self.stop_monitor()
+        if self.bus is not None:
+            self.bus.shutdown()
+        self.graph.close()
+        codes = bringup.stop_processes(self.processes)
+        rclpy.try_shutdown()
+        return codes
+
+
+def write_table(rows, path):
+    """Write the campaign's rows as a markdown table at ``path``; return the text."""
+    lines = ['| category | fault | seen in /diagnostics after | seen as | recovered | lost |',
+             '|---|---|---|---|---|---|']
+    for row in rows:
+        lines.append(f'| {row.category} | {row.fault} | {row.seen_after_s:.2f} s | '
+                     f'{row.seen_as} | {row.recovered} | {row.lost} |')
+    text = '\n'.join(lines) + '\n'
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text, encoding='utf-8')
+    return text
+
+
+def report_path():
+    """Where the campaign's table goes: ``$FAULT_CAMPAIGN_REPORT`` or test-results/."""
+    return Path(os.environ.get('FAULT_CAMPAIGN_REPORT',
+                               Path(__file__).parents[2] / 'test-results' / 'fault_campaign.md'))

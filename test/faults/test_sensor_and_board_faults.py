@@ -1,0 +1,146 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Fault campaign, sensors and boards: injected into the simulated boards of the walking rig.
+
+Each fault goes in through ``sim_hardware``'s ``fault`` parameter while the graph runs; the
+test measures how soon ``/diagnostics`` shows it, checks that it is over afterwards and that
+the rig walks on. After every test: no node died, no setpoint outside the joint limits.
+"""
+
+from campaign import report_path, Row, ROWS, RunningGraph, VISIBLE_WITHIN_S, write_table
+import pytest
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope='module')
+def rig(tmp_path_factory):
+    graph = RunningGraph(tmp_path_factory.mktemp('fault_logs'))
+    try:
+        graph.start()
+        yield graph
+    finally:
+        codes = graph.close()
+        print(write_table(ROWS, report_path()))
+    assert not graph.monitor.violations, graph.monitor.violations[:5]
+    assert all(code == 0 for code in codes.values()), codes
+
+
+@pytest.fixture(autouse=True)
+def nothing_broke(rig):
+    yield
+    assert not rig.dead(), f'nodes died: {rig.dead()}'
+    assert not rig.monitor.violations, f'setpoints outside the limits: {rig.monitor.violations}'
+
+
+def walks_on(rig, seconds=2.0):
+    """Return how far (m) the rig walked in ``seconds`` of simulated time from now."""
+    odom = rig.watch.odom
+    start_time, start_x = odom[-1][1], odom[-1][2]
+    assert rig.spin_until(lambda: odom[-1][1] - start_time >= seconds, 30.0), 'time stands'
+    return odom[-1][2] - start_x
+
+
+def record(category, fault, injected, status, recovered, lost='nothing'):
+    """Check that ``status`` came within the bar (simulated time) and add the campaign's row."""
+    assert status is not None, f'{fault}: nothing in /diagnostics'
+    seen_after = status.stamp - injected.sim
+    ROWS.append(Row(category, fault, seen_after, f'{status.name}: {status.message}',
+                    recovered, lost))
+    assert seen_after < VISIBLE_WITHIN_S, f'{fault}: seen only after {seen_after:.2f} s'
+
+
+def test_an_invalid_force_reading_is_refused_held_and_reported(rig):
+    injected = rig.inject('front:invalid:0.5')
+    seen = rig.wait_for_status(injected, 'leg_driver: front board',
+                               lambda s: 'SENSOR' in s.message)
+    held = rig.wait_for_status(injected, 'impedance_controller: front',
+                               lambda s: 'no recent filtered force' in s.message)
+    assert held is not None, rig.describe()
+    back = rig.wait_for_status(injected.wall + 0.6, 'impedance_controller: front',
+                               lambda s: s.message == 'tracking', 10.0)
+    assert back is not None, rig.describe()
+    rejected = rig.watch.latest('leg_driver: CAN bus').values
+    assert int(rejected['rejected_malformed']) > 0
+    record('sensor', 'invalid reading (NaN on the board), 0.5 s', injected, seen,
+           f'tracking again {back.stamp - injected.sim:.1f} s after', '0.5 s of force samples')
+    assert walks_on(rig) > 0.01
+
+
+def test_a_force_spike_is_reported(rig):
+    injected = rig.inject('front:spike:0.03:35')
+    seen = rig.wait_for_status(injected, 'force_filter: front', lambda s: 'jumps' in s.message)
+    back = rig.wait_for_status(injected.wall + 0.1, 'force_filter: front',
+                               lambda s: s.message == 'ok', 5.0)
+    assert back is not None
+    record('sensor', 'spike 35 N, 30 ms', injected, seen,
+           f'ok again {back.stamp - injected.sim:.1f} s after (passed to the filter)')
+
+
+def test_a_frozen_sensor_is_reported_and_its_return_seen(rig):
+    injected = rig.inject('rear:freeze:1.5')
+    seen = rig.wait_for_status(injected, 'force_filter: rear', lambda s: 'frozen' in s.message)
+    back = rig.wait_for_status(injected.wall + 1.5, 'force_filter: rear',
+                               lambda s: s.message == 'ok', 5.0)
+    assert back is not None
+    record('sensor', 'frozen reading, 1.5 s', injected, seen,
+           f'ok again {back.stamp - injected.sim:.1f} s after')
+    assert walks_on(rig) > 0.01
+
+
+@pytest.mark.parametrize('seconds', [0.1, 0.5, 2.0])
+def test_a_force_dropout_holds_the_leg_and_it_tracks_again_when_the_sensor_returns(
+        rig, seconds):
+    injected = rig.inject(f'front:dropout:{seconds}')
+    seen = rig.wait_for_any(injected, [
+        ('force_filter: front', lambda s: float(s.values['longest_gap_s']) >= 0.9 * seconds),
+        ('impedance_controller: front', lambda s: 'no recent filtered force' in s.message)])
+    back = rig.wait_for_status(injected.wall + seconds + 0.1, 'impedance_controller: front',
+                               lambda s: s.message == 'tracking', 10.0)
+    assert back is not None, rig.describe()
+    record('sensor', f'dropout {seconds:g} s', injected, seen,
+           f'tracking again {back.stamp - injected.sim:.1f} s after', f'{seconds:g} s of samples')
+    assert walks_on(rig) > 0.01
+
+
+def test_a_stopped_heartbeat_stops_the_commands_to_that_board_until_it_returns(rig):
+    from hexapod_compliance.hardware.protocol import BoardState
+    node = 2
+    injected = rig.inject('rear:heartbeat:1.0')
+    seen = rig.wait_for_status(injected, 'leg_driver: rear board',
+                               lambda s: 'no heartbeat' in s.message)
+    assert seen is not None, rig.describe()
+    back = rig.wait_for_status(injected.wall + 1.0, 'leg_driver: rear board',
+                               lambda s: s.message == 'ENABLED', 10.0)
+    assert back is not None, rig.describe()
+    returned = rig.monitor.first_heartbeat(node, seen.time, lambda state, faults: True)
+    assert rig.monitor.setpoints_between(node, seen.time, returned) == 0, 'commanded blind'
+    assert rig.monitor.setpoints_between(node, returned, back.time + 0.5) > 0, 'not again'
+    held = rig.monitor.first_heartbeat(node, seen.time,
+                                       lambda state, faults: state is BoardState.HOLDING)
+    assert held is not None and held - returned < 0.05, 'the board did not hold on its own'
+    record('board', 'heartbeat stops, 1 s', injected, seen,
+           f'ENABLED again {back.stamp - injected.sim:.1f} s after',
+           'no setpoints to it while silent; it held on its own timeout')
+    assert walks_on(rig) > 0.01
+
+
+def test_a_board_that_resets_is_reported_and_enabled_again_by_the_operator(rig):
+    from std_srvs.srv import SetBool
+    injected = rig.inject('rear:reset:0')
+    seen = rig.wait_for_status(injected, 'leg_driver: rear board',
+                               lambda s: 'WATCHDOG_RESET' in s.message)
+    assert seen is not None, rig.describe()
+    client = rig.node.create_client(SetBool, '/leg_driver/enable')
+    assert rig.spin_until(client.service_is_ready, 10.0)
+    future = client.call_async(SetBool.Request(data=True))
+    assert rig.spin_until(future.done, 10.0) and future.result().success
+    enabled = rig.now()
+    back = rig.wait_for_status(enabled, 'leg_driver: rear board',
+                               lambda s: s.message == 'ENABLED', 10.0)
+    assert back is not None, rig.describe()
+    record('board', 'board reset', injected, seen,
+           f'after /leg_driver/enable: ENABLED {back.stamp - enabled.sim:.1f} s later',
+           'the leg was unpowered until enabled')
+    assert walks_on(rig, 4.0) > 0.01
