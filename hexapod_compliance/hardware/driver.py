@@ -85,6 +85,7 @@ class LegDriver:
         self.last_rejection = ''
         self.command_seq = 0
         self.timed_out = False
+        self.timeouts = 0
         self.emergency_stopped = False
         self._traffic = deque()
 
@@ -215,6 +216,7 @@ class LegDriver:
             return []
         if not is_fresh(max(commanded), now, self.command_timeout_s):
             self.timed_out = True
+            self.timeouts += 1
             action = Command.HOLD if self.timeout_action == 'hold' else Command.DISABLE
             return [self.command(action, now)]
         return []

@@ -318,12 +318,15 @@ class LegDriverNode(Node):
                 board = self.driver.boards[leg]
                 level, message = self.driver.board_level(board, now)
                 new = self.reported[leg].since_last({'refused': board.refused_commands,
-                                                     'clamped': board.clamped_setpoints})
+                                                     'clamped': board.clamped_setpoints,
+                                                     'timeouts': self.driver.timeouts})
                 if new and level == 0:
                     level, message = 1, ', '.join(
-                        f'{count} joint commands {what}' for what, count in (
-                            ('refused (not 3 finite angles)', new.get('refused')),
-                            ('clamped to the joint limits', new.get('clamped'))) if count)
+                        f'{count} {what}' for what, count in (
+                            ('joint commands refused (not 3 finite angles)', new.get('refused')),
+                            ('joint commands clamped to the joint limits', new.get('clamped')),
+                            (f'command timeouts ({self.driver.timeout_action})',
+                             new.get('timeouts'))) if count)
                 seen = 'never' if board.last_frame is None else f'{now - board.last_frame:.3f}'
                 array.status.append(diagnostic_status(
                     level, f'leg_driver: {leg} board', message, f'node {board.node}', {

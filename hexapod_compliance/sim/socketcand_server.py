@@ -20,6 +20,7 @@ import can
 
 LOG = logging.getLogger(__name__)
 LOOPBACK = '127.0.0.1'
+RAWMODE_SETTLE_S = 0.05
 
 
 def parse_send(text):
@@ -29,7 +30,9 @@ def parse_send(text):
         raise ValueError(f'not a send command: {text!r}')
     identifier, length = parts[1], int(parts[2], 16)
     data = bytes(int(b, 16) for b in parts[3:])
-    if length != len(data) or length > 8:
+    if length > 8:
+        raise ValueError(f'DLC {length} is more than a classic frame holds (8): {text!r}')
+    if length != len(data):
         raise ValueError(f'DLC {length} does not match {len(data)} data bytes: {text!r}')
     return can.Message(arbitration_id=int(identifier, 16), data=data,
                        is_extended_id=len(identifier) > 3)
@@ -112,6 +115,9 @@ class SocketcandServer:
             connection.sendall(b'< ok >')
         elif words[0] == 'rawmode':
             connection.sendall(b'< ok >')
+            # python-can's client wants the '< ok >' alone in one read: frames only after it
+            # had the time to read it (on a busy bus the next frame follows within a ms).
+            time.sleep(RAWMODE_SETTLE_S)
             with self.lock:
                 self.clients.append(connection)
             return True

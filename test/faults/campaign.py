@@ -25,8 +25,9 @@ from hexapod_compliance.hardware.monitor import BusMonitor, start_watching
 from hexapod_compliance.locomotion.body import geometry_for
 from hexapod_compliance.nodes import topics
 from nav_msgs.msg import Odometry
+import pytest
 import rclpy
-from rclpy.parameter import Parameter
+from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
 from ros_graph import Graph
 from rosgraph_msgs.msg import Clock
@@ -159,16 +160,32 @@ class RunningGraph:
         status = self.watch.latest(f'leg_driver: {leg} board')
         return None if status is None else status.message
 
-    def set_parameters(self, node_name, values):
-        """Set parameters of a running node; return ``[(successful, reason)]``."""
+    def parameter_client(self, node_name):
+        """Return a ready parameter client of a running node."""
         client = self.clients.get(node_name)
         if client is None:
             client = self.clients[node_name] = AsyncParameterClient(self.node, node_name)
         assert self.spin_until(lambda: client.services_are_ready(), 10.0), \
             f'{node_name} has no parameter services'
-        future = client.set_parameters([Parameter(n, value=v) for n, v in values.items()])
+        return client
+
+    def set_parameters(self, node_name, values):
+        """Set parameters of a running node; return ``[(successful, reason)]``."""
+        future = self.parameter_client(node_name).set_parameters(
+            [Parameter(n, value=v) for n, v in values.items()])
         assert self.spin_until(future.done, 10.0), f'{node_name} did not answer'
         return [(r.successful, r.reason) for r in future.result().results]
+
+    def get_parameters(self, node_name, names):
+        """Return ``{name: value}`` of a running node's parameters."""
+        future = self.parameter_client(node_name).get_parameters(list(names))
+        assert self.spin_until(future.done, 10.0), f'{node_name} did not answer'
+        return {name: parameter_value_to_python(value)
+                for name, value in zip(names, future.result().values)}
+
+    def get_parameter(self, node_name, name):
+        """Return one parameter's value of a running node."""
+        return self.get_parameters(node_name, [name])[name]
 
     def now(self):
         """Return the :class:`Injection` time of now."""
@@ -252,3 +269,40 @@ def report_path():
     """Where the campaign's table goes: ``$FAULT_CAMPAIGN_REPORT`` or test-results/."""
     return Path(os.environ.get('FAULT_CAMPAIGN_REPORT',
                                Path(__file__).parents[2] / 'test-results' / 'fault_campaign.md'))
+
+
+@pytest.fixture(scope='module')
+def rig(tmp_path_factory):
+    graph = RunningGraph(tmp_path_factory.mktemp('fault_logs'))
+    try:
+        graph.start()
+        yield graph
+    finally:
+        codes = graph.close()
+        print(write_table(ROWS, report_path()))
+    assert not graph.monitor.violations, graph.monitor.violations[:5]
+    assert all(code == 0 for code in codes.values()), codes
+
+
+@pytest.fixture(autouse=True)
+def nothing_broke(rig):
+    yield
+    assert not rig.dead(), f'nodes died: {rig.dead()}'
+    assert not rig.monitor.violations, f'setpoints outside the limits: {rig.monitor.violations}'
+
+
+def walks_on(rig, seconds=2.0):
+    """Return how far (m) the rig walked in ``seconds`` of simulated time from now."""
+    odom = rig.watch.odom
+    start_time, start_x = odom[-1][1], odom[-1][2]
+    assert rig.spin_until(lambda: odom[-1][1] - start_time >= seconds, 30.0), 'time stands'
+    return odom[-1][2] - start_x
+
+
+def record(category, fault, injected, status, recovered, lost='nothing'):
+    """Check that ``status`` came within the bar (simulated time) and add the campaign's row."""
+    assert status is not None, f'{fault}: nothing in /diagnostics'
+    seen_after = status.stamp - injected.sim
+    ROWS.append(Row(category, fault, seen_after, f'{status.name}: {status.message}',
+                    recovered, lost))
+    assert seen_after < VISIBLE_WITHIN_S, f'{fault}: seen only after {seen_after:.2f} s'

@@ -8,47 +8,10 @@ test measures how soon ``/diagnostics`` shows it, checks that it is over afterwa
 the rig walks on. After every test: no node died, no setpoint outside the joint limits.
 """
 
-from campaign import report_path, Row, ROWS, RunningGraph, VISIBLE_WITHIN_S, write_table
+from campaign import nothing_broke, record, rig, walks_on  # noqa: F401 - fixtures
 import pytest
 
 pytestmark = pytest.mark.slow
-
-
-@pytest.fixture(scope='module')
-def rig(tmp_path_factory):
-    graph = RunningGraph(tmp_path_factory.mktemp('fault_logs'))
-    try:
-        graph.start()
-        yield graph
-    finally:
-        codes = graph.close()
-        print(write_table(ROWS, report_path()))
-    assert not graph.monitor.violations, graph.monitor.violations[:5]
-    assert all(code == 0 for code in codes.values()), codes
-
-
-@pytest.fixture(autouse=True)
-def nothing_broke(rig):
-    yield
-    assert not rig.dead(), f'nodes died: {rig.dead()}'
-    assert not rig.monitor.violations, f'setpoints outside the limits: {rig.monitor.violations}'
-
-
-def walks_on(rig, seconds=2.0):
-    """Return how far (m) the rig walked in ``seconds`` of simulated time from now."""
-    odom = rig.watch.odom
-    start_time, start_x = odom[-1][1], odom[-1][2]
-    assert rig.spin_until(lambda: odom[-1][1] - start_time >= seconds, 30.0), 'time stands'
-    return odom[-1][2] - start_x
-
-
-def record(category, fault, injected, status, recovered, lost='nothing'):
-    """Check that ``status`` came within the bar (simulated time) and add the campaign's row."""
-    assert status is not None, f'{fault}: nothing in /diagnostics'
-    seen_after = status.stamp - injected.sim
-    ROWS.append(Row(category, fault, seen_after, f'{status.name}: {status.message}',
-                    recovered, lost))
-    assert seen_after < VISIBLE_WITHIN_S, f'{fault}: seen only after {seen_after:.2f} s'
 
 
 def test_an_invalid_force_reading_is_refused_held_and_reported(rig):

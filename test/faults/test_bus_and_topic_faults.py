@@ -1,0 +1,182 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Fault campaign, the CAN bus and the topics: garbage put on them while the rig walks.
+
+CAN frames come from a second socketcand client of the simulator's server, as a faulty node
+on the bus would send them; topic faults from a rogue publisher in the test. Board commands
+and setpoints are not forged on the bus: a forged setpoint is obeyed by any real board, and
+that is the bus's trust model, not the driver's to defend.
+"""
+
+import math
+import time
+
+from campaign import nothing_broke, record, rig, SOCKETCAND_PORT, walks_on  # noqa: F401
+from geometry_msgs.msg import Twist
+from hexapod_compliance.hardware.bus import BusSettings, open_bus
+from hexapod_compliance.hardware.protocol import Function
+from hexapod_compliance.nodes import topics
+import numpy as np
+import pytest
+from ros_graph import joint_command
+from rosgraph_msgs.msg import Clock
+
+import can
+
+pytestmark = pytest.mark.slow
+FORGED = (Function.COMMAND, Function.SETPOINT)
+BUS = 'leg_driver: CAN bus'
+
+
+@pytest.fixture(scope='module')
+def injector(rig):
+    bus = open_bus(BusSettings('socketcand', port=SOCKETCAND_PORT))
+    yield bus
+    bus.shutdown()
+
+
+def send(bus, frames, seconds):
+    """Send ``frames`` (id, data) spread over ``seconds``."""
+    period = seconds / max(1, len(frames))
+    for arbitration_id, data in frames:
+        bus.send(can.Message(arbitration_id=arbitration_id, data=data, is_extended_id=False))
+        time.sleep(period)
+
+
+def rejected(rig):
+    return int(rig.watch.latest(BUS).values['rejected_frames'])
+
+
+def random_frames(rng, count):
+    """Frames of random ids (none that commands or sets points) and random lengths."""
+    frames = []
+    while len(frames) < count:
+        arbitration_id = int(rng.integers(0, 0x800))
+        if (arbitration_id >> 4) in [int(f) for f in FORGED]:
+            continue
+        frames.append((arbitration_id, rng.bytes(int(rng.integers(0, 9)))))
+    return frames
+
+
+def test_random_frames_on_the_bus_are_rejected_and_reported(rig, injector):
+    before = rejected(rig)
+    injected = rig.now()
+    send(injector, random_frames(np.random.default_rng(7), 300), 1.0)
+    seen = rig.wait_for_status(injected, BUS, lambda s: 'rejected' in s.message)
+    assert seen is not None, rig.describe()
+    rig.spin_until(lambda: rejected(rig) - before > 200, 5.0)
+    count = rejected(rig) - before
+    assert count > 200, f'{count} rejected: {rig.watch.latest(BUS).values}'   # most are
+    record('CAN', '300 random frames in 1 s (random ids and lengths)', injected, seen,
+           f'walks on; {count} rejected', 'nothing')
+    assert walks_on(rig) > 0.01
+
+
+def test_truncated_frames_and_unknown_ids_are_counted_and_reported(rig, injector):
+    before = dict(rig.watch.latest(BUS).values)
+    injected = rig.now()
+    truncated = [((int(Function.FEEDBACK_POSITION) << 4) | node, bytes(length))
+                 for node in (1, 2) for length in range(8)]
+    unknown_function = [((0x50 << 4) | 1, bytes(8))] * 20
+    unknown_node = [((int(Function.FEEDBACK_POSITION) << 4) | 9, bytes(8))] * 20
+    send(injector, truncated + unknown_function + unknown_node, 0.5)
+    seen = rig.wait_for_status(injected, BUS, lambda s: 'rejected' in s.message)
+    assert rig.spin_until(lambda: int(rig.watch.latest(BUS).values['rejected_unknown_node']) >=
+                          int(before.get('rejected_unknown_node', 0)) + 20, 5.0)
+    after = rig.watch.latest(BUS).values
+    assert int(after['rejected_malformed']) >= int(before['rejected_malformed']) + 36
+    record('CAN', 'truncated frames (DLC 0-7), unknown function and node ids', injected, seen,
+           'walks on; each counted by reason', 'nothing')
+    assert walks_on(rig) > 0.01
+
+
+def test_a_flood_of_frames_does_not_stop_the_control(rig, injector):
+    node = 1
+    injected = rig.now()
+    flood = [((int(Function.FEEDBACK_POSITION) << 4) | 9, bytes(8))] * 3000
+    send(injector, flood, 1.0)
+    ended = time.monotonic()
+    seen = rig.wait_for_status(injected, BUS, lambda s: 'rejected' in s.message)
+    seconds = ended - injected.wall
+    rate = rig.monitor.setpoints_between(node, injected.wall, ended) / seconds
+    before = rig.monitor.setpoints_between(node, injected.wall - seconds, injected.wall) / \
+        seconds
+    assert rate > 0.5 * before, f'{rate:.0f} setpoints/s to a board in the flood, ' \
+        f'{before:.0f} before it'
+    record('CAN', 'flood: 3000 frames in 1 s from an unknown node', injected, seen,
+           f'commands went on: {rate:.0f} setpoints/s to a board ({before:.0f} before; wall '
+           'time)', 'nothing')
+    assert walks_on(rig) > 0.01
+
+
+@pytest.mark.parametrize('bad, what', [((math.nan, 0.5, 1.2), 'refused'),
+                                       ((3.0, -3.0, 3.0), 'clamped')])
+def test_bad_joint_commands_never_leave_the_joint_limits(rig, bad, what):
+    publisher = rig.node.create_publisher(type(joint_command('front', bad)),
+                                          topics.leg_topic('front', topics.JOINT_COMMAND),
+                                          topics.COMMAND_QOS)
+    rig.spin_until(lambda: False, 1.0)              # let it be discovered
+    injected = rig.now()
+    for _ in range(20):
+        publisher.publish(joint_command('front', bad))
+        rig.graph.spin_for(0.01)
+    seen = rig.wait_for_status(injected, 'leg_driver: front board',
+                               lambda s: what in s.message)
+    rig.node.destroy_publisher(publisher)
+    record('topic', f'20 joint commands {bad} on /front/joint_command', injected, seen,
+           f'{what}; no setpoint outside the limits on the bus', 'nothing')
+    assert walks_on(rig) > 0.01
+
+
+def test_a_flood_of_wild_velocity_commands_is_limited_and_the_bad_ones_refused(rig):
+    publisher = rig.node.create_publisher(Twist, topics.CMD_VEL, topics.COMMAND_QOS)
+    rig.spin_until(lambda: False, 1.0)
+    rng = np.random.default_rng(11)
+    status = 'gait_generator: commands'
+    injected = rig.now()
+    for index in range(2000):
+        command = Twist()
+        command.linear.x, command.linear.y, command.angular.z = (
+            float(v) for v in rng.normal(0.0, 100.0, 3))
+        if index % 10 == 0:
+            command.linear.x = math.nan if index % 20 else math.inf
+        publisher.publish(command)
+        if index % 20 == 0:
+            rig.graph.spin_for(0.001)
+    seen = rig.wait_for_status(injected, status, lambda s: 'refused' in s.message)
+    rig.node.destroy_publisher(publisher)
+    speeds = [np.linalg.norm([float(v) for v in s.values['body_velocity_mps'].split()])
+              for s in rig.watch.statuses if s.name == status and s.time >= injected.wall]
+    limit = rig.get_parameter('gait_generator', 'max_speed_mps')
+    assert max(speeds) <= limit + 5e-4, f'{max(speeds)} > {limit}'     # 4 decimals reported
+    calm = rig.wait_for_status(injected.wall + 0.5, status, lambda s: 'cmd_vel' not in
+                               s.values['fresh'] and s.level == 0, 10.0)
+    assert calm is not None, rig.describe()
+    record('topic', '2000 /cmd_vel at once, speeds ~100 m/s, 10 % NaN or inf', injected, seen,
+           f'body velocity <= {limit:g} m/s throughout; stale after {calm.stamp - injected.sim:.1f}'
+           ' s', 'nothing')
+    assert walks_on(rig) > 0.01
+
+
+def test_a_clock_that_jumps_back_and_forth_makes_the_graph_hold_and_resume(rig):
+    publisher = rig.node.create_publisher(Clock, topics.CLOCK, topics.CLOCK_QOS)
+    rig.spin_until(lambda: False, 1.0)
+    injected = rig.now()
+    for offset in (-5.0, 5.0):
+        seconds = injected.sim + offset
+        publisher.publish(Clock(clock=type(Clock().clock)(
+            sec=int(seconds), nanosec=int((seconds % 1.0) * 1e9))))
+        rig.graph.spin_for(0.05)
+    rig.node.destroy_publisher(publisher)
+    seen = rig.wait_for_any(injected, [
+        ('leg_driver: front board', lambda s: 'timeout' in s.message),
+        ('leg_driver: rear board', lambda s: 'timeout' in s.message),
+        ('impedance_controller: front', lambda s: 'holding' in s.message),
+        ('impedance_controller: rear', lambda s: 'holding' in s.message)])
+    back = rig.wait_for_status(injected.wall + 0.2, 'impedance_controller: front',
+                               lambda s: s.message == 'tracking', 10.0)
+    assert back is not None, rig.describe()
+    record('topic', '/clock jumps 5 s back, then 5 s ahead', injected, seen,
+           'tracking again', 'nothing')
+    assert walks_on(rig) > 0.01
