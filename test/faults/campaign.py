@@ -9,10 +9,12 @@ status with its arrival time (:class:`DiagnosticsWatch`), every frame on the CAN
 socketcand client of the simulator's server (:class:`~hexapod_compliance.hardware.monitor.
 BusMonitor`: setpoints outside the joint limits), and the node processes (which are alive).
 Each fault test adds a row to :data:`ROWS`; :func:`write_table` writes them as the README's
-table.
+table. A test module makes its fixtures from :func:`running_rig` and :func:`check_nothing_broke`
+(:func:`fixtures`).
 """
 
 from dataclasses import dataclass
+import math
 import os
 from pathlib import Path
 import time
@@ -256,7 +258,8 @@ def write_table(rows, path):
     lines = ['| category | fault | seen in /diagnostics after | seen as | recovered | lost |',
              '|---|---|---|---|---|---|']
     for row in rows:
-        lines.append(f'| {row.category} | {row.fault} | {row.seen_after_s:.2f} s | '
+        seen = '-' if math.isnan(row.seen_after_s) else f'{row.seen_after_s:.2f} s'
+        lines.append(f'| {row.category} | {row.fault} | {seen} | '
                      f'{row.seen_as} | {row.recovered} | {row.lost} |')
     text = '\n'.join(lines) + '\n'
     path = Path(path)
@@ -271,8 +274,8 @@ def report_path():
                                Path(__file__).parents[2] / 'test-results' / 'fault_campaign.md'))
 
 
-@pytest.fixture(scope='module')
-def rig(tmp_path_factory):
+def running_rig(tmp_path_factory):
+    """Yield the :class:`RunningGraph` of a test module (its fixture ``rig``)."""
     graph = RunningGraph(tmp_path_factory.mktemp('fault_logs'))
     try:
         graph.start()
@@ -284,8 +287,8 @@ def rig(tmp_path_factory):
     assert all(code == 0 for code in codes.values()), codes
 
 
-@pytest.fixture(autouse=True)
-def nothing_broke(rig):
+def check_nothing_broke(rig):
+    """After a test: no node died that was not meant to, no setpoint left the limits."""
     yield
     assert not rig.dead(), f'nodes died: {rig.dead()}'
     assert not rig.monitor.violations, f'setpoints outside the limits: {rig.monitor.violations}'
@@ -306,3 +309,9 @@ def record(category, fault, injected, status, recovered, lost='nothing'):
     ROWS.append(Row(category, fault, seen_after, f'{status.name}: {status.message}',
                     recovered, lost))
     assert seen_after < VISIBLE_WITHIN_S, f'{fault}: seen only after {seen_after:.2f} s'
+
+
+def fixtures():
+    """Return the fixtures ``rig`` (per module) and the autouse check, for a test module."""
+    return (pytest.fixture(scope='module', name='rig')(running_rig),
+            pytest.fixture(autouse=True, name='nothing_broke')(check_nothing_broke))

@@ -12,7 +12,9 @@ that is the bus's trust model, not the driver's to defend.
 import math
 import time
 
-from campaign import nothing_broke, record, rig, SOCKETCAND_PORT, walks_on  # noqa: F401
+import campaign
+from campaign import record, SOCKETCAND_PORT, walks_on
+import can
 from geometry_msgs.msg import Twist
 from hexapod_compliance.hardware.bus import BusSettings, open_bus
 from hexapod_compliance.hardware.protocol import Function
@@ -22,9 +24,8 @@ import pytest
 from ros_graph import joint_command
 from rosgraph_msgs.msg import Clock
 
-import can
-
 pytestmark = pytest.mark.slow
+rig_fixture, nothing_broke_fixture = campaign.fixtures()
 FORGED = (Function.COMMAND, Function.SETPOINT)
 BUS = 'leg_driver: CAN bus'
 
@@ -154,8 +155,8 @@ def test_a_flood_of_wild_velocity_commands_is_limited_and_the_bad_ones_refused(r
                                s.values['fresh'] and s.level == 0, 10.0)
     assert calm is not None, rig.describe()
     record('topic', '2000 /cmd_vel at once, speeds ~100 m/s, 10 % NaN or inf', injected, seen,
-           f'body velocity <= {limit:g} m/s throughout; stale after {calm.stamp - injected.sim:.1f}'
-           ' s', 'nothing')
+           f'body velocity <= {limit:g} m/s throughout; stale after '
+           f'{calm.stamp - injected.sim:.1f} s', 'nothing')
     assert walks_on(rig) > 0.01
 
 

@@ -8,10 +8,12 @@ test measures how soon ``/diagnostics`` shows it, checks that it is over afterwa
 the rig walks on. After every test: no node died, no setpoint outside the joint limits.
 """
 
-from campaign import nothing_broke, record, rig, walks_on  # noqa: F401 - fixtures
+import campaign
+from campaign import record, walks_on
 import pytest
 
 pytestmark = pytest.mark.slow
+rig_fixture, nothing_broke_fixture = campaign.fixtures()
 
 
 def test_an_invalid_force_reading_is_refused_held_and_reported(rig):

@@ -1,0 +1,122 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+Fault campaign, processes: each node of the walking graph killed (SIGTERM, SIGKILL), restarted.
+
+What must hold while it is down: the boards hold their position (the driver's watchdog, or the
+boards' own when the driver is the one killed, or the controller's hold of its last command),
+and /diagnostics says what is missing. After the restart the rig tracks and walks again. A
+recorder killed mid-recording loses at most its flush period.
+"""
+
+import signal
+
+import campaign
+from campaign import NODE_OF_LEG, record, walks_on
+from hexapod_compliance.bags.replay import load_messages
+from hexapod_compliance.bags.storage import salvage
+from hexapod_compliance.hardware.protocol import BoardState, Command
+import pytest
+
+pytestmark = pytest.mark.slow
+rig_fixture, nothing_broke_fixture = campaign.fixtures()
+FRONT = 'impedance_controller: front'
+SEEN_AS = {   # what shows that the node is gone, in whose status
+    'force_filter': [(FRONT, 'no recent filtered force')],
+    'impedance_controller': [('leg_driver: front board', 'command timeout'),
+                             ('leg_driver: front board', 'no joint command')],
+    'gait_generator': [(FRONT, 'no recent foot reference')],
+    'body_accommodation': [('gait_generator: commands', 'accommodation velocity went stale')],
+    'leg_driver': [(FRONT, 'joint states')],
+}
+RECOVERED = {    # what shows it is back: the front leg tracks, or the accommodation is fresh
+    'body_accommodation': ('gait_generator: commands',
+                           lambda s: 'accommodation' in s.values['fresh']),
+}
+HELD_BY = {
+    'force_filter': 'the controller holds its last command',
+    'impedance_controller': "the driver's watchdog: HOLD",
+    'gait_generator': 'the controller holds its last command',
+    'body_accommodation': 'nothing to hold: walks on without the accommodation',
+    'leg_driver': "the boards' own setpoint timeout: HOLDING",
+}
+
+
+def wait_for_hold(rig, name, killed):
+    """Check that the boards hold as :data:`HELD_BY` says; return a figure for the table."""
+    node = NODE_OF_LEG['front']
+    monitor = rig.monitor
+    if name == 'impedance_controller':
+        assert rig.spin_until(lambda: any(t >= killed.wall and command is Command.HOLD
+                                          for t, _, command in monitor.commands), 10.0), \
+            'no HOLD from the driver'
+        hold = next(t for t, _, command in monitor.commands
+                    if t >= killed.wall and command is Command.HOLD)
+        last = max(t for t in monitor.setpoint_times[node] if t < hold)
+        return f'HOLD ~{(hold - last) * rig.real_time_factor():.2f} s after the last setpoint'
+    if name == 'leg_driver':
+        held = None
+
+        def holding():
+            nonlocal held
+            held = monitor.first_heartbeat(node, killed.wall,
+                                           lambda state, _: state is BoardState.HOLDING)
+            return held is not None
+        assert rig.spin_until(holding, 10.0), 'the boards did not hold on their own'
+        last = max(t for t in monitor.setpoint_times[node] if t < held)
+        return f'boards HOLDING ~{(held - last) * rig.real_time_factor():.2f} s after the last ' \
+            'setpoint'
+    if name == 'body_accommodation':
+        return 'walks on'
+    start = killed.wall + 0.5
+    assert rig.spin_until(lambda: monitor.setpoints_between(node, start, start + 1.0) > 0 and
+                          rig.watch.commands['front'][-1] > start + 1.0, 10.0)
+    return 'last command repeated'
+
+
+@pytest.mark.parametrize('sig', [signal.SIGTERM, signal.SIGKILL], ids=['SIGTERM', 'SIGKILL'])
+@pytest.mark.parametrize('name', list(SEEN_AS))
+def test_a_killed_node_is_reported_the_boards_hold_and_a_restart_resumes(rig, name, sig):
+    killed = rig.now()
+    rig.expected_down.add(name)
+    rig.processes[name].send_signal(sig)
+    code = rig.processes[name].wait(timeout=15)
+    assert code == (0 if sig == signal.SIGTERM else -signal.SIGKILL), f'{name} exit {code}'
+    seen = rig.wait_for_any(killed, [(status, lambda s, text=text: text in s.message)
+                                     for status, text in SEEN_AS[name]], 10.0)
+    assert seen is not None, rig.describe()
+    held = wait_for_hold(rig, name, killed)
+    restarted = rig.now()
+    rig.restart(name)
+    back = rig.wait_for_any(restarted, [RECOVERED.get(
+        name, (FRONT, lambda s: s.message == 'tracking'))], 60.0)
+    assert back is not None, rig.describe()
+    if name in ('impedance_controller', 'leg_driver'):
+        enabled = rig.wait_for_status(restarted, 'leg_driver: front board',
+                                      lambda s: s.message == 'ENABLED', 30.0)
+        assert enabled is not None, rig.describe()
+    record('process', f'{name} {sig.name}', killed, seen,
+           f'{held}; restarted: {back.message} {back.time - restarted.wall:.1f} s (wall) after',
+           'its outputs while down')
+    assert walks_on(rig, 3.0) > 0.01
+
+
+def test_a_killed_recorder_loses_at_most_its_flush_period(rig, tmp_path):
+    from hexapod_compliance.experiments.replay_timing import node_process
+    bag = tmp_path / 'killed'
+    recorder = node_process('bag_recorder', tmp_path / 'recorder.log', 'use_sim_time:=true',
+                            f'output:={bag}', "topics:=['/front/force/raw', '/joint_states']")
+    assert rig.spin_until(lambda: rig.node.count_subscribers('/front/force/raw') >= 2, 30.0)
+    rig.graph.spin_for(3.0)
+    killed = rig.now()
+    recorder.send_signal(signal.SIGKILL)
+    recorder.wait(timeout=10)
+    counts = salvage(bag)
+    _, messages = load_messages(bag, ['/front/force/raw'])
+    lost = killed.sim - messages[-1][0] * 1e-9
+    assert counts['/front/force/raw'] > 50 and lost <= 0.5, (counts, lost)
+    campaign.ROWS.append(campaign.Row(
+        'process', 'bag_recorder SIGKILL', float('nan'),
+        'not shown: its own status just stops (no diagnostic aggregator here)',
+        f'bag salvage: {counts["/front/force/raw"]} force samples kept',
+        f'the last {lost:.2f} s of the recording'))
