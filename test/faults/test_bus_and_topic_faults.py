@@ -19,6 +19,7 @@ from geometry_msgs.msg import Twist
 from hexapod_compliance.hardware.bus import BusSettings, open_bus
 from hexapod_compliance.hardware.protocol import Function
 from hexapod_compliance.nodes import topics
+from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
 import pytest
 from ros_graph import joint_command
@@ -181,3 +182,95 @@ def test_a_clock_that_jumps_back_and_forth_makes_the_graph_hold_and_resume(rig):
     record('topic', '/clock jumps 5 s back, then 5 s ahead', injected, seen,
            'tracking again', 'nothing')
     assert walks_on(rig) > 0.01
+
+
+def node_specs():
+    """Return ``{node: {parameter: ParameterSpec}}`` of the nodes the fuzzing goes through."""
+    from hexapod_compliance.nodes import (body_accommodation, force_filter, gait_generator,
+                                          impedance_controller, leg_driver)
+    modules = {'leg_driver': leg_driver, 'force_filter': force_filter,
+               'impedance_controller': impedance_controller, 'gait_generator': gait_generator,
+               'body_accommodation': body_accommodation}
+    return {name: {spec.name: spec for spec in module.STRUCTURAL + module.TUNABLE}
+            for name, module in modules.items()}
+
+
+SPECS = node_specs()
+ANY_VALUE = st.one_of(
+    st.floats(), st.integers(-10**9, 10**9), st.booleans(), st.text(max_size=12),
+    st.lists(st.floats(), min_size=1, max_size=4),
+    st.lists(st.text(max_size=6), min_size=1, max_size=3))
+
+
+def plausible(spec):
+    """Values near what ``spec`` accepts: its range and just beyond, its choices and others."""
+    default = spec.default
+    if spec.choices:
+        return st.sampled_from(list(spec.choices) + ['', 'none of them'])
+    if isinstance(default, bool):
+        return st.booleans()
+    if isinstance(default, (int, float)) and spec.low is not None:
+        span = spec.high - spec.low
+        numbers = st.floats(spec.low - 0.1 * span, spec.high + 0.1 * span) | \
+            st.sampled_from([spec.low, spec.high, float('nan'), float('inf'), -float('inf')])
+        return numbers.map(int) if isinstance(default, int) else numbers
+    if isinstance(default, list) and default and isinstance(default[0], float):
+        return st.lists(st.floats(), min_size=len(default), max_size=len(default))
+    return ANY_VALUE
+
+
+def changes():
+    """Draw a node and one to three of its parameters with values, plausible or anything."""
+    return st.sampled_from(sorted(SPECS)).flatmap(lambda node: st.tuples(
+        st.just(node), st.lists(st.sampled_from(sorted(SPECS[node])), min_size=1, max_size=3,
+                                unique=True).flatmap(lambda names: st.tuples(*[
+                                    st.tuples(st.just(n), plausible(SPECS[node][n]) | ANY_VALUE)
+                                    for n in names]))))
+
+
+def invalid(spec, value, start):
+    """Return why a value a node holds is not one its ``spec`` accepts, or None."""
+    if spec.read_only and value != start:
+        return f'read-only {spec.name} changed from {start!r} to {value!r}'
+    if type(value) is not type(start):
+        return f'{spec.name} changed type to {type(value).__name__}'
+    numbers = value if isinstance(value, list) else [value]
+    if any(isinstance(v, float) and not math.isfinite(v) for v in numbers):
+        return f'{spec.name} holds {value!r}'
+    if spec.low is not None and not spec.low <= value <= spec.high:
+        return f'{spec.name} = {value!r} outside {spec.low}..{spec.high}'
+    return spec.check(value)
+
+
+def test_random_parameter_sets_never_crash_a_node_nor_leave_an_invalid_value(rig):
+    start = {node: rig.get_parameters(node, sorted(specs)) for node, specs in SPECS.items()}
+    tried = {'sets': 0, 'refused': 0}
+
+    @settings(max_examples=60, deadline=None, derandomize=True,
+              suppress_health_check=[HealthCheck.function_scoped_fixture])
+    @given(changes())
+    def try_set(change):
+        node, values = change
+        try:
+            results = rig.set_parameters(node, dict(values))
+        except (TypeError, ValueError):
+            return                                  # rclpy cannot even build such a value
+        tried['sets'] += 1
+        tried['refused'] += sum(not ok for ok, _ in results)
+        assert all(reason or ok for ok, reason in results), 'a refusal without a reason'
+        held = rig.get_parameters(node, [name for name, _ in values])
+        for name, value in held.items():
+            problem = invalid(SPECS[node][name], value, start[node][name])
+            assert problem is None, f'{node}: {problem} after {values}'
+        assert not rig.dead(), f'{node} died after {values}: {rig.dead()}'
+    try:
+        try_set()
+    finally:
+        for node, values in start.items():
+            tunable = {n: v for n, v in values.items() if not SPECS[node][n].read_only}
+            rig.set_parameters(node, tunable)
+    assert tried['sets'] > 30 and tried['refused'] > 10, tried
+    campaign.ROWS.append(campaign.Row(
+        'parameters', f'{tried["sets"]} random sets (hypothesis) on 5 nodes', float('nan'),
+        'refused with a reason by the parameter service (no /diagnostics needed)',
+        f'{tried["refused"]} values refused, none held invalid; restored after', 'nothing'))
