@@ -4,6 +4,7 @@
 
 import argparse
 import ctypes
+import faulthandler
 import os
 import signal
 import sys
@@ -49,12 +50,14 @@ def run(node_class, specs, args=None):
 
     The signals only set a flag: the spin loop then ends, the node is destroyed (its threads
     stopped) and only then is rclpy shut down, so nothing runs on a context being torn down.
+    SIGUSR1 prints every thread's Python stack to stderr (a node that hangs says where).
     """
     argv = list(sys.argv if args is None else args)
     parser = argparse.ArgumentParser(
         prog=node_class.NAME, description=sys.modules[node_class.__module__].__doc__,
         epilog=parameter_help(specs), formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.parse_args(remove_ros_args(argv)[1:])
+    faulthandler.register(signal.SIGUSR1, all_threads=True)    # kill -USR1: where it hangs
     die_with_parent()
     stop = threading.Event()
     previous = {s: signal.signal(s, lambda *_: stop.set())

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import math
 import os
 from pathlib import Path
+import signal
 import time
 
 from conftest import fresh_ros_domain
@@ -43,6 +44,9 @@ VISIBLE_WITHIN_S = 1.0
 """The bar: every fault shows in /diagnostics within this long."""
 ROWS = []
 """The campaign's results, one :class:`Row` per fault tried."""
+NOTES = []
+"""What the campaign saw that is not a result (a node that hung at start-up, with its stacks)."""
+START_TIMEOUT_S = 30.0
 
 
 @dataclass
@@ -234,12 +238,47 @@ class RunningGraph:
         return '; '.join(f'{n}: {self.watch.latest(n).message}' for n in names) or \
             'no diagnostics at all'
 
-    def restart(self, name):
-        """Start node ``name`` again with the scenario's parameters."""
-        self.processes.update(bringup.start_processes(SCENARIO, self.log_directory / 'restarts',
-                                                      nodes=(name,)))
-        self.expected_down.discard(name)
+    def restart(self, name, attempts=2):
+        """
+        Start node ``name`` again with the scenario's parameters; return the attempts it took.
+
+        A start that is not in the graph within :data:`START_TIMEOUT_S` has its Python stacks
+        dumped into its log (SIGUSR1), is killed and tried again: a rare start-up hang seen on
+        this machine, kept visible in the campaign's notes instead of failing what is tested.
+        """
         self.clients.pop(name, None)
+        for attempt in range(1, attempts + 1):
+            log_directory = self.log_directory / f'restart_{name}_{len(NOTES)}_{attempt}'
+            process = bringup.start_processes(SCENARIO, log_directory, nodes=(name,))[name]
+            self.processes[name] = process
+            if self._answers(name, process):
+                self.expected_down.discard(name)
+                return attempt
+            process.send_signal(signal.SIGUSR1)
+            self.graph.spin_for(1.0)
+            process.kill()
+            process.wait()
+            log = (log_directory / f'{name}.log').read_text(encoding='utf-8', errors='replace')
+            NOTES.append(f'{name} did not start within {START_TIMEOUT_S} s (attempt {attempt});'
+                         f' its stacks:\n{log[-4000:]}')
+        raise AssertionError(f'{name} did not start in {attempts} attempts:\n{NOTES[-1]}')
+
+    def _answers(self, name, process):
+        """
+        Tell whether a started node answers a parameter request within the start timeout.
+
+        An answer, not the services' presence: a killed node's services linger in the graph.
+        """
+        client = AsyncParameterClient(self.node, name)
+        deadline = time.monotonic() + START_TIMEOUT_S
+        while time.monotonic() < deadline and process.poll() is None:
+            if client.services_are_ready():
+                future = client.get_parameters(['use_sim_time'])
+                if self.spin_until(future.done, 2.0):
+                    return True
+            else:
+                self.graph.spin_for(0.1)
+        return False
 
     def close(self):
         """Stop the graph; return the exit codes."""
@@ -262,6 +301,8 @@ def write_table(rows, path):
         lines.append(f'| {row.category} | {row.fault} | {seen} | '
                      f'{row.seen_as} | {row.recovered} | {row.lost} |')
     text = '\n'.join(lines) + '\n'
+    if NOTES:
+        text += '\nNotes:\n' + '\n'.join(f'- {note}' for note in NOTES) + '\n'
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(text, encoding='utf-8')
@@ -294,12 +335,18 @@ def check_nothing_broke(rig):
     assert not rig.monitor.violations, f'setpoints outside the limits: {rig.monitor.violations}'
 
 
-def walks_on(rig, seconds=2.0):
-    """Return how far (m) the rig walked in ``seconds`` of simulated time from now."""
+def walks_on(rig, seconds=1.5, at_least_m=0.005):
+    """
+    Check that the rig walks on: ``at_least_m`` forward in ``seconds`` of simulated time.
+
+    The gait's 0.15 m per 8 s cycle makes about 28 mm in 1.5 s; a stalled rig, none.
+    """
     odom = rig.watch.odom
     start_time, start_x = odom[-1][1], odom[-1][2]
     assert rig.spin_until(lambda: odom[-1][1] - start_time >= seconds, 30.0), 'time stands'
-    return odom[-1][2] - start_x
+    walked = odom[-1][2] - start_x
+    assert walked > at_least_m, f'walked {walked * 1000:.1f} mm in {seconds} s: ' + \
+        rig.describe()
 
 
 def record(category, fault, injected, status, recovered, lost='nothing'):

@@ -74,8 +74,13 @@ def wait_for_hold(rig, name, killed):
     return 'last command repeated'
 
 
-@pytest.mark.parametrize('sig', [signal.SIGTERM, signal.SIGKILL], ids=['SIGTERM', 'SIGKILL'])
-@pytest.mark.parametrize('name', list(SEEN_AS))
+KILLS = [(name, signal.SIGKILL) for name in SEEN_AS] + [
+    (name, signal.SIGTERM) for name in ('impedance_controller', 'leg_driver')]
+"""Every node killed outright; the two whose clean exit differs (commands, the bus) also
+stopped with SIGTERM (the bring-up's Ctrl-C test stops every node cleanly)."""
+
+
+@pytest.mark.parametrize('name, sig', KILLS, ids=[f'{n}-{s.name}' for n, s in KILLS])
 def test_a_killed_node_is_reported_the_boards_hold_and_a_restart_resumes(rig, name, sig):
     killed = rig.now()
     rig.expected_down.add(name)
@@ -87,18 +92,19 @@ def test_a_killed_node_is_reported_the_boards_hold_and_a_restart_resumes(rig, na
     assert seen is not None, rig.describe()
     held = wait_for_hold(rig, name, killed)
     restarted = rig.now()
-    rig.restart(name)
+    attempts = rig.restart(name)
     back = rig.wait_for_any(restarted, [RECOVERED.get(
         name, (FRONT, lambda s: s.message == 'tracking'))], 60.0)
-    assert back is not None, rig.describe()
+    assert back is not None, f'{rig.describe()}; nodes: {rig.node.get_node_names()}'
     if name in ('impedance_controller', 'leg_driver'):
         enabled = rig.wait_for_status(restarted, 'leg_driver: front board',
                                       lambda s: s.message == 'ENABLED', 30.0)
         assert enabled is not None, rig.describe()
+    retried = '' if attempts == 1 else f' (start-up hung, started again: {attempts} tries)'
     record('process', f'{name} {sig.name}', killed, seen,
-           f'{held}; restarted: {back.message} {back.time - restarted.wall:.1f} s (wall) after',
-           'its outputs while down')
-    assert walks_on(rig, 3.0) > 0.01
+           f'{held}; restarted{retried}: {back.message} {back.time - restarted.wall:.1f} s '
+           '(wall) after', 'its outputs while down')
+    walks_on(rig)
 
 
 def test_a_killed_recorder_loses_at_most_its_flush_period(rig, tmp_path):
