@@ -250,6 +250,10 @@ class GaitGeneratorNode(Node):
                     for source, count in refused.items()]
         if 'accommodation' in self.velocity and 'accommodation' not in fresh:
             problems.append('the accommodation velocity went stale (body_accommodation down?)')
+        operator = self.velocity.get('cmd_vel')
+        if operator is not None and 'cmd_vel' not in fresh and np.any(operator[1]):
+            problems.append('/cmd_vel stopped mid-command, without a zero (its sender is '
+                            'gone?): dropped')
         level, message = (1, '; '.join(problems)) if problems else (0, 'ok')
         linear, yaw_rate = self.body_velocity(now)
         return diagnostic_status(level, 'gait_generator: commands', message, 'body', {

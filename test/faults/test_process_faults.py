@@ -126,3 +126,32 @@ def test_a_killed_recorder_loses_at_most_its_flush_period(rig, tmp_path):
         'not shown: its own status just stops (no diagnostic aggregator here)',
         f'bag salvage: {counts["/front/force/raw"]} force samples kept',
         f'the last {lost:.2f} s of the recording'))
+
+
+def test_a_teleop_killed_mid_command_is_followed_by_a_zero_command(rig):
+    from test_insertion_teleop import Terminal
+    status = 'gait_generator: commands'
+    terminal = Terminal()
+    try:
+        def hold_w():                               # a held key repeats: body forward
+            terminal.read()
+            terminal.press('w')
+
+        def moving():
+            latest = rig.watch.latest(status)
+            return latest is not None and 'cmd_vel' in latest.values['fresh']
+        assert rig.graph.spin_until(moving, 30.0, every=hold_w, period=0.1), terminal.screen
+        killed = rig.now()
+        terminal.process.kill()
+        terminal.process.wait()
+        seen = rig.wait_for_status(killed, status,
+                                   lambda s: 'stopped mid-command' in s.message)
+        dropped = rig.wait_for_status(killed, status,
+                                      lambda s: 'cmd_vel' not in s.values['fresh'])
+        assert dropped is not None
+        record('operator', 'insertion_teleop SIGKILL while a key is held', killed, seen,
+               f'/cmd_vel dropped after {dropped.stamp - killed.sim:.2f} s (velocity_timeout_s):'
+               ' zero from then on', 'nothing')
+    finally:
+        terminal.close()
+    walks_on(rig)
