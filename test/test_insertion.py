@@ -109,6 +109,21 @@ def test_abort_and_start_answer_what_they_did():
     assert controller.phase is Phase.BACKING_OFF and 'operator' in controller.reason
 
 
+def test_an_emergency_stop_aborts_where_the_body_is_even_while_backing_off():
+    controller = InsertionController()
+    controller.start()
+    assert controller.abort('emergency stop', back_off=False) is True
+    assert controller.phase is Phase.ABORTED
+    status = controller.update(0.01, [-10.0, 0.0, 0.0])
+    assert np.allclose(status.velocity, 0.0)              # no back-off motion
+    controller = InsertionController()
+    controller.start()
+    controller.abort('asked')
+    assert controller.abort('asked') is False              # backing off already
+    assert controller.abort('emergency stop', back_off=False) is True
+    assert controller.phase is Phase.ABORTED
+
+
 def test_linear_law_that_would_not_move_is_refused_at_start():
     controller = InsertionController(InsertionParameters(law='linear'))
     with pytest.raises(ValueError, match='do not move the body'):

@@ -230,11 +230,17 @@ class InsertionController:
         self._reset_motion()
         self.phase, self.reason = Phase.APPROACH, 'started'
 
-    def abort(self, reason='asked'):
-        """Back off along the axis; False (nothing done) when no insertion is running."""
-        if not self.phase.inserting:
+    def abort(self, reason='asked', back_off=True):
+        """
+        Back off along the axis (or, ``back_off`` False, stop where it is: an emergency stop).
+
+        False (nothing done) when no insertion is running, or it is backing off already and
+        is to back off.
+        """
+        if not (self.phase.inserting or (self.phase is Phase.BACKING_OFF and not back_off)):
             return False
-        self.phase, self.reason = Phase.BACKING_OFF, f'aborted: {reason}'
+        self.phase = Phase.BACKING_OFF if back_off else Phase.ABORTED
+        self.reason = reason
         self._mark = self._travel
         return True
 

@@ -36,7 +36,7 @@ from hexapod_compliance.sensing.guard import is_fresh
 from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.node import Node
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
+from std_msgs.msg import Bool, Float64MultiArray, MultiArrayDimension, String
 from std_srvs.srv import Trigger
 
 _INSERTION = InsertionParameters()
@@ -136,6 +136,8 @@ class BodyAccommodationNode(Node):
                                                            topics.STATE_QOS)
         self.create_service(Trigger, topics.INSERTION_START_SERVICE, self._on_start)
         self.create_service(Trigger, topics.INSERTION_ABORT_SERVICE, self._on_abort)
+        self.create_subscription(Bool, topics.EMERGENCY_STOPPED, self._on_emergency_stop,
+                                 topics.LATCHED_QOS)
         self.status = None
         self.create_timer(self.dt, self._publish)
         diagnostics_timer(self, self._publish_diagnostics)
@@ -180,10 +182,15 @@ class BodyAccommodationNode(Node):
 
     def _on_abort(self, _request, response):
         response.success = self.insertion.abort('asked')
-        response.message = self.insertion.reason if response.success else \
+        response.message = f'aborted: {self.insertion.reason}' if response.success else \
             f'no insertion running ({self.insertion.phase.value})'
         self.get_logger().info(f'/insertion/abort: {response.message}')
         return response
+
+    def _on_emergency_stop(self, message):
+        """Abort a running insertion where it is: no back-off, nothing resumes on enable."""
+        if message.data and self.insertion.abort('emergency stop', back_off=False):
+            self.get_logger().warning(f'insertion aborted: {self.insertion.reason}')
 
     def _velocity(self, seconds):
         fresh = self._fresh_forces(seconds)
@@ -193,7 +200,7 @@ class BodyAccommodationNode(Node):
         if not self.insertion.phase.active:
             return np.zeros(3)
         if not fresh and self.insertion.abort('the tool force is stale'):
-            self.get_logger().warning(self.insertion.reason)
+            self.get_logger().warning(f'insertion aborted: {self.insertion.reason}')
         position = self.odom[1] if self.odom is not None and \
             seconds - self.odom[0] <= ODOM_TIMEOUT_S else None
         phase = self.insertion.phase

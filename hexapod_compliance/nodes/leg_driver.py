@@ -33,6 +33,7 @@ from hexapod_compliance.nodes.parameters import (
 from hexapod_compliance.nodes.runner import run
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool
 from std_srvs.srv import SetBool, Trigger
 
 STRUCTURAL = [
@@ -120,6 +121,9 @@ class LegDriverNode(Node):
                                      topics.COMMAND_QOS)
         self.create_service(SetBool, topics.ENABLE_SERVICE, self._on_enable)
         self.create_service(Trigger, topics.EMERGENCY_STOP_SERVICE, self._on_emergency_stop)
+        self.emergency_publisher = self.create_publisher(Bool, topics.EMERGENCY_STOPPED,
+                                                         topics.LATCHED_QOS)
+        self.emergency_publisher.publish(Bool(data=False))
         self.create_timer(1.0 / self.settings['publish_rate_hz'], self._publish)
         diagnostics_timer(self, self._publish_diagnostics)
         self.running = True
@@ -243,6 +247,8 @@ class LegDriverNode(Node):
             else:
                 frames = [self.driver.command(Command.DISABLE, now)]
         response.success = self._send(frames)
+        if response.success and request.data:
+            self.emergency_publisher.publish(Bool(data=False))
         response.message = ('boards enabled' if request.data else 'boards disabled') \
             if response.success else f'bus not open: {self.last_bus_error}'
         return response
@@ -251,6 +257,7 @@ class LegDriverNode(Node):
         with self.lock:
             frame = self.driver.command(Command.EMERGENCY_STOP, self.now())
         response.success = self._send([frame])
+        self.emergency_publisher.publish(Bool(data=True))   # also when the bus is down
         response.message = 'emergency stop sent' if response.success else \
             f'bus not open ({self.last_bus_error}): boards stop on their own setpoint timeout'
         return response

@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """Every topic and service name of the package, with its type and QoS (DESIGN section 3)."""
 
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 SENSOR_QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
                         reliability=ReliabilityPolicy.RELIABLE)
@@ -15,6 +15,10 @@ STATE_QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
                        reliability=ReliabilityPolicy.RELIABLE)
 CLOCK_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                        reliability=ReliabilityPolicy.BEST_EFFORT)
+LATCHED_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""Reliable, transient local, last 1: a state a late subscriber must still get."""
 
 JOINT_STATES = '/joint_states'
 TOOL_WRENCH = '/tool/wrench'
@@ -24,6 +28,8 @@ DIAGNOSTICS = '/diagnostics'
 CMD_VEL = '/cmd_vel'
 BODY_ACCOMMODATION = '/body/accommodation'
 INSERTION_PHASE = '/insertion/phase'
+EMERGENCY_STOPPED = '/emergency_stopped'
+"""std_msgs/Bool, latched: true from ``/emergency_stop`` until ``/leg_driver/enable`` true."""
 INSERTION_STATE = '/insertion/state'
 INSERTION_STATE_LABELS = ('normal_force', 'contact', 'programmed_normal_force', 'phase')
 """Layout of ``/insertion/state`` (std_msgs/Float64MultiArray): F_n (N), contact (0/1), F_p (N),

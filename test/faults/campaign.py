@@ -84,15 +84,15 @@ class Status:
 class DiagnosticsWatch:
     """Every /diagnostics status, with its arrival time, and the robot's walk from odometry."""
 
-    def __init__(self, node):
+    def __init__(self, node, legs=LEGS):
         self.statuses = []
         self.clock = None                   # the last simulated time on /clock
         self.odom = []                      # (monotonic, simulated time, x)
-        self.commands = {leg: [] for leg in LEGS}
+        self.commands = {leg: [] for leg in legs}
         node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diagnostics, 100)
         node.create_subscription(Odometry, topics.BODY_ODOM, self._on_odom, 10)
         node.create_subscription(Clock, topics.CLOCK, self._on_clock, topics.CLOCK_QOS)
-        for leg in LEGS:
+        for leg in legs:
             node.create_subscription(
                 JointState, topics.leg_topic(leg, topics.JOINT_COMMAND),
                 lambda m, leg=leg: self.commands[leg].append(time.monotonic()), 10)
@@ -122,20 +122,22 @@ class DiagnosticsWatch:
 
 
 class RunningGraph:
-    """The rig walking on sand, every node its own process, watched (see module docstring)."""
+    """A scenario's graph (the rig walking on sand), every node its own process, watched."""
 
-    def __init__(self, log_directory):
+    def __init__(self, log_directory, scenario=SCENARIO, robot='rig', port=SOCKETCAND_PORT):
         fresh_ros_domain()
         rclpy.init()
+        self.scenario, self.port = scenario, port
+        self.legs = geometry_for(robot).leg_names
         self.log_directory = Path(log_directory)
-        self.processes = bringup.start_processes(SCENARIO, self.log_directory)
+        self.processes = bringup.start_processes(scenario, self.log_directory)
         self.expected_down = set()
         self.node = rclpy.create_node('fault_campaign')
         self.graph = Graph(self.node)
-        self.watch = DiagnosticsWatch(self.node)
+        self.watch = DiagnosticsWatch(self.node, self.legs)
         self.clients = {}
-        limits = {NODE_OF_LEG[leg]: geometry_for('rig').leg(leg).kinematics.limits
-                  for leg in LEGS}
+        limits = {node: geometry_for(robot).leg(leg).kinematics.limits       # as the simulator
+                  for node, leg in enumerate(self.legs, start=1)}
         self.monitor = BusMonitor(limits)
         self.bus = None
         self.stop_monitor = None
@@ -145,13 +147,13 @@ class RunningGraph:
         deadline = time.monotonic() + 60.0
         while self.bus is None:
             try:
-                self.bus = open_bus(BusSettings('socketcand', port=SOCKETCAND_PORT))
+                self.bus = open_bus(BusSettings('socketcand', port=self.port))
             except Exception:                 # noqa: BLE001 - not listening yet
                 if time.monotonic() > deadline:
                     raise
                 self.graph.spin_for(0.5)
         self.stop_monitor = start_watching(self.bus, self.monitor)
-        up = self.spin_until(lambda: self.board_message('front') == 'ENABLED' and
+        up = self.spin_until(lambda: self.board_message(self.legs[0]) == 'ENABLED' and
                              len(self.watch.odom) > 10, 90.0)
         assert up, 'the graph did not come up: ' + self.describe()
         start = self.watch.odom[-1][1]
@@ -249,7 +251,8 @@ class RunningGraph:
         self.clients.pop(name, None)
         for attempt in range(1, attempts + 1):
             log_directory = self.log_directory / f'restart_{name}_{len(NOTES)}_{attempt}'
-            process = bringup.start_processes(SCENARIO, log_directory, nodes=(name,))[name]
+            process = bringup.start_processes(self.scenario, log_directory,
+                                              nodes=(name,))[name]
             self.processes[name] = process
             if self._answers(name, process):
                 self.expected_down.discard(name)
