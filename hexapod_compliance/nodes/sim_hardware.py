@@ -10,7 +10,8 @@ THIS IS A SIMULATOR: never run it on a bus with real boards. It steps
 process. Faults are scheduled at start (``force_spikes``, ``force_dropouts``,
 ``heartbeat_stops``, ``board_resets``) or injected while it runs through the parameter
 ``fault``: ``ros2 param set /sim_hardware fault front:freeze:1.0`` (kinds: an invalid reading,
-a spike, a frozen or silent sensor, a stopped heartbeat, a reset).
+a spike, a frozen or silent sensor, a stopped heartbeat, a reset); ``clock_offset_s`` makes
+the published clock jump (what a looping bag does to ``use_sim_time`` nodes).
 """
 
 import threading
@@ -77,6 +78,8 @@ TUNABLE = [
                   'possible)', 0.0, 1000.0),
     ParameterSpec('fault', '', 'Inject a fault now, leg:kind:duration_s[:value]; kinds: ' +
                   ', '.join(FAULT_KINDS) + ' (spike takes the force in N)'),
+    ParameterSpec('clock_offset_s', 0.0, 'Added to the simulated time on /clock and the odometry '
+                  'stamps: changing it makes the clock jump, s', -1e6, 1e6),
 ]
 
 
@@ -137,7 +140,7 @@ class SimHardwareNode(Node):
             sim.step()
             step += 1
             if step % clock_every == 0:
-                self._publish_clock(sim.time)
+                self._publish_clock(sim.time + self.tunable['clock_offset_s'])
             if step % odom_every == 0:
                 self._publish_odom()
             factor = self.tunable['real_time_factor']
@@ -156,7 +159,8 @@ class SimHardwareNode(Node):
     def _publish_odom(self):
         position, orientation, linear, angular = self.simulation.body_pose()
         message = Odometry()
-        message.header.stamp = time_message(self.simulation.time)
+        message.header.stamp = time_message(self.simulation.time +
+                                            self.tunable['clock_offset_s'])
         message.header.frame_id = 'odom'
         message.child_frame_id = 'base_link'
         pose, twist = message.pose.pose, message.twist.twist

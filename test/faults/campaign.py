@@ -338,16 +338,21 @@ def check_nothing_broke(rig):
     assert not rig.monitor.violations, f'setpoints outside the limits: {rig.monitor.violations}'
 
 
+def walked_in(rig, seconds):
+    """Return how far (m, along x) the rig went in the next ``seconds`` of simulated time."""
+    odom = rig.watch.odom
+    start_time, start_x = odom[-1][1], odom[-1][2]
+    assert rig.spin_until(lambda: odom[-1][1] - start_time >= seconds, 30.0), 'time stands'
+    return odom[-1][2] - start_x
+
+
 def walks_on(rig, seconds=1.5, at_least_m=0.005):
     """
     Check that the rig walks on: ``at_least_m`` forward in ``seconds`` of simulated time.
 
     The gait's 0.15 m per 8 s cycle makes about 28 mm in 1.5 s; a stalled rig, none.
     """
-    odom = rig.watch.odom
-    start_time, start_x = odom[-1][1], odom[-1][2]
-    assert rig.spin_until(lambda: odom[-1][1] - start_time >= seconds, 30.0), 'time stands'
-    walked = odom[-1][2] - start_x
+    walked = walked_in(rig, seconds)
     assert walked > at_least_m, f'walked {walked * 1000:.1f} mm in {seconds} s: ' + \
         rig.describe()
 

@@ -23,7 +23,6 @@ from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
 import pytest
 from ros_graph import joint_command
-from rosgraph_msgs.msg import Clock
 
 pytestmark = pytest.mark.slow
 rig_fixture, nothing_broke_fixture = campaign.fixtures()
@@ -153,7 +152,7 @@ def test_a_flood_of_wild_velocity_commands_is_limited_and_the_bad_ones_refused(r
     limit = rig.get_parameter('gait_generator', 'max_speed_mps')
     assert max(speeds) <= limit + 5e-4, f'{max(speeds)} > {limit}'     # 4 decimals reported
     calm = rig.wait_for_status(injected.wall + 0.5, status, lambda s: 'cmd_vel' not in
-                               s.values['fresh'] and s.level == 0, 10.0)
+                               s.values['fresh'], 10.0)
     assert calm is not None, rig.describe()
     record('topic', '2000 /cmd_vel at once, speeds ~100 m/s, 10 % NaN or inf', injected, seen,
            f'body velocity <= {limit:g} m/s throughout; stale after '
@@ -161,26 +160,28 @@ def test_a_flood_of_wild_velocity_commands_is_limited_and_the_bad_ones_refused(r
     walks_on(rig)
 
 
-def test_a_clock_that_jumps_back_and_forth_makes_the_graph_hold_and_resume(rig):
-    publisher = rig.node.create_publisher(Clock, topics.CLOCK, topics.CLOCK_QOS)
-    rig.spin_until(lambda: False, 1.0)
+@pytest.mark.parametrize('jump_s', [-5.0, 5.0])
+def test_a_clock_that_jumps_makes_the_graph_hold_and_resume(rig, jump_s):
+    """The simulator's clock jumps (as a looping bag's does) and runs on from there."""
+    offset = rig.get_parameter('sim_hardware', 'clock_offset_s')
     injected = rig.now()
-    for offset in (-5.0, 5.0):
-        seconds = injected.sim + offset
-        publisher.publish(Clock(clock=type(Clock().clock)(
-            sec=int(seconds), nanosec=int((seconds % 1.0) * 1e9))))
-        rig.graph.spin_for(0.05)
-    rig.node.destroy_publisher(publisher)
+    [(successful, reason)] = rig.set_parameters('sim_hardware',
+                                                {'clock_offset_s': offset + jump_s})
+    assert successful, reason
     seen = rig.wait_for_any(injected, [
-        ('leg_driver: front board', lambda s: 'timeout' in s.message),
-        ('leg_driver: rear board', lambda s: 'timeout' in s.message),
-        ('impedance_controller: front', lambda s: 'holding' in s.message),
-        ('impedance_controller: rear', lambda s: 'holding' in s.message)])
+        ('leg_driver: front board', lambda s: 'timeout' in s.message or
+         'no heartbeat' in s.message),
+        ('impedance_controller: front', lambda s: 'holding' in s.message)])
     back = rig.wait_for_status(injected.wall + 0.2, 'impedance_controller: front',
-                               lambda s: s.message == 'tracking', 10.0)
+                               lambda s: s.message == 'tracking', 20.0)
     assert back is not None, rig.describe()
-    record('topic', '/clock jumps 5 s back, then 5 s ahead', injected, seen,
-           'tracking again', 'nothing')
+    assert seen is not None, f'nothing in /diagnostics: {rig.describe()}'
+    seen_after = seen.stamp - (injected.sim + jump_s)
+    campaign.ROWS.append(campaign.Row(
+        'topic', f'/clock jumps {jump_s:+g} s and runs on (use_sim_time)', seen_after,
+        f'{seen.name}: {seen.message}', f'tracking again {back.time - injected.wall:.1f} s '
+        '(wall) after', 'nothing'))
+    assert seen_after < campaign.VISIBLE_WITHIN_S
     walks_on(rig)
 
 

@@ -72,4 +72,4 @@ def test_an_emergency_stop_during_an_insertion_stops_the_boards_and_ends_the_ins
     finally:
         codes = rig.close()
         write_table(ROWS, report_path())
-    assert all(code == 0 for code in codes.values()), codes
+    assert all(code == 0 for code in codes.values()), f'exit codes: {codes}'

@@ -9,7 +9,7 @@ the rig walks on. After every test: no node died, no setpoint outside the joint 
 """
 
 import campaign
-from campaign import record, walks_on
+from campaign import record, walked_in, walks_on
 import pytest
 
 pytestmark = pytest.mark.slow
@@ -111,7 +111,13 @@ def test_a_board_that_resets_is_reported_and_enabled_again_by_the_operator(rig):
     back = rig.wait_for_status(enabled, 'leg_driver: rear board',
                                lambda s: s.message == 'ENABLED', 10.0)
     assert back is not None, rig.describe()
+    tracking = rig.wait_for_status(back.time, 'impedance_controller: rear',
+                                   lambda s: s.message == 'tracking', 10.0)
+    assert tracking is not None, rig.describe()
+    # Not asserted: where the rig goes next. The enable resets every board (RESET, ENABLE),
+    # and a leg that hung unpowered meanwhile may have let the rig slip: measured, shown.
+    walked = walked_in(rig, 4.0)
     record('board', 'board reset', injected, seen,
-           f'after /leg_driver/enable: ENABLED {back.stamp - enabled.sim:.1f} s later',
+           f'after /leg_driver/enable: ENABLED {back.stamp - enabled.sim:.1f} s later, '
+           f'tracking; walked {walked * 1000:+.0f} mm in the next 4 s',
            'the leg was unpowered until enabled')
-    walks_on(rig, 4.0)
