@@ -31,11 +31,15 @@ from hexapod_compliance.nodes.messages import (
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, LEGS_HELP, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.runner import run
+from rclpy.clock import ClockChange, JumpThreshold
+from rclpy.duration import Duration
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool, Trigger
 
+CLOCK_JUMP_S = 0.5
+"""A clock that moves ahead by this much at once (or back at all) has jumped: reported."""
 STRUCTURAL = [
     ParameterSpec('robot', 'rig', 'Robot whose legs the boards drive', choices=('rig', 'hexapod'),
                   read_only=True),
@@ -112,7 +116,12 @@ class LegDriverNode(Node):
                                        topics.SENSOR_QOS) for leg in self.legs}
         self.tool_publisher = self.create_publisher(WrenchStamped, topics.TOOL_WRENCH,
                                                     topics.SENSOR_QOS)
-        self.reported = {name: NewCounts() for name in (*self.legs, 'bus')}
+        self.reported = {name: NewCounts() for name in (*self.legs, 'bus', 'clock')}
+        self.clock_jumps, self.last_clock_jump_s = 0, 0.0
+        self.jump_handle = self.get_clock().create_jump_callback(
+            JumpThreshold(min_forward=Duration(seconds=CLOCK_JUMP_S),
+                          min_backward=Duration(nanoseconds=-1)),
+            post_callback=self._on_clock_jump)
         self.diagnostics_publisher = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                                            topics.STATE_QOS)
         for leg in self.legs:
@@ -315,6 +324,18 @@ class LegDriverNode(Node):
         if tool is not None:
             self.tool_publisher.publish(wrench_message(stamp, 'tool', tool[:3], tool[3:]))
 
+    def _on_clock_jump(self, jump):
+        """
+        Count a jump of the node's clock (backwards, or ahead by CLOCK_JUMP_S or more).
+
+        Not the first simulated time that arrives (from zero) nor a switch of clock source.
+        """
+        before = self.get_clock().now().nanoseconds - jump.delta.nanoseconds
+        if before == 0 or jump.clock_change != ClockChange.ROS_TIME_NO_CHANGE:
+            return
+        self.clock_jumps += 1
+        self.last_clock_jump_s = jump.delta.nanoseconds * 1e-9
+
     def _publish_diagnostics(self):
         now = self.now()
         array = DiagnosticArray()
@@ -350,6 +371,12 @@ class LegDriverNode(Node):
         new = sum(self.reported['bus'].since_last(rejected).values())
         if new and level == 0:
             level, message = 1, f'bus open; {new} frames rejected (last: {last_rejection})'
+        jumps = self.reported['clock'].since_last({'jumps': self.clock_jumps}).get('jumps')
+        array.status.append(diagnostic_status(
+            1 if jumps else 0, 'leg_driver: clock', f'the clock jumped {jumps} times, last '
+            f'{self.last_clock_jump_s:+.3f} s (watchdogs restart from the new time)' if jumps
+            else 'ok', 'clock', {'jumps': self.clock_jumps,
+                                 'last_jump_s': f'{self.last_clock_jump_s:.3f}'}))
         array.status.append(diagnostic_status(
             level, 'leg_driver: CAN bus', message, self.bus_settings.channel, {
                 'interface': self.bus_settings.interface, 'frames_per_s': rate,

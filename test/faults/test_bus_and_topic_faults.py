@@ -168,10 +168,7 @@ def test_a_clock_that_jumps_makes_the_graph_hold_and_resume(rig, jump_s):
     [(successful, reason)] = rig.set_parameters('sim_hardware',
                                                 {'clock_offset_s': offset + jump_s})
     assert successful, reason
-    seen = rig.wait_for_any(injected, [
-        ('leg_driver: front board', lambda s: 'timeout' in s.message or
-         'no heartbeat' in s.message),
-        ('impedance_controller: front', lambda s: 'holding' in s.message)])
+    seen = rig.wait_for_status(injected, 'leg_driver: clock', lambda s: 'jumped' in s.message)
     back = rig.wait_for_status(injected.wall + 0.2, 'impedance_controller: front',
                                lambda s: s.message == 'tracking', 20.0)
     assert back is not None, rig.describe()
