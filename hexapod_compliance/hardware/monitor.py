@@ -7,13 +7,15 @@ A bus monitor: every frame on the CAN bus watched, as ``candump`` would, with ch
 every one outside that board's joint limits (a *violation*: nothing may ever send one), the
 states and faults its heartbeats report, the board commands sent, and the frames that could
 not be decoded. :func:`watch` feeds it from a python-can bus in a thread (a ``socketcand``
-client sees what every other client and the boards send). No ROS here.
+client sees what every other client and the boards send), opening it again when it fails.
+No ROS here.
 """
 
 from collections import Counter
 import threading
 import time
 
+import can
 from hexapod_compliance.hardware import protocol
 from hexapod_compliance.hardware.protocol import Frame, Function
 import numpy as np
@@ -43,6 +45,7 @@ class BusMonitor:
         self.violations = []
         self.heartbeats = {node: [] for node in self.limits}
         self.commands = []
+        self.reopens = 0
 
     def observe(self, frame, now):
         """Take one frame seen at ``now`` (s)."""
@@ -85,19 +88,41 @@ class BusMonitor:
             return self.heartbeats[node][-1] if self.heartbeats[node] else None
 
 
-def watch(bus, monitor, stop):
-    """Show every frame of ``bus`` to ``monitor`` until ``stop`` (an Event) is set."""
+def watch(open_bus, monitor, stop, silence_s=1.0):
+    """
+    Show every frame of the bus ``open_bus()`` opens to ``monitor`` until ``stop`` is set.
+
+    A bus that fails or falls silent for ``silence_s`` (a socketcand server that went away:
+    python-can's client reads nothing, it raises nothing) is closed, counted in
+    :attr:`BusMonitor.reopens` and opened again.
+    """
+    bus, heard = None, time.monotonic()
     while not stop.is_set():
-        message = bus.recv(timeout=0.1)
+        try:
+            if bus is None:
+                bus, heard = open_bus(), time.monotonic()
+            message = bus.recv(timeout=0.1)
+            if message is None and time.monotonic() - heard > silence_s:
+                raise can.CanError(f'nothing heard for {silence_s} s')
+        except (can.CanError, OSError, TimeoutError):
+            if bus is not None:
+                bus.shutdown()
+                bus = None
+                monitor.reopens += 1
+            stop.wait(0.2)
+            continue
         if message is None or message.is_error_frame or message.is_remote_frame:
             continue
+        heard = time.monotonic()
         monitor.observe(Frame(message.arbitration_id, bytes(message.data)), time.monotonic())
+    if bus is not None:
+        bus.shutdown()
 
 
-def start_watching(bus, monitor):
+def start_watching(open_bus, monitor):
     """Run :func:`watch` in a daemon thread; return a function that stops it and waits."""
     stop = threading.Event()
-    thread = threading.Thread(target=watch, args=(bus, monitor, stop), name='bus-monitor',
+    thread = threading.Thread(target=watch, args=(open_bus, monitor, stop), name='bus-monitor',
                               daemon=True)
     thread.start()
 

@@ -10,7 +10,8 @@ THIS IS A SIMULATOR: never run it on a bus with real boards. It steps
 process. Faults are scheduled at start (``force_spikes``, ``force_dropouts``,
 ``heartbeat_stops``, ``board_resets``) or injected while it runs through the parameter
 ``fault``: ``ros2 param set /sim_hardware fault front:freeze:1.0`` (kinds: an invalid reading,
-a spike, a frozen or silent sensor, a stopped heartbeat, a reset); ``clock_offset_s`` makes
+a spike, a frozen or silent sensor, a stopped heartbeat, a reset; ``bus:outage:1.0``: the
+socketcand server goes away and comes back); ``clock_offset_s`` makes
 the published clock jump (what a looping bag does to ``use_sim_time`` nodes).
 """
 
@@ -30,6 +31,8 @@ from hexapod_compliance.sim.terrain import parse_obstacles, parse_terrain
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
+
+BUS_OUTAGE = 'bus:outage:'
 
 STRUCTURAL = [
     ParameterSpec('robot', 'rig', 'Robot to simulate', choices=('rig', 'hexapod'),
@@ -77,7 +80,8 @@ TUNABLE = [
     ParameterSpec('real_time_factor', 1.0, 'Simulated seconds per wall second (0: as fast as '
                   'possible)', 0.0, 1000.0),
     ParameterSpec('fault', '', 'Inject a fault now, leg:kind:duration_s[:value]; kinds: ' +
-                  ', '.join(FAULT_KINDS) + ' (spike takes the force in N)'),
+                  ', '.join(FAULT_KINDS) + ' (spike takes the force in N); or '
+                  'bus:outage:SECONDS (the socketcand server goes away)'),
     ParameterSpec('clock_offset_s', 0.0, 'Added to the simulated time on /clock and the odometry '
                   'stamps: changing it makes the clock jump, s', -1e6, 1e6),
 ]
@@ -122,13 +126,28 @@ class SimHardwareNode(Node):
 
     def _apply(self, changes):
         """Take tunable changes; a ``fault`` is injected at once (ValueError: refused)."""
-        if changes.get('fault'):
+        fault = changes.get('fault')
+        if fault and fault.startswith(BUS_OUTAGE):
+            self._interrupt_bus(fault)
+        elif fault:
             legs = geometry_for(self.settings['robot']).leg_names
             now = self.simulation.time
-            leg, schedule = parse_fault(changes['fault'], legs, now)
+            leg, schedule = parse_fault(fault, legs, now)
             schedule(self.simulation.boards[leg].disturbances)
-            self.get_logger().warning(f'fault injected at {now:.3f} s: {changes["fault"]}')
+            self.get_logger().warning(f'fault injected at {now:.3f} s: {fault}')
         self.tunable.update(changes)
+
+    def _interrupt_bus(self, fault):
+        """``bus:outage:SECONDS``: the socketcand server goes away for that long, then returns."""
+        try:
+            seconds = float(fault[len(BUS_OUTAGE):])
+        except ValueError:
+            raise ValueError(f'fault {fault!r} is not {BUS_OUTAGE}SECONDS') from None
+        if self.server is None or not 0.0 < seconds <= 600.0:
+            raise ValueError(f'{fault!r}: a bus outage needs can_interface socketcand and '
+                             '0 < SECONDS <= 600')
+        self.server.interrupt(seconds)
+        self.get_logger().warning(f'bus outage injected for {seconds:g} s')
 
     def _run(self):
         sim = self.simulation

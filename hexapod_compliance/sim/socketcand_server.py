@@ -70,15 +70,59 @@ class SocketcandServer:
         self.running = True
         self.frames_from_clients = 0
         self.malformed = 0
-        self.threads = [threading.Thread(target=self._accept, daemon=True),
+        self.threads = [threading.Thread(target=self._accept, args=(self.listener,),
+                                         daemon=True),
                         threading.Thread(target=self._bus_to_clients, daemon=True)]
         for thread in self.threads:
             thread.start()
 
-    def _accept(self):
+    def interrupt(self, seconds):
+        """
+        Go away for ``seconds``, as a lost bus does: drop every client and refuse new ones.
+
+        Then listen again on the same port (a client reconnects as to a restarted server).
+        """
+        with self.lock:
+            clients, self.clients = self.clients, []
+            listener, self.listener = self.listener, None
+        self._stop_listening(listener)
+        self._drop(clients)
+        timer = threading.Timer(seconds, self._listen_again)
+        timer.daemon = True
+        timer.start()
+
+    def _listen_again(self):
+        if not self.running:
+            return
+        listener = socket.create_server((LOOPBACK, self.port))
+        with self.lock:
+            self.listener = listener
+        thread = threading.Thread(target=self._accept, args=(listener,), daemon=True)
+        self.threads.append(thread)
+        thread.start()
+
+    @staticmethod
+    def _stop_listening(listener):
+        """Close the listener; shut down first, or a thread blocked in accept keeps it bound."""
+        try:
+            listener.shutdown(socket.SHUT_RDWR)
+        except OSError:
+            pass
+        listener.close()
+
+    @staticmethod
+    def _drop(clients):
+        for client in clients:
+            try:
+                client.shutdown(socket.SHUT_RDWR)
+            except OSError:
+                pass
+            client.close()
+
+    def _accept(self, listener):
         while self.running:
             try:
-                connection, _ = self.listener.accept()
+                connection, _ = listener.accept()
             except OSError:
                 return
             connection.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
@@ -156,13 +200,10 @@ class SocketcandServer:
         self.running = False
         with self.lock:
             clients, self.clients = self.clients, []
-        for client in clients:
-            try:
-                client.shutdown(socket.SHUT_RDWR)
-            except OSError:
-                pass
-            client.close()
-        self.listener.close()
+            listener = self.listener
+        self._drop(clients)
+        if listener is not None:
+            self._stop_listening(listener)
         for thread in self.threads:
             thread.join(timeout=1.0)
         self.bus.shutdown()

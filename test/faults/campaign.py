@@ -139,20 +139,12 @@ class RunningGraph:
         limits = {node: geometry_for(robot).leg(leg).kinematics.limits       # as the simulator
                   for node, leg in enumerate(self.legs, start=1)}
         self.monitor = BusMonitor(limits)
-        self.bus = None
         self.stop_monitor = None
 
     def start(self):
         """Wait for the simulator's bus and a walking rig; fail saying what is missing."""
-        deadline = time.monotonic() + 60.0
-        while self.bus is None:
-            try:
-                self.bus = open_bus(BusSettings('socketcand', port=self.port))
-            except Exception:                 # noqa: BLE001 - not listening yet
-                if time.monotonic() > deadline:
-                    raise
-                self.graph.spin_for(0.5)
-        self.stop_monitor = start_watching(self.bus, self.monitor)
+        self.stop_monitor = start_watching(
+            lambda: open_bus(BusSettings('socketcand', port=self.port)), self.monitor)
         up = self.spin_until(lambda: self.board_message(self.legs[0]) == 'ENABLED' and
                              len(self.watch.odom) > 10, 90.0)
         assert up, 'the graph did not come up: ' + self.describe()
@@ -287,8 +279,6 @@ class RunningGraph:
         """Stop the graph; return the exit codes."""
         if self.stop_monitor is not None:
             self.stop_monitor()
-        if self.bus is not None:
-            self.bus.shutdown()
         self.graph.close()
         codes = bringup.stop_processes(self.processes)
         rclpy.try_shutdown()

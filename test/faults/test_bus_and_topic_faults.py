@@ -182,6 +182,24 @@ def test_a_clock_that_jumps_makes_the_graph_hold_and_resume(rig, jump_s):
     walks_on(rig)
 
 
+def test_a_bus_that_goes_away_and_comes_back_is_reported_and_the_rig_walks_on(rig):
+    """The simulator's socketcand server drops every client for 1 s (after the injector's)."""
+    injected = rig.now()
+    [(successful, reason)] = rig.set_parameters('sim_hardware', {'fault': 'bus:outage:1.0'})
+    assert successful, reason
+    seen = rig.wait_for_status(injected, BUS, lambda s: s.level == 2, 10.0)
+    assert seen is not None, rig.describe()
+    back = rig.wait_for_status(seen.time, BUS, lambda s: s.message == 'bus open', 30.0)
+    assert back is not None, rig.describe()
+    enabled = rig.wait_for_status(back.time, 'leg_driver: front board',
+                                  lambda s: s.message == 'ENABLED', 30.0)
+    assert enabled is not None, rig.describe()
+    record('CAN', 'the socketcand server goes away for 1 s and comes back', injected, seen,
+           f'bus open again {back.time - injected.wall:.1f} s (wall) after, boards ENABLED',
+           'feedback and commands during the outage (the boards held)')
+    walks_on(rig)
+
+
 def node_specs():
     """Return ``{node: {parameter: ParameterSpec}}`` of the nodes the fuzzing goes through."""
     from hexapod_compliance.nodes import (body_accommodation, force_filter, gait_generator,

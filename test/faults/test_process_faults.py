@@ -112,11 +112,14 @@ def test_a_killed_recorder_loses_at_most_its_flush_period(rig, tmp_path):
     bag = tmp_path / 'killed'
     recorder = node_process('bag_recorder', tmp_path / 'recorder.log', 'use_sim_time:=true',
                             f'output:={bag}', "topics:=['/front/force/raw', '/joint_states']")
-    assert rig.spin_until(lambda: rig.node.count_subscribers('/front/force/raw') >= 2, 30.0)
-    rig.graph.spin_for(3.0)
-    killed = rig.now()
-    recorder.send_signal(signal.SIGKILL)
-    recorder.wait(timeout=10)
+    try:
+        assert rig.spin_until(lambda: rig.node.count_subscribers('/front/force/raw') >= 2,
+                              30.0), 'the recorder did not subscribe'
+        rig.graph.spin_for(3.0)
+        killed = rig.now()
+    finally:
+        recorder.send_signal(signal.SIGKILL)
+        recorder.wait(timeout=10)
     counts = salvage(bag)
     _, messages = load_messages(bag, ['/front/force/raw'])
     lost = killed.sim - messages[-1][0] * 1e-9
