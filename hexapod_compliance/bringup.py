@@ -26,6 +26,8 @@ from hexapod_compliance.resources import resource_path
 NODES = ('sim_hardware', 'leg_driver', 'force_filter', 'impedance_controller',
          'gait_generator', 'body_accommodation')
 STOP_TIMEOUT_S = 10.0
+STACK_DUMP_S = 1.0
+"""How long a node that did not stop is given to print its stacks before it is killed."""
 # A node started with PARENT_ENVIRONMENT set to its parent's PID asks for SIGTERM when the parent
 # dies: in the child after exec, not with preexec_fn, which can deadlock a child forked from a
 # process with threads (any process running DDS has them).
@@ -70,7 +72,12 @@ def start_processes(scenario, log_directory, nodes=NODES, extra_arguments=(),
 
 
 def stop_processes(processes, timeout=STOP_TIMEOUT_S):
-    """Send SIGINT to every process, wait up to ``timeout`` s, then kill the rest."""
+    """
+    Send SIGINT to every process, wait up to ``timeout`` s, then kill the rest.
+
+    One that does not stop in time is first asked for its Python stacks (SIGUSR1: every node
+    prints them to its log), so that its log says where it hung.
+    """
     for process in processes.values():
         if process.poll() is None:
             process.send_signal(signal.SIGINT)
@@ -79,6 +86,8 @@ def stop_processes(processes, timeout=STOP_TIMEOUT_S):
         try:
             process.wait(timeout=max(0.1, deadline - time.monotonic()))
         except subprocess.TimeoutExpired:
+            process.send_signal(signal.SIGUSR1)
+            time.sleep(STACK_DUMP_S)
             process.kill()
             process.wait()
     return {name: process.returncode for name, process in processes.items()}
