@@ -20,6 +20,7 @@ and moved up when it is complete, so that every finished file is a closed, valid
 from pathlib import Path
 import shutil
 import sqlite3
+import struct
 
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, \
     QosTime
@@ -218,7 +219,7 @@ def _mcap_records(path):
                 elif isinstance(record, Message) and record.channel_id in channels:
                     topic, msgtype, qos = channels[record.channel_id]
                     yield topic, msgtype, qos, record.log_time, record.data
-        except (McapError, EOFError, ValueError, OSError):
+        except (McapError, EOFError, ValueError, OSError, struct.error):
             return                                # the cut: everything before it is kept
 
 

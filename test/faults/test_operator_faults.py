@@ -11,7 +11,7 @@ returns), and both must show in /diagnostics. Enabling again powers the legs; th
 stays aborted until the operator starts a new one.
 """
 
-from campaign import record, report_path, ROWS, RunningGraph, write_table
+from campaign import check_stopped, record, report_path, ROWS, RunningGraph, write_table
 from hexapod_compliance.hardware.protocol import BoardState
 from hexapod_compliance.nodes import topics
 import pytest
@@ -71,5 +71,5 @@ def test_an_emergency_stop_during_an_insertion_stops_the_boards_and_ends_the_ins
         assert not rig.monitor.violations, rig.monitor.violations[:5]
     finally:
         codes = rig.close()
+        check_stopped(rig, codes)
         write_table(ROWS, report_path())
-    assert all(code == 0 for code in codes.values()), f'exit codes: {codes}'

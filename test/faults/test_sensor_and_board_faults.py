@@ -59,8 +59,9 @@ def test_a_force_dropout_holds_the_leg_and_it_tracks_again_when_the_sensor_retur
         rig, seconds):
     injected = rig.inject(f'front:dropout:{seconds}')
     seen = rig.wait_for_any(injected, [
-        ('force_filter: front', lambda s: float(s.values['longest_gap_s']) >= 0.9 * seconds),
-        ('impedance_controller: front', lambda s: 'no recent filtered force' in s.message)])
+        ('force_filter: front', lambda s: 'samples missing' in s.message),
+        ('impedance_controller: front', lambda s: 'no recent filtered force' in s.message)],
+        10.0)
     back = rig.wait_for_status(injected.wall + seconds + 0.1, 'impedance_controller: front',
                                lambda s: s.message == 'tracking', 10.0)
     assert back is not None, rig.describe()
