@@ -34,6 +34,7 @@ setup(
             'impedance_controller = hexapod_compliance.nodes.impedance_controller:main',
             'gait_generator = hexapod_compliance.nodes.gait_generator:main',
             'body_accommodation = hexapod_compliance.nodes.body_accommodation:main',
+            'diagnostics_monitor = hexapod_compliance.nodes.diagnostics_monitor:main',
             'bag_recorder = hexapod_compliance.nodes.bag_recorder:main',
             'bag_player = hexapod_compliance.nodes.bag_player:main',
             'insertion_teleop = hexapod_compliance.nodes.insertion_teleop:main',

@@ -24,7 +24,7 @@ from hexapod_compliance.nodes.runner import PARENT_ENVIRONMENT
 from hexapod_compliance.resources import resource_path
 
 NODES = ('sim_hardware', 'leg_driver', 'force_filter', 'impedance_controller',
-         'gait_generator', 'body_accommodation')
+         'gait_generator', 'body_accommodation', 'diagnostics_monitor')
 STOP_TIMEOUT_S = 10.0
 STACK_DUMP_S = 1.0
 """How long a node that did not stop is given to print its stacks before it is killed."""

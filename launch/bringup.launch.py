@@ -20,7 +20,7 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 NODES = ('leg_driver', 'force_filter', 'impedance_controller', 'gait_generator',
-         'body_accommodation')
+         'body_accommodation', 'diagnostics_monitor')
 
 
 def _nodes(context):

@@ -79,9 +79,10 @@ def wait_for_children(process, count, timeout=30.0):
     raise AssertionError(f'only {children_of(process.pid)} started')
 
 
-# A node now and then does not stop within 10 s of Ctrl-C: a publish that blocks the whole
-# process (its stack, dumped by the bring-up before the kill, shows leg_driver's bus thread in
-# Publisher.publish). Known, not fixed: one more try, so that a hang every run still fails.
+# A node now and then did not stop within 10 s of Ctrl-C: its stacks (dumped by the bring-up
+# before the kill) showed leg_driver's bus thread in Publisher.publish and SIGINT unhandled.
+# Worker threads no longer publish (nodes.handoff; test_two_processes tries vanishing readers);
+# one more try stays until clean CI runs show the hang gone: a hang every run still fails.
 @pytest.mark.flaky(reruns=1)
 def test_ctrl_c_stops_every_node_cleanly(tmp_path):
     fresh_ros_domain()                                 # the bring-up's nodes are its own

@@ -11,6 +11,7 @@ from hexapod_compliance.nodes.body_accommodation import BodyAccommodationNode
 from hexapod_compliance.nodes.force_filter import ForceFilterNode
 from hexapod_compliance.nodes.gait_generator import GaitGeneratorNode
 from hexapod_compliance.nodes.messages import wrench_message
+from hexapod_compliance.nodes.topics import LATCHED_QOS
 from hexapod_compliance.sensing.foot_force import FootForceFilter
 from nav_msgs.msg import Odometry
 import numpy as np
@@ -20,7 +21,7 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from ros_graph import Graph, Probe
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Bool
+from std_msgs.msg import Bool, Float64MultiArray
 
 
 @pytest.fixture(scope='module', autouse=True)
@@ -163,5 +164,70 @@ def test_gait_generator_learns_the_sinkage_from_joint_states_and_forces_and_plan
         assert graph.spin_until(lambda: 'gait_generator: support' in probe.diagnostics(), 3.0)
         assert probe.value('gait_generator: support', 'balanced') == 'True'
         assert probe.diagnostics()['gait_generator: support'].message == 'ok'
+    finally:
+        graph.close()
+
+
+def test_the_gait_pauses_while_a_leg_does_not_follow_and_resumes_where_it_stopped():
+    """A controller that holds or is gone, or an emergency stop: no reference moves on."""
+    node = GaitGeneratorNode(parameter_overrides=[Parameter('walking', value=True)])
+    probe = Probe('pause_probe')
+    references = {leg: [] for leg in ('front', 'rear')}
+    for leg in references:
+        probe.node.create_subscription(PointStamped, f'/{leg}/foot/reference',
+                                       references[leg].append, 100)
+    probe.subscribe(DiagnosticArray, '/diagnostics')
+    graph = Graph(node, probe.node)
+    odom = probe.node.create_publisher(Odometry, '/body/odom', 10)
+    contacts = {leg: probe.node.create_publisher(Bool, f'/{leg}/contact', 10)
+                for leg in references}
+    states = {leg: probe.node.create_publisher(Float64MultiArray, f'/{leg}/impedance/state', 10)
+              for leg in references}
+    stopped = probe.node.create_publisher(Bool, '/emergency_stopped', LATCHED_QOS)
+    assert graph.spin_until(lambda: all(p.get_subscription_count() for p in states.values()) and
+                            odom.get_subscription_count() > 0, 5.0)
+
+    def publish(following=('front', 'rear')):
+        message = Odometry()
+        message.pose.pose.position.z = 0.2
+        message.pose.pose.orientation.w = 1.0
+        odom.publish(message)
+        for leg in references:
+            contacts[leg].publish(Bool(data=True))
+            if leg in following:
+                states[leg].publish(Float64MultiArray(data=[0.0] * 5))
+
+    def front_x():
+        return references['front'][-1].point.x
+
+    def run(seconds, **kwargs):
+        graph.spin_until(lambda: False, seconds, every=lambda: publish(**kwargs))
+
+    def status():
+        return probe.diagnostics().get('gait_generator: pause')
+    try:
+        run(1.5)                                       # standing, loaded, walking
+        before = front_x()
+        run(0.5)
+        assert front_x() < before - 0.002, 'the stance foot does not move back'
+        assert status() is not None and status().message == 'ok'
+        run(0.3, following=('front',))                  # the rear controller stops
+        held = front_x()
+        run(0.6, following=('front',))
+        assert front_x() == held
+        assert graph.spin_until(lambda: status().message.startswith('paused: rear'), 1.0)
+        count = len(references['front'])
+        run(0.3)                                        # it follows again
+        assert len(references['front']) > count
+        step = np.diff([r.point.x for r in references['front'][count - 1:]])
+        assert np.all(np.abs(step) < 0.001), 'the resume jumped'
+        assert front_x() < held
+        stopped.publish(Bool(data=True))
+        run(0.3)
+        held = front_x()
+        run(0.5)
+        assert front_x() == held
+        assert graph.spin_until(lambda: status().message == 'paused: emergency stop', 1.0)
+        assert int(probe.value('gait_generator: pause', 'paused_cycles')) > 0
     finally:
         graph.close()

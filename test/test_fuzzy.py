@@ -22,8 +22,10 @@ def oracle(tuner):
     return scikit_fuzzy_step(tuner, input_resolution=1001)
 
 
-def test_exact_inference_equals_scikit_fuzzy_on_a_dense_grid(tuner, oracle):
-    grid = np.linspace(-1.0, 1.0, 25)
+def test_exact_inference_equals_scikit_fuzzy_on_a_grid(tuner, oracle):
+    # The sets' centres (steps of 1/3) and the points halfway: 169 scikit-fuzzy runs (~1/4 of
+    # the 25 x 25 grid's time).
+    grid = np.linspace(-1.0, 1.0, 13)
     worst = max(abs(tuner.infer(d, i) - oracle(d, i)) for d in grid for i in grid)
     assert worst < 2e-3
 

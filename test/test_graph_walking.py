@@ -81,13 +81,16 @@ def rig_on_sand(tmp_path_factory):
         'exit codes: ' + ', '.join(f'{name} {code}' for name, code in codes.items())
 
 
-def test_the_rig_walks_forward_by_a_stride_each_cycle(rig_on_sand):
+def test_the_rig_walks_forward_by_a_stride_each_cycle(rig_on_sand, record_property):
     _, recorder, _ = rig_on_sand
     odom = np.array(recorder.series['odom'])
     t, x = odom[:, 0], odom[:, 1]
     late = t >= t[0] + CYCLE / 2                          # after the first half cycle
     speed = np.polyfit(t[late], x[late], 1)[0]
-    assert speed * CYCLE == pytest.approx(STRIDE, rel=0.3)
+    # A gait that paused (a leg's controller late by controller_timeout_s) walks less: shown.
+    paused = recorder.value('gait_generator: pause', 'paused_cycles')
+    record_property('gait_paused_cycles', paused)
+    assert speed * CYCLE == pytest.approx(STRIDE, rel=0.3), f'paused cycles: {paused}'
 
 
 def test_body_height_stays_near_the_set_height(rig_on_sand, record_property):

@@ -106,3 +106,49 @@ def test_separate_processes_over_socketcand_and_a_bus_that_goes_away_and_returns
         stop(sim)
         stop(driver)
     assert driver.returncode == 0, driver.stderr.read()
+
+
+READER = """
+import rclpy
+from geometry_msgs.msg import WrenchStamped
+from sensor_msgs.msg import JointState
+rclpy.init()
+node = rclpy.create_node('vanishing_reader')
+for message_type, topic in ((JointState, '/joint_states'), (WrenchStamped, '/front/force/raw'),
+                            (WrenchStamped, '/rear/force/raw')):
+    node.create_subscription(message_type, topic, lambda message: None, 10)
+print('subscribed', flush=True)
+rclpy.spin(node)
+"""
+
+
+@pytest.mark.slow
+def test_nodes_stop_on_ctrl_c_after_their_readers_vanished():
+    """Readers SIGKILLed mid-stream, then Ctrl-C: the driver and simulator stop in time."""
+    port = free_port()
+    sim = node_process('sim_hardware', ('can_interface', 'socketcand'), ('socketcand_port', port))
+    driver = node_process('leg_driver', ('can_interface', 'socketcand'),
+                          ('socketcand_port', port), ('enable_on_start', 'true'))
+    probe = Probe('vanishing_readers_probe')
+    probe.subscribe(JointState, '/joint_states')
+    graph = Graph(probe.node)
+    try:
+        assert graph.spin_until(lambda: probe.counts.get('/joint_states', 0) > 50, 60.0)
+        for _ in range(2):
+            readers = [subprocess.Popen([sys.executable, '-c', READER], stdout=subprocess.PIPE,
+                                        text=True) for _ in range(3)]
+            assert all(reader.stdout.readline() == 'subscribed\n' for reader in readers)
+            graph.spin_for(1.5)                          # matched and streaming
+            for reader in readers:
+                reader.kill()
+                reader.wait()
+        graph.spin_for(0.2)
+        for process in (driver, sim):
+            process.send_signal(signal.SIGINT)
+        for process in (driver, sim):
+            process.wait(timeout=8.0)                    # runner.SHUTDOWN_GRACE_S is 5 s
+            assert process.returncode == 0, process.stderr.read()
+    finally:
+        graph.close()
+        stop(sim)
+        stop(driver)

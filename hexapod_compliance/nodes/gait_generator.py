@@ -36,7 +36,7 @@ from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Bool
+from std_msgs.msg import Bool, Float64MultiArray
 
 _GAIT = GaitParameters()
 STRUCTURAL = [
@@ -102,6 +102,10 @@ TUNABLE = [
                   'radian of yaw error from /body/odom, 1/s (0: off)', 0.0, 10.0),
     ParameterSpec('velocity_timeout_s', 0.5, 'Velocity commands older than this are dropped',
                   0.01, 10.0),
+    ParameterSpec('controller_timeout_s', 0.1, 'A leg whose /<leg>/impedance/state is older '
+                  'than this (its controller holds or is gone) is not following: the gait '
+                  'pauses, every reference and force held, until it follows again, s',
+                  0.01, 10.0),
     ParameterSpec('max_speed_mps', 0.1, 'Largest body speed, m/s', 0.0, 1.0),
     ParameterSpec('max_yaw_rate', 0.3, 'Largest body yaw rate, rad/s', 0.0, 3.0),
 ]
@@ -146,8 +150,22 @@ class GaitGeneratorNode(Node):
                                      topics.SENSOR_QOS)
         self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints,
                                  topics.SENSOR_QOS)
+        self.following = {}
+        self.emergency_stopped = False
+        self.pause = None
+        self.last_pause = ''
+        self.paused_cycles = 0
+        self.reported_pauses = NewCounts()
+        self.plans = None
+        self.create_subscription(Bool, topics.EMERGENCY_STOPPED,
+                                 lambda m: setattr(self, 'emergency_stopped', m.data),
+                                 topics.LATCHED_QOS)
         self.publishers_by_leg = {}
         for leg in self.legs:
+            self.create_subscription(
+                Float64MultiArray, topics.leg_topic(leg, topics.IMPEDANCE_STATE),
+                lambda m, leg=leg: self.following.__setitem__(leg, self.now()),
+                topics.STATE_QOS)
             self.create_subscription(Bool, topics.leg_topic(leg, topics.CONTACT),
                                      lambda m, leg=leg: self.contacts.__setitem__(leg, m.data),
                                      topics.SENSOR_QOS)
@@ -225,6 +243,7 @@ class GaitGeneratorNode(Node):
         array = DiagnosticArray()
         array.header.stamp = self.get_clock().now().to_msg()
         array.status.append(self._commands_status())
+        array.status.append(self._pause_status())
         support = self.gait.support
         if support is not None:
             slowed = self.gait.speed_scale < 1.0
@@ -262,6 +281,18 @@ class GaitGeneratorNode(Node):
             **{f'refused_{source}': count for source, count in
                self.refused_velocities.items()}})
 
+    def _pause_status(self):
+        """Report a pause: the current one, or one since the last report (a short hold)."""
+        new = self.reported_pauses.since_last({'cycles': self.paused_cycles}).get('cycles')
+        if self.pause is not None:
+            level, message = 1, f'paused: {self.pause}'
+        elif new:
+            level, message = 1, f'paused for {new} cycles since the last report, walking again'
+        else:
+            level, message = 0, 'ok'
+        return diagnostic_status(level, 'gait_generator: pause', message, 'body', {
+            'paused_cycles': self.paused_cycles, 'last_reason': self.last_pause})
+
     def body_velocity(self, now):
         """Return ``(linear velocity, yaw rate)`` from the fresh commands, limited."""
         fresh = [value for stamp, value in self.velocity.values()
@@ -271,10 +302,32 @@ class GaitGeneratorNode(Node):
         return body_velocity(fresh, self.values['max_speed_mps'], self.values['max_yaw_rate'],
                              forward)
 
+    def _pause_reason(self, now):
+        """
+        Return why the gait must pause now, or None.
+
+        A leg whose controller stopped following (its state went stale after it was seen: a
+        held leg, a controller gone) or an emergency stop: walking on would leave that leg
+        behind, and it would catch up with a jump when it follows again.
+        """
+        if self.emergency_stopped:
+            return 'emergency stop'
+        lagging = [leg for leg, seen in sorted(self.following.items())
+                   if not is_fresh(seen, now, self.values['controller_timeout_s'])]
+        return (f'{", ".join(lagging)} not following (impedance state over '
+                f'{self.values["controller_timeout_s"]:g} s old)') if lagging else None
+
     def _plan(self):
         if self.height is None:
             return                                   # no body height yet: nothing to plan on
         now = self.now()
+        self.pause = self._pause_reason(now)
+        if self.pause is not None:
+            self.paused_cycles += 1
+            self.last_pause = self.pause
+            if self.plans is not None:
+                self._publish_plans(self.plans)      # hold: the same references and forces
+            return
         linear, yaw = self.body_velocity(now)
         walking = self.values['walking'] or bool(np.any(linear) or yaw)
         plans = self.gait.update(self.dt, linear, yaw, self.contacts, self.transfer_forces,
@@ -282,6 +335,10 @@ class GaitGeneratorNode(Node):
                                  attitude=self.attitude, feet=self.feet,
                                  normal_forces=self.normal_forces, yaw=self.yaw,
                                  external_wrench=self._tool_load(now))
+        self.plans = plans
+        self._publish_plans(plans)
+
+    def _publish_plans(self, plans):
         stamp = self.get_clock().now().to_msg()
         for leg, plan in plans.items():
             reference_publisher, force_publisher, stance_publisher = self.publishers_by_leg[leg]

@@ -27,6 +27,8 @@ def parameter_help(specs):
     return '\n'.join(lines)
 
 
+SHUTDOWN_GRACE_S = 5.0
+"""Longest a node may take to stop once asked (the bring-up waits 10 s before it kills)."""
 PR_SET_PDEATHSIG = 1
 PARENT_ENVIRONMENT = 'HEXAPOD_COMPLIANCE_PARENT_PID'
 """Set by the bring-up to its PID (``hexapod_compliance.bringup``)."""
@@ -50,7 +52,8 @@ def run(node_class, specs, args=None):
 
     The signals only set a flag: the spin loop then ends, the node is destroyed (its threads
     stopped) and only then is rclpy shut down, so nothing runs on a context being torn down.
-    SIGUSR1 prints every thread's Python stack to stderr (a node that hangs says where).
+    SIGUSR1 prints every thread's Python stack to stderr (a node that hangs says where); a
+    shutdown that takes over SHUTDOWN_GRACE_S prints them and exits with status 1 by itself.
     """
     argv = list(sys.argv if args is None else args)
     parser = argparse.ArgumentParser(
@@ -73,8 +76,10 @@ def run(node_class, specs, args=None):
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        faulthandler.dump_traceback_later(SHUTDOWN_GRACE_S, exit=True)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+        faulthandler.cancel_dump_traceback_later()
         for signum, handler in previous.items():
             signal.signal(signum, handler)

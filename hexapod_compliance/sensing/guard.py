@@ -1,6 +1,6 @@
 # Copyright 2026 The hexapod_compliance authors
 # SPDX-License-Identifier: Apache-2.0
-"""A guard before a filter: refuses non-finite or out-of-range samples, holds the last good."""
+"""Guards on inputs: freshness, refused and held samples, sources that fell silent."""
 
 import numpy as np
 
@@ -103,3 +103,29 @@ class SampleGuard:
             self.repeats += 1
         else:
             self.repeats = 0
+
+
+class SilenceWatch:
+    """
+    Which sources stopped reporting: heard at least once, then silent for over ``after_s``.
+
+    A source that falls silent (a process killed outright) says nothing about it itself; what
+    consumes its output may not exist (a recorder). Times are any monotonic seconds.
+    """
+
+    def __init__(self, after_s):
+        self.after_s = after_s
+        self.last_heard = {}
+
+    def heard(self, source, now):
+        """Note a report from ``source`` at ``now``."""
+        self.last_heard[source] = now
+
+    def silences(self, now):
+        """Return ``{source: seconds since its last report}`` for every source heard of."""
+        return {source: now - heard for source, heard in sorted(self.last_heard.items())}
+
+    def silent(self, now):
+        """Return the sources silent for longer than ``after_s`` at ``now``, sorted."""
+        return [source for source, heard in sorted(self.last_heard.items())
+                if not is_fresh(heard, now, self.after_s)]

@@ -202,12 +202,14 @@ def test_a_bus_that_goes_away_and_comes_back_is_reported_and_the_rig_walks_on(ri
 
 def node_specs():
     """Return ``{node: {parameter: ParameterSpec}}`` of the nodes the fuzzing goes through."""
-    from hexapod_compliance.nodes import (body_accommodation, force_filter, gait_generator,
-                                          impedance_controller, leg_driver)
+    from hexapod_compliance.nodes import (body_accommodation, diagnostics_monitor, force_filter,
+                                          gait_generator, impedance_controller, leg_driver)
     modules = {'leg_driver': leg_driver, 'force_filter': force_filter,
                'impedance_controller': impedance_controller, 'gait_generator': gait_generator,
-               'body_accommodation': body_accommodation}
-    return {name: {spec.name: spec for spec in module.STRUCTURAL + module.TUNABLE}
+               'body_accommodation': body_accommodation,
+               'diagnostics_monitor': diagnostics_monitor}
+    return {name: {spec.name: spec
+                   for spec in getattr(module, 'STRUCTURAL', []) + module.TUNABLE}
             for name, module in modules.items()}
 
 
@@ -227,9 +229,12 @@ def plausible(spec):
         return st.booleans()
     if isinstance(default, (int, float)) and spec.low is not None:
         span = spec.high - spec.low
-        numbers = st.floats(spec.low - 0.1 * span, spec.high + 0.1 * span) | \
-            st.sampled_from([spec.low, spec.high, float('nan'), float('inf'), -float('inf')])
-        return numbers.map(int) if isinstance(default, int) else numbers
+        odd = st.sampled_from([float('nan'), float('inf'), -float('inf')])
+        if isinstance(default, int):
+            margin = max(1, int(0.1 * span))
+            return st.integers(int(spec.low) - margin, int(spec.high) + margin) | odd
+        return st.floats(spec.low - 0.1 * span, spec.high + 0.1 * span) | \
+            st.sampled_from([spec.low, spec.high]) | odd
     if isinstance(default, list) and default and isinstance(default[0], float):
         return st.lists(st.floats(), min_size=len(default), max_size=len(default))
     return ANY_VALUE
@@ -287,6 +292,7 @@ def test_random_parameter_sets_never_crash_a_node_nor_leave_an_invalid_value(rig
             rig.set_parameters(node, tunable)
     assert tried['sets'] > 30 and tried['refused'] > 10, tried
     campaign.ROWS.append(campaign.Row(
-        'parameters', f'{tried["sets"]} random sets (hypothesis) on 5 nodes', float('nan'),
+        'parameters', f'{tried["sets"]} random sets (hypothesis) on {len(SPECS)} nodes',
+        float('nan'),
         'refused with a reason by the parameter service (no /diagnostics needed)',
         f'{tried["refused"]} values refused, none held invalid; restored after', 'nothing'))

@@ -16,6 +16,7 @@ from campaign import NODE_OF_LEG, record, walked_in, walks_on
 from hexapod_compliance.bags.replay import load_messages
 from hexapod_compliance.bags.storage import salvage
 from hexapod_compliance.hardware.protocol import BoardState, Command
+from hexapod_compliance.nodes.diagnostics_monitor import STALE
 import pytest
 
 pytestmark = pytest.mark.slow
@@ -74,10 +75,8 @@ def wait_for_hold(rig, name, killed):
     return 'last command repeated'
 
 
-KILLS = [(name, signal.SIGKILL) for name in SEEN_AS] + [
-    (name, signal.SIGTERM) for name in ('impedance_controller', 'leg_driver')]
-"""Every node killed outright; the two whose clean exit differs (commands, the bus) also
-stopped with SIGTERM (the bring-up's Ctrl-C test stops every node cleanly)."""
+KILLS = [(name, sig) for name in SEEN_AS for sig in (signal.SIGKILL, signal.SIGTERM)]
+"""Every node killed outright and stopped with SIGTERM (as a process manager stops it)."""
 
 
 @pytest.mark.parametrize('name, sig', KILLS, ids=[f'{n}-{s.name}' for n, s in KILLS])
@@ -101,14 +100,16 @@ def test_a_killed_node_is_reported_the_boards_hold_and_a_restart_resumes(rig, na
                                       lambda s: s.message == 'ENABLED', 30.0)
         assert enabled is not None, rig.describe()
     retried = '' if attempts == 1 else f' (start-up hung, started again: {attempts} tries)'
-    # Not asserted: that it walks on forwards. The held legs catch up with a gait that went
-    # on meanwhile, and the rig has been seen to slide back (74 mm once after the controller
-    # was killed): the resume is not bumpless. Measured and shown.
+    # The gait pauses while a leg's controller does not follow, so the held legs find their
+    # references where they left them (before that pause the rig slid back 74 mm once). A
+    # restarted gait_generator starts its gait anew from the standing pose: measured only.
     walked = walked_in(rig, 1.5)
     record('process', f'{name} {sig.name}', killed, seen,
            f'{held}; restarted{retried}: {back.message} {back.time - restarted.wall:.1f} s '
            f'(wall) after; walked {walked * 1000:+.0f} mm in the next 1.5 s',
            'its outputs while down')
+    if name != 'gait_generator':
+        assert walked > 0.005, f'walked {walked * 1000:.1f} mm: {rig.describe()}'
 
 
 def test_a_killed_recorder_loses_at_most_its_flush_period(rig, tmp_path):
@@ -124,15 +125,16 @@ def test_a_killed_recorder_loses_at_most_its_flush_period(rig, tmp_path):
     finally:
         recorder.send_signal(signal.SIGKILL)
         recorder.wait(timeout=10)
+    seen = rig.wait_for_status(killed, 'diagnostics_monitor: bag_recorder',
+                               lambda s: s.level == STALE)
+    assert seen is not None, rig.describe()
     counts = salvage(bag)
     _, messages = load_messages(bag, ['/front/force/raw'])
     lost = killed.sim - messages[-1][0] * 1e-9
     assert counts['/front/force/raw'] > 50 and lost <= 0.5, (counts, lost)
-    campaign.ROWS.append(campaign.Row(
-        'process', 'bag_recorder SIGKILL', float('nan'),
-        'not shown: its own status just stops (no diagnostic aggregator here)',
-        f'bag salvage: {counts["/front/force/raw"]} force samples kept',
-        f'the last {lost:.2f} s of the recording'))
+    record('process', 'bag_recorder SIGKILL', killed, seen,
+           f'bag salvage: {counts["/front/force/raw"]} force samples kept',
+           f'the last {lost:.2f} s of the recording')
 
 
 def test_a_teleop_killed_mid_command_is_followed_by_a_zero_command(rig):

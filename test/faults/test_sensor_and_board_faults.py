@@ -34,12 +34,17 @@ def test_an_invalid_force_reading_is_refused_held_and_reported(rig):
 
 
 def test_a_force_spike_is_reported(rig):
+    # A reading replaced by 35 N is a jump above jump_threshold_n (20 N) only on a foot that
+    # carries less than 15 N: the rig's ~24 N are shared, so one of the two feet always does
+    # (a 35 N reading on a foot that carries 24 N is an 11 N step, as walking makes them).
     injected = rig.inject('front:spike:0.03:35')
-    seen = rig.wait_for_status(injected, 'force_filter: front', lambda s: 'jumps' in s.message)
-    back = rig.wait_for_status(injected.wall + 0.1, 'force_filter: front',
-                               lambda s: s.message == 'ok', 5.0)
+    rig.inject('rear:spike:0.03:35')
+    seen = rig.wait_for_any(injected, [(f'force_filter: {leg}', lambda s: 'jumps' in s.message)
+                                       for leg in ('front', 'rear')])
+    assert seen is not None, rig.describe()
+    back = rig.wait_for_status(injected.wall + 0.1, seen.name, lambda s: s.message == 'ok', 5.0)
     assert back is not None
-    record('sensor', 'spike 35 N, 30 ms', injected, seen,
+    record('sensor', 'spike to 35 N, 30 ms, on both feet', injected, seen,
            f'ok again {back.stamp - injected.sim:.1f} s after (passed to the filter)')
 
 
@@ -65,15 +70,13 @@ def test_a_force_dropout_holds_the_leg_and_it_tracks_again_when_the_sensor_retur
     back = rig.wait_for_status(injected.wall + seconds + 0.1, 'impedance_controller: front',
                                lambda s: s.message == 'tracking', 10.0)
     assert back is not None, rig.describe()
-    # The leg held its last command while the gait went on: after a long dropout it catches
-    # up with a reference that moved on, and the rig has been seen to slide back (46 mm once
-    # after 2 s). Measured and shown; asserted for the short ones only.
+    # The gait pauses while the leg holds (before that pause the rig slid back 46 mm once
+    # after 2 s: the held leg caught up with a gait that had gone on).
     walked = walked_in(rig, 1.5)
     record('sensor', f'dropout {seconds:g} s', injected, seen,
            f'tracking again {back.stamp - injected.sim:.1f} s after; walked '
            f'{walked * 1000:+.0f} mm in the next 1.5 s', f'{seconds:g} s of samples')
-    if seconds < 1.0:
-        assert walked > 0.005, f'walked {walked * 1000:.1f} mm: {rig.describe()}'
+    assert walked > 0.005, f'walked {walked * 1000:.1f} mm: {rig.describe()}'
 
 
 def test_a_stopped_heartbeat_stops_the_commands_to_that_board_until_it_returns(rig):

@@ -1,0 +1,89 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+``diagnostics_monitor``: reports the nodes whose ``/diagnostics`` stopped, as STALE.
+
+Every node of the package reports on ``/diagnostics`` every 0.25 s of wall time, its statuses
+named ``<node>: <item>``. A node killed outright says nothing, and a node whose output nobody
+consumes (the bag recorder) is missed by nobody: this node hears every report and, once a node
+was heard, publishes ``diagnostics_monitor: <node>`` on ``/diagnostics`` with level STALE (3)
+when it has been silent for more than ``stale_after_s``, OK while it reports (what a
+diagnostic aggregator's stale items show). Wall (steady) time throughout, as the reports.
+"""
+
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from hexapod_compliance.nodes import topics
+from hexapod_compliance.nodes.messages import diagnostic_status, diagnostics_timer
+from hexapod_compliance.nodes.parameters import declare, ParameterSpec, validating_callback
+from hexapod_compliance.nodes.runner import run
+from hexapod_compliance.sensing.guard import SilenceWatch
+from rclpy.node import Node
+
+STALE = 3
+"""DiagnosticStatus.STALE."""
+TUNABLE = [
+    ParameterSpec('stale_after_s', 0.75, 'A node heard on /diagnostics and silent for longer '
+                  'than this (three reports missed) is reported STALE, s', 0.3, 60.0),
+]
+
+
+def reporter(status_name):
+    """Return the node a status comes from: the part of ``<node>: <item>`` before ``: ``."""
+    return status_name.split(': ', 1)[0]
+
+
+class DiagnosticsMonitorNode(Node):
+    """The ``diagnostics_monitor`` node (see module docstring)."""
+
+    NAME = 'diagnostics_monitor'
+
+    def __init__(self, **kwargs):
+        super().__init__(self.NAME, **kwargs)
+        self.values = declare(self, TUNABLE)
+        self.watch = SilenceWatch(self.values['stale_after_s'])
+        self.stale = set()
+        self.add_on_set_parameters_callback(validating_callback(TUNABLE, self._apply))
+        self.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diagnostics,
+                                 topics.STATE_QOS)
+        self.diagnostics_publisher = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
+                                                           topics.STATE_QOS)
+        diagnostics_timer(self, self._publish_diagnostics)
+
+    def _apply(self, changes):
+        self.values.update(changes)
+        self.watch.after_s = self.values['stale_after_s']
+
+    def _on_diagnostics(self, array):
+        now = time.monotonic()
+        for name in {reporter(status.name) for status in array.status}:
+            if name != self.NAME:
+                self.watch.heard(name, now)
+
+    def _publish_diagnostics(self):
+        now = time.monotonic()
+        silent = set(self.watch.silent(now))
+        for name in sorted(silent - self.stale):
+            self.get_logger().error(f'{name} stopped reporting on /diagnostics (down?)')
+        for name in sorted(self.stale - silent):
+            self.get_logger().info(f'{name} reports again')
+        self.stale = silent
+        array = DiagnosticArray()
+        array.header.stamp = self.get_clock().now().to_msg()
+        for name, seconds in self.watch.silences(now).items():
+            level, message = (STALE, f'no report for {seconds:.1f} s: down?') \
+                if name in silent else (0, 'reporting')
+            array.status.append(diagnostic_status(
+                level, f'{self.NAME}: {name}', message, name,
+                {'last_report_s': f'{seconds:.3f}'}))
+        self.diagnostics_publisher.publish(array)
+
+
+def main(args=None):
+    """Run the ``diagnostics_monitor`` node."""
+    run(DiagnosticsMonitorNode, TUNABLE, args)
+
+
+if __name__ == '__main__':
+    main()
