@@ -20,7 +20,7 @@ import subprocess
 import sys
 import time
 
-from hexapod_compliance.nodes.runner import PARENT_ENVIRONMENT
+from hexapod_compliance.nodes.runner import HangWatchdog, PARENT_ENVIRONMENT
 from hexapod_compliance.resources import resource_path
 
 NODES = ('sim_hardware', 'leg_driver', 'force_filter', 'impedance_controller',
@@ -133,6 +133,7 @@ def run_composed(scenario, duration=None):
                      '-p', 'leg_driver:can_interface:=virtual'])
     nodes = []
     executor = SingleThreadedExecutor()
+    watchdog = HangWatchdog()
     try:
         for name in NODES:
             module = importlib.import_module(f'hexapod_compliance.nodes.{name}')
@@ -143,11 +144,14 @@ def run_composed(scenario, duration=None):
         print(f'scenario {scenario}: {len(nodes)} nodes composed in one process', flush=True)
         end = None if duration is None else time.monotonic() + duration
         while rclpy.ok() and (end is None or time.monotonic() < end):
+            watchdog.alive()
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        watchdog.stopping()
         for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown()
+        watchdog.cancel()
     return 0

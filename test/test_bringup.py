@@ -81,8 +81,9 @@ def wait_for_children(process, count, timeout=30.0):
 
 # A node now and then did not stop within 10 s of Ctrl-C: its stacks (dumped by the bring-up
 # before the kill) showed leg_driver's bus thread in Publisher.publish and SIGINT unhandled.
-# Worker threads no longer publish (nodes.handoff; test_two_processes tries vanishing readers);
-# one more try stays until clean CI runs show the hang gone: a hang every run still fails.
+# Not reproduced here (test_two_processes kills readers mid-stream, then stops the driver);
+# such a node now exits by itself with its stacks (runner.HangWatchdog, tested below). Known,
+# not fixed: one more try, so that a hang every run still fails.
 @pytest.mark.flaky(reruns=1)
 def test_ctrl_c_stops_every_node_cleanly(tmp_path):
     fresh_ros_domain()                                 # the bring-up's nodes are its own
@@ -117,3 +118,46 @@ def test_composed_graph_runs_in_one_process_and_stops(tmp_path):
     output, _ = composed.communicate(timeout=60)
     assert composed.returncode == 0, output
     assert f'{len(NODES)} nodes composed in one process' in output
+
+
+HUNG_NODE = """
+import ctypes
+from rclpy.node import Node
+from hexapod_compliance.nodes.runner import run
+
+
+class HungNode(Node):
+    NAME = 'hung_node'
+
+    def __init__(self):
+        super().__init__(self.NAME)
+        self.create_timer(0.2, self.stall)
+
+    def stall(self):
+        # A C call that never returns and keeps the GIL, as the stuck DDS write did: a mutex
+        # locked twice (no signal interrupts pthread_mutex_lock; zeros are glibc's initializer).
+        mutex, libc = ctypes.create_string_buffer(64), ctypes.PyDLL(None)
+        libc.pthread_mutex_lock(mutex)
+        print('stalling', flush=True)
+        libc.pthread_mutex_lock(mutex)
+
+
+run(HungNode, [])
+"""
+
+
+def test_a_node_stuck_in_a_call_that_keeps_the_gil_prints_its_stacks_and_exits():
+    """Its SIGINT handler cannot run; faulthandler's watchdog thread needs no GIL."""
+    environment = dict(os.environ, HEXAPOD_COMPLIANCE_HANG_EXIT_S='2.0')
+    hung = subprocess.Popen([sys.executable, '-c', HUNG_NODE], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=environment)
+    try:
+        assert hung.stdout.readline() == 'stalling\n'
+        stalled = time.monotonic()
+        hung.send_signal(signal.SIGINT)                  # not handled: no Python runs
+        _, errors = hung.communicate(timeout=20)
+    finally:
+        hung.kill()
+    assert hung.returncode == 1
+    assert time.monotonic() - stalled < 10.0
+    assert 'Timeout (0:00:02)!' in errors and 'in stall' in errors, errors

@@ -9,10 +9,7 @@ Publishes the serialized messages of ``bag`` (the ``topics`` chosen, all by defa
 bag's time on ``/clock`` at ``clock_rate_hz`` (and with every message), so nodes under
 ``use_sim_time`` run on the bag's time. ``~/pause`` (std_srvs/SetBool: true pauses, false
 resumes) stops and restarts the bag's time. Each topic is published with the QoS its recorded
-publishers offered. The replay runs in its own thread, which publishes itself: its timing is
-the point (the driver and the simulator hand their publications to the executor instead,
-``nodes.handoff``; a write that stalls here can hold up a Ctrl-C, and the bring-up then kills
-the player after its stacks). When the replay ends (and ``loop`` is off) the
+publishers offered. The replay runs in its own thread; when it ends (and ``loop`` is off) the
 node reports ``done`` in ``/diagnostics`` and keeps its publishers. ``/diagnostics`` also says
 how late the messages were handed to their publisher after they were due (p50, p99, max over
 the last 10000; the time DDS then takes to deliver is not in it).

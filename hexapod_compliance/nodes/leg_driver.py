@@ -8,9 +8,8 @@ subscribes ``/<leg>/joint_command``; serves ``/leg_driver/enable`` and ``/emerge
 The logic (frames, clamping, watchdogs) is :class:`~hexapod_compliance.hardware.driver.LegDriver`;
 this node owns the bus (reopened with backoff when it is lost) and the ROS interfaces. With
 ``publish_on_arrival`` (default) a force sample is published as soon as its two frames have
-arrived and the joint states when a board's feedback is complete: the bus thread hands them to
-the executor at once (it never publishes itself: ``nodes.handoff``), so the control loop waits
-for no timer between the board and the controller.
+arrived and the joint states when a board's feedback is complete, from the bus thread: the
+control loop then waits for no timer between the board and the controller.
 """
 
 import threading
@@ -26,7 +25,6 @@ from hexapod_compliance.hardware.motor import MotorParameters
 from hexapod_compliance.hardware.protocol import Command, Frame
 from hexapod_compliance.locomotion.body import geometry_for, joint_names
 from hexapod_compliance.nodes import topics
-from hexapod_compliance.nodes.handoff import ExecutorHandoff
 from hexapod_compliance.nodes.messages import (
     diagnostic_status, diagnostics_timer, joint_positions, NewCounts, node_seconds,
     wrench_message)
@@ -137,7 +135,6 @@ class LegDriverNode(Node):
         self.emergency_publisher.publish(Bool(data=False))
         self.create_timer(1.0 / self.settings['publish_rate_hz'], self._publish)
         diagnostics_timer(self, self._publish_diagnostics)
-        self.handoff = ExecutorHandoff(self)
         self.running = True
         self.bus_thread = threading.Thread(target=self._bus_loop, name='can-rx', daemon=True)
         self.bus_thread.start()
@@ -170,7 +167,7 @@ class LegDriverNode(Node):
                 self.bus_opened = time.monotonic()
                 self.last_frame_wall = time.monotonic()
                 backoff = 0.2
-                self.handoff.post(self._log_bus_open, bus.channel_info)
+                self.get_logger().info(f'CAN bus open: {bus.channel_info}')
             started = time.monotonic()
             try:
                 message = self.bus.recv(timeout=0.05)
@@ -207,21 +204,13 @@ class LegDriverNode(Node):
         self.bus_errors += 1
         self.bus_reopens += 1
         self.last_bus_error = reason
-        self.handoff.post(self._log_bus_lost, reason)
+        self.get_logger().error(f'CAN bus lost ({reason}); reopening',
+                                throttle_duration_sec=10.0)
         if bus is not None:
             try:
                 bus.shutdown()
             except (can.CanError, OSError):
                 pass
-
-    # Logged from the executor (a log is published on /rosout), each from its own line: rclpy
-    # keys a log call's severity and throttling by where it is made.
-    def _log_bus_open(self, channel_info):
-        self.get_logger().info(f'CAN bus open: {channel_info}')
-
-    def _log_bus_lost(self, reason):
-        self.get_logger().error(f'CAN bus lost ({reason}); reopening',
-                                throttle_duration_sec=10.0)
 
     def _send(self, frames):
         """Send frames if the bus is open; a failed send closes the bus for reopening."""
@@ -293,29 +282,20 @@ class LegDriverNode(Node):
         if frames:
             self._send(frames)
         if not self.settings['publish_on_arrival']:
-            self._publish_all(self._take_measurements(True, True,
-                                                      self.get_clock().now().to_msg()))
+            self._publish_measurements(True, True)
 
     def _on_frame(self, message):
-        """Have what a frame completes published (``publish_on_arrival``), as it is now."""
-        if isinstance(message, (protocol.FootMoment, protocol.ToolTorque)):  # a sample's last
-            joints, forces = False, True
+        """Publish what a frame completes (``publish_on_arrival``): forces, joint states."""
+        if isinstance(message, protocol.FootMoment):       # the second frame of a sample
+            self._publish_measurements(False, True)
         elif isinstance(message, protocol.MotorCurrents):  # the last of the feedback
-            joints, forces = True, False
-        else:
-            return
-        messages = self._take_measurements(joints, forces, self.get_clock().now().to_msg())
-        if messages:
-            self.handoff.post(self._publish_all, messages)
+            self._publish_measurements(True, False)
+        elif isinstance(message, protocol.ToolTorque):
+            self._publish_measurements(False, True)
 
-    def _take_measurements(self, joints, forces, stamp):
-        """
-        Return ``[(publisher, message)]`` of the new measurements, stamped ``stamp``.
-
-        Taken when they arrive (a later sample of the same board must not replace one that
-        waits to be published), published by the executor.
-        """
-        messages = []
+    def _publish_measurements(self, joints, forces):
+        stamp = self.get_clock().now().to_msg()
+        state, wrenches, tool = None, [], None
         with self.lock:
             boards = [self.driver.boards[leg] for leg in self.legs]
             if joints and all(board.has_feedback() for board in boards):
@@ -327,25 +307,22 @@ class LegDriverNode(Node):
                     state.position.extend(float(v) for v in board.positions)
                     state.velocity.extend(float(v) for v in board.velocities)
                     state.effort.extend(float(torque * i) for i in board.currents)
-                messages.append((self.joint_state_publisher, state))
             if forces:
                 for board in boards:
                     if board.new_force:
                         board.new_force = False
-                        force, moment = board.foot_force, board.foot_moment
-                        messages.append((self.force_publishers[board.leg], wrench_message(
-                            stamp, f'{board.leg}_foot', force, [moment[0], moment[1], 0.0])))
+                        wrenches.append((board.leg, board.foot_force.copy(),
+                                         board.foot_moment.copy()))
                 if self.driver.new_tool_wrench:
-                    tool = self.driver.tool_wrench
+                    tool = self.driver.tool_wrench.copy()
                     self.driver.new_tool_wrench = False
-                    messages.append((self.tool_publisher,
-                                     wrench_message(stamp, 'tool', tool[:3], tool[3:])))
-        return messages
-
-    @staticmethod
-    def _publish_all(messages):
-        for publisher, message in messages:
-            publisher.publish(message)
+        if state is not None:
+            self.joint_state_publisher.publish(state)
+        for leg, force, moment in wrenches:
+            self.force_publishers[leg].publish(
+                wrench_message(stamp, f'{leg}_foot', force, [moment[0], moment[1], 0.0]))
+        if tool is not None:
+            self.tool_publisher.publish(wrench_message(stamp, 'tool', tool[:3], tool[3:]))
 
     def _on_clock_jump(self, jump):
         """
@@ -407,8 +384,7 @@ class LegDriverNode(Node):
                 'reopens': self.bus_reopens, 'last_error': self.last_bus_error,
                 'rejected_frames': sum(rejected.values()),
                 **{f'rejected_{k.replace(" ", "_")}': v for k, v in rejected.items()},
-                'last_rejection': last_rejection,
-                'dropped_publications': self.handoff.dropped}))
+                'last_rejection': last_rejection}))
         self.diagnostics_publisher.publish(array)
 
     def destroy_node(self):

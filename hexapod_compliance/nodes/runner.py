@@ -5,10 +5,12 @@
 import argparse
 import ctypes
 import faulthandler
+import math
 import os
 import signal
 import sys
 import threading
+import time
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -29,6 +31,12 @@ def parameter_help(specs):
 
 SHUTDOWN_GRACE_S = 5.0
 """Longest a node may take to stop once asked (the bring-up waits 10 s before it kills)."""
+HANG_EXIT_S = 8.0
+"""A spin loop that has not come round for this long is a hung process: it prints every
+thread's stack and exits with status 1."""
+HANG_EXIT_ENVIRONMENT = 'HEXAPOD_COMPLIANCE_HANG_EXIT_S'
+"""Overrides :data:`HANG_EXIT_S`; 0 turns the watchdog off (under a debugger, say)."""
+REARM_S = 1.0
 PR_SET_PDEATHSIG = 1
 PARENT_ENVIRONMENT = 'HEXAPOD_COMPLIANCE_PARENT_PID'
 """Set by the bring-up to its PID (``hexapod_compliance.bringup``)."""
@@ -44,6 +52,39 @@ def die_with_parent():
         sys.exit(0)
 
 
+class HangWatchdog:
+    """
+    Exit a process whose spin loop stopped coming round (see :data:`HANG_EXIT_S`).
+
+    Seen: a node whose thread sat in a DDS write that did not return, holding the GIL; the
+    process then runs no Python at all, its signal handlers included. faulthandler's timer
+    runs in a thread of its own that needs no GIL: it prints the stacks and calls ``_exit(1)``
+    (the boards hold on their own timeout; a supervisor may start the node again).
+    """
+
+    def __init__(self, seconds=None):
+        if seconds is None:
+            seconds = float(os.environ.get(HANG_EXIT_ENVIRONMENT, HANG_EXIT_S))
+        self.seconds = seconds
+        self.armed_at = -math.inf
+
+    def alive(self):
+        """Push the deadline back (at most every REARM_S: each arming starts a thread)."""
+        now = time.monotonic()
+        if self.seconds > 0.0 and now - self.armed_at >= REARM_S:
+            faulthandler.dump_traceback_later(self.seconds, exit=True)
+            self.armed_at = now
+
+    def stopping(self):
+        """Give the shutdown SHUTDOWN_GRACE_S from now."""
+        if self.seconds > 0.0:
+            faulthandler.dump_traceback_later(min(SHUTDOWN_GRACE_S, self.seconds), exit=True)
+
+    def cancel(self):
+        """Stop watching (the process ends normally)."""
+        faulthandler.cancel_dump_traceback_later()
+
+
 def run(node_class, specs, args=None):
     """
     Parse ``--help``, start rclpy, spin ``node_class()`` until SIGINT, SIGTERM or ``finished``.
@@ -53,7 +94,8 @@ def run(node_class, specs, args=None):
     The signals only set a flag: the spin loop then ends, the node is destroyed (its threads
     stopped) and only then is rclpy shut down, so nothing runs on a context being torn down.
     SIGUSR1 prints every thread's Python stack to stderr (a node that hangs says where); a
-    shutdown that takes over SHUTDOWN_GRACE_S prints them and exits with status 1 by itself.
+    spin loop stalled for HANG_EXIT_S, or a shutdown that takes over SHUTDOWN_GRACE_S, prints
+    them and exits with status 1 by itself (:class:`HangWatchdog`).
     """
     argv = list(sys.argv if args is None else args)
     parser = argparse.ArgumentParser(
@@ -67,19 +109,21 @@ def run(node_class, specs, args=None):
                 for s in (signal.SIGINT, signal.SIGTERM)}
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     node = None
+    watchdog = HangWatchdog()
     try:
         node = node_class()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         while not stop.is_set() and rclpy.ok() and not getattr(node, 'finished', False):
+            watchdog.alive()
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        faulthandler.dump_traceback_later(SHUTDOWN_GRACE_S, exit=True)
+        watchdog.stopping()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-        faulthandler.cancel_dump_traceback_later()
+        watchdog.cancel()
         for signum, handler in previous.items():
             signal.signal(signum, handler)

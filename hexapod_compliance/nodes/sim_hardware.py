@@ -5,9 +5,7 @@
 
 THIS IS A SIMULATOR: never run it on a bus with real boards. It steps
 :class:`~hexapod_compliance.sim.simulation.HardwareSimulation` in its own thread at
-``real_time_factor`` (0: as fast as possible), publishes ``/clock`` and ``/body/odom`` from that
-thread (handed to the executor, ``nodes.handoff``, the clock came in bursts: the stepping thread
-holds the GIL, the executor waited for it), and with
+``real_time_factor`` (0: as fast as possible), publishes ``/clock`` and ``/body/odom``, and with
 ``can_interface: socketcand`` serves its bus on 127.0.0.1 so ``leg_driver`` can run in another
 process. Faults are scheduled at start (``force_spikes``, ``force_dropouts``,
 ``heartbeat_stops``, ``board_resets``) or injected while it runs through the parameter

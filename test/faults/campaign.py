@@ -131,6 +131,7 @@ class RunningGraph:
         self.legs = geometry_for(robot).leg_names
         self.log_directory = Path(log_directory)
         self.processes = bringup.start_processes(scenario, self.log_directory)
+        self.logs = {name: self.log_directory / f'{name}.log' for name in self.processes}
         self.expected_down = set()
         self.node = rclpy.create_node('fault_campaign')
         self.graph = Graph(self.node)
@@ -246,6 +247,7 @@ class RunningGraph:
             process = bringup.start_processes(self.scenario, log_directory,
                                               nodes=(name,))[name]
             self.processes[name] = process
+            self.logs[name] = log_directory / f'{name}.log'
             if self._answers(name, process):
                 self.expected_down.discard(name)
                 return attempt
@@ -360,15 +362,19 @@ def check_stopped(graph, codes):
     """
     Check that every node stopped on Ctrl-C: exit 0. A crash at shutdown fails.
 
-    A node that did not stop within the bring-up's timeout was killed after printing its
-    stacks (-9): a known hang at shutdown (a publish that blocks the process), kept in the
-    campaign's notes with its log rather than failing the faults this campaign is about.
+    A node that hung at shutdown (a publish that blocks the process) printed its stacks and
+    exited by itself (status 1 after faulthandler's "Timeout", ``runner.HangWatchdog``) or was
+    killed by the bring-up (-9): kept in the campaign's notes with its log rather than failing
+    the faults this campaign is about.
     """
+    hung = set()
     for name, code in codes.items():
-        if code == -9:
-            NOTES.append(f'{name} did not stop within {bringup.STOP_TIMEOUT_S} s of SIGINT; '
-                         f'its stacks are in its log under {graph.log_directory}')
-    crashed = {name: code for name, code in codes.items() if code not in (0, -9)}
+        log = graph.logs[name]
+        if code == -9 or code == 1 and log.exists() and \
+                'Timeout (' in log.read_text(encoding='utf-8', errors='replace'):
+            hung.add(name)
+            NOTES.append(f'{name} hung at shutdown (exit {code}); its stacks are in {log}')
+    crashed = {name: code for name, code in codes.items() if code != 0 and name not in hung}
     assert not crashed, f'nodes that did not exit cleanly: {crashed}'
 
 
