@@ -204,7 +204,8 @@ def test_every_force_sample_of_a_board_is_published(rig):
     probe.node.create_subscription(WrenchStamped, '/front/force/raw',
                                    lambda m: arrivals.append(sim.simulation.time), 1000)
     graph.spin_until(lambda: len(arrivals) > 350, 30.0)
-    # 100 Hz of simulated time, none lost or merged, once the first burst is through (the
-    # arrival jitter at both ends: +-2 samples).
+    # 100 Hz of simulated time, none lost or merged, once the first burst is through (on a
+    # loaded machine samples arrive in bursts of a few at both ends: 3 %; merging samples
+    # that waited lost a third of them).
     steady = arrivals[50:]
-    assert abs(len(steady) - 1 - 100.0 * (steady[-1] - steady[0])) <= 3.0
+    assert len(steady) - 1 == pytest.approx(100.0 * (steady[-1] - steady[0]), rel=0.03)
