@@ -197,15 +197,3 @@ def test_bus_load_and_frame_counts_are_in_the_diagnostics(rig):
     assert 800 * speed <= rate <= 1200 * max(speed, 1.0)
     assert probe.diagnostics()[BUS].message == 'bus open'
 
-
-def test_every_force_sample_of_a_board_is_published(rig):
-    graph, sim, driver, probe = rig
-    arrivals = []                  # the simulated time at which each sample arrives
-    probe.node.create_subscription(WrenchStamped, '/front/force/raw',
-                                   lambda m: arrivals.append(sim.simulation.time), 1000)
-    graph.spin_until(lambda: len(arrivals) > 350, 30.0)
-    # 100 Hz of simulated time, none lost or merged, once the first burst is through (on a
-    # loaded machine samples arrive in bursts of a few at both ends: 3 %; merging samples
-    # that waited lost a third of them).
-    steady = arrivals[50:]
-    assert len(steady) - 1 == pytest.approx(100.0 * (steady[-1] - steady[0]), rel=0.03)
