@@ -196,4 +196,3 @@ def test_bus_load_and_frame_counts_are_in_the_diagnostics(rig):
     rate = int(probe.value(BUS, 'frames_per_s'))
     assert 800 * speed <= rate <= 1200 * max(speed, 1.0)
     assert probe.diagnostics()[BUS].message == 'bus open'
-
