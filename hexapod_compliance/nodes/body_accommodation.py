@@ -13,8 +13,8 @@ the body only between ``/insertion/start`` and its end (done, or aborted by
 ``/insertion/abort``, a force above ``max_force_n``, lost contact or a stale tool force); its
 travel along the tube's axis comes from ``/body/odom`` when that is fresh, otherwise from the
 velocity it commanded. Publishes its phase on ``/insertion/phase`` and ``/insertion/state``
-(F_n, contact, F_p, phase: what an insertion is judged on from a bag) every cycle, and once a
-second on ``/diagnostics`` (WARN once aborted).
+(F_n, contact, F_p, phase: what an insertion is judged on from a bag) every cycle, and every
+0.25 s on ``/diagnostics`` (WARN once aborted).
 
 Publishes ``/body/accommodation`` at ``rate_hz``, zero when the force is older than
 ``force_timeout_s``; every speed is limited to ``max_speed_mps`` whatever the operator sends.

@@ -10,10 +10,13 @@ from the filtered foot forces; the body height, attitude and yaw (for the headin
 ``heading_gain_per_s``) from ``/body/odom``; with ``tool_load`` the feet also take over the
 wrench the tool's sensor measures (``/tool/wrench``). Publishes, at
 ``control_rate_hz``, ``/<leg>/foot/reference``, ``/<leg>/force/reference`` (the distributed
-force on the foot, base_link axes: the controllers track its z) and ``/<leg>/stance``, and once
-a second on ``/diagnostics`` the support: polygon margin, whether the body's wrench could be
+force on the foot, base_link axes: the controllers track its z) and ``/<leg>/stance``, and every
+0.25 s on ``/diagnostics`` the support: polygon margin, whether the body's wrench could be
 balanced inside the friction cones, and the speed scale (WARN when slowed, waiting for landing
-feet, or unbalanced). The gait itself is
+feet, or unbalanced). While a leg does not follow (its ``/<leg>/impedance/state`` older than
+``controller_timeout_s``: its controller holds or is gone) or ``/emergency_stopped`` is set,
+the gait pauses: the same references and forces go out and the gait does not advance, so the
+leg finds its reference where it left it (``gait_generator: pause``). The gait itself is
 :class:`~hexapod_compliance.locomotion.gait.GaitGenerator`; the feet (forward kinematics of
 ``/joint_states``) and the filtered normal forces feed its load-sinkage fit.
 """
