@@ -97,7 +97,10 @@ def test_a_stopped_heartbeat_stops_the_commands_to_that_board_until_it_returns(r
         return returned is not None
     assert rig.spin_until(heard_again, 10.0), 'the bus monitor never heard the board again'
     assert rig.monitor.setpoints_between(node, seen.time, returned) == 0, 'commanded blind'
-    assert rig.monitor.setpoints_between(node, returned, back.time + 0.5) > 0, 'not again'
+    # Within a second of the monitor's time from its first heartbeat (the monitor's client
+    # may lag the driver's diagnostics by a second or more on a loaded machine: seen in CI).
+    assert rig.spin_until(lambda: rig.monitor.setpoints_between(
+        node, returned, returned + 1.0) > 0, 10.0), 'not commanded again'
     held = rig.monitor.first_heartbeat(node, seen.time,
                                        lambda state, faults: state is BoardState.HOLDING)
     assert held is not None and held - returned < 0.05, 'the board did not hold on its own'
