@@ -126,7 +126,11 @@ def test_heartbeat_loss_reports_the_board_and_stops_commanding_it():
     try:
         publisher = probe.node.create_publisher(JointState, '/front/joint_command', 1)
         target = front_joints(probe)
-        lost = graph.spin_until(lambda: probe.diagnostics()[FRONT].level == b'\x02', 4.0,
+        # Past the stop (1.5 s) and the heartbeat timeout in simulated time: a loss seen before
+        # is a heartbeat that came late on a loaded machine (seen in CI), then came back.
+        silent_since = 1.5 + driver.tunable['heartbeat_timeout_s'] + 0.1
+        lost = graph.spin_until(lambda: sim.simulation.time > silent_since and
+                                probe.diagnostics()[FRONT].level == b'\x02', 10.0,
                                 every=lambda: publisher.publish(joint_command('front', target)))
         assert lost and 'no heartbeat' in probe.diagnostics()[FRONT].message
         sent = driver.driver.boards['front'].frames_sent

@@ -91,6 +91,8 @@ class BagRecorderNode(Node):
     """The ``bag_recorder`` node (see module docstring)."""
 
     NAME = 'bag_recorder'
+    SHUTDOWN_GRACE_S = 60.0
+    """Closing a long recording writes its index and metadata: not cut short (runner)."""
 
     def __init__(self, **kwargs):
         super().__init__(self.NAME, **kwargs)

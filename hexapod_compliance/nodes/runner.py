@@ -75,10 +75,10 @@ class HangWatchdog:
             faulthandler.dump_traceback_later(self.seconds, exit=True)
             self.armed_at = now
 
-    def stopping(self):
-        """Give the shutdown SHUTDOWN_GRACE_S from now."""
+    def stopping(self, grace=SHUTDOWN_GRACE_S):
+        """Give the shutdown ``grace`` seconds from now."""
         if self.seconds > 0.0:
-            faulthandler.dump_traceback_later(min(SHUTDOWN_GRACE_S, self.seconds), exit=True)
+            faulthandler.dump_traceback_later(grace, exit=True)
 
     def cancel(self):
         """Stop watching (the process ends normally)."""
@@ -94,8 +94,9 @@ def run(node_class, specs, args=None):
     The signals only set a flag: the spin loop then ends, the node is destroyed (its threads
     stopped) and only then is rclpy shut down, so nothing runs on a context being torn down.
     SIGUSR1 prints every thread's Python stack to stderr (a node that hangs says where); a
-    spin loop stalled for HANG_EXIT_S, or a shutdown that takes over SHUTDOWN_GRACE_S, prints
-    them and exits with status 1 by itself (:class:`HangWatchdog`).
+    spin loop stalled for HANG_EXIT_S, or a shutdown that takes over SHUTDOWN_GRACE_S (or the
+    node class's own ``SHUTDOWN_GRACE_S``), prints them and exits with status 1 by itself
+    (:class:`HangWatchdog`).
     """
     argv = list(sys.argv if args is None else args)
     parser = argparse.ArgumentParser(
@@ -120,7 +121,7 @@ def run(node_class, specs, args=None):
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        watchdog.stopping()
+        watchdog.stopping(getattr(node_class, 'SHUTDOWN_GRACE_S', SHUTDOWN_GRACE_S))
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
