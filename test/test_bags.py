@@ -232,6 +232,16 @@ def test_recording_a_running_graph_and_salvaging_a_killed_one(tmp_path, ros):
         assert spin(60.0, lambda: len(clock) > 0), 'no /clock'
         start = clock[-1]
         assert spin(90.0, lambda: clock[-1] - start > 4.0), 'the simulation did not run'
+
+        def finished_files():             # metadata.yaml is rewritten at each split
+            import yaml
+            try:
+                return len(bag_information(tmp_path / 'killed')['files'])
+            except (OSError, KeyError, TypeError, yaml.YAMLError):
+                return 0
+        # Two files finished before the kill (a recorder that subscribed late on a loaded
+        # machine had finished only one after 4 s of simulated time: seen in CI).
+        assert spin(60.0, lambda: finished_files() >= 2), 'the killed recorder never split'
         os.kill(recorders['killed'].pid, signal.SIGKILL)
         killed_at = clock[-1]
         recorders['killed'].wait(timeout=5)

@@ -187,13 +187,13 @@ def test_the_gait_pauses_while_a_leg_does_not_follow_and_resumes_where_it_stoppe
     assert graph.spin_until(lambda: all(p.get_subscription_count() for p in states.values()) and
                             odom.get_subscription_count() > 0, 5.0)
 
-    def publish(following=('front', 'rear')):
+    def publish(following=('front', 'rear'), down=('front', 'rear')):
         message = Odometry()
         message.pose.pose.position.z = 0.2
         message.pose.pose.orientation.w = 1.0
         odom.publish(message)
         for leg in references:
-            contacts[leg].publish(Bool(data=True))
+            contacts[leg].publish(Bool(data=leg in down))
             if leg in following:
                 states[leg].publish(Float64MultiArray(data=[0.0] * 5))
 
@@ -206,7 +206,11 @@ def test_the_gait_pauses_while_a_leg_does_not_follow_and_resumes_where_it_stoppe
     def status():
         return probe.diagnostics().get('gait_generator: pause')
     try:
+        run(0.6, down=('rear',))                        # asked to walk, a foot in the air
+        start = probe.diagnostics().get('gait_generator: start')
+        assert start is not None and 'contact: front no, rear yes' in start.message
         run(1.5)                                       # standing, loaded, walking
+        assert 'gait_generator: start' not in probe.diagnostics()
         before = front_x()
         run(0.5)
         assert front_x() < before - 0.002, 'the stance foot does not move back'

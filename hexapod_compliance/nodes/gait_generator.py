@@ -247,6 +247,12 @@ class GaitGeneratorNode(Node):
         array.header.stamp = self.get_clock().now().to_msg()
         array.status.append(self._commands_status())
         array.status.append(self._pause_status())
+        if self.values['walking'] and not self.gait.started:
+            down = ', '.join(f'{leg} {"yes" if self.contacts[leg] else "no"}'
+                             for leg in self.legs)
+            array.status.append(diagnostic_status(
+                1, 'gait_generator: start', 'asked to walk, waiting for every foot to stand '
+                f'on the ground (contact: {down})', 'body', {}))
         support = self.gait.support
         if support is not None:
             slowed = self.gait.speed_scale < 1.0

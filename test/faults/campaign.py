@@ -238,8 +238,9 @@ class RunningGraph:
         Start node ``name`` again with the scenario's parameters; return the attempts it took.
 
         A start that is not in the graph within :data:`START_TIMEOUT_S` has its Python stacks
-        dumped into its log (SIGUSR1), is killed and tried again: a rare start-up hang seen on
-        this machine, kept visible in the campaign's notes instead of failing what is tested.
+        dumped into its log (SIGUSR1), is killed and tried again: seen now and then on this
+        machine, the stacks showing the node spinning, yet unreachable (discovery after a
+        SIGKILL, not a hang); kept in the campaign's notes instead of failing what is tested.
         """
         self.clients.pop(name, None)
         for attempt in range(1, attempts + 1):
@@ -256,7 +257,7 @@ class RunningGraph:
             process.kill()
             process.wait()
             log = (log_directory / f'{name}.log').read_text(encoding='utf-8', errors='replace')
-            NOTES.append(f'{name} did not start within {START_TIMEOUT_S} s (attempt {attempt});'
+            NOTES.append(f'{name} did not answer within {START_TIMEOUT_S} s (attempt {attempt});'
                          f' its stacks:\n{log[-4000:]}')
         raise AssertionError(f'{name} did not start in {attempts} attempts:\n{NOTES[-1]}')
 
