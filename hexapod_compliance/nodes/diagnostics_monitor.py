@@ -13,7 +13,7 @@ diagnostic aggregator's stale items show). Wall (steady) time throughout, as the
 
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import diagnostic_status, diagnostics_timer
 from hexapod_compliance.nodes.parameters import declare, ParameterSpec, validating_callback
@@ -21,8 +21,8 @@ from hexapod_compliance.nodes.runner import run
 from hexapod_compliance.sensing.guard import SilenceWatch
 from rclpy.node import Node
 
-STALE = 3
-"""DiagnosticStatus.STALE."""
+STALE = DiagnosticStatus.STALE[0]
+"""The STALE level (3) as the int ``messages.diagnostic_status`` takes."""
 TUNABLE = [
     ParameterSpec('stale_after_s', 0.75, 'A node heard on /diagnostics and silent for longer '
                   'than this (three reports missed) is reported STALE, s', 0.3, 60.0),

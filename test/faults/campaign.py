@@ -132,6 +132,7 @@ class RunningGraph:
         self.log_directory = Path(log_directory)
         self.processes = bringup.start_processes(scenario, self.log_directory)
         self.logs = {name: self.log_directory / f'{name}.log' for name in self.processes}
+        self.restarts = 0
         self.expected_down = set()
         self.node = rclpy.create_node('fault_campaign')
         self.graph = Graph(self.node)
@@ -244,7 +245,8 @@ class RunningGraph:
         """
         self.clients.pop(name, None)
         for attempt in range(1, attempts + 1):
-            log_directory = self.log_directory / f'restart_{name}_{len(NOTES)}_{attempt}'
+            self.restarts += 1                 # a log directory of its own per start
+            log_directory = self.log_directory / f'restart_{self.restarts}_{name}'
             process = bringup.start_processes(self.scenario, log_directory,
                                               nodes=(name,))[name]
             self.processes[name] = process
