@@ -20,6 +20,7 @@ from hexapod_compliance import bringup
 from hexapod_compliance.bags.replay import parse_remaps, ReplayTimeline
 from hexapod_compliance.bags.storage import BagError, BagWriter, salvage, TYPESTORE
 from hexapod_compliance.experiments import replay_timing
+from hexapod_compliance.nodes.messages import stamp_seconds
 from hexapod_compliance.nodes.topics import CLOCK_QOS
 from hexapod_compliance.sensing.foot_force import FootForceFilter
 import numpy as np
@@ -46,7 +47,7 @@ def wrench_bytes(stamp_ns, fz):
 def header_seconds(data):
     """Return the header stamp (s) of a serialized WrenchStamped."""
     stamp = TYPESTORE.deserialize_cdr(data, WRENCH).header.stamp
-    return stamp.sec + 1e-9 * stamp.nanosec
+    return stamp_seconds(stamp)
 
 
 def read_with_mcap(path):
@@ -226,7 +227,7 @@ def test_recording_a_running_graph_and_salvaging_a_killed_one(tmp_path, ros):
             env=bringup.loopback_environment())
     clock = []
     node.create_subscription(Clock, '/clock',
-                             lambda m: clock.append(m.clock.sec + 1e-9 * m.clock.nanosec),
+                             lambda m: clock.append(stamp_seconds(m.clock)),
                              CLOCK_QOS)
     try:
         assert spin(60.0, lambda: len(clock) > 0), 'no /clock'

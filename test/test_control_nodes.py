@@ -6,7 +6,7 @@ import math
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, TwistStamped, WrenchStamped
-from hexapod_compliance.locomotion.body import hexapod_geometry, joint_names
+from hexapod_compliance.locomotion.body import hexapod_geometry, joint_names, rig_geometry
 from hexapod_compliance.nodes.body_accommodation import BodyAccommodationNode
 from hexapod_compliance.nodes.force_filter import ForceFilterNode
 from hexapod_compliance.nodes.gait_generator import GaitGeneratorNode
@@ -93,6 +93,41 @@ def test_filter_settings_change_at_run_time_and_bad_ones_are_refused(filter_rig)
     assert filter_rig.node.filters['front'].lowpass.cutoff_hz == 10.0
 
 
+def test_every_refused_parameter_set_shows_in_diagnostics_with_its_reason(filter_rig):
+    """Refused by rclpy (read-only, range, type, undeclared) or by the node: each is counted."""
+    client = AsyncParameterClient(filter_rig.probe.node, 'force_filter')
+    assert client.wait_for_services(timeout_sec=2.0)
+    sets = [Parameter('robot', value='hexapod'),           # read-only
+            Parameter('order', value=12),                  # outside its range
+            Parameter('order', value='two'),               # wrong type
+            Parameter('no_such_parameter', value=1.0),     # not declared
+            Parameter('cutoff_hz', value=80.0),            # the node's own check: Nyquist
+            Parameter('cutoff_hz', value=15.0)]            # fine
+    future = client.set_parameters(sets)
+    assert filter_rig.graph.spin_until(future.done, 3.0)
+    assert [r.successful for r in future.result().results] == [False] * 5 + [True]
+    name = 'force_filter: parameters'
+
+    assert filter_rig.graph.spin_until(lambda: filter_rig.probe.value(name, 'refused') == '5',
+                                       2.0)
+    status = filter_rig.probe.diagnostics()[name]
+    values = {v.key: v.value for v in status.values}
+    assert status.level == b'\x01' and '5 parameter sets refused' in status.message
+    assert values['accepted'] == '1' and 'cutoff_hz = 80.0' in values['last_refusal']
+    assert 'Nyquist' in values['last_refusal']
+    reasons = []                                   # one set at a time: each one's reason
+    for count, parameter in enumerate(sets[:4], start=6):
+        future = client.set_parameters([parameter])
+        assert filter_rig.graph.spin_until(future.done, 3.0)
+        assert filter_rig.graph.spin_until(
+            lambda count=count: filter_rig.probe.value(name, 'refused') == str(count), 2.0)
+        reasons.append(filter_rig.probe.value(name, 'last_refusal').split(': ', 1)[1])
+    assert reasons == ['robot is read-only', 'order is outside its range',
+                       'order is of another type', 'no_such_parameter is not declared']
+    assert filter_rig.graph.spin_until(                    # latched for one report, then ok
+        lambda: filter_rig.probe.diagnostics()[name].message == 'ok', 2.0)
+
+
 def test_body_accommodation_publishes_the_law_and_zero_without_fresh_force():
     node = BodyAccommodationNode(parameter_overrides=[
         Parameter('source', value='feet'), Parameter('legs', value=['front']),
@@ -113,6 +148,17 @@ def test_body_accommodation_publishes_the_law_and_zero_without_fresh_force():
         assert (twist.x, twist.y, twist.z) == (0.0, 0.0, 0.0)
     finally:
         graph.close()
+
+
+def stance_joint_state(geometry, sink=0.0):
+    """Return /joint_states with every foot at its nominal stance, ``sink`` (m) lower."""
+    names, positions = [], []
+    for leg in geometry.leg_names:
+        mount = geometry.leg(leg)
+        target = mount.body_to_leg(geometry.nominal_foot(leg) - [0.0, 0.0, sink])
+        names += list(joint_names(leg))
+        positions += [float(a) for a in mount.kinematics.inverse(target).joints]
+    return JointState(name=names, position=positions)
 
 
 def test_gait_generator_learns_the_sinkage_from_joint_states_and_forces_and_plans_lower():
@@ -139,16 +185,11 @@ def test_gait_generator_learns_the_sinkage_from_joint_states_and_forces_and_plan
         message.pose.pose.position.z = 0.215
         message.pose.pose.orientation.w = 1.0
         odom.publish(message)
-        names, positions = [], []
         for leg in geometry.leg_names:
-            mount = geometry.leg(leg)
-            target = mount.body_to_leg(geometry.nominal_foot(leg) - [0.0, 0.0, sink])
-            names += list(joint_names(leg))
-            positions += [float(a) for a in mount.kinematics.inverse(target).joints]
             contacts[leg].publish(Bool(data=True))
             forces[leg].publish(wrench_message(rclpy.time.Time().to_msg(), f'{leg}_foot',
                                                (0.0, 0.0, load), (0.0, 0.0, 0.0)))
-        joints.publish(JointState(name=names, position=positions))
+        joints.publish(stance_joint_state(geometry, sink))
     try:
         graph.spin_until(lambda: False, 0.5, every=lambda: publish(0.0, 0.0))   # touchdown
         # Sunk first, loaded after (topics arrive in no fixed order): every loaded sample
@@ -184,14 +225,17 @@ def test_the_gait_pauses_while_a_leg_does_not_follow_and_resumes_where_it_stoppe
     states = {leg: probe.node.create_publisher(Float64MultiArray, f'/{leg}/impedance/state', 10)
               for leg in references}
     stopped = probe.node.create_publisher(Bool, '/emergency_stopped', LATCHED_QOS)
+    joints = probe.node.create_publisher(JointState, '/joint_states', 10)
     assert graph.spin_until(lambda: all(p.get_subscription_count() for p in states.values()) and
-                            odom.get_subscription_count() > 0, 5.0)
+                            odom.get_subscription_count() > 0 and
+                            joints.get_subscription_count() > 0, 5.0)
 
     def publish(following=('front', 'rear'), down=('front', 'rear')):
         message = Odometry()
         message.pose.pose.position.z = 0.2
         message.pose.pose.orientation.w = 1.0
         odom.publish(message)
+        joints.publish(stance_joint_state(rig_geometry()))
         for leg in references:
             contacts[leg].publish(Bool(data=leg in down))
             if leg in following:

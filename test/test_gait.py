@@ -179,6 +179,34 @@ def test_walking_starts_at_mid_stance_so_no_stance_overreaches():
     assert np.all(np.diff(unloading) <= 1e-9)
 
 
+@pytest.mark.parametrize('stopped_after_s', [0.4, 1.7, 3.1, 4.6, 6.2, 7.5])
+def test_a_restarted_gait_goes_on_from_where_the_feet_stand(stopped_after_s):
+    """A new gait under feet an earlier one left mid-cycle: no slide back, the same phase."""
+    earlier = GaitGenerator(rig_geometry())
+    walk(earlier, 2.0)                                   # started (stand, unload, step)
+    walk(earlier, stopped_after_s)
+    feet = {leg: state.reference.copy() for leg, state in earlier.legs.items()}
+    restarted = GaitGenerator(rig_geometry())
+    contacts = dict.fromkeys(feet, True)
+    log = [restarted.update(DT, [0.0, 0.0, 0.0], 0.0, contacts, {}, HEIGHT, 0.0, feet=feet)]
+    for leg in feet:
+        np.testing.assert_allclose(log[0][leg].reference[:2], feet[leg][:2], atol=1e-12)
+    while not restarted.started:                          # stands for a load ramp, then goes
+        log += walk(restarted, DT)
+    gap = (restarted.phase - DT / 8.0 - earlier.phase) % 1.0
+    assert min(gap, 1.0 - gap) < 0.01                    # where the earlier gait stopped
+    log += walk(restarted, 16.0)
+    # A foot the earlier gait was lifting is unloaded first: it goes on back for a load ramp.
+    p = restarted.parameters
+    reach = 0.15 * 0.75 / 2 + p.nominal_speed * p.load_ramp_s
+    for leg in feet:
+        stance = np.array([plans[leg].reference[:2] for plans in log if plans[leg].stance])
+        steps = np.linalg.norm(np.diff(stance, axis=0), axis=1)
+        assert np.sum(steps > 1e-3) <= 4, leg            # moves smoothly: touchdowns only
+        assert np.max(np.abs(stance[:, 0] - restarted.legs[leg].neutral[0])) \
+            <= reach + 2e-3, leg
+
+
 def test_the_swing_lands_softly_on_the_ground_the_body_height_shows():
     gait = GaitGenerator(rig_geometry())
     low_body = HEIGHT - 0.005                          # the ground is 5 mm higher in base_link

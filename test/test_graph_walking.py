@@ -15,6 +15,7 @@ from conftest import fresh_ros_domain
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from hexapod_compliance import bringup
+from hexapod_compliance.nodes.messages import stamp_seconds
 from nav_msgs.msg import Odometry
 import numpy as np
 import pytest
@@ -48,7 +49,7 @@ class Recorder(Probe):
                                           (time.monotonic(), np.array(m.position))), 10)
 
     def _odom(self, message):
-        stamp = message.header.stamp.sec + 1e-9 * message.header.stamp.nanosec
+        stamp = stamp_seconds(message.header.stamp)
         p = message.pose.pose.position
         self.series['odom'].append((stamp, p.x, p.z))
 

@@ -64,19 +64,19 @@ class ClockWatcher:
         from std_srvs.srv import Trigger
 
         from hexapod_compliance.nodes import topics
+        from hexapod_compliance.nodes.messages import stamp_seconds
         self.rclpy = rclpy
         rclpy.init(args=[])
         self.node = rclpy.create_node('experiment_clock')
         self.seconds = None
-        self.node.create_subscription(Clock, topics.CLOCK, self._on_clock, topics.CLOCK_QOS)
+        self.node.create_subscription(
+            Clock, topics.CLOCK, lambda m: setattr(self, 'seconds', stamp_seconds(m.clock)),
+            topics.CLOCK_QOS)
         self.trigger = Trigger
         self.start_insertion = self.node.create_client(Trigger, topics.INSERTION_START_SERVICE)
         self.insertion_answer = None
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
-
-    def _on_clock(self, message):
-        self.seconds = message.clock.sec + 1e-9 * message.clock.nanosec
 
     def ask_to_insert(self):
         """Call ``/insertion/start`` once it is there (as ``insertion_teleop`` does)."""

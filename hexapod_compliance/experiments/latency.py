@@ -67,11 +67,12 @@ def measure(rate_hz, composed, trigger='timer', seconds=3.0):
     from hexapod_compliance.nodes import topics
     from hexapod_compliance.nodes.force_filter import ForceFilterNode
     from hexapod_compliance.nodes.impedance_controller import ImpedanceControllerNode
+    from hexapod_compliance.nodes.messages import stamp_seconds
     probe = rclpy.create_node('latency_probe')
     latencies = []
 
     def on_command(message):
-        sent = message.header.stamp.sec + 1e-9 * message.header.stamp.nanosec
+        sent = stamp_seconds(message.header.stamp)
         if sent > 0.0:
             latencies.append(time.time() - sent)
     probe.create_subscription(JointState, topics.leg_topic(LEG, topics.JOINT_COMMAND),

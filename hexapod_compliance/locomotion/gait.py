@@ -6,8 +6,9 @@ Gait generation: stance and swing of each leg, foot references and the desired f
 The body advances one ``stride`` per gait cycle. Each leg has a phase ``phi`` in [0, 1) that
 advances by ``dt / cycle`` (so changing the cycle time never makes it jump); a leg lifts off
 when its phase reaches ``duty_factor`` and is in stance again from touchdown, which contact
-decides (early, on time, or after searching). Walking begins from the standing pose at
-mid-stance (see :meth:`GaitGenerator._start_stepping`). In stance the foot reference moves as
+decides (early, on time, or after searching). Walking begins from where the feet stand, at
+the phase that fits them best (see :meth:`GaitGenerator._start_stepping`; from the nominal
+stance that is mid-stance). In stance the foot reference moves as
 the support-leg law (hexapod paper eq. 2) dictates, ``dr/dt + omega x r = -V`` in
 ``base_link``. A swing runs from the lift-off point to a landing point half a stance's travel
 ahead of the neutral stance (``V duty cycle / 2``): forward along a raised cosine (which starts
@@ -70,6 +71,8 @@ PHASE_OFFSETS = {
     'stand': {},
 }
 """Phase offset of each leg's stance start, per gait (``stand``: every leg always in stance)."""
+PHASE_STEPS = 400
+"""Phases tried when the gait starts (:meth:`GaitGenerator._start_phase`): 0.02 s of 8 s."""
 
 
 @dataclass(frozen=True)
@@ -202,6 +205,7 @@ class GaitGenerator:
         self.time = 0.0
         self.legs = {}
         self.started = False
+        self._adopted = False
         self._standing_since = None
         self.support = None
         """The last :class:`~hexapod_compliance.control.force_distribution.Distribution`."""
@@ -248,22 +252,61 @@ class GaitGenerator:
                 leg.neutral = self.geometry.nominal_foot(name, new.body_height_m)
         self._configure_distribution()
 
-    def _start_stepping(self):
+    def adopt_feet(self, feet):
         """
-        Enter the gait from the standing pose: the clock starts at ``duty / 2``.
+        Take the measured feet's horizontal positions (m, base_link) as the references.
+
+        Once, before walking starts: a gait (re)started under a robot that stands where an
+        earlier gait left it holds the feet there instead of pulling them to the nominal
+        stance (which slides the body back by as much). Heights stay nominal: the stance legs'
+        force loops set them.
+        """
+        if self.started or self._adopted:
+            return
+        for name, leg in self.legs.items():
+            leg.reference[:2] = np.asarray(feet[name], dtype=float)[:2]
+        self._adopted = True
+
+    def _start_phase(self, velocity, omega):
+        """
+        Return the gait phase at which the stance feet are nearest where the gait puts them.
+
+        At leg phase ``phi < duty`` a stance foot is planned at ``r_n - (V + omega x r_n) (phi
+        - duty / 2) cycle`` (``r_n`` its neutral stance; ``V`` the commanded velocity, or the
+        nominal one forward while none is); the phase minimises the sum of squared horizontal
+        distances of the legs in stance to their references, the swing legs free. Near-ties go
+        to the phase nearest ``duty / 2`` (from the nominal stance: mid-stance).
+        """
+        p = self.parameters
+        if not (np.any(velocity) or np.any(omega)):
+            velocity = np.array([p.nominal_speed, 0.0, 0.0])
+        phases = np.arange(PHASE_STEPS) / PHASE_STEPS
+        cost = 1e-6 * ((phases - p.duty_factor / 2.0 + 0.5) % 1.0 - 0.5) ** 2
+        for name, leg in self.legs.items():
+            leg_phase = (phases - leg.offset) % 1.0
+            drift = (velocity + np.cross(omega, leg.neutral))[:2]
+            planned = leg.neutral[:2] - np.outer(leg_phase - p.duty_factor / 2.0,
+                                                 drift) * p.cycle_s
+            miss = np.sum((planned - leg.reference[:2]) ** 2, axis=1)
+            cost += np.where(leg_phase < p.duty_factor, miss, 0.0)
+        return float(phases[np.argmin(cost)])
+
+    def _start_stepping(self, velocity, omega):
+        """
+        Enter the gait where the feet stand, at the phase :meth:`_start_phase` fits to them.
 
         It starts once every foot has reported contact for ``load_ramp`` (a robot still on its
         stand, in the air, or just landing does not start walking).
 
-        The legs whose phase is then in stance stand at mid-stance (their feet are at the
-        neutral stance, where the gait's first stance would otherwise begin: a whole stance
-        from there overreaches by half a stride); the others unload over ``load_ramp``, lift
-        off and finish the rest of their swing phase, so every foot is where the gait expects
-        it within a cycle.
+        The legs whose phase is then in stance go on from where they stand (from the nominal
+        stance the phase is ``duty / 2``: the feet are at mid-stance, where the gait's first
+        stance would otherwise begin, and a whole stance from there overreaches by half a
+        stride); the others unload over ``load_ramp``, lift off and finish the rest of their
+        swing phase, so every foot is where the gait expects it within a cycle.
         """
         p = self.parameters
         self.started = True
-        self.phase = p.duty_factor / 2.0
+        self.phase = self._start_phase(velocity, omega)
         for name, leg in self.legs.items():
             phase = self.leg_phase(name)
             if leg.stance and phase >= p.duty_factor:
@@ -301,9 +344,11 @@ class GaitGenerator:
         from the force sensors; ``height`` and ``height_rate`` are the body's (m, m/s);
         ``attitude`` its ``(roll, pitch, roll rate, pitch rate)`` (rad, rad/s). With the
         measured foot positions ``feet`` (m, base_link) and ``normal_forces`` (N) the soil's
-        sinkage is learnt, and the stance feet are planned that much lower. With the measured
-        ``yaw`` (rad) the heading is held: ``yaw rate + k_psi (heading - yaw)``, the heading
-        turning at the commanded yaw rate (a body that external forces or slip turn comes back).
+        sinkage is learnt, and the stance feet are planned that much lower; before walking
+        starts their horizontal positions become the references (:meth:`adopt_feet`). With
+        the measured ``yaw`` (rad) the heading is held: ``yaw rate + k_psi (heading - yaw)``,
+        the heading turning at the commanded yaw rate (a body that external forces or slip
+        turn comes back).
         ``external_wrench`` ``(force, moment)`` (N, N m, base_link, about the body's origin) is a
         measured load on the body, such as the tube's: the feet's forces take it over as well.
         """
@@ -321,12 +366,14 @@ class GaitGenerator:
                                                               2.0 * math.pi)
         omega = np.array([0.0, 0.0, yaw_rate])
         stepping = walking and p.gait != 'stand'
+        if feet is not None and all(name in feet for name in self.legs):
+            self.adopt_feet(feet)
         if stepping and not self.started:
             standing = all(contacts.get(name, False) for name in self.legs)
             self._standing_since = (self._standing_since if self._standing_since is not None
                                     else self.time) if standing else None
             if standing and self.time - self._standing_since >= p.load_ramp_s:
-                self._start_stepping()
+                self._start_stepping(v, omega)
             else:
                 stepping = False                 # not standing on every foot yet: wait
         before = {name: self.leg_phase(name) for name in self.legs}

@@ -25,7 +25,7 @@ from hexapod_compliance.bags.storage import BagError
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.bag_recorder import message_class
 from hexapod_compliance.nodes.messages import diagnostic_status, diagnostics_timer, time_message
-from hexapod_compliance.nodes.parameters import declare, ParameterSpec
+from hexapod_compliance.nodes.parameters import declare, ParameterLog, ParameterSpec
 from hexapod_compliance.nodes.runner import run
 import numpy as np
 from rclpy.node import Node
@@ -109,6 +109,7 @@ class BagPlayerNode(Node):
         self.done = False
         self.running = True
         self.create_service(SetBool, '~/pause', self._on_pause)
+        self.parameter_log = ParameterLog(self)
         diagnostics_timer(self, self._publish_diagnostics)
         self.get_logger().info(f'replaying {len(self.messages)} messages of '
                                f'{len(self.bag_topics)} topics from {s["bag"]} at rate '
@@ -180,6 +181,7 @@ class BagPlayerNode(Node):
             0, 'bag_player', state, self.settings['bag'],
             {'published': self.published, 'messages': len(self.messages),
              'loops': self.loops, **lateness_statistics(self._lateness())}))
+        array.status.append(self.parameter_log.status())
         self.diagnostics_publisher.publish(array)
 
     def _lateness(self):

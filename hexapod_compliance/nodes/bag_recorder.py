@@ -26,7 +26,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from hexapod_compliance.bags.storage import BagError, BagWriter, known_type, STORAGES
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import diagnostic_status, diagnostics_timer
-from hexapod_compliance.nodes.parameters import declare, ParameterSpec
+from hexapod_compliance.nodes.parameters import declare, ParameterLog, ParameterSpec
 from hexapod_compliance.nodes.runner import run
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -120,6 +120,7 @@ class BagRecorderNode(Node):
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(s['discovery_period_s'], self._discover, clock=wall)
         self.create_timer(s['flush_period_s'], self._flush, clock=wall)
+        self.parameter_log = ParameterLog(self)
         diagnostics_timer(self, self._publish_diagnostics)
         self._discover()
 
@@ -188,6 +189,7 @@ class BagRecorderNode(Node):
             (0, f'recording {len(counts)} topics, {sum(counts.values())} messages')
         array.status.append(diagnostic_status(level, 'bag_recorder', message, self.path,
                                               {'bag': self.path, **counts}))
+        array.status.append(self.parameter_log.status())
         self.diagnostics_publisher.publish(array)
 
     def destroy_node(self):

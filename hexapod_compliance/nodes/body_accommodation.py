@@ -30,7 +30,7 @@ from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import (
     diagnostic_status, diagnostics_timer, node_seconds, wrench_array)
 from hexapod_compliance.nodes.parameters import (
-    declare, declare_legs, LEGS_HELP, ParameterSpec, validating_callback)
+    declare, declare_legs, LEGS_HELP, ParameterLog, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.runner import run
 from hexapod_compliance.sensing.guard import is_fresh
 from nav_msgs.msg import Odometry
@@ -105,7 +105,7 @@ class BodyAccommodationNode(Node):
         self.law = Accommodation(self.values['gains'], self.values['programmed_force'],
                                  self.values['max_speed_mps'])
         self.insertion = InsertionController(InsertionParameters.from_mapping(self.values))
-        self.add_on_set_parameters_callback(validating_callback(TUNABLE, self._apply))
+        self.parameter_log = ParameterLog(self, validating_callback(TUNABLE, self._apply))
         self.dt = 1.0 / settings['rate_hz']
         self.tool = settings['source'] == 'tool'
         self.forces = {}
@@ -230,16 +230,17 @@ class BodyAccommodationNode(Node):
             self.state_publisher.publish(self.state_message)
 
     def _publish_diagnostics(self):
-        if not self.tool:
-            return
-        phase = self.insertion.phase
-        level = 1 if phase in (Phase.BACKING_OFF, Phase.ABORTED) else 0
-        normal_force = self.status.normal_force if self.status is not None else 0.0
         array = DiagnosticArray()
         array.header.stamp = self.get_clock().now().to_msg()
-        array.status.append(diagnostic_status(
-            level, 'body_accommodation: insertion', f'{phase.value}: {self.insertion.reason}',
-            'tool', {'law': self.values['law'], 'normal_force_n': f'{normal_force:.2f}'}))
+        if self.tool:
+            phase = self.insertion.phase
+            level = 1 if phase in (Phase.BACKING_OFF, Phase.ABORTED) else 0
+            normal_force = self.status.normal_force if self.status is not None else 0.0
+            array.status.append(diagnostic_status(
+                level, 'body_accommodation: insertion',
+                f'{phase.value}: {self.insertion.reason}', 'tool',
+                {'law': self.values['law'], 'normal_force_n': f'{normal_force:.2f}'}))
+        array.status.append(self.parameter_log.status())
         self.diagnostics_publisher.publish(array)
 
 

@@ -16,7 +16,8 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import diagnostic_status, diagnostics_timer
-from hexapod_compliance.nodes.parameters import declare, ParameterSpec, validating_callback
+from hexapod_compliance.nodes.parameters import (
+    declare, ParameterLog, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.runner import run
 from hexapod_compliance.sensing.guard import SilenceWatch
 from rclpy.node import Node
@@ -44,7 +45,7 @@ class DiagnosticsMonitorNode(Node):
         self.values = declare(self, TUNABLE)
         self.watch = SilenceWatch(self.values['stale_after_s'])
         self.stale = set()
-        self.add_on_set_parameters_callback(validating_callback(TUNABLE, self._apply))
+        self.parameter_log = ParameterLog(self, validating_callback(TUNABLE, self._apply))
         self.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diagnostics,
                                  topics.STATE_QOS)
         self.diagnostics_publisher = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
@@ -77,6 +78,7 @@ class DiagnosticsMonitorNode(Node):
             array.status.append(diagnostic_status(
                 level, f'{self.NAME}: {name}', message, name,
                 {'last_report_s': f'{seconds:.3f}'}))
+        array.status.append(self.parameter_log.status())
         self.diagnostics_publisher.publish(array)
 
 

@@ -16,9 +16,10 @@ from geometry_msgs.msg import WrenchStamped
 from hexapod_compliance.locomotion.body import geometry_for
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import (
-    diagnostic_status, diagnostics_timer, NewCounts, wrench_array, wrench_message)
+    diagnostic_status, diagnostics_timer, NewCounts, stamp_seconds, wrench_array,
+    wrench_message)
 from hexapod_compliance.nodes.parameters import (
-    declare, declare_legs, LEGS_HELP, ParameterSpec, validating_callback)
+    declare, declare_legs, LEGS_HELP, ParameterLog, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.runner import run
 from hexapod_compliance.sensing.foot_force import FootForceFilter
 from rclpy.node import Node
@@ -75,7 +76,7 @@ class ForceFilterNode(Node):
         self.reported_jumps = {leg: NewCounts() for leg in self.legs}
         self.last_stamp = dict.fromkeys(self.legs)
         self.longest_gap = dict.fromkeys(self.legs, 0.0)       # since the last report
-        self.add_on_set_parameters_callback(validating_callback(TUNABLE, self._apply))
+        self.parameter_log = ParameterLog(self, validating_callback(TUNABLE, self._apply))
         self.filtered_publishers, self.contact_publishers = {}, {}
         for leg in self.legs:
             self.filtered_publishers[leg] = self.create_publisher(
@@ -102,7 +103,7 @@ class ForceFilterNode(Node):
         self.values = merged
 
     def _on_raw(self, leg, message):
-        stamp = message.header.stamp.sec + 1e-9 * message.header.stamp.nanosec
+        stamp = stamp_seconds(message.header.stamp)
         if self.last_stamp[leg] is not None and stamp > self.last_stamp[leg]:
             self.longest_gap[leg] = max(self.longest_gap[leg], stamp - self.last_stamp[leg])
         self.last_stamp[leg] = stamp
@@ -140,6 +141,7 @@ class ForceFilterNode(Node):
                     'jumps': guard.jumps, 'frozen': guard.frozen,
                     'longest_gap_s': f'{gap:.3f}',
                     'in_contact': self.filters[leg].contact.in_contact}))
+        array.status.append(self.parameter_log.status())
         self.diagnostics_publisher.publish(array)
 
 

@@ -32,7 +32,7 @@ from hexapod_compliance.nodes.messages import (
     diagnostic_status, diagnostics_timer, joint_positions, NewCounts, node_seconds, wrench_array,
     wrench_message)
 from hexapod_compliance.nodes.parameters import (
-    declare, declare_legs, ParameterSpec, validating_callback)
+    declare, declare_legs, ParameterLog, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.runner import run
 from hexapod_compliance.sensing.guard import is_fresh
 from nav_msgs.msg import Odometry
@@ -128,7 +128,7 @@ class GaitGeneratorNode(Node):
             raise ValueError('the gait plans every leg of the robot together')
         self.values = declare(self, TUNABLE)
         self.gait = GaitGenerator(self.geometry, GaitParameters.from_mapping(self.values))
-        self.add_on_set_parameters_callback(validating_callback(TUNABLE, self._apply))
+        self.parameter_log = ParameterLog(self, validating_callback(TUNABLE, self._apply))
         self.dt = 1.0 / settings['control_rate_hz']
         self.velocity = {}
         self.refused_velocities = {'cmd_vel': 0, 'accommodation': 0}
@@ -266,6 +266,7 @@ class GaitGeneratorNode(Node):
                     'margin_m': f'{support.margin_m:.4f}', 'balanced': support.balanced,
                     'speed_scale': f'{self.gait.speed_scale:.2f}',
                     'residual': ' '.join(f'{v:.2f}' for v in support.residual)}))
+        array.status.append(self.parameter_log.status())
         self.diagnostics_publisher.publish(array)
 
     def _commands_status(self):
@@ -327,8 +328,8 @@ class GaitGeneratorNode(Node):
                 f'{self.values["controller_timeout_s"]:g} s old)') if lagging else None
 
     def _plan(self):
-        if self.height is None:
-            return                                   # no body height yet: nothing to plan on
+        if self.height is None or len(self.feet) < len(self.legs):
+            return       # no body height or feet yet: nothing to plan on, nor to start from
         now = self.now()
         self.pause = self._pause_reason(now)
         if self.pause is not None:

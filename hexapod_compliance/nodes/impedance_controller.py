@@ -26,7 +26,7 @@ from hexapod_compliance.nodes.messages import (
     diagnostic_status, diagnostics_timer, joint_command_message, joint_positions, node_seconds,
     wrench_array)
 from hexapod_compliance.nodes.parameters import (
-    declare, declare_legs, LEGS_HELP, ParameterSpec, validating_callback)
+    declare, declare_legs, LEGS_HELP, ParameterLog, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.runner import run
 from hexapod_compliance.sensing.guard import is_fresh
 import numpy as np
@@ -109,7 +109,7 @@ class ImpedanceControllerNode(Node):
         self.values = declare(self, TUNABLE)
         config = ForceTrackingConfig.from_mapping(self.values)
         self.controllers = {leg: LegController(geometry.leg(leg), config) for leg in self.legs}
-        self.add_on_set_parameters_callback(validating_callback(TUNABLE, self._apply))
+        self.parameter_log = ParameterLog(self, validating_callback(TUNABLE, self._apply))
         self.dt = 1.0 / settings['control_rate_hz']
         self.inputs = {leg: LegInputs() for leg in self.legs}
         self.joints = dict.fromkeys(self.legs, None)
@@ -256,6 +256,7 @@ class ImpedanceControllerNode(Node):
                 level, f'impedance_controller: {leg}', message, leg,
                 {'mode': self.values['mode'], 'unreachable_targets': self.unreachable[leg],
                  'held_cycles': self.held[leg]}))
+        array.status.append(self.parameter_log.status())
         self.diagnostics_publisher.publish(array)
 
 

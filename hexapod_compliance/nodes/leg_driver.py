@@ -29,7 +29,7 @@ from hexapod_compliance.nodes.messages import (
     diagnostic_status, diagnostics_timer, joint_positions, NewCounts, node_seconds,
     wrench_message)
 from hexapod_compliance.nodes.parameters import (
-    declare, declare_legs, LEGS_HELP, ParameterSpec, validating_callback)
+    declare, declare_legs, LEGS_HELP, ParameterLog, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.runner import run
 from rclpy.clock import ClockChange, JumpThreshold
 from rclpy.duration import Duration
@@ -93,7 +93,7 @@ class LegDriverNode(Node):
                                 self.tunable['heartbeat_timeout_s'],
                                 self.tunable['timeout_action'],
                                 tool_node=self.settings['tool_node'] or None)
-        self.add_on_set_parameters_callback(validating_callback(TUNABLE, self._apply))
+        self.parameter_log = ParameterLog(self, validating_callback(TUNABLE, self._apply))
         self.bus_settings = BusSettings(self.settings['can_interface'],
                                         self.settings['can_channel'],
                                         self.settings['can_bitrate'],
@@ -385,6 +385,7 @@ class LegDriverNode(Node):
                 'rejected_frames': sum(rejected.values()),
                 **{f'rejected_{k.replace(" ", "_")}': v for k, v in rejected.items()},
                 'last_rejection': last_rejection}))
+        array.status.append(self.parameter_log.status())
         self.diagnostics_publisher.publish(array)
 
     def destroy_node(self):

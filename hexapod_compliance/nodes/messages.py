@@ -18,6 +18,11 @@ def node_seconds(node):
     return node.get_clock().now().nanoseconds * 1e-9
 
 
+def stamp_seconds(stamp):
+    """Return a builtin_interfaces/Time (anything with ``sec`` and ``nanosec``) in seconds."""
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
 def time_message(seconds):
     """
     Return ``seconds`` as a builtin_interfaces/Time, split from whole nanoseconds.

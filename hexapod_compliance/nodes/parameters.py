@@ -7,11 +7,13 @@ Each :class:`ParameterSpec` gives the default, a description, a range (enforced 
 the callback: out-of-range values are refused with a reason), optional choices, and whether the
 parameter is structural (read-only once the node runs). :func:`declare` returns the values;
 :func:`validating_callback` refuses a set of changes as a whole when any value is invalid,
-and otherwise hands the accepted values to the node.
+and otherwise hands the accepted values to the node. :class:`ParameterLog` counts the changes
+a node accepted and refused, whoever refused them, for its ``/diagnostics``.
 """
 
 from dataclasses import dataclass
 
+from hexapod_compliance.nodes.messages import diagnostic_status, NewCounts
 from rcl_interfaces.msg import (
     FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult)
 
@@ -91,6 +93,88 @@ def validating_callback(specs, apply):
                 return SetParametersResult(successful=False, reason=str(error))
         return SetParametersResult(successful=True)
     return callback
+
+
+class ParameterLog:
+    """
+    Count a node's parameter sets, accepted and refused, and report them as a status.
+
+    rclpy refuses some sets before any on-set callback runs (read-only, wrong type, outside
+    the range, not declared), so a refusal is told by rclpy's pre-set and post-set callbacks:
+    a set whose post-set callback did not follow its pre-set one was refused. The callbacks run
+    in the node's executor, so a set has finished when the next one starts or a report is made
+    (single-threaded executors, as every node here). A refusal between two reports is latched
+    until reported (level WARN once), named ``<node>: parameters``.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node, with its parameters declared.
+    validate : callable, optional
+        Its on-set callback (:func:`validating_callback`); the reason it gives is kept.
+
+    """
+
+    def __init__(self, node, validate=None):
+        self.node = node
+        self.node_name = node.get_name()
+        self.accepted = 0
+        self.refused = 0
+        self.last_refusal = ''
+        self._pending = None            # the set under way: its parameters
+        self._reason = None             # why ``validate`` refused it, if it did
+        self._reported = NewCounts()
+        self._validate = validate
+        node.add_pre_set_parameters_callback(self._before_set)
+        if validate is not None:
+            node.add_on_set_parameters_callback(self._on_set)
+        node.add_post_set_parameters_callback(self._after_set)
+
+    def _before_set(self, parameters):
+        self._settle()
+        self._pending, self._reason = list(parameters), None
+        return parameters
+
+    def _on_set(self, parameters):
+        result = self._validate(parameters)
+        if not result.successful:
+            self._reason = result.reason
+        return result
+
+    def _after_set(self, parameters):
+        self._pending = None
+        self.accepted += 1
+
+    def _settle(self):
+        """Count the set under way as refused: it ended without its post-set callback."""
+        if self._pending is None:
+            return
+        values = ', '.join(f'{p.name} = {p.value!r:.40}' for p in self._pending)
+        reason = self._reason or '; '.join(self._descriptor_refusal(p) for p in self._pending)
+        self.refused += 1
+        self.last_refusal = f'{values}: {reason}'
+        self._pending = None
+
+    def _descriptor_refusal(self, parameter):
+        """Say which of rclpy's checks ``parameter`` fails (it gives no reason to callbacks)."""
+        if not self.node.has_parameter(parameter.name):
+            return f'{parameter.name} is not declared'
+        if self.node.describe_parameter(parameter.name).read_only:
+            return f'{parameter.name} is read-only'
+        if parameter.type_ != self.node.get_parameter(parameter.name).type_:
+            return f'{parameter.name} is of another type'
+        return f'{parameter.name} is outside its range'
+
+    def status(self):
+        """Return the ``<node>: parameters`` status: WARN after a refusal since the last one."""
+        self._settle()
+        new = self._reported.since_last({'refused': self.refused}).get('refused')
+        level, message = (1, f'{new} parameter set{"s" if new > 1 else ""} refused since the '
+                             f'last report; the last: {self.last_refusal}') if new else (0, 'ok')
+        return diagnostic_status(level, f'{self.node_name}: parameters', message,
+                                 self.node_name, {'accepted': self.accepted,
+                                                  'refused': self.refused,
+                                                  'last_refusal': self.last_refusal})
 
 
 LEGS_HELP = ParameterSpec('legs', ['every leg of the robot'], 'Legs this node serves',

@@ -27,6 +27,7 @@ from hexapod_compliance.hardware.bus import BusSettings, open_bus
 from hexapod_compliance.hardware.monitor import BusMonitor, start_watching
 from hexapod_compliance.locomotion.body import geometry_for
 from hexapod_compliance.nodes import topics
+from hexapod_compliance.nodes.messages import stamp_seconds
 from nav_msgs.msg import Odometry
 import pytest
 import rclpy
@@ -99,16 +100,16 @@ class DiagnosticsWatch:
 
     def _on_diagnostics(self, message):
         now = time.monotonic()
-        stamp = message.header.stamp.sec + 1e-9 * message.header.stamp.nanosec
+        stamp = stamp_seconds(message.header.stamp)
         for status in message.status:
             self.statuses.append(Status(now, stamp, status.name, status.level[0],
                                         status.message, {v.key: v.value for v in status.values}))
 
     def _on_clock(self, message):
-        self.clock = message.clock.sec + 1e-9 * message.clock.nanosec
+        self.clock = stamp_seconds(message.clock)
 
     def _on_odom(self, message):
-        stamp = message.header.stamp.sec + 1e-9 * message.header.stamp.nanosec
+        stamp = stamp_seconds(message.header.stamp)
         self.odom.append((time.monotonic(), stamp, message.pose.pose.position.x))
 
     def first(self, since, name, condition=lambda status: status.level > 0):
@@ -229,10 +230,12 @@ class RunningGraph:
                 if process.poll() is not None and name not in self.expected_down}
 
     def describe(self):
-        """Say what each node last reported, for failure messages."""
-        names = sorted({s.name for s in self.watch.statuses})
-        return '; '.join(f'{n}: {self.watch.latest(n).message}' for n in names) or \
-            'no diagnostics at all'
+        """Say what each node reported in the last 2 s (wall), for failure messages."""
+        if not self.watch.statuses:
+            return 'no diagnostics at all'
+        recent = self.watch.statuses[-1].time - 2.0
+        names = sorted({s.name for s in self.watch.statuses if s.time >= recent})
+        return '; '.join(f'{n}: {self.watch.latest(n).message}' for n in names)
 
     def restart(self, name, attempts=2):
         """

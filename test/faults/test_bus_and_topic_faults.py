@@ -263,8 +263,18 @@ def invalid(spec, value, start):
     return spec.check(value)
 
 
+def refusals_reported(rig, node):
+    """Return how many refused parameter sets ``node`` last reported on /diagnostics."""
+    status = rig.watch.latest(f'{node}: parameters')
+    return None if status is None else int(status.values['refused'])
+
+
 def test_random_parameter_sets_never_crash_a_node_nor_leave_an_invalid_value(rig):
     start = {node: rig.get_parameters(node, sorted(specs)) for node, specs in SPECS.items()}
+    assert rig.spin_until(lambda: all(refusals_reported(rig, n) is not None for n in SPECS),
+                          5.0), rig.describe()
+    refused = {node: refusals_reported(rig, node) for node in SPECS}
+    refusals = []                                   # (node, when, that node's count by then)
     tried = {'sets': 0, 'refused': 0}
 
     @settings(max_examples=60, deadline=None, derandomize=True,
@@ -272,12 +282,17 @@ def test_random_parameter_sets_never_crash_a_node_nor_leave_an_invalid_value(rig
     @given(changes())
     def try_set(change):
         node, values = change
+        sent = rig.now()
         try:
             results = rig.set_parameters(node, dict(values))
         except (TypeError, ValueError):
             return                                  # rclpy cannot even build such a value
         tried['sets'] += 1
-        tried['refused'] += sum(not ok for ok, _ in results)
+        count = sum(not ok for ok, _ in results)
+        tried['refused'] += count
+        if count:
+            refused[node] += count
+            refusals.append((node, sent, refused[node]))
         assert all(reason or ok for ok, reason in results), 'a refusal without a reason'
         held = rig.get_parameters(node, [name for name, _ in values])
         for name, value in held.items():
@@ -291,8 +306,19 @@ def test_random_parameter_sets_never_crash_a_node_nor_leave_an_invalid_value(rig
             tunable = {n: v for n, v in values.items() if not SPECS[node][n].read_only}
             rig.set_parameters(node, tunable)
     assert tried['sets'] > 30 and tried['refused'] > 10, tried
+    # Each refusal, whoever refused it (rclpy: read-only, type, range; the node's own check),
+    # shows in the node's `<node>: parameters` status: the first report counting it.
+    rig.graph.spin_for(1.0)
+    seen = []
+    for node, sent, count in refusals:
+        status = rig.watch.first(sent.wall, f'{node}: parameters',
+                                 lambda s, count=count: int(s.values['refused']) >= count)
+        assert status is not None and status.level == 1, (node, count, rig.describe())
+        seen.append((status.stamp - sent.sim, status))
+    slowest, status = max(seen, key=lambda pair: pair[0])
+    assert slowest < campaign.VISIBLE_WITHIN_S, f'a refusal seen only after {slowest:.2f} s'
     campaign.ROWS.append(campaign.Row(
         'parameters', f'{tried["sets"]} random sets (hypothesis) on {len(SPECS)} nodes',
-        float('nan'),
-        'refused with a reason by the parameter service (no /diagnostics needed)',
-        f'{tried["refused"]} values refused, none held invalid; restored after', 'nothing'))
+        slowest, f'{status.name}: {status.message}',
+        f'{tried["refused"]} values refused with a reason, each seen in /diagnostics (the '
+        'slowest here); none held invalid; restored after', 'nothing'))

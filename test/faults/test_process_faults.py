@@ -69,10 +69,10 @@ def wait_for_hold(rig, name, killed):
             'setpoint'
     if name == 'body_accommodation':
         return 'walks on'
-    start = killed.wall + 0.5
-    assert rig.spin_until(lambda: monitor.setpoints_between(node, start, start + 1.0) > 0 and
+    start = killed.wall + 0.5          # its input gone, the controller still commands
+    assert rig.spin_until(lambda: monitor.setpoints_between(node, start, start + 3.0) > 0 and
                           rig.watch.commands['front'][-1] > start + 1.0, 10.0), \
-        (f'setpoints {monitor.setpoints_between(node, start, start + 1.0)}, last command '
+        (f'setpoints {monitor.setpoints_between(node, start, start + 3.0)}, last command '
          f'{rig.watch.commands["front"][-1] - start:.2f} s after start: {rig.describe()}')
     return 'last command repeated'
 
@@ -93,6 +93,7 @@ def test_a_killed_node_is_reported_the_boards_hold_and_a_restart_resumes(rig, na
     assert seen is not None, rig.describe()
     held = wait_for_hold(rig, name, killed)
     restarted = rig.now()
+    x_at_restart = rig.watch.odom[-1][2]
     attempts = rig.restart(name)
     back = rig.wait_for_any(restarted, [RECOVERED.get(
         name, (FRONT, lambda s: s.message == 'tracking'))], 60.0)
@@ -103,16 +104,17 @@ def test_a_killed_node_is_reported_the_boards_hold_and_a_restart_resumes(rig, na
         assert enabled is not None, rig.describe()
     retried = '' if attempts == 1 else f' (start-up hung, started again: {attempts} tries)'
     # The gait pauses while a leg's controller does not follow, so the held legs find their
-    # references where they left them (before that pause the rig slid back 74 mm once):
-    # +24..+28 mm here after each restart. Measured, not asserted: in one CI run the rig stood
-    # still after a restarted gait_generator, every status OK, until the driver was restarted
-    # (the gait never heard all feet down? a restarted node has also been seen spinning yet
-    # unreachable for 30 s: discovery after a SIGKILL). `gait_generator: start` now says so.
-    walked = walked_in(rig, 1.5)
+    # references where they left them (before that pause the rig slid back 74 mm once); a
+    # restarted gait goes on from where the feet stand (before, from the nominal stance: the
+    # rig slid back up to 23 mm). Once, before that, a CI run stood still after a restarted
+    # gait, every status OK; `gait_generator: start` now says so if it waits for its feet.
+    walked = walked_in(rig, 3.0)
+    slid = x_at_restart - min(x for wall, _, x in rig.watch.odom if wall >= restarted.wall)
+    assert walked > 0.01, f'walked {walked * 1000:.1f} mm in 3 s: {rig.describe()}'
     record('process', f'{name} {sig.name}', killed, seen,
            f'{held}; restarted{retried}: {back.message} {back.time - restarted.wall:.1f} s '
-           f'(wall) after; walked {walked * 1000:+.0f} mm in the next 1.5 s',
-           'its outputs while down')
+           f'(wall) after; walked {walked * 1000:+.0f} mm in the next 3 s, slid back '
+           f'{max(0.0, slid) * 1000:.0f} mm', 'its outputs while down')
 
 
 def test_a_killed_recorder_loses_at_most_its_flush_period(rig, tmp_path):
