@@ -80,6 +80,19 @@ def test_force_filter_output_equals_the_sensing_chain_and_drops_bad_samples(filt
         filter_rig.probe.value('force_filter: front', 'rejected_out_of_range') == '1', 2.0)
 
 
+def test_a_sensor_that_never_sent_or_went_silent_is_reported(filter_rig):
+    status = 'force_filter: front'
+    assert filter_rig.graph.spin_until(lambda: status in filter_rig.probe.diagnostics(), 2.0)
+    assert filter_rig.probe.diagnostics()[status].message == 'no raw samples yet'
+    filter_rig.send(np.tile([0.0, 0.0, 12.0, 0.0, 0.0, 0.0], (10, 1)))
+    assert filter_rig.graph.spin_until(
+        lambda: filter_rig.probe.diagnostics()[status].message == 'ok', 2.0)
+    assert filter_rig.graph.spin_until(                   # silent for silent_after_s (0.5 s)
+        lambda: filter_rig.probe.diagnostics()[status].message.startswith(
+            'no raw samples for'), 2.0)
+    assert filter_rig.probe.diagnostics()[status].level == b'\x02'
+
+
 def test_filter_settings_change_at_run_time_and_bad_ones_are_refused(filter_rig):
     client = AsyncParameterClient(filter_rig.probe.node, 'force_filter')
     assert client.wait_for_services(timeout_sec=2.0)

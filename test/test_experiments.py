@@ -7,6 +7,7 @@ Short runs with margins: the ordering of the controllers the rig paper reports, 
 numbers (those are in the report).
 """
 
+from dataclasses import replace
 import json
 import math
 
@@ -161,8 +162,15 @@ def test_the_hexapod_walks_level_on_distributed_forces_inside_the_friction_cones
 
 @pytest.mark.slow
 def test_the_hexapod_detects_a_block_and_steps_onto_and_over_it():
-    """hexapod_obstacle: a 2 cm block at x 0.30-0.40 m across the path of every foot."""
-    obstacle = scenario('hexapod_obstacle')
+    """
+    hexapod_obstacle with a 3.5 cm block at x 0.30-0.40 m across the path of every foot.
+
+    The scenario's 2 cm block is cleared untouched by a swing that rises before it moves on
+    (5 cm clearance) in most runs: a taller one is met by some feet in every run.
+    """
+    base = scenario('hexapod_obstacle')
+    obstacle = replace(base, overrides={**base.overrides,
+                                        'sim_hardware': {'obstacles': '0.30:0.40:0.035'}})
     blocked = set()
     with LockstepExperiment(obstacle, 'fuzzy_adaptive') as experiment:
         experiment.start()

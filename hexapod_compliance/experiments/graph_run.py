@@ -75,12 +75,22 @@ class ClockWatcher:
         self.trigger = Trigger
         self.start_insertion = self.node.create_client(Trigger, topics.INSERTION_START_SERVICE)
         self.insertion_answer = None
+        self.insertion_refusals = []
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
 
     def ask_to_insert(self):
-        """Call ``/insertion/start`` once it is there (as ``insertion_teleop`` does)."""
-        if self.insertion_answer is None and self.start_insertion.service_is_ready():
+        """
+        Call ``/insertion/start`` once it is there, and again while it refuses.
+
+        As an operator would: a start refused for a moment (no fresh ``/tool/wrench`` under
+        load) is asked for again, the refusals kept in ``insertion_refusals``.
+        """
+        answer = self.insertion_answer
+        if answer is not None and answer.done() and not answer.result().success:
+            self.insertion_refusals.append(answer.result().message)
+            answer = self.insertion_answer = None
+        if answer is None and self.start_insertion.service_is_ready():
             self.insertion_answer = self.start_insertion.call_async(self.trigger.Request())
 
     def spin(self, seconds):
@@ -132,6 +142,9 @@ def run_graph_experiment(name, controller, duration_s=None, bag_directory=None, 
                 watcher.ask_to_insert()
             if watcher.seconds - start_clock >= duration:
                 break
+        if watcher.insertion_refusals:
+            log(f'/insertion/start refused {len(watcher.insertion_refusals)} times before it '
+                f'was taken: {watcher.insertion_refusals[0]}')
     finally:
         watcher.close()
         codes = bringup.stop_processes(processes)

@@ -7,8 +7,9 @@ Each leg's samples go through :class:`~hexapod_compliance.sensing.foot_force.Foo
 (guard, Butterworth low-pass, contact detector with hysteresis). The filtered wrench keeps the
 raw sample's header. NaN/inf or out-of-range samples are dropped and counted in
 ``/diagnostics``; jumps above ``jump_threshold_n`` (spikes) and a frozen sensor (the same
-reading for ``frozen_after_s``) are reported there as WARN. Filter order and cutoff can change
-while running.
+reading for ``frozen_after_s``) are reported there as WARN, a sensor silent for
+``silent_after_s`` (no raw sample at all) as ERROR. Filter order and cutoff can change while
+running.
 """
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -16,12 +17,13 @@ from geometry_msgs.msg import WrenchStamped
 from hexapod_compliance.locomotion.body import geometry_for
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import (
-    diagnostic_status, diagnostics_timer, NewCounts, stamp_seconds, wrench_array,
-    wrench_message)
+    diagnostic_status, diagnostics_timer, NewCounts, node_seconds, stamp_seconds,
+    wrench_array, wrench_message)
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, LEGS_HELP, ParameterLog, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.runner import run
 from hexapod_compliance.sensing.foot_force import FootForceFilter
+from hexapod_compliance.sensing.guard import is_fresh
 from rclpy.node import Node
 from std_msgs.msg import Bool
 
@@ -46,6 +48,9 @@ TUNABLE = [
                   'reported as a frozen sensor, s (0: off)', 0.0, 60.0),
     ParameterSpec('max_sample_gap_s', 0.08, 'Raw samples further apart than this (by their '
                   'stamps) are reported as a dropout, s', 0.001, 60.0),
+    ParameterSpec('silent_after_s', 0.5, 'No raw sample for this long (node time) is reported '
+                  'as a silent sensor (its driver gone, or its topic not connected), s',
+                  0.01, 60.0),
 ]
 
 
@@ -75,6 +80,7 @@ class ForceFilterNode(Node):
                         for leg in self.legs}
         self.reported_jumps = {leg: NewCounts() for leg in self.legs}
         self.last_stamp = dict.fromkeys(self.legs)
+        self.last_arrival = dict.fromkeys(self.legs)    # node time of the last raw sample
         self.longest_gap = dict.fromkeys(self.legs, 0.0)       # since the last report
         self.parameter_log = ParameterLog(self, validating_callback(TUNABLE, self._apply))
         self.filtered_publishers, self.contact_publishers = {}, {}
@@ -103,6 +109,7 @@ class ForceFilterNode(Node):
         self.values = merged
 
     def _on_raw(self, leg, message):
+        self.last_arrival[leg] = node_seconds(self)
         stamp = stamp_seconds(message.header.stamp)
         if self.last_stamp[leg] is not None and stamp > self.last_stamp[leg]:
             self.longest_gap[leg] = max(self.longest_gap[leg], stamp - self.last_stamp[leg])
@@ -118,11 +125,17 @@ class ForceFilterNode(Node):
     def _publish_diagnostics(self):
         array = DiagnosticArray()
         array.header.stamp = self.get_clock().now().to_msg()
+        now = node_seconds(self)
         for leg in self.legs:
             guard = self.filters[leg].guard
             jumps = self.reported_jumps[leg].since_last({'jumps': guard.jumps}).get('jumps', 0)
             gap, self.longest_gap[leg] = self.longest_gap[leg], 0.0
-            if guard.consecutive_rejections:
+            arrival = self.last_arrival[leg]
+            if arrival is None:
+                level, message = 1, 'no raw samples yet'
+            elif not is_fresh(arrival, now, self.values['silent_after_s']):
+                level, message = 2, f'no raw samples for {now - arrival:.2f} s'
+            elif guard.consecutive_rejections:
                 level = 2 if guard.consecutive_rejections > 10 else 1
                 message = (f'{guard.consecutive_rejections} bad samples in a row '
                            '(last good value held)')
