@@ -20,7 +20,7 @@ import subprocess
 import sys
 import time
 
-from hexapod_compliance.nodes.runner import HangWatchdog, PARENT_ENVIRONMENT
+from hexapod_compliance.nodes.runner import PARENT_ENVIRONMENT, spin_until_stopped
 from hexapod_compliance.resources import resource_path
 
 NODES = ('sim_hardware', 'leg_driver', 'force_filter', 'impedance_controller',
@@ -126,32 +126,18 @@ def run_composed(scenario, duration=None):
     import importlib
 
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     parameters = scenario_file(scenario)
     rclpy.init(args=['bringup', '--ros-args', '--params-file', str(parameters),
                      '-p', 'sim_hardware:can_interface:=virtual',
                      '-p', 'leg_driver:can_interface:=virtual'])
-    nodes = []
-    executor = SingleThreadedExecutor()
-    watchdog = HangWatchdog()
-    try:
-        for name in NODES:
-            module = importlib.import_module(f'hexapod_compliance.nodes.{name}')
-            node_class = next(v for v in vars(module).values()
-                              if isinstance(v, type) and getattr(v, 'NAME', None) == name)
-            nodes.append(node_class())
-            executor.add_node(nodes[-1])
-        print(f'scenario {scenario}: {len(nodes)} nodes composed in one process', flush=True)
-        end = None if duration is None else time.monotonic() + duration
-        while rclpy.ok() and (end is None or time.monotonic() < end):
-            watchdog.alive()
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        watchdog.stopping()
-        for node in reversed(nodes):
-            node.destroy_node()
-        rclpy.try_shutdown()
-        watchdog.cancel()
+    node_classes = []
+    for name in NODES:
+        module = importlib.import_module(f'hexapod_compliance.nodes.{name}')
+        node_classes.append(next(v for v in vars(module).values()
+                                 if isinstance(v, type) and getattr(v, 'NAME', None) == name))
+    end = None if duration is None else time.monotonic() + duration
+    spin_until_stopped(
+        node_classes, lambda _: end is None or time.monotonic() < end,
+        started=lambda nodes: print(f'scenario {scenario}: {len(nodes)} nodes composed in one '
+                                    'process', flush=True))
     return 0

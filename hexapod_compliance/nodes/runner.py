@@ -85,18 +85,47 @@ class HangWatchdog:
         faulthandler.cancel_dump_traceback_later()
 
 
+def spin_until_stopped(node_classes, keep_going, grace=SHUTDOWN_GRACE_S, started=None):
+    """
+    Make ``node_classes``' nodes, spin them on one executor while ``keep_going(nodes)``.
+
+    ``started(nodes)`` is called once they all exist. Then the nodes are destroyed (the last
+    made first: their threads stopped) and only then is rclpy shut down, so nothing runs on a
+    context being torn down. A spin loop stalled for HANG_EXIT_S, or a shutdown longer than
+    ``grace``, prints every stack and exits with status 1 (:class:`HangWatchdog`).
+    """
+    nodes = []
+    executor = SingleThreadedExecutor()
+    watchdog = HangWatchdog()
+    try:
+        for node_class in node_classes:
+            nodes.append(node_class())
+            executor.add_node(nodes[-1])
+        if started is not None:
+            started(nodes)
+        while rclpy.ok() and keep_going(nodes):
+            watchdog.alive()
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        watchdog.stopping(grace)
+        for node in reversed(nodes):
+            node.destroy_node()
+        rclpy.try_shutdown()
+        watchdog.cancel()
+
+
 def run(node_class, specs, args=None):
     """
     Parse ``--help``, start rclpy, spin ``node_class()`` until SIGINT, SIGTERM or ``finished``.
 
     A node may end its run by setting its ``finished`` attribute (a teleop's quit key).
 
-    The signals only set a flag: the spin loop then ends, the node is destroyed (its threads
-    stopped) and only then is rclpy shut down, so nothing runs on a context being torn down.
-    SIGUSR1 prints every thread's Python stack to stderr (a node that hangs says where); a
-    spin loop stalled for HANG_EXIT_S, or a shutdown that takes over SHUTDOWN_GRACE_S (or the
-    node class's own ``SHUTDOWN_GRACE_S``), prints them and exits with status 1 by itself
-    (:class:`HangWatchdog`).
+    The signals only set a flag: the spin loop then ends and :func:`spin_until_stopped` takes
+    the node down. SIGUSR1 prints every thread's Python stack to stderr (a node that hangs
+    says where); the shutdown has SHUTDOWN_GRACE_S, or the node class's own
+    ``SHUTDOWN_GRACE_S``.
     """
     argv = list(sys.argv if args is None else args)
     parser = argparse.ArgumentParser(
@@ -109,22 +138,11 @@ def run(node_class, specs, args=None):
     previous = {s: signal.signal(s, lambda *_: stop.set())
                 for s in (signal.SIGINT, signal.SIGTERM)}
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    node = None
-    watchdog = HangWatchdog()
     try:
-        node = node_class()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        while not stop.is_set() and rclpy.ok() and not getattr(node, 'finished', False):
-            watchdog.alive()
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        spin_until_stopped(
+            [node_class], lambda nodes: not stop.is_set() and
+            not getattr(nodes[0], 'finished', False),
+            getattr(node_class, 'SHUTDOWN_GRACE_S', SHUTDOWN_GRACE_S))
     finally:
-        watchdog.stopping(getattr(node_class, 'SHUTDOWN_GRACE_S', SHUTDOWN_GRACE_S))
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-        watchdog.cancel()
         for signum, handler in previous.items():
             signal.signal(signum, handler)

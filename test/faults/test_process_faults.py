@@ -120,10 +120,11 @@ def test_a_killed_node_is_reported_the_boards_hold_and_a_restart_resumes(rig, na
 def test_a_killed_recorder_loses_at_most_its_flush_period(rig, tmp_path):
     from hexapod_compliance.experiments.replay_timing import node_process
     bag = tmp_path / 'killed'
+    readers = rig.node.count_subscribers('/front/force/raw')
     recorder = node_process('bag_recorder', tmp_path / 'recorder.log', 'use_sim_time:=true',
                             f'output:={bag}', "topics:=['/front/force/raw', '/joint_states']")
     try:
-        assert rig.spin_until(lambda: rig.node.count_subscribers('/front/force/raw') >= 2,
+        assert rig.spin_until(lambda: rig.node.count_subscribers('/front/force/raw') > readers,
                               30.0), 'the recorder did not subscribe'
         rig.graph.spin_for(3.0)
         killed = rig.now()
