@@ -122,6 +122,33 @@ class ForceFilterNode(Node):
                            filtered[3:]))
         self.contact_publishers[leg].publish(Bool(data=bool(in_contact)))
 
+    def _leg_problems(self, leg, now, guard, gap, jumps):
+        """
+        Return ``(level, message)`` of a leg's sensor: every problem since the last report.
+
+        All of them, not the first: a spike latched for this report must not hide behind a
+        sample gap in the same quarter second (it would never be reported).
+        """
+        arrival = self.last_arrival[leg]
+        if arrival is None:
+            return 1, 'no raw samples yet'
+        if not is_fresh(arrival, now, self.values['silent_after_s']):
+            return 2, f'no raw samples for {now - arrival:.2f} s'
+        problems = []
+        if guard.consecutive_rejections:
+            problems.append((2 if guard.consecutive_rejections > 10 else 1,
+                             f'{guard.consecutive_rejections} bad samples in a row (last good '
+                             'value held)'))
+        if guard.frozen:
+            problems.append((1, f'sensor frozen: the same reading {guard.repeats + 1} times'))
+        if gap > self.values['max_sample_gap_s']:
+            problems.append((1, f'samples missing: a gap of {gap:.3f} s'))
+        if jumps:
+            problems.append((1, f'{jumps} jumps above {guard.jump_threshold:g} N (spikes?)'))
+        if not problems:
+            return 0, 'ok'
+        return max(level for level, _ in problems), '; '.join(text for _, text in problems)
+
     def _publish_diagnostics(self):
         array = DiagnosticArray()
         array.header.stamp = self.get_clock().now().to_msg()
@@ -130,23 +157,7 @@ class ForceFilterNode(Node):
             guard = self.filters[leg].guard
             jumps = self.reported_jumps[leg].since_last({'jumps': guard.jumps}).get('jumps', 0)
             gap, self.longest_gap[leg] = self.longest_gap[leg], 0.0
-            arrival = self.last_arrival[leg]
-            if arrival is None:
-                level, message = 1, 'no raw samples yet'
-            elif not is_fresh(arrival, now, self.values['silent_after_s']):
-                level, message = 2, f'no raw samples for {now - arrival:.2f} s'
-            elif guard.consecutive_rejections:
-                level = 2 if guard.consecutive_rejections > 10 else 1
-                message = (f'{guard.consecutive_rejections} bad samples in a row '
-                           '(last good value held)')
-            elif guard.frozen:
-                level, message = 1, f'sensor frozen: the same reading {guard.repeats + 1} times'
-            elif gap > self.values['max_sample_gap_s']:
-                level, message = 1, f'samples missing: a gap of {gap:.3f} s'
-            elif jumps:
-                level, message = 1, f'{jumps} jumps above {guard.jump_threshold:g} N (spikes?)'
-            else:
-                level, message = 0, 'ok'
+            level, message = self._leg_problems(leg, now, guard, gap, jumps)
             array.status.append(diagnostic_status(
                 level, f'force_filter: {leg}', message, leg, {
                     'rejected_nonfinite': guard.rejected_nonfinite,

@@ -22,7 +22,6 @@ import time
 
 from conftest import fresh_ros_domain
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import WrenchStamped
 from hexapod_compliance import bringup
 from hexapod_compliance.hardware.bus import BusSettings, open_bus
 from hexapod_compliance.hardware.monitor import BusMonitor, start_watching
@@ -94,16 +93,10 @@ class DiagnosticsWatch:
         node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diagnostics, 100)
         node.create_subscription(Odometry, topics.BODY_ODOM, self._on_odom, 10)
         node.create_subscription(Clock, topics.CLOCK, self._on_clock, topics.CLOCK_QOS)
-        self.arrivals = {}                  # topic: time.monotonic() of its last message
         for leg in legs:
             node.create_subscription(
                 JointState, topics.leg_topic(leg, topics.JOINT_COMMAND),
                 lambda m, leg=leg: self.commands[leg].append(time.monotonic()), 10)
-            for topic in (topics.FORCE_RAW, topics.FORCE_FILTERED):
-                name = topics.leg_topic(leg, topic)
-                node.create_subscription(WrenchStamped, name, lambda m, name=name:
-                                         self.arrivals.__setitem__(name, time.monotonic()),
-                                         topics.SENSOR_QOS)
 
     def _on_diagnostics(self, message):
         now = time.monotonic()
@@ -242,11 +235,7 @@ class RunningGraph:
             return 'no diagnostics at all'
         recent = self.watch.statuses[-1].time - 2.0
         names = sorted({s.name for s in self.watch.statuses if s.time >= recent})
-        now = time.monotonic()
-        flow = ', '.join(f'{topic} {now - arrival:.1f} s ago'       # which link is broken
-                         for topic, arrival in sorted(self.watch.arrivals.items()))
-        return '; '.join(f'{n}: {self.watch.latest(n).message}' for n in names) + \
-            f'; last heard here: {flow or "nothing"}'
+        return '; '.join(f'{n}: {self.watch.latest(n).message}' for n in names)
 
     def restart(self, name, attempts=2):
         """

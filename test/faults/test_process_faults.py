@@ -88,13 +88,15 @@ def test_a_killed_node_is_reported_the_boards_hold_and_a_restart_resumes(rig, na
     rig.processes[name].send_signal(sig)
     code = rig.processes[name].wait(timeout=15)
     assert code == (0 if sig == signal.SIGTERM else -signal.SIGKILL), f'{name} exit {code}'
-    seen = rig.wait_for_any(killed, [(status, lambda s, text=text: text in s.message)
-                                     for status, text in SEEN_AS[name]], 10.0)
-    assert seen is not None, rig.describe()
-    held = wait_for_hold(rig, name, killed)
-    restarted = rig.now()
-    x_at_restart = rig.watch.odom[-1][2]
-    attempts = rig.restart(name)
+    try:
+        seen = rig.wait_for_any(killed, [(status, lambda s, text=text: text in s.message)
+                                         for status, text in SEEN_AS[name]], 10.0)
+        assert seen is not None, rig.describe()
+        held = wait_for_hold(rig, name, killed)
+    finally:                 # restarted even when a check failed: the next tests need the graph
+        restarted = rig.now()
+        x_at_restart = rig.watch.odom[-1][2]
+        attempts = rig.restart(name)
     back = rig.wait_for_any(restarted, [RECOVERED.get(
         name, (FRONT, lambda s: s.message == 'tracking'))], 60.0)
     assert back is not None, f'{rig.describe()}; nodes: {rig.node.get_node_names()}'
