@@ -122,13 +122,14 @@ class ForceFilterNode(Node):
                            filtered[3:]))
         self.contact_publishers[leg].publish(Bool(data=bool(in_contact)))
 
-    def _leg_problems(self, leg, now, guard, gap, jumps):
+    def _leg_problems(self, leg, now, gap, jumps):
         """
         Return ``(level, message)`` of a leg's sensor: every problem since the last report.
 
         All of them, not the first: a spike latched for this report must not hide behind a
         sample gap in the same quarter second (it would never be reported).
         """
+        guard = self.filters[leg].guard
         arrival = self.last_arrival[leg]
         if arrival is None:
             return 1, 'no raw samples yet'
@@ -157,7 +158,7 @@ class ForceFilterNode(Node):
             guard = self.filters[leg].guard
             jumps = self.reported_jumps[leg].since_last({'jumps': guard.jumps}).get('jumps', 0)
             gap, self.longest_gap[leg] = self.longest_gap[leg], 0.0
-            level, message = self._leg_problems(leg, now, guard, gap, jumps)
+            level, message = self._leg_problems(leg, now, gap, jumps)
             array.status.append(diagnostic_status(
                 level, f'force_filter: {leg}', message, leg, {
                     'rejected_nonfinite': guard.rejected_nonfinite,

@@ -117,7 +117,6 @@ class ParameterLog:
 
     def __init__(self, node, validate=None):
         self.node = node
-        self.node_name = node.get_name()
         self.accepted = 0
         self.refused = 0
         self.last_refusal = ''
@@ -171,10 +170,10 @@ class ParameterLog:
         new = self._reported.since_last({'refused': self.refused}).get('refused')
         level, message = (1, f'{new} parameter set{"s" if new > 1 else ""} refused since the '
                              f'last report; the last: {self.last_refusal}') if new else (0, 'ok')
-        return diagnostic_status(level, f'{self.node_name}: parameters', message,
-                                 self.node_name, {'accepted': self.accepted,
-                                                  'refused': self.refused,
-                                                  'last_refusal': self.last_refusal})
+        name = self.node.get_name()
+        return diagnostic_status(level, f'{name}: parameters', message, name,
+                                 {'accepted': self.accepted, 'refused': self.refused,
+                                  'last_refusal': self.last_refusal})
 
 
 LEGS_HELP = ParameterSpec('legs', ['every leg of the robot'], 'Legs this node serves',

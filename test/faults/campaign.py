@@ -348,11 +348,13 @@ def walks_on(rig, seconds=1.5, at_least_m=0.005):
     """
     Check that the rig walks on: ``at_least_m`` forward in ``seconds`` of simulated time.
 
-    The gait's 0.15 m per 8 s cycle makes about 28 mm in 1.5 s; a stalled rig, none.
+    The gait's 0.15 m per 8 s cycle makes about 28 mm in 1.5 s; a stalled rig, none. Returns
+    how far it went (m).
     """
     walked = walked_in(rig, seconds)
     assert walked > at_least_m, f'walked {walked * 1000:.1f} mm in {seconds} s: ' + \
         rig.describe()
+    return walked
 
 
 def record(category, fault, injected, status, recovered, lost='nothing'):

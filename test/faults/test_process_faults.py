@@ -12,7 +12,7 @@ recorder killed mid-recording loses at most its flush period.
 import signal
 
 import campaign
-from campaign import NODE_OF_LEG, record, walked_in, walks_on
+from campaign import NODE_OF_LEG, record, walks_on
 from hexapod_compliance.bags.replay import load_messages
 from hexapod_compliance.bags.storage import salvage
 from hexapod_compliance.hardware.protocol import BoardState, Command
@@ -110,9 +110,8 @@ def test_a_killed_node_is_reported_the_boards_hold_and_a_restart_resumes(rig, na
     # restarted gait goes on from where the feet stand (before, from the nominal stance: the
     # rig slid back up to 23 mm). Once, before that, a CI run stood still after a restarted
     # gait, every status OK; `gait_generator: start` now says so if it waits for its feet.
-    walked = walked_in(rig, 3.0)
+    walked = walks_on(rig, 3.0, 0.01)
     slid = x_at_restart - min(x for wall, _, x in rig.watch.odom if wall >= restarted.wall)
-    assert walked > 0.01, f'walked {walked * 1000:.1f} mm in 3 s: {rig.describe()}'
     record('process', f'{name} {sig.name}', killed, seen,
            f'{held}; restarted{retried}: {back.message} {back.time - restarted.wall:.1f} s '
            f'(wall) after; walked {walked * 1000:+.0f} mm in the next 3 s, slid back '
