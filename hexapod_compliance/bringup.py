@@ -50,11 +50,12 @@ def loopback_environment():
 
 
 def start_processes(scenario, log_directory, nodes=NODES, extra_arguments=(),
-                    parameter_file=None):
+                    parameter_file=None, extra_environment=None):
     """
     Start every node of ``scenario`` as a process; return ``{node: Popen}``.
 
-    ``parameter_file`` replaces the scenario's ``config/<scenario>.yaml``.
+    ``parameter_file`` replaces the scenario's ``config/<scenario>.yaml``;
+    ``extra_environment`` is added to every node's environment.
     """
     parameters = parameter_file or scenario_file(scenario)
     log_directory = Path(log_directory)
@@ -64,7 +65,8 @@ def start_processes(scenario, log_directory, nodes=NODES, extra_arguments=(),
         log = open(log_directory / f'{node}.log', 'w', encoding='utf-8')
         command = [sys.executable, '-m', f'hexapod_compliance.nodes.{node}', '--ros-args',
                    '--params-file', str(parameters), *extra_arguments]
-        environment = {**loopback_environment(), PARENT_ENVIRONMENT: str(os.getpid())}
+        environment = {**loopback_environment(), **(extra_environment or {}),
+                       PARENT_ENVIRONMENT: str(os.getpid())}
         processes[node] = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT,
                                            env=environment)
         log.close()
@@ -126,6 +128,7 @@ def run_composed(scenario, duration=None):
     import importlib
 
     import rclpy
+    from rclpy.executors import SingleThreadedExecutor
     parameters = scenario_file(scenario)
     rclpy.init(args=['bringup', '--ros-args', '--params-file', str(parameters),
                      '-p', 'sim_hardware:can_interface:=virtual',
@@ -138,6 +141,7 @@ def run_composed(scenario, duration=None):
     end = None if duration is None else time.monotonic() + duration
     spin_until_stopped(
         node_classes, lambda _: end is None or time.monotonic() < end,
+        executor=SingleThreadedExecutor(),
         started=lambda nodes: print(f'scenario {scenario}: {len(nodes)} nodes composed in one '
                                     'process', flush=True))
     return 0

@@ -83,6 +83,7 @@ def run_bench(_arguments):
     print(bench.format_hardware_bench(simulations, bench.bench_driver_frames()))
     from hexapod_compliance.experiments.latency import bench_latency, format_latency
     print(format_latency(bench_latency()))
+    print(bench.format_graph_load(bench.bench_graph_load()))
     import tempfile
 
     from hexapod_compliance.experiments.replay_timing import bench_replay, format_replay

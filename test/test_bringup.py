@@ -11,6 +11,7 @@ import time
 
 from conftest import fresh_ros_domain
 from hexapod_compliance.bringup import NODES
+from hexapod_compliance.nodes.runner import EXECUTOR_ENVIRONMENT, process_executor
 import pytest
 import rclpy
 
@@ -118,6 +119,23 @@ def test_composed_graph_runs_in_one_process_and_stops(tmp_path):
     output, _ = composed.communicate(timeout=60)
     assert composed.returncode == 0, output
     assert f'{len(NODES)} nodes composed in one process' in output
+
+
+@pytest.mark.parametrize('choice, executor', [
+    (None, 'EventsExecutor'), ('events', 'EventsExecutor'), ('single', 'SingleThreadedExecutor')])
+def test_a_node_process_spins_on_the_events_executor_unless_told(monkeypatch, choice, executor):
+    if choice is not None:
+        monkeypatch.setenv(EXECUTOR_ENVIRONMENT, choice)
+    else:
+        monkeypatch.delenv(EXECUTOR_ENVIRONMENT, raising=False)
+    rclpy.init()
+    try:
+        assert type(process_executor()).__name__ == executor
+        monkeypatch.setenv(EXECUTOR_ENVIRONMENT, 'multi')
+        with pytest.raises(ValueError, match='expected events or single'):
+            process_executor()
+    finally:
+        rclpy.try_shutdown()
 
 
 HUNG_NODE = """

@@ -14,6 +14,10 @@ import time
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+try:                                 # rclpy.experimental: in the Jazzy wheels used here (7.1.6)
+    from rclpy.experimental import EventsExecutor
+except ImportError:                  # an older rclpy: every process spins single-threaded
+    EventsExecutor = None
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
@@ -85,9 +89,33 @@ class HangWatchdog:
         faulthandler.cancel_dump_traceback_later()
 
 
-def spin_until_stopped(node_classes, keep_going, grace=SHUTDOWN_GRACE_S, started=None):
+EXECUTOR_ENVIRONMENT = 'HEXAPOD_COMPLIANCE_EXECUTOR'
+"""``events`` (the default, where rclpy has it) or ``single``: what a node process spins on."""
+
+
+def process_executor():
     """
-    Make ``node_classes``' nodes, spin them on one executor while ``keep_going(nodes)``.
+    Return a node process's executor: rclpy's EventsExecutor unless the environment says.
+
+    The EventsExecutor (C++, event queue) spends a fraction of the SingleThreadedExecutor's
+    CPU on each wake-up (``hexapod-compliance bench`` measures both side by side on the rig's
+    graph); with seven processes on two cores the difference is the margin the timeouts need.
+    It is experimental in rclpy: ``single`` goes back to the SingleThreadedExecutor.
+    """
+    choice = os.environ.get(EXECUTOR_ENVIRONMENT, 'events')
+    if choice not in ('events', 'single'):
+        raise ValueError(f'{EXECUTOR_ENVIRONMENT}={choice!r}: expected events or single')
+    if choice == 'events' and EventsExecutor is not None:
+        return EventsExecutor()
+    return SingleThreadedExecutor()
+
+
+def spin_until_stopped(node_classes, keep_going, grace=SHUTDOWN_GRACE_S, started=None,
+                       executor=None):
+    """
+    Make ``node_classes``' nodes, spin them on ``executor`` while ``keep_going(nodes)``.
+
+    The executor is :func:`process_executor`'s unless given.
 
     ``started(nodes)`` is called once they all exist. Then the nodes are destroyed (the last
     made first: their threads stopped) and only then is rclpy shut down, so nothing runs on a
@@ -95,7 +123,7 @@ def spin_until_stopped(node_classes, keep_going, grace=SHUTDOWN_GRACE_S, started
     ``grace``, prints every stack and exits with status 1 (:class:`HangWatchdog`).
     """
     nodes = []
-    executor = SingleThreadedExecutor()
+    executor = process_executor() if executor is None else executor
     watchdog = HangWatchdog()
     try:
         for node_class in node_classes:
@@ -111,6 +139,7 @@ def spin_until_stopped(node_classes, keep_going, grace=SHUTDOWN_GRACE_S, started
     finally:
         watchdog.stopping(grace)
         for node in reversed(nodes):
+            executor.remove_node(node)
             node.destroy_node()
         rclpy.try_shutdown()
         watchdog.cancel()

@@ -82,11 +82,15 @@ def test_a_force_dropout_holds_the_leg_and_it_tracks_again_when_the_sensor_retur
 def test_a_stopped_heartbeat_stops_the_commands_to_that_board_until_it_returns(rig):
     from hexapod_compliance.hardware.protocol import BoardState
     node = 2
-    injected = rig.inject('rear:heartbeat:1.0')
+    # Longer than the driver's heartbeat timeout plus the board's setpoint timeout (0.5 + 0.5 s)
+    # and the latency of the last setpoint: with 1 s the board held only ~0.1 s before its
+    # heartbeat came back, and a slow setpoint made the first heartbeat ENABLED (seen).
+    silent_s = 1.5
+    injected = rig.inject(f'rear:heartbeat:{silent_s}')
     seen = rig.wait_for_status(injected, 'leg_driver: rear board',
                                lambda s: 'no heartbeat' in s.message)
     assert seen is not None, rig.describe()
-    back = rig.wait_for_status(injected.wall + 1.0, 'leg_driver: rear board',
+    back = rig.wait_for_status(injected.wall + silent_s, 'leg_driver: rear board',
                                lambda s: s.message == 'ENABLED', 10.0)
     assert back is not None, rig.describe()
     returned = None
@@ -104,7 +108,7 @@ def test_a_stopped_heartbeat_stops_the_commands_to_that_board_until_it_returns(r
     held = rig.monitor.first_heartbeat(node, seen.time,
                                        lambda state, faults: state is BoardState.HOLDING)
     assert held is not None and held - returned < 0.05, 'the board did not hold on its own'
-    record('board', 'heartbeat stops, 1 s', injected, seen,
+    record('board', f'heartbeat stops, {silent_s:g} s', injected, seen,
            f'ENABLED again {back.stamp - injected.sim:.1f} s after',
            'no setpoints to it while silent; it held on its own timeout')
     walks_on(rig)
