@@ -132,7 +132,7 @@ def test_a_node_process_spins_on_the_events_executor_unless_told(monkeypatch, ch
     try:
         assert type(process_executor()).__name__ == executor
         monkeypatch.setenv(EXECUTOR_ENVIRONMENT, 'multi')
-        with pytest.raises(ValueError, match='expected events or single'):
+        with pytest.raises(ValueError, match="'multi': expected events or single"):
             process_executor()
     finally:
         rclpy.try_shutdown()

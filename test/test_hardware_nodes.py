@@ -200,3 +200,34 @@ def test_bus_load_and_frame_counts_are_in_the_diagnostics(rig):
     rate = int(probe.value(BUS, 'frames_per_s'))
     assert 800 * speed <= rate <= 1200 * max(speed, 1.0)
     assert probe.diagnostics()[BUS].message == 'bus open'
+
+
+def test_under_sim_time_nothing_is_stamped_zero_before_the_first_clock():
+    """A ``use_sim_time`` node reads time 0 until /clock comes: its samples wait, reported."""
+    from builtin_interfaces.msg import Time
+    from hexapod_compliance.nodes.messages import stamp_seconds
+    from hexapod_compliance.nodes.topics import CLOCK, CLOCK_QOS
+    from rosgraph_msgs.msg import Clock
+    channel = Parameter('can_channel', value=next(channels))
+    sim = SimHardwareNode(cli_args=['--ros-args', '-r', f'{CLOCK}:=/clock_of_another_graph'],
+                          parameter_overrides=[channel])
+    driver = LegDriverNode(parameter_overrides=[channel, Parameter('enable_on_start', value=True),
+                                                Parameter('use_sim_time', value=True)])
+    probe = Probe()
+    probe.subscribe(WrenchStamped, '/front/force/raw')
+    probe.subscribe(DiagnosticArray, '/diagnostics')
+    graph = Graph(sim, driver, probe.node)
+    try:
+        assert graph.spin_until(
+            lambda: int(probe.value('leg_driver: clock', 'unstamped_samples') or 0) > 10, 10.0)
+        status = probe.diagnostics()['leg_driver: clock']
+        assert status.level == b'\x01' and 'no /clock yet' in status.message, status.message
+        assert '/front/force/raw' not in probe.counts
+        clock = probe.node.create_publisher(Clock, CLOCK, CLOCK_QOS)
+        assert graph.spin_until(lambda: '/front/force/raw' in probe.counts, 10.0,
+                                every=lambda: clock.publish(Clock(clock=Time(sec=100))))
+        assert stamp_seconds(probe.latest['/front/force/raw'].header.stamp) == 100.0
+        assert graph.spin_until(lambda: probe.diagnostics()['leg_driver: clock'].message == 'ok',
+                                2.0, every=lambda: clock.publish(Clock(clock=Time(sec=100))))
+    finally:
+        graph.close()

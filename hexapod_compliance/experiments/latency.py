@@ -57,8 +57,16 @@ def _graph_inputs(node):
     return publish
 
 
-def measure(rate_hz, composed, trigger='timer', seconds=3.0):
-    """Return latencies (s) of joint commands at ``rate_hz``, composed or across processes."""
+def measure(rate_hz, composed, trigger='timer', executor='events', seconds=3.0):
+    """
+    Measure the joint commands' latency at ``rate_hz``, composed or across processes.
+
+    ``executor`` (``runner.EXECUTORS``) is what the nodes spin on: the probe's and the nodes'
+    in this process when composed, the node processes' otherwise (the probe then spins on the
+    SingleThreadedExecutor). Returns the latencies (s) and, over the measured ``seconds``, the
+    force samples published and how many of them a command answered (the rest were lost or
+    skipped by the timer).
+    """
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
@@ -68,17 +76,19 @@ def measure(rate_hz, composed, trigger='timer', seconds=3.0):
     from hexapod_compliance.nodes.force_filter import ForceFilterNode
     from hexapod_compliance.nodes.impedance_controller import ImpedanceControllerNode
     from hexapod_compliance.nodes.messages import stamp_seconds
+    from hexapod_compliance.nodes.runner import EXECUTOR_ENVIRONMENT, make_executor
     probe = rclpy.create_node('latency_probe')
-    latencies = []
+    latencies, answered = [], set()
 
     def on_command(message):
         sent = stamp_seconds(message.header.stamp)
         if sent > 0.0:
             latencies.append(time.time() - sent)
+            answered.add(sent)
     probe.create_subscription(JointState, topics.leg_topic(LEG, topics.JOINT_COMMAND),
                               on_command, topics.COMMAND_QOS)
-    executor = SingleThreadedExecutor()
-    executor.add_node(probe)
+    spinner = make_executor(executor) if composed else SingleThreadedExecutor()
+    spinner.add_node(probe)
     nodes, processes = [], []
     parameters = [('sample_rate_hz', float(rate_hz)), ('cutoff_hz', float(rate_hz) / 5.0),
                   ('control_rate_hz', float(rate_hz)), ('trigger', trigger)]
@@ -88,9 +98,10 @@ def measure(rate_hz, composed, trigger='timer', seconds=3.0):
                  ImpedanceControllerNode(parameter_overrides=[Parameter(n, value=v)
                                                               for n, v in parameters[2:]])]
         for node in nodes:
-            executor.add_node(node)
+            spinner.add_node(node)
     else:
         environment = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+        environment[EXECUTOR_ENVIRONMENT] = executor
         for module, chosen in (('force_filter', parameters[:2]),
                                ('impedance_controller', parameters[2:])):
             arguments = [a for n, v in chosen for a in ('-p', f'{n}:={v}')]
@@ -99,6 +110,7 @@ def measure(rate_hz, composed, trigger='timer', seconds=3.0):
                  *arguments], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                 env=environment))
     publish = _graph_inputs(probe)
+    published = 0
     try:
         period = 1.0 / rate_hz
         warm_up = time.monotonic() + (1.0 if composed else 8.0)
@@ -107,43 +119,51 @@ def measure(rate_hz, composed, trigger='timer', seconds=3.0):
         while time.monotonic() < end:
             if time.monotonic() >= next_publish:
                 publish()
+                if time.monotonic() >= warm_up:
+                    published += 1
                 next_publish += period
             wait = min(period / 4, next_publish - time.monotonic())
-            executor.spin_once(timeout_sec=max(0.0, wait))
+            spinner.spin_once(timeout_sec=max(0.0, wait))
             if time.monotonic() < warm_up:
                 latencies.clear()
+                answered.clear()
     finally:
         for node in nodes:
+            spinner.remove_node(node)
             node.destroy_node()
+        spinner.remove_node(probe)
         probe.destroy_node()
         for process in processes:
             process.terminate()
             process.wait(timeout=10)
-    return np.array(latencies)
+    return {'latencies': np.array(latencies), 'published': published,
+            'answered': len(answered)}
 
 
-def bench_latency(rates=(100.0, 500.0, 1000.0)):
-    """Measure the latency at each rate: composed and across processes, on both triggers."""
+def bench_latency(rates=(100.0, 500.0, 1000.0), executors=('events', 'single')):
+    """Measure the latency at each rate, composed and across processes, per trigger, executor."""
     import rclpy
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     rclpy.init()
     try:
-        return {(rate, composed, trigger): measure(rate, composed, trigger)
+        return {(rate, composed, trigger, executor): measure(rate, composed, trigger, executor)
                 for trigger in ('timer', 'force') for rate in rates
-                for composed in (True, False)}
+                for composed in (True, False) for executor in executors}
     finally:
         rclpy.try_shutdown()
 
 
 def format_latency(results):
-    """Format the latency distributions for people."""
+    """Format the latency distributions and the samples answered for people."""
     lines = ['force sample -> force_filter -> impedance_controller -> joint command latency:']
-    for (rate, composed, trigger), latencies in results.items():
-        where = ('composed ' if composed else 'processes') + f' {trigger:<5}'
+    for (rate, composed, trigger, executor), result in results.items():
+        where = ('composed ' if composed else 'processes') + f' {trigger:<5} {executor:<6}'
+        latencies = result['latencies']
         if len(latencies) == 0:
             lines.append(f'  {rate:6.0f} Hz {where}  no commands received')
             continue
         p50, p99 = np.percentile(latencies, [50, 99]) * 1e3
         lines.append(f'  {rate:6.0f} Hz {where}  p50 {p50:6.2f} ms  p99 {p99:6.2f} ms  '
-                     f'max {latencies.max() * 1e3:6.2f} ms  ({len(latencies)} commands)')
+                     f'max {latencies.max() * 1e3:6.2f} ms  answered {result["answered"]} of '
+                     f'{result["published"]} samples')
     return '\n'.join(lines)

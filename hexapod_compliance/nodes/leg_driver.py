@@ -118,6 +118,7 @@ class LegDriverNode(Node):
                                                     topics.SENSOR_QOS)
         self.reported = {name: NewCounts() for name in (*self.legs, 'bus', 'clock')}
         self.clock_jumps, self.last_clock_jump_s = 0, 0.0
+        self.unstamped_samples = 0    # measurements not published for want of a clock
         self.jump_handle = self.get_clock().create_jump_callback(
             JumpThreshold(min_forward=Duration(seconds=CLOCK_JUMP_S),
                           min_backward=Duration(nanoseconds=-1)),
@@ -294,7 +295,11 @@ class LegDriverNode(Node):
             self._publish_measurements(False, True)
 
     def _publish_measurements(self, joints, forces):
-        stamp = self.get_clock().now().to_msg()
+        now = self.get_clock().now()
+        if now.nanoseconds == 0:      # use_sim_time before the first /clock: no time to stamp
+            self.unstamped_samples += 1
+            return
+        stamp = now.to_msg()
         state, wrenches, tool = None, [], None
         with self.lock:
             boards = [self.driver.boards[leg] for leg in self.legs]
@@ -372,11 +377,16 @@ class LegDriverNode(Node):
         if new and level == 0:
             level, message = 1, f'bus open; {new} frames rejected (last: {last_rejection})'
         jumps = self.reported['clock'].since_last({'jumps': self.clock_jumps}).get('jumps')
+        clock_level, clock_message = (1, f'the clock jumped {jumps} times, last '
+                                      f'{self.last_clock_jump_s:+.3f} s (watchdogs restart '
+                                      'from the new time)') if jumps else (0, 'ok')
+        if self.get_clock().now().nanoseconds == 0:
+            clock_level, clock_message = 1, (f'no /clock yet (use_sim_time): '
+                                             f'{self.unstamped_samples} measurements held back')
         array.status.append(diagnostic_status(
-            1 if jumps else 0, 'leg_driver: clock', f'the clock jumped {jumps} times, last '
-            f'{self.last_clock_jump_s:+.3f} s (watchdogs restart from the new time)' if jumps
-            else 'ok', 'clock', {'jumps': self.clock_jumps,
-                                 'last_jump_s': f'{self.last_clock_jump_s:.3f}'}))
+            clock_level, 'leg_driver: clock', clock_message, 'clock', {
+                'jumps': self.clock_jumps, 'last_jump_s': f'{self.last_clock_jump_s:.3f}',
+                'unstamped_samples': self.unstamped_samples}))
         array.status.append(diagnostic_status(
             level, 'leg_driver: CAN bus', message, self.bus_settings.channel, {
                 'interface': self.bus_settings.interface, 'frames_per_s': rate,

@@ -91,23 +91,29 @@ class HangWatchdog:
 
 EXECUTOR_ENVIRONMENT = 'HEXAPOD_COMPLIANCE_EXECUTOR'
 """``events`` (the default, where rclpy has it) or ``single``: what a node process spins on."""
+EXECUTORS = ('events', 'single')
 
 
-def process_executor():
+def make_executor(choice):
     """
-    Return a node process's executor: rclpy's EventsExecutor unless the environment says.
+    Return an executor: ``events`` (rclpy's EventsExecutor, if it has one) or ``single``.
 
-    The EventsExecutor (C++, event queue) spends a fraction of the SingleThreadedExecutor's
-    CPU on each wake-up (``hexapod-compliance bench`` measures both side by side on the rig's
-    graph); with seven processes on two cores the difference is the margin the timeouts need.
-    It is experimental in rclpy: ``single`` goes back to the SingleThreadedExecutor.
+    rclpy's SingleThreadedExecutor rebuilds its wait set in Python on every wake-up; the
+    EventsExecutor queues events in C++. ``hexapod-compliance bench`` runs the rig's graph and
+    the latency probe on both, side by side: with seven processes on two cores the difference
+    is the margin the timeouts need (on the SingleThreadedExecutor the simulator fell behind
+    real time). The EventsExecutor is experimental in rclpy.
     """
-    choice = os.environ.get(EXECUTOR_ENVIRONMENT, 'events')
-    if choice not in ('events', 'single'):
-        raise ValueError(f'{EXECUTOR_ENVIRONMENT}={choice!r}: expected events or single')
+    if choice not in EXECUTORS:
+        raise ValueError(f'executor {choice!r}: expected events or single')
     if choice == 'events' and EventsExecutor is not None:
         return EventsExecutor()
     return SingleThreadedExecutor()
+
+
+def process_executor():
+    """Return a node process's executor: ``$HEXAPOD_COMPLIANCE_EXECUTOR``, else ``events``."""
+    return make_executor(os.environ.get(EXECUTOR_ENVIRONMENT, 'events'))
 
 
 def spin_until_stopped(node_classes, keep_going, grace=SHUTDOWN_GRACE_S, started=None,
@@ -115,12 +121,11 @@ def spin_until_stopped(node_classes, keep_going, grace=SHUTDOWN_GRACE_S, started
     """
     Make ``node_classes``' nodes, spin them on ``executor`` while ``keep_going(nodes)``.
 
-    The executor is :func:`process_executor`'s unless given.
-
-    ``started(nodes)`` is called once they all exist. Then the nodes are destroyed (the last
-    made first: their threads stopped) and only then is rclpy shut down, so nothing runs on a
-    context being torn down. A spin loop stalled for HANG_EXIT_S, or a shutdown longer than
-    ``grace``, prints every stack and exits with status 1 (:class:`HangWatchdog`).
+    The executor is :func:`process_executor`'s unless given. ``started(nodes)`` is called once
+    they all exist. Then the executor is shut down and released, the nodes are destroyed (the
+    last made first: their threads stopped) and only then is rclpy shut down, so nothing runs
+    on a context being torn down. A spin loop stalled for HANG_EXIT_S, or a shutdown longer
+    than ``grace``, prints every stack and exits with status 1 (:class:`HangWatchdog`).
     """
     nodes = []
     executor = process_executor() if executor is None else executor
@@ -138,8 +143,14 @@ def spin_until_stopped(node_classes, keep_going, grace=SHUTDOWN_GRACE_S, started
         pass
     finally:
         watchdog.stopping(grace)
-        for node in reversed(nodes):
+        for node in nodes:
             executor.remove_node(node)
+        executor.shutdown()
+        # Released here, under the watchdog and while its nodes exist: an EventsExecutor left
+        # to the frame's teardown released its nodes' entities after rclpy's shutdown and hung
+        # there (once in CI, unwatched, until the bring-up killed it).
+        del executor
+        for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown()
         watchdog.cancel()
