@@ -60,6 +60,7 @@ class ClockWatcher:
         os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
+        from diagnostic_msgs.msg import DiagnosticArray
         from rosgraph_msgs.msg import Clock
         from std_srvs.srv import Trigger
 
@@ -72,12 +73,22 @@ class ClockWatcher:
         self.node.create_subscription(
             Clock, topics.CLOCK, lambda m: setattr(self, 'seconds', stamp_seconds(m.clock)),
             topics.CLOCK_QOS)
+        self.recorded = set()
+        self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diagnostics,
+                                      topics.STATE_QOS)
         self.trigger = Trigger
         self.start_insertion = self.node.create_client(Trigger, topics.INSERTION_START_SERVICE)
         self.insertion_answer = None
         self.insertion_refusals = []
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
+
+    def _on_diagnostics(self, array):
+        """Keep the topics the recorder has written a message of (its status's counts)."""
+        for status in array.status:
+            if status.name == 'bag_recorder':
+                self.recorded |= {kv.key for kv in status.values
+                                  if kv.key.startswith('/') and kv.value not in ('', '0')}
 
     def ask_to_insert(self):
         """
@@ -111,9 +122,10 @@ def run_graph_experiment(name, controller, duration_s=None, bag_directory=None, 
     Run scenario ``name`` through the node graph and measure it from its bag.
 
     Returns the record of the scenario's measured leg (``runner: graph``, ``bag``). An
-    insertion is asked for through ``/insertion/start`` at the scenario's start time.
+    insertion is asked for through ``/insertion/start`` at the scenario's start time, once the
+    recorder has written the insertion's state and the tool force.
     """
-    from hexapod_compliance.bags.reader import bag_records
+    from hexapod_compliance.bags.reader import bag_records, INSERTION_STATE, TOOL_WRENCH
     scenario = find_scenario(name)
     duration = scenario.duration_s if duration_s is None else float(duration_s)
     stamp = time.strftime('%Y%m%d-%H%M%S')
@@ -137,8 +149,10 @@ def run_graph_experiment(name, controller, duration_s=None, bag_directory=None, 
                     raise RuntimeError(f'no /clock after {STARTUP_TIMEOUT_S} s; see {logs}')
                 continue
             start_clock = watcher.seconds if start_clock is None else start_clock
+            # Not before the bag holds the insertion's state and force: the bag starts idle.
             if scenario.insertion_start_s is not None and \
-                    watcher.seconds - start_clock >= scenario.insertion_start_s:
+                    watcher.seconds - start_clock >= scenario.insertion_start_s and \
+                    {INSERTION_STATE, TOOL_WRENCH} <= watcher.recorded:
                 watcher.ask_to_insert()
             if watcher.seconds - start_clock >= duration:
                 break
