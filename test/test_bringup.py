@@ -122,8 +122,10 @@ def test_composed_graph_runs_in_one_process_and_stops(tmp_path):
 
 
 @pytest.mark.parametrize('choice, executor', [
-    (None, 'EventsExecutor'), ('events', 'EventsExecutor'), ('single', 'SingleThreadedExecutor')])
-def test_a_node_process_spins_on_the_events_executor_unless_told(monkeypatch, choice, executor):
+    (None, 'SingleThreadedExecutor'), ('events', 'EventsExecutor'),
+    ('single', 'SingleThreadedExecutor')])
+def test_a_node_process_spins_on_the_executor_its_environment_names(monkeypatch, choice,
+                                                                    executor):
     if choice is not None:
         monkeypatch.setenv(EXECUTOR_ENVIRONMENT, choice)
     else:

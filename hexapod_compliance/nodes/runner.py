@@ -90,7 +90,7 @@ class HangWatchdog:
 
 
 EXECUTOR_ENVIRONMENT = 'HEXAPOD_COMPLIANCE_EXECUTOR'
-"""``events`` (the default, where rclpy has it) or ``single``: what a node process spins on."""
+"""``single`` (the default) or ``events`` (where rclpy has it): what a node process spins on."""
 EXECUTORS = ('events', 'single')
 
 
@@ -102,7 +102,8 @@ def make_executor(choice):
     EventsExecutor queues events in C++. ``hexapod-compliance bench`` runs the rig's graph and
     the latency probe on both, side by side: with seven processes on two cores the difference
     is the margin the timeouts need (on the SingleThreadedExecutor the simulator fell behind
-    real time). The EventsExecutor is experimental in rclpy.
+    real time). The EventsExecutor is experimental in rclpy, and not yet the default here:
+    in its first four runs of the suite each run failed somewhere else (README).
     """
     if choice not in EXECUTORS:
         raise ValueError(f'executor {choice!r}: expected events or single')
@@ -112,8 +113,8 @@ def make_executor(choice):
 
 
 def process_executor():
-    """Return a node process's executor: ``$HEXAPOD_COMPLIANCE_EXECUTOR``, else ``events``."""
-    return make_executor(os.environ.get(EXECUTOR_ENVIRONMENT, 'events'))
+    """Return a node process's executor: ``$HEXAPOD_COMPLIANCE_EXECUTOR``, else ``single``."""
+    return make_executor(os.environ.get(EXECUTOR_ENVIRONMENT, 'single'))
 
 
 def spin_until_stopped(node_classes, keep_going, grace=SHUTDOWN_GRACE_S, started=None,
