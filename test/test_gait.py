@@ -342,3 +342,29 @@ def test_a_measured_load_on_the_body_is_taken_over_by_the_feet():
         assert pushed[leg].desired_force < free[leg].desired_force - 2.0
     for leg in ('lr', 'rr'):
         assert pushed[leg].desired_force > free[leg].desired_force - 0.5
+
+
+def test_a_gait_started_with_a_foot_in_the_air_lowers_it_to_the_ground_then_walks():
+    """
+    A foot held up (a gait restarted mid-swing) over ground 1 cm below the nominal stance.
+
+    Before, the foot took its nominal height, still above the ground, and the gait waited for
+    its contact for ever (seen in CI after a restarted gait_generator). The rear foot stands.
+    """
+    gait = GaitGenerator(rig_geometry())
+    front = gait.legs['front']
+    ground = front.neutral[2] - 0.01
+    feet = {name: leg.neutral.copy() for name, leg in gait.legs.items()}
+    feet['front'][2] = ground + 0.04
+    log = []
+    for _ in range(int(10.0 / DT)):
+        contacts = {'front': front.reference[2] <= ground + 1e-9, 'rear': True}
+        log.append(gait.update(DT, [0.0, 0.0, 0.0], 0.0, contacts, {}, HEIGHT, 0.0,
+                               feet=feet))
+        if gait.started:
+            break
+    assert not log[0]['front'].stance and log[0]['front'].searching
+    assert gait.started, 'the gait never started'
+    heights = [plans['front'].reference[2] for plans in log if not plans['front'].stance]
+    assert heights[0] == pytest.approx(feet['front'][2], abs=1e-3)
+    assert np.all(np.diff(heights) <= 1e-12) and heights[-1] <= ground + 1e-9

@@ -252,19 +252,28 @@ class GaitGenerator:
                 leg.neutral = self.geometry.nominal_foot(name, new.body_height_m)
         self._configure_distribution()
 
-    def adopt_feet(self, feet):
+    def adopt_feet(self, feet, contacts=None):
         """
         Take the measured feet's horizontal positions (m, base_link) as the references.
 
         Once, before walking starts: a gait (re)started under a robot that stands where an
         earlier gait left it holds the feet there instead of pulling them to the nominal
         stance (which slides the body back by as much). Heights stay nominal: the stance legs'
-        force loops set them.
+        force loops set them. A foot without contact in ``contacts`` (held in the air by a
+        gait stopped mid-swing, or over ground below the nominal stance) searches down for
+        the ground from where it is, as a swing's end does (at most ``search_depth`` below
+        the nominal stance): the gait starts once every foot stands.
         """
         if self.started or self._adopted:
             return
         for name, leg in self.legs.items():
-            leg.reference[:2] = np.asarray(feet[name], dtype=float)[:2]
+            foot = np.asarray(feet[name], dtype=float)
+            leg.reference[:2] = foot[:2]
+            if contacts is not None and not contacts.get(name, False):
+                leg.reference = foot.copy()
+                p = self.parameters
+                self._lift_off(leg, (1.0 - p.duty_factor) * p.cycle_s)
+                leg.searching = True
         self._adopted = True
 
     def _start_phase(self, velocity, omega):
@@ -367,7 +376,7 @@ class GaitGenerator:
         omega = np.array([0.0, 0.0, yaw_rate])
         stepping = walking and p.gait != 'stand'
         if feet is not None and all(name in feet for name in self.legs):
-            self.adopt_feet(feet)
+            self.adopt_feet(feet, contacts)
         if stepping and not self.started:
             standing = all(contacts.get(name, False) for name in self.legs)
             self._standing_since = (self._standing_since if self._standing_since is not None
