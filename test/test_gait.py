@@ -368,3 +368,9 @@ def test_a_gait_started_with_a_foot_in_the_air_lowers_it_to_the_ground_then_walk
     heights = [plans['front'].reference[2] for plans in log if not plans['front'].stance]
     assert heights[0] == pytest.approx(feet['front'][2], abs=1e-3)
     assert np.all(np.diff(heights) <= 1e-12) and heights[-1] <= ground + 1e-9
+    # A robot on its stand holds the nominal stance, feet in the air but not raised: unchanged.
+    on_stand = GaitGenerator(rig_geometry())
+    plans = on_stand.update(DT, [0.0, 0.0, 0.0], 0.0, dict.fromkeys(feet, False), {}, HEIGHT,
+                            0.0, feet={name: leg.neutral.copy()
+                                       for name, leg in on_stand.legs.items()})
+    assert all(plan.stance and not plan.searching for plan in plans.values())

@@ -73,6 +73,9 @@ PHASE_OFFSETS = {
 """Phase offset of each leg's stance start, per gait (``stand``: every leg always in stance)."""
 PHASE_STEPS = 400
 """Phases tried when the gait starts (:meth:`GaitGenerator._start_phase`): 0.02 s of 8 s."""
+RAISED_FOOT_M = 0.005
+"""A foot this far above its nominal stance and without contact when the gait starts is held
+in the air: it searches down for the ground (:meth:`GaitGenerator.adopt_feet`)."""
 
 
 @dataclass(frozen=True)
@@ -259,17 +262,19 @@ class GaitGenerator:
         Once, before walking starts: a gait (re)started under a robot that stands where an
         earlier gait left it holds the feet there instead of pulling them to the nominal
         stance (which slides the body back by as much). Heights stay nominal: the stance legs'
-        force loops set them. A foot without contact in ``contacts`` (held in the air by a
-        gait stopped mid-swing, or over ground below the nominal stance) searches down for
-        the ground from where it is, as a swing's end does (at most ``search_depth`` below
-        the nominal stance): the gait starts once every foot stands.
+        force loops set them. A foot without contact in ``contacts`` and above its nominal
+        stance by more than RAISED_FOOT_M (held in the air by a gait stopped mid-swing, maybe
+        over ground below the nominal stance) searches down for the ground from where it is,
+        as a swing's end does (at most ``search_depth`` below the nominal stance): the gait
+        starts once every foot stands. A robot on its stand holds the nominal stance.
         """
         if self.started or self._adopted:
             return
         for name, leg in self.legs.items():
             foot = np.asarray(feet[name], dtype=float)
             leg.reference[:2] = foot[:2]
-            if contacts is not None and not contacts.get(name, False):
+            if contacts is not None and not contacts.get(name, False) and \
+                    foot[2] > leg.neutral[2] + RAISED_FOOT_M:
                 leg.reference = foot.copy()
                 p = self.parameters
                 self._lift_off(leg, (1.0 - p.duty_factor) * p.cycle_s)
