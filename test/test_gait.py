@@ -366,7 +366,7 @@ def test_a_gait_started_with_a_foot_in_the_air_lowers_it_to_the_ground_then_walk
     assert not log[0]['front'].stance and log[0]['front'].searching
     assert gait.started, 'the gait never started'
     heights = [plans['front'].reference[2] for plans in log if not plans['front'].stance]
-    assert heights[0] == pytest.approx(feet['front'][2], abs=1e-3)
+    assert heights[0] == pytest.approx(front.neutral[2], abs=1e-3)    # down at once
     assert np.all(np.diff(heights) <= 1e-12) and heights[-1] <= ground + 1e-9
     # A robot on its stand holds the nominal stance, feet in the air but not raised: unchanged.
     on_stand = GaitGenerator(rig_geometry())

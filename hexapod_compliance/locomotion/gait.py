@@ -264,9 +264,10 @@ class GaitGenerator:
         stance (which slides the body back by as much). Heights stay nominal: the stance legs'
         force loops set them. A foot without contact in ``contacts`` and above its nominal
         stance by more than RAISED_FOOT_M (held in the air by a gait stopped mid-swing, maybe
-        over ground below the nominal stance) searches down for the ground from where it is,
-        as a swing's end does (at most ``search_depth`` below the nominal stance): the gait
-        starts once every foot stands. A robot on its stand holds the nominal stance.
+        over ground below the nominal stance) goes to its nominal height and on down, as a
+        swing's end searches for the ground (at most ``search_depth`` below the nominal
+        stance): the gait starts once every foot stands. A robot on its stand holds the
+        nominal stance.
         """
         if self.started or self._adopted:
             return
@@ -275,7 +276,6 @@ class GaitGenerator:
             leg.reference[:2] = foot[:2]
             if contacts is not None and not contacts.get(name, False) and \
                     foot[2] > leg.neutral[2] + RAISED_FOOT_M:
-                leg.reference = foot.copy()
                 p = self.parameters
                 self._lift_off(leg, (1.0 - p.duty_factor) * p.cycle_s)
                 leg.searching = True
