@@ -10,6 +10,7 @@ the rig walks on. After every test: no node died, no setpoint outside the joint 
 
 import campaign
 from campaign import record, walked_in, walks_on
+import numpy as np
 import pytest
 
 pytestmark = pytest.mark.slow
@@ -100,7 +101,22 @@ def test_a_stopped_heartbeat_stops_the_commands_to_that_board_until_it_returns(r
         returned = rig.monitor.first_heartbeat(node, seen.time, lambda state, faults: True)
         return returned is not None
     assert rig.spin_until(heard_again, 10.0), 'the bus monitor never heard the board again'
-    assert rig.monitor.setpoints_between(node, seen.time, returned) == 0, 'commanded blind'
+    # Blind: on the monitor's own clock, from the driver's heartbeat timeout (simulated time,
+    # mapped to the monitor's through the odometry's arrivals: the pace varies under load)
+    # after the last heartbeat before the gap, with 0.1 s for its check and the bus clients'
+    # jitter, to the return. Not from the diagnostics' arrival: the monitor's client lags them
+    # (setpoints sent before the timeout then counted as blind once, in CI).
+    from hexapod_compliance.nodes.leg_driver import TUNABLE
+    timeout_s = next(spec.default for spec in TUNABLE if spec.name == 'heartbeat_timeout_s')
+    silent_from = max(t for t, _, _ in rig.monitor.heartbeats[node] if t < returned)
+    walls, sims = np.array([(wall, sim) for wall, sim, _ in rig.watch.odom
+                            if wall >= silent_from - 1.0]).T
+    blind_from = float(np.interp(np.interp(silent_from, walls, sims) + timeout_s + 0.1,
+                                 sims, walls))
+    assert returned - blind_from > 0.3, 'the heartbeat stop was not seen on the bus'
+    assert rig.monitor.setpoints_between(node, blind_from, returned) == 0, \
+        ('commanded blind', [round(t - blind_from, 3) for t in rig.monitor.setpoint_times[node]
+                             if blind_from <= t < returned])
     # Within a second of the monitor's time from its first heartbeat (the monitor's client
     # may lag the driver's diagnostics by a second or more on a loaded machine: seen in CI).
     assert rig.spin_until(lambda: rig.monitor.setpoints_between(
