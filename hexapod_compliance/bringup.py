@@ -6,11 +6,13 @@ Bring up the node graph of a scenario: separate processes (what a launch file do
 ``hexapod-compliance bringup --scenario rig_sand`` starts ``sim_hardware``, ``leg_driver``,
 ``force_filter``, ``impedance_controller``, ``gait_generator`` and ``body_accommodation``, each
 with ``--params-file config/<scenario>.yaml`` and loopback-only DDS discovery, writes each
-process's output to a log file, forwards Ctrl-C (SIGINT) and SIGTERM to every node and waits
-for them, killing what does not stop in time. Each child also gets SIGTERM if the bring-up
-itself dies (Linux ``PR_SET_PDEATHSIG``, set by the node itself at start-up: see
-:data:`PARENT_ENVIRONMENT`), so no node is left orphaned. ``--composed`` runs all
-nodes in one process on a single-threaded executor, over an in-process CAN bus.
+process's output to a log file, and on Ctrl-C (SIGINT) or SIGTERM stops the nodes one at a
+time, the last started first, killing what does not stop in time (:func:`stop_processes`).
+Each node runs in a process group of its own, so a terminal's Ctrl-C reaches the bring-up
+alone. Each child also gets SIGTERM if the bring-up itself dies (Linux ``PR_SET_PDEATHSIG``,
+set by the node itself at start-up: see :data:`PARENT_ENVIRONMENT`), so no node is left
+orphaned. ``--composed`` runs all nodes in one process on a single-threaded executor, over an
+in-process CAN bus.
 """
 
 import os
@@ -68,31 +70,37 @@ def start_processes(scenario, log_directory, nodes=NODES, extra_arguments=(),
         environment = {**loopback_environment(), **(extra_environment or {}),
                        PARENT_ENVIRONMENT: str(os.getpid())}
         processes[node] = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT,
-                                           env=environment)
+                                           env=environment, process_group=0)
         log.close()
     return processes
 
 
 def stop_processes(processes, timeout=STOP_TIMEOUT_S):
     """
-    Send SIGINT to every process, wait up to ``timeout`` s, then kill the rest.
+    Stop the processes one at a time, the last started first; return ``{name: exit code}``.
 
-    One that does not stop in time is first asked for its Python stacks (SIGUSR1: every node
-    prints them to its log), so that its log says where it hung.
+    Each is sent SIGINT and given ``timeout`` s; one that does not stop in time is first asked
+    for its Python stacks (SIGUSR1: every node prints them to its log), then killed.
+
+    One at a time because Fast DDS 2.14 can hang a participant's deletion while a discovery
+    callback is in flight (eProsima/Fast-DDS#6513): stopped all at once, a node whose peers'
+    endpoints were going away while it deleted its own participant hung in about one
+    bring-up in five (gdb: rmw ``destroy_participant`` spinning in ``set_listener``, the
+    receive thread blocked in ``onReaderDiscovery``), until its hang watchdog ended it.
     """
-    for process in processes.values():
+    codes = {}
+    for name, process in reversed(list(processes.items())):
         if process.poll() is None:
             process.send_signal(signal.SIGINT)
-    deadline = time.monotonic() + timeout
-    for process in processes.values():
         try:
-            process.wait(timeout=max(0.1, deadline - time.monotonic()))
+            process.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
             process.send_signal(signal.SIGUSR1)
             time.sleep(STACK_DUMP_S)
             process.kill()
             process.wait()
-    return {name: process.returncode for name, process in processes.items()}
+        codes[name] = process.returncode
+    return {name: codes[name] for name in processes}
 
 
 def run_processes(scenario, log_directory, duration=None):

@@ -10,7 +10,7 @@ import sys
 import time
 
 from conftest import fresh_ros_domain
-from hexapod_compliance.bringup import NODES
+from hexapod_compliance.bringup import NODES, stop_processes
 from hexapod_compliance.nodes.runner import EXECUTOR_ENVIRONMENT, process_executor
 import pytest
 import rclpy
@@ -42,9 +42,11 @@ def alive(pid):
 
 
 def start(tmp_path, *arguments):
+    """Start a bring-up as a terminal would: the leader of a process group of its own."""
     command = [sys.executable, '-m', 'hexapod_compliance.cli', 'bringup', '--scenario',
                'rig_sand', '--log-dir', str(tmp_path), *arguments]
-    return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            process_group=0)
 
 
 def wait_until_in_the_graph(names, timeout=60.0):
@@ -80,27 +82,52 @@ def wait_for_children(process, count, timeout=30.0):
     raise AssertionError(f'only {children_of(process.pid)} started')
 
 
-# A node now and then did not stop within 10 s of Ctrl-C: its stacks (dumped by the bring-up
-# before the kill) showed leg_driver's bus thread in Publisher.publish and SIGINT unhandled.
-# Not reproduced here (test_two_processes kills readers mid-stream, then stops the driver);
-# such a node now exits by itself with its stacks (runner.HangWatchdog, tested below). Known,
-# not fixed: one more try, so that a hang every run still fails.
-@pytest.mark.flaky(reruns=1)
 def test_ctrl_c_stops_every_node_cleanly(tmp_path):
     fresh_ros_domain()                                 # the bring-up's nodes are its own
     bringup = start(tmp_path)
     children = wait_for_children(bringup, len(NODES))
     assert wait_until_in_the_graph(NODES), 'the graph did not come up'
     time.sleep(1.0)                                    # and let it run
-    bringup.send_signal(signal.SIGINT)
-    output, _ = bringup.communicate(timeout=30)
+    os.killpg(bringup.pid, signal.SIGINT)              # a terminal's Ctrl-C: the whole group
+    output, _ = bringup.communicate(timeout=60)
     assert bringup.returncode == 0, output
+    assert 'stopped: ' + ', '.join(f'{node} (0)' for node in NODES) in output
     assert f'logs in {tmp_path}' in output
     assert 'stopped:' in output
     assert not [pid for pid in children if alive(pid)]
     for node in NODES:
         assert (tmp_path / f'{node}.log').exists()
     assert 'CAN bus open' in (tmp_path / 'leg_driver.log').read_text()
+
+
+STOPPING_PROCESS = """
+import signal, sys, time
+def stop(*_):
+    with open(sys.argv[1], 'a') as log:
+        log.write(sys.argv[2] + ' asked\\n')
+    time.sleep(0.3)                                    # a node's shutdown takes a while
+    with open(sys.argv[1], 'a') as log:
+        log.write(sys.argv[2] + ' stopped\\n')
+    sys.exit(0)
+signal.signal(signal.SIGINT, stop)
+print('ready', flush=True)
+while True:
+    time.sleep(0.05)
+"""
+
+
+def test_processes_are_stopped_one_at_a_time_the_last_started_first(tmp_path):
+    log = tmp_path / 'stops.log'
+    processes = {name: subprocess.Popen([sys.executable, '-c', STOPPING_PROCESS, str(log), name],
+                                        stdout=subprocess.PIPE, text=True)
+                 for name in ('sim', 'driver', 'controller')}
+    for process in processes.values():
+        assert process.stdout.readline() == 'ready\n'
+        process.stdout.close()
+    assert stop_processes(processes) == {'sim': 0, 'driver': 0, 'controller': 0}
+    assert log.read_text().split('\n') == [
+        'controller asked', 'controller stopped', 'driver asked', 'driver stopped',
+        'sim asked', 'sim stopped', '']
 
 
 def test_nodes_do_not_outlive_a_killed_bring_up(tmp_path):
