@@ -15,6 +15,7 @@ import sys
 
 from conftest import fresh_ros_domain
 from diagnostic_msgs.msg import DiagnosticArray
+from hexapod_compliance.bringup import stop_processes
 import numpy as np
 import pytest
 import rclpy
@@ -143,11 +144,10 @@ def test_nodes_stop_on_ctrl_c_after_their_readers_vanished():
                 reader.kill()
                 reader.wait()
         graph.spin_for(0.2)
-        for process in (driver, sim):
-            process.send_signal(signal.SIGINT)
-        for process in (driver, sim):
-            process.wait(timeout=8.0)                    # runner.SHUTDOWN_GRACE_S is 5 s
-            assert process.returncode == 0, process.stderr.read()
+        codes = stop_processes({'sim_hardware': sim, 'leg_driver': driver},
+                               timeout=8.0)              # runner.SHUTDOWN_GRACE_S is 5 s
+        assert codes == {'sim_hardware': 0, 'leg_driver': 0}, \
+            (codes, driver.stderr.read(), sim.stderr.read())
     finally:
         graph.close()
         stop(sim)
