@@ -271,13 +271,13 @@ class GaitGenerator:
         """
         if self.started or self._adopted:
             return
+        swing_s = (1.0 - self.parameters.duty_factor) * self.parameters.cycle_s
         for name, leg in self.legs.items():
             foot = np.asarray(feet[name], dtype=float)
             leg.reference[:2] = foot[:2]
             if contacts is not None and not contacts.get(name, False) and \
                     foot[2] > leg.neutral[2] + RAISED_FOOT_M:
-                p = self.parameters
-                self._lift_off(leg, (1.0 - p.duty_factor) * p.cycle_s)
+                self._lift_off(leg, swing_s)
                 leg.searching = True
         self._adopted = True
 

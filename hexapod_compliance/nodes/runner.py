@@ -103,10 +103,10 @@ def make_executor(choice):
     the latency probe on both, side by side: with seven processes on two cores the difference
     is the margin the timeouts need (on the SingleThreadedExecutor the simulator fell behind
     real time). The EventsExecutor is experimental in rclpy, and not yet the default here:
-    in its first four runs of the suite each run failed somewhere else (README).
+    each of its five runs of the suite failed somewhere (README).
     """
     if choice not in EXECUTORS:
-        raise ValueError(f'executor {choice!r}: expected events or single')
+        raise ValueError(f'executor {choice!r}: expected {" or ".join(EXECUTORS)}')
     if choice == 'events' and EventsExecutor is not None:
         return EventsExecutor()
     return SingleThreadedExecutor()
