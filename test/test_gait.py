@@ -344,18 +344,22 @@ def test_a_measured_load_on_the_body_is_taken_over_by_the_feet():
         assert pushed[leg].desired_force > free[leg].desired_force - 0.5
 
 
-def test_a_gait_started_with_a_foot_in_the_air_lowers_it_to_the_ground_then_walks():
+@pytest.mark.parametrize('above_ground_m', [0.04, 0.006])
+def test_a_gait_started_with_a_foot_in_the_air_lowers_it_to_the_ground_then_walks(
+        above_ground_m):
     """
     A foot held up (a gait restarted mid-swing) over ground 1 cm below the nominal stance.
 
     Before, the foot took its nominal height, still above the ground, and the gait waited for
     its contact for ever (seen in CI after a restarted gait_generator). The rear foot stands.
+    A foot held 3 cm above the nominal stance goes down to it at once; one held 4 mm below
+    it (not raised, yet in the air: seen in CI too) searches on from where it is.
     """
     gait = GaitGenerator(rig_geometry())
     front = gait.legs['front']
     ground = front.neutral[2] - 0.01
     feet = {name: leg.neutral.copy() for name, leg in gait.legs.items()}
-    feet['front'][2] = ground + 0.04
+    feet['front'][2] = ground + above_ground_m
     log = []
     for _ in range(int(10.0 / DT)):
         contacts = {'front': front.reference[2] <= ground + 1e-9, 'rear': True}
@@ -366,7 +370,7 @@ def test_a_gait_started_with_a_foot_in_the_air_lowers_it_to_the_ground_then_walk
     assert not log[0]['front'].stance and log[0]['front'].searching
     assert gait.started, 'the gait never started'
     heights = [plans['front'].reference[2] for plans in log if not plans['front'].stance]
-    assert heights[0] == pytest.approx(front.neutral[2], abs=1e-3)    # down at once
+    assert heights[0] == pytest.approx(min(front.neutral[2], feet['front'][2]), abs=1e-3)
     assert np.all(np.diff(heights) <= 1e-12) and heights[-1] <= ground + 1e-9
     # A robot on its stand holds the nominal stance, feet in the air but not raised: unchanged.
     on_stand = GaitGenerator(rig_geometry())

@@ -262,21 +262,25 @@ class GaitGenerator:
         Once, before walking starts: a gait (re)started under a robot that stands where an
         earlier gait left it holds the feet there instead of pulling them to the nominal
         stance (which slides the body back by as much). Heights stay nominal: the stance legs'
-        force loops set them. A foot without contact in ``contacts`` and above its nominal
-        stance by more than RAISED_FOOT_M (held in the air by a gait stopped mid-swing, maybe
-        over ground below the nominal stance) goes to its nominal height and on down, as a
-        swing's end searches for the ground (at most ``search_depth`` below the nominal
-        stance): the gait starts once every foot stands. A robot on its stand holds the
-        nominal stance.
+        force loops set them. A foot without contact in ``contacts`` (held in the air by a
+        gait stopped mid-swing, maybe over ground below the nominal stance) searches down for
+        the ground, as a swing's end does (at most ``search_depth`` below the nominal stance),
+        from its nominal height or from where it is if that is lower; the gait starts once
+        every foot stands. It does so when another foot stands on the ground, or when it is
+        above its nominal stance by more than RAISED_FOOT_M: a robot on its stand, every foot
+        in the nominal stance without contact, holds that stance until it is let down.
         """
         if self.started or self._adopted:
             return
         swing_s = (1.0 - self.parameters.duty_factor) * self.parameters.cycle_s
+        standing = contacts is not None and any(contacts.get(name, False) for name in self.legs)
         for name, leg in self.legs.items():
             foot = np.asarray(feet[name], dtype=float)
             leg.reference[:2] = foot[:2]
-            if contacts is not None and not contacts.get(name, False) and \
-                    foot[2] > leg.neutral[2] + RAISED_FOOT_M:
+            if contacts is None or contacts.get(name, False):
+                continue
+            if standing or foot[2] > leg.neutral[2] + RAISED_FOOT_M:
+                leg.reference[2] = min(leg.neutral[2], foot[2])
                 self._lift_off(leg, swing_s)
                 leg.searching = True
         self._adopted = True

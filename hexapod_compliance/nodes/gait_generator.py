@@ -133,7 +133,7 @@ class GaitGeneratorNode(Node):
         self.velocity = {}
         self.refused_velocities = {'cmd_vel': 0, 'accommodation': 0}
         self.reported_refusals = NewCounts()
-        self.contacts = dict.fromkeys(self.legs, False)
+        self.contacts = {}
         self.transfer_forces = dict.fromkeys(self.legs, 0.0)
         self.normal_forces = dict.fromkeys(self.legs, 0.0)
         self.feet = {}
@@ -248,7 +248,7 @@ class GaitGeneratorNode(Node):
         array.status.append(self._commands_status())
         array.status.append(self._pause_status())
         if self.values['walking'] and not self.gait.started:
-            down = ', '.join(f'{leg} {"yes" if self.contacts[leg] else "no"}'
+            down = ', '.join(f'{leg} {"yes" if self.contacts.get(leg) else "no"}'
                              for leg in self.legs)
             array.status.append(diagnostic_status(
                 1, 'gait_generator: start', 'asked to walk, waiting for every foot to stand '
@@ -328,8 +328,9 @@ class GaitGeneratorNode(Node):
                 f'{self.values["controller_timeout_s"]:g} s old)') if lagging else None
 
     def _plan(self):
-        if self.height is None or len(self.feet) < len(self.legs):
-            return       # no body height or feet yet: nothing to plan on, nor to start from
+        if self.height is None or len(self.feet) < len(self.legs) or \
+                len(self.contacts) < len(self.legs):
+            return       # no body height, feet or contacts yet: nothing to plan or start from
         now = self.now()
         self.pause = self._pause_reason(now)
         if self.pause is not None:
