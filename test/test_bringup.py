@@ -93,7 +93,6 @@ def test_ctrl_c_stops_every_node_cleanly(tmp_path):
     assert bringup.returncode == 0, output
     assert 'stopped: ' + ', '.join(f'{node} (0)' for node in NODES) in output
     assert f'logs in {tmp_path}' in output
-    assert 'stopped:' in output
     assert not [pid for pid in children if alive(pid)]
     for node in NODES:
         assert (tmp_path / f'{node}.log').exists()
