@@ -4,6 +4,7 @@
 
 import time
 
+from hexapod_compliance.nodes.diagnostics_monitor import reporter
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import JointState
@@ -16,17 +17,19 @@ class Probe:
         self.node = rclpy.create_node(name)
         self.latest = {}
         self.counts = {}
+        self.statuses = {}
 
     def subscribe(self, message_type, topic):
         def store(message):
             self.latest[topic] = message
             self.counts[topic] = self.counts.get(topic, 0) + 1
+            if topic == '/diagnostics' and message.status:     # each node's last report, whole
+                self.statuses[reporter(message.status[0].name)] = message.status
         self.node.create_subscription(message_type, topic, store, 10)
 
     def diagnostics(self):
-        """Return ``{status name: status}`` of the last /diagnostics message."""
-        array = self.latest.get('/diagnostics')
-        return {} if array is None else {status.name: status for status in array.status}
+        """Return ``{status name: status}`` of every node's last /diagnostics report."""
+        return {status.name: status for report in self.statuses.values() for status in report}
 
     def value(self, status_name, key):
         status = self.diagnostics().get(status_name)

@@ -1,15 +1,17 @@
 # Copyright 2026 The hexapod_compliance authors
 # SPDX-License-Identifier: Apache-2.0
-"""force_filter, body_accommodation and gait_generator on a real rclpy graph (no simulator)."""
+"""force_filter, impedance_controller, body_accommodation, gait_generator on an rclpy graph."""
 
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, TwistStamped, WrenchStamped
 from hexapod_compliance.locomotion.body import hexapod_geometry, joint_names, rig_geometry
+from hexapod_compliance.nodes import messages
 from hexapod_compliance.nodes.body_accommodation import BodyAccommodationNode
 from hexapod_compliance.nodes.force_filter import ForceFilterNode
 from hexapod_compliance.nodes.gait_generator import GaitGeneratorNode
+from hexapod_compliance.nodes.impedance_controller import ImpedanceControllerNode
 from hexapod_compliance.nodes.messages import wrench_message
 from hexapod_compliance.nodes.topics import LATCHED_QOS
 from hexapod_compliance.sensing.foot_force import FootForceFilter
@@ -91,6 +93,38 @@ def test_a_sensor_that_never_sent_or_went_silent_is_reported(filter_rig):
         lambda: filter_rig.probe.diagnostics()[status].message.startswith(
             'no raw samples for'), 2.0)
     assert filter_rig.probe.diagnostics()[status].level == b'\x02'
+
+
+@pytest.fixture
+def slow_reports(monkeypatch):
+    """Periodic /diagnostics once a minute: what a test then sees was reported at once."""
+    monkeypatch.setattr(messages, 'DIAGNOSTICS_PERIOD_S', 60.0)
+
+
+def test_a_dropout_is_reported_as_soon_as_the_samples_return(slow_reports):
+    rig = FilterRig()
+    try:
+        assert rig.graph.spin_until(lambda: rig.publisher.get_subscription_count() > 0, 2.0)
+        rig.send(np.tile([0.0, 0.0, 12.0, 0.0, 0.0, 0.0], (10, 1)))
+        assert 'force_filter: front' not in rig.probe.diagnostics()
+        after_gap = rclpy.time.Time(seconds=100.5).to_msg()        # 0.41 s after the last
+        rig.publisher.publish(wrench_message(after_gap, 'front_foot', [0, 0, 12], [0, 0, 0]))
+        assert rig.graph.spin_until(lambda: 'samples missing: a gap of 0.410 s' in getattr(
+            rig.probe.diagnostics().get('force_filter: front'), 'message', ''), 2.0)
+    finally:
+        rig.graph.close()
+
+
+def test_a_controller_that_begins_to_hold_reports_it_at_once(slow_reports):
+    controller = ImpedanceControllerNode()
+    probe = Probe()
+    probe.subscribe(DiagnosticArray, '/diagnostics')
+    graph = Graph(controller, probe.node)
+    try:
+        assert graph.spin_until(lambda: getattr(probe.diagnostics().get(
+            'impedance_controller: front'), 'message', '') == 'holding: no joint states yet', 2.0)
+    finally:
+        graph.close()
 
 
 def test_filter_settings_change_at_run_time_and_bad_ones_are_refused(filter_rig):

@@ -11,6 +11,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from hexapod_compliance.hardware.protocol import BoardState
 from hexapod_compliance.locomotion.kinematics import JOINT_LIMITS
+from hexapod_compliance.nodes import messages
 from hexapod_compliance.nodes.leg_driver import LegDriverNode
 from hexapod_compliance.nodes.sim_hardware import SimHardwareNode
 import numpy as np
@@ -25,6 +26,7 @@ from std_srvs.srv import SetBool, Trigger
 channels = (f'hw-{os.getpid()}-{i}' for i in itertools.count())
 FRONT = 'leg_driver: front board'
 BUS = 'leg_driver: CAN bus'
+SIMULATION = 'sim_hardware: simulation'
 
 
 @pytest.fixture(scope='module', autouse=True)
@@ -120,6 +122,28 @@ def test_watchdog_holds_the_boards_when_commands_stop(rig):
     assert 'no joint command' in probe.diagnostics()[FRONT].message
 
 
+def test_the_watchdog_reports_the_hold_at_once(monkeypatch):
+    """With periodic reports once a minute, the hold still shows right after the timeout."""
+    monkeypatch.setattr(messages, 'DIAGNOSTICS_PERIOD_S', 60.0)
+    channel = Parameter('can_channel', value=next(channels))
+    sim = SimHardwareNode(parameter_overrides=[channel])
+    driver = LegDriverNode(parameter_overrides=[channel, Parameter('enable_on_start', value=True)])
+    probe = Probe()
+    probe.subscribe(JointState, '/joint_states')
+    probe.subscribe(DiagnosticArray, '/diagnostics')
+    graph = Graph(sim, driver, probe.node)
+    try:
+        assert graph.spin_until(
+            lambda: sim.simulation.boards['front'].state is BoardState.ENABLED and
+            '/joint_states' in probe.latest, 5.0)
+        command_loop(graph, probe, front_joints(probe), 0.3)
+        assert FRONT not in probe.diagnostics()
+        assert graph.spin_until(lambda: 'no joint command' in getattr(
+            probe.diagnostics().get(FRONT), 'message', ''), 2.0)
+    finally:
+        graph.close()
+
+
 def test_heartbeat_loss_reports_the_board_and_stops_commanding_it():
     graph, sim, driver, probe = start(
         sim_parameters=[Parameter('heartbeat_stops', value=['front:1.5'])])
@@ -165,8 +189,8 @@ def test_emergency_stop_and_enable_services(rig):
         lambda: sim.simulation.boards['front'].state is BoardState.ENABLED, 1.0)
 
 
-def set_parameters(graph, node, parameters):
-    client = AsyncParameterClient(node, 'leg_driver')
+def set_parameters(graph, node, parameters, target='leg_driver'):
+    client = AsyncParameterClient(node, target)
     assert client.wait_for_services(timeout_sec=2.0)
     future = client.set_parameters(parameters)
     graph.spin_until(future.done, 3.0)
@@ -185,6 +209,25 @@ def test_parameters_are_validated_and_bad_values_refused_with_a_reason(rig):
     assert 'panic' in results[1].reason or 'timeout_action' in results[1].reason
     assert driver.driver.command_timeout_s == 0.3
     assert driver.get_parameter('can_interface').value == 'virtual'
+
+
+def test_the_simulator_reports_each_fault_it_injects_with_its_time_on_the_clock(rig):
+    """The fault campaign times a fault from when it went in, which the simulator reports."""
+    graph, sim, driver, probe = rig
+    [refused] = set_parameters(graph, probe.node, [Parameter('fault', value='front:melt:1')],
+                               'sim_hardware')
+    assert not refused.successful and 'melt' in refused.reason
+    before = sim.simulation.time
+    results = set_parameters(graph, probe.node, [Parameter('clock_offset_s', value=100.0),
+                                                 Parameter('fault', value='front:dropout:0.2')],
+                             'sim_hardware')
+    after = sim.simulation.time
+    assert all(r.successful for r in results), [r.reason for r in results]
+    assert graph.spin_until(lambda: probe.value(SIMULATION, 'faults_injected') == '1', 2.0)
+    values = {kv.key: kv.value for kv in probe.diagnostics()[SIMULATION].values}
+    assert values['last_fault'] == 'front:dropout:0.2'
+    assert before + 100.0 <= float(values['last_fault_at_s']) <= after + 100.0 + 1e-3
+    assert float(values['real_time_factor']) > 0.0
 
 
 def test_bus_load_and_frame_counts_are_in_the_diagnostics(rig):

@@ -111,8 +111,8 @@ class ForceFilterNode(Node):
     def _on_raw(self, leg, message):
         self.last_arrival[leg] = node_seconds(self)
         stamp = stamp_seconds(message.header.stamp)
-        if self.last_stamp[leg] is not None and stamp > self.last_stamp[leg]:
-            self.longest_gap[leg] = max(self.longest_gap[leg], stamp - self.last_stamp[leg])
+        gap = 0.0 if self.last_stamp[leg] is None else stamp - self.last_stamp[leg]
+        self.longest_gap[leg] = max(self.longest_gap[leg], gap)
         self.last_stamp[leg] = stamp
         filtered, in_contact, accepted = self.filters[leg].step(wrench_array(message))
         if not accepted and self.filters[leg].filtered is None:
@@ -121,6 +121,8 @@ class ForceFilterNode(Node):
             wrench_message(message.header.stamp, message.header.frame_id, filtered[:3],
                            filtered[3:]))
         self.contact_publishers[leg].publish(Bool(data=bool(in_contact)))
+        if gap > self.values['max_sample_gap_s']:     # a dropout ended: reported now
+            self._publish_diagnostics()
 
     def _leg_problems(self, leg, now, gap, jumps):
         """

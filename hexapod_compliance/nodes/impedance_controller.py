@@ -218,12 +218,15 @@ class ImpedanceControllerNode(Node):
     def _cycle(self, leg, now):
         reason = self._stale(leg, now)
         if reason is not None:
+            began = not self.status[leg][1].startswith('holding')
             self.status[leg] = (1 if self.last_command[leg] is None else 2,
                                 f'holding: {reason}')
             self.held[leg] += 1
             self.hold_reported[leg] = self.hold_reported[leg] or self.status[leg]
             if self.last_command[leg] is not None:
                 self.command_publishers[leg].publish(self.last_command[leg])
+            if began:                              # reported now, not in up to 0.25 s
+                self._publish_diagnostics()
             return
         inputs = self.inputs[leg]
         try:

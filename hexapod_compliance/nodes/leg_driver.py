@@ -275,13 +275,17 @@ class LegDriverNode(Node):
     def _publish(self):
         now = self.now()
         with self.lock:
+            alive = [b.alive for b in self.driver.boards.values()]
             frames = self.driver.watchdog(now)
+            acted = bool(frames) or alive != [b.alive for b in self.driver.boards.values()]
             if self.settings['enable_on_start'] and not self.enabled_once and \
                     all(b.alive for b in self.driver.boards.values()):
                 self.enabled_once = True
                 frames.append(self.driver.command(Command.ENABLE, now))
         if frames:
             self._send(frames)
+        if acted:                  # a board lost or the boards held: reported now, not in 0.25 s
+            self._publish_diagnostics()
         if not self.settings['publish_on_arrival']:
             self._publish_measurements(True, True)
 

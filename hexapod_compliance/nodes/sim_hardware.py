@@ -12,16 +12,21 @@ process. Faults are scheduled at start (``force_spikes``, ``force_dropouts``,
 ``fault``: ``ros2 param set /sim_hardware fault front:freeze:1.0`` (kinds: an invalid reading,
 a spike, a frozen or silent sensor, a stopped heartbeat, a reset; ``bus:outage:1.0``: the
 socketcand server goes away and comes back); ``clock_offset_s`` makes
-the published clock jump (what a looping bag does to ``use_sim_time`` nodes).
+the published clock jump (what a looping bag does to ``use_sim_time`` nodes). Its status
+``sim_hardware: simulation`` on ``/diagnostics`` gives the real-time factor and the last fault
+injected with its time on ``/clock`` (reported at once, so a fault's effects can be timed from
+when it went in, not from when it was asked for).
 """
 
+import math
 import threading
 import time
 
 import can
+from diagnostic_msgs.msg import DiagnosticArray
 from hexapod_compliance.locomotion.body import geometry_for
 from hexapod_compliance.nodes import topics
-from hexapod_compliance.nodes.messages import time_message
+from hexapod_compliance.nodes.messages import diagnostic_status, diagnostics_timer, time_message
 from hexapod_compliance.nodes.parameters import declare, ParameterSpec, validating_callback
 from hexapod_compliance.nodes.runner import run
 from hexapod_compliance.sim.boards import FAULT_KINDS, parse_disturbances, parse_fault
@@ -120,6 +125,11 @@ class SimHardwareNode(Node):
             body_height=s['stand_height_m'] or None)
         self.clock_publisher = self.create_publisher(Clock, topics.CLOCK, topics.CLOCK_QOS)
         self.odom_publisher = self.create_publisher(Odometry, topics.BODY_ODOM, topics.STATE_QOS)
+        self.diagnostics_publisher = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
+                                                           topics.STATE_QOS)
+        self.faults_injected, self.last_fault, self.last_fault_at = 0, '', math.nan
+        self.last_report = (time.monotonic(), self.simulation.time)
+        diagnostics_timer(self, self._publish_diagnostics)
         self.running = True
         self.thread = threading.Thread(target=self._run, name='physics', daemon=True)
         self.thread.start()
@@ -136,6 +146,28 @@ class SimHardwareNode(Node):
             schedule(self.simulation.boards[leg].disturbances)
             self.get_logger().warning(f'fault injected at {now:.3f} s: {fault}')
         self.tunable.update(changes)
+        if fault:
+            self.faults_injected += 1
+            self.last_fault, self.last_fault_at = fault, self._clock_seconds()
+            self._publish_diagnostics()
+
+    def _clock_seconds(self):
+        """Return the time on /clock now: the simulated time plus ``clock_offset_s``."""
+        return self.simulation.time + self.tunable['clock_offset_s']
+
+    def _publish_diagnostics(self):
+        """Report the real-time factor since the last report and the last fault injected."""
+        wall, simulated = time.monotonic(), self.simulation.time
+        factor = (simulated - self.last_report[1]) / max(1e-9, wall - self.last_report[0])
+        self.last_report = (wall, simulated)
+        array = DiagnosticArray()
+        array.header.stamp = time_message(self._clock_seconds())
+        array.status.append(diagnostic_status(
+            0, f'{self.NAME}: simulation', f'{factor:.2f} x real time', 'simulator', {
+                'simulated_time_s': f'{simulated:.3f}', 'real_time_factor': f'{factor:.3f}',
+                'faults_injected': self.faults_injected, 'last_fault': self.last_fault,
+                'last_fault_at_s': f'{self.last_fault_at:.3f}'}))
+        self.diagnostics_publisher.publish(array)
 
     def _interrupt_bus(self, fault):
         """``bus:outage:SECONDS``: the socketcand server goes away for that long, then returns."""

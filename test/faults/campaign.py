@@ -48,6 +48,8 @@ ROWS = []
 NOTES = []
 """What the campaign saw that is not a result (a node that hung at start-up, with its stacks)."""
 START_TIMEOUT_S = 30.0
+SIMULATION = 'sim_hardware: simulation'
+"""The simulator's status: the faults injected, each with its time on /clock."""
 
 
 @dataclass
@@ -80,6 +82,7 @@ class Status:
     level: int
     message: str
     values: dict
+    previous_stamp: float = math.nan     # the stamp of the report before, of the same name
 
 
 class DiagnosticsWatch:
@@ -87,7 +90,9 @@ class DiagnosticsWatch:
 
     def __init__(self, node, legs=LEGS):
         self.statuses = []
+        self.last_stamps = {}               # status name: the stamp of its last report
         self.clock = None                   # the last simulated time on /clock
+        self.clock_taken = -math.inf        # and when it was taken (time.monotonic())
         self.odom = []                      # (monotonic, simulated time, x)
         self.commands = {leg: [] for leg in legs}
         node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diagnostics, 100)
@@ -103,10 +108,12 @@ class DiagnosticsWatch:
         stamp = stamp_seconds(message.header.stamp)
         for status in message.status:
             self.statuses.append(Status(now, stamp, status.name, status.level[0],
-                                        status.message, {v.key: v.value for v in status.values}))
+                                        status.message, {v.key: v.value for v in status.values},
+                                        self.last_stamps.get(status.name, math.nan)))
+            self.last_stamps[status.name] = stamp
 
     def _on_clock(self, message):
-        self.clock = stamp_seconds(message.clock)
+        self.clock, self.clock_taken = stamp_seconds(message.clock), time.monotonic()
 
     def _on_odom(self, message):
         stamp = stamp_seconds(message.header.stamp)
@@ -191,15 +198,33 @@ class RunningGraph:
         return self.get_parameters(node_name, [name])[name]
 
     def now(self):
-        """Return the :class:`Injection` time of now."""
-        return Injection(time.monotonic(), self.watch.clock)
+        """
+        Return the :class:`Injection` time of now, simulated time from a /clock taken after it.
+
+        Not the last /clock taken: the campaign's node spins only while a test waits, so that
+        one is older by whatever a test did in between.
+        """
+        wall = time.monotonic()
+        assert self.spin_until(lambda: self.watch.clock_taken >= wall, 5.0), 'no /clock'
+        return Injection(wall, self.watch.clock)
 
     def inject(self, fault):
-        """Inject ``fault`` into the simulator now; return when (:class:`Injection`)."""
-        started = self.now()
+        """
+        Inject ``fault`` into the simulator; return when it went in (:class:`Injection`).
+
+        The simulated time is the simulator's own (``sim_hardware: simulation`` reports each
+        fault with its time on /clock), not the time it was asked for: the parameter call's
+        round trip is the campaign's, not the graph's to see (1-40 ms of simulated time here).
+        """
+        asked = time.monotonic()
+        before = self.watch.latest(SIMULATION)
+        count = 0 if before is None else int(before.values['faults_injected'])
         [(successful, reason)] = self.set_parameters('sim_hardware', {'fault': fault})
         assert successful, reason
-        return started
+        report = self.wait_for_status(asked, SIMULATION, lambda s: s.values['last_fault'] == fault
+                                      and int(s.values['faults_injected']) > count, 5.0)
+        assert report is not None, f'the simulator did not report {fault}: {self.describe()}'
+        return Injection(asked, float(report.values['last_fault_at_s']))
 
     def real_time_factor(self):
         """Return simulated over wall time across the odometry seen so far."""
@@ -363,7 +388,9 @@ def record(category, fault, injected, status, recovered, lost='nothing'):
     seen_after = status.stamp - injected.sim
     ROWS.append(Row(category, fault, seen_after, f'{status.name}: {status.message}',
                     recovered, lost))
-    assert seen_after < VISIBLE_WITHIN_S, f'{fault}: seen only after {seen_after:.2f} s'
+    assert seen_after < VISIBLE_WITHIN_S, (
+        f'{fault}: seen only after {seen_after:.2f} s (in at {injected.sim:.3f} s; reported at '
+        f'{status.stamp:.3f} s, its report before at {status.previous_stamp:.3f} s)')
 
 
 def check_stopped(graph, codes):

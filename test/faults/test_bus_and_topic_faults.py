@@ -184,9 +184,7 @@ def test_a_clock_that_jumps_makes_the_graph_hold_and_resume(rig, jump_s):
 
 def test_a_bus_that_goes_away_and_comes_back_is_reported_and_the_rig_walks_on(rig):
     """The simulator's socketcand server drops every client for 1 s (after the injector's)."""
-    injected = rig.now()
-    [(successful, reason)] = rig.set_parameters('sim_hardware', {'fault': 'bus:outage:1.0'})
-    assert successful, reason
+    injected = rig.inject('bus:outage:1.0')
     seen = rig.wait_for_status(injected, BUS, lambda s: s.level == 2, 10.0)
     assert seen is not None, rig.describe()
     back = rig.wait_for_status(seen.time, BUS, lambda s: s.message == 'bus open', 30.0)

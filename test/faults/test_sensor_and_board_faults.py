@@ -103,15 +103,16 @@ def test_a_stopped_heartbeat_stops_the_commands_to_that_board_until_it_returns(r
     assert rig.spin_until(heard_again, 10.0), 'the bus monitor never heard the board again'
     # Blind: on the monitor's own clock, from the driver's heartbeat timeout (simulated time,
     # mapped to the monitor's through the odometry's arrivals: the pace varies under load)
-    # after the last heartbeat before the gap, with 0.1 s for its check and the bus clients'
-    # jitter, to the return. Not from the diagnostics' arrival: the monitor's client lags them
-    # (setpoints sent before the timeout then counted as blind once, in CI).
+    # after the last heartbeat before the gap, with 0.2 s for its check and the bus clients'
+    # jitter (0.1 s was not enough once: a setpoint 0.116 s after the timeout), to the return.
+    # Not from the diagnostics' arrival: the monitor's client lags them (setpoints sent before
+    # the timeout then counted as blind once, in CI).
     from hexapod_compliance.nodes.leg_driver import TUNABLE
     timeout_s = next(spec.default for spec in TUNABLE if spec.name == 'heartbeat_timeout_s')
     silent_from = max(t for t, _, _ in rig.monitor.heartbeats[node] if t < returned)
     walls, sims = np.array([(wall, sim) for wall, sim, _ in rig.watch.odom
                             if wall >= silent_from - 1.0]).T
-    blind_from = float(np.interp(np.interp(silent_from, walls, sims) + timeout_s + 0.1,
+    blind_from = float(np.interp(np.interp(silent_from, walls, sims) + timeout_s + 0.2,
                                  sims, walls))
     assert returned - blind_from > 0.3, 'the heartbeat stop was not seen on the bus'
     assert rig.monitor.setpoints_between(node, blind_from, returned) == 0, \
