@@ -208,7 +208,12 @@ def test_stale_references_make_the_controller_hold_its_last_command_and_report(
     count = len(recorder.series['command'])
     assert graph.spin_until(lambda: len(recorder.series['command']) > count + 20, 10.0)
     held = recorder.series['command'][count:]
-    assert all(np.array_equal(position, held[0][1]) for _, position in held)   # never moves
+    # The hold is reported as it begins, so the commands sent just before it may still wait
+    # in the probe's queue (10 deep) when the report is taken: at most those differ.
+    last = held[-1][1]
+    first_held = next(i for i, (_, position) in enumerate(held) if np.array_equal(position, last))
+    assert first_held <= 10, f'{first_held} commands moved after the hold was reported'
+    assert all(np.array_equal(position, last) for _, position in held[first_held:])  # still
     processes.update(bringup.start_processes('rig_sand', tmp_path, nodes=('gait_generator',)))
     assert graph.spin_until(
         lambda: getattr(recorder.diagnostics().get(status), 'message', '') == 'tracking', 30.0)

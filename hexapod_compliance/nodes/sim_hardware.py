@@ -76,8 +76,9 @@ STRUCTURAL = [
                   'the start: x the gap, y and z the hole axis off the tube axis, m',
                   read_only=True),
     ParameterSpec('gui', False, 'Open the PyBullet window', read_only=True),
-    ParameterSpec('clock_rate_hz', 500.0, 'Rate of /clock, Hz of simulated time', 10.0, 10000.0,
-                  read_only=True),
+    ParameterSpec('clock_rate_hz', 100.0, 'Rate of /clock, Hz of simulated time: at least the '
+                  "rate of the graph's fastest use_sim_time timer (control: 100 Hz); every "
+                  'use_sim_time node wakes for each tick', 10.0, 10000.0, read_only=True),
     ParameterSpec('odom_rate_hz', 100.0, 'Rate of /body/odom, Hz of simulated time', 1.0,
                   1000.0, read_only=True),
 ]
