@@ -36,9 +36,11 @@ def ros():
     rclpy.try_shutdown()
 
 
-def start(driver_parameters=(), sim_parameters=()):
+def build(driver_parameters=(), sim_parameters=(), sim_arguments=None):
+    """Return the graph of a simulator and a driver on a bus of their own, and a probe."""
     channel = next(channels)
-    sim = SimHardwareNode(parameter_overrides=[Parameter('can_channel', value=channel),
+    sim = SimHardwareNode(cli_args=sim_arguments,
+                          parameter_overrides=[Parameter('can_channel', value=channel),
                                                *sim_parameters])
     driver = LegDriverNode(parameter_overrides=[Parameter('can_channel', value=channel),
                                                 Parameter('enable_on_start', value=True),
@@ -49,7 +51,12 @@ def start(driver_parameters=(), sim_parameters=()):
                                 (WrenchStamped, '/rear/force/raw'),
                                 (DiagnosticArray, '/diagnostics')):
         probe.subscribe(message_type, topic)
-    graph = Graph(sim, driver, probe.node)
+    return Graph(sim, driver, probe.node), sim, driver, probe
+
+
+def start(driver_parameters=(), sim_parameters=()):
+    """Build the graph and wait for the boards to be powered."""
+    graph, sim, driver, probe = build(driver_parameters, sim_parameters)
     # Enabled, or already holding for want of setpoints (0.5 s later): powered either way.
     if not graph.spin_until(lambda: probe.value(FRONT, 'state') in ('ENABLED', 'HOLDING'),
                             5.0):
@@ -125,13 +132,7 @@ def test_watchdog_holds_the_boards_when_commands_stop(rig):
 def test_the_watchdog_reports_the_hold_at_once(monkeypatch):
     """With periodic reports once a minute, the hold still shows right after the timeout."""
     monkeypatch.setattr(messages, 'DIAGNOSTICS_PERIOD_S', 60.0)
-    channel = Parameter('can_channel', value=next(channels))
-    sim = SimHardwareNode(parameter_overrides=[channel])
-    driver = LegDriverNode(parameter_overrides=[channel, Parameter('enable_on_start', value=True)])
-    probe = Probe()
-    probe.subscribe(JointState, '/joint_states')
-    probe.subscribe(DiagnosticArray, '/diagnostics')
-    graph = Graph(sim, driver, probe.node)
+    graph, sim, driver, probe = build()
     try:
         assert graph.spin_until(
             lambda: sim.simulation.boards['front'].state is BoardState.ENABLED and
@@ -251,15 +252,9 @@ def test_under_sim_time_nothing_is_stamped_zero_before_the_first_clock():
     from hexapod_compliance.nodes.messages import stamp_seconds
     from hexapod_compliance.nodes.topics import CLOCK, CLOCK_QOS
     from rosgraph_msgs.msg import Clock
-    channel = Parameter('can_channel', value=next(channels))
-    sim = SimHardwareNode(cli_args=['--ros-args', '-r', f'{CLOCK}:=/clock_of_another_graph'],
-                          parameter_overrides=[channel])
-    driver = LegDriverNode(parameter_overrides=[channel, Parameter('enable_on_start', value=True),
-                                                Parameter('use_sim_time', value=True)])
-    probe = Probe()
-    probe.subscribe(WrenchStamped, '/front/force/raw')
-    probe.subscribe(DiagnosticArray, '/diagnostics')
-    graph = Graph(sim, driver, probe.node)
+    graph, sim, driver, probe = build(
+        [Parameter('use_sim_time', value=True)],
+        sim_arguments=['--ros-args', '-r', f'{CLOCK}:=/clock_of_another_graph'])
     try:
         assert graph.spin_until(
             lambda: int(probe.value('leg_driver: clock', 'unstamped_samples') or 0) > 10, 10.0)

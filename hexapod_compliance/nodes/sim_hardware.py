@@ -192,7 +192,7 @@ class SimHardwareNode(Node):
             sim.step()
             step += 1
             if step % clock_every == 0:
-                self._publish_clock(sim.time + self.tunable['clock_offset_s'])
+                self._publish_clock()
             if step % odom_every == 0:
                 self._publish_odom()
             factor = self.tunable['real_time_factor']
@@ -205,14 +205,13 @@ class SimHardwareNode(Node):
             else:
                 wall_start, sim_start = time.monotonic(), sim.time
 
-    def _publish_clock(self, seconds):
-        self.clock_publisher.publish(Clock(clock=time_message(seconds)))
+    def _publish_clock(self):
+        self.clock_publisher.publish(Clock(clock=time_message(self._clock_seconds())))
 
     def _publish_odom(self):
         position, orientation, linear, angular = self.simulation.body_pose()
         message = Odometry()
-        message.header.stamp = time_message(self.simulation.time +
-                                            self.tunable['clock_offset_s'])
+        message.header.stamp = time_message(self._clock_seconds())
         message.header.frame_id = 'odom'
         message.child_frame_id = 'base_link'
         pose, twist = message.pose.pose, message.twist.twist
