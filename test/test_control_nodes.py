@@ -5,7 +5,7 @@
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PointStamped, TwistStamped, WrenchStamped
+from geometry_msgs.msg import PointStamped, Twist, TwistStamped, WrenchStamped
 from hexapod_compliance.locomotion.body import hexapod_geometry, joint_names, rig_geometry
 from hexapod_compliance.nodes import messages
 from hexapod_compliance.nodes.body_accommodation import BodyAccommodationNode
@@ -256,43 +256,58 @@ def test_gait_generator_learns_the_sinkage_from_joint_states_and_forces_and_plan
         graph.close()
 
 
-def test_the_gait_pauses_while_a_leg_does_not_follow_and_resumes_where_it_stopped():
-    """A controller that holds or is gone, or an emergency stop: no reference moves on."""
-    node = GaitGeneratorNode(parameter_overrides=[Parameter('walking', value=True)])
-    probe = Probe('pause_probe')
-    references = {leg: [] for leg in ('front', 'rear')}
-    for leg in references:
-        probe.node.create_subscription(PointStamped, f'/{leg}/foot/reference',
-                                       references[leg].append, 100)
-    probe.subscribe(DiagnosticArray, '/diagnostics')
-    graph = Graph(node, probe.node)
-    odom = probe.node.create_publisher(Odometry, '/body/odom', 10)
-    contacts = {leg: probe.node.create_publisher(Bool, f'/{leg}/contact', 10)
-                for leg in references}
-    states = {leg: probe.node.create_publisher(Float64MultiArray, f'/{leg}/impedance/state', 10)
-              for leg in references}
-    stopped = probe.node.create_publisher(Bool, '/emergency_stopped', LATCHED_QOS)
-    joints = probe.node.create_publisher(JointState, '/joint_states', 10)
-    assert graph.spin_until(lambda: all(p.get_subscription_count() for p in states.values()) and
-                            odom.get_subscription_count() > 0 and
-                            joints.get_subscription_count() > 0, 5.0)
+class GaitRig:
+    """The rig's gait_generator, walking, fed by a probe: odometry, joints, contacts, states."""
 
-    def publish(following=('front', 'rear'), down=('front', 'rear')):
+    def __init__(self):
+        self.node = GaitGeneratorNode(parameter_overrides=[Parameter('walking', value=True)])
+        self.probe = Probe('gait_probe')
+        node = self.probe.node
+        self.references = {leg: [] for leg in ('front', 'rear')}
+        for leg in self.references:
+            node.create_subscription(PointStamped, f'/{leg}/foot/reference',
+                                     self.references[leg].append, 100)
+        self.probe.subscribe(DiagnosticArray, '/diagnostics')
+        self.graph = Graph(self.node, node)
+        self.odom = node.create_publisher(Odometry, '/body/odom', 10)
+        self.contacts = {leg: node.create_publisher(Bool, f'/{leg}/contact', 10)
+                         for leg in self.references}
+        self.states = {leg: node.create_publisher(Float64MultiArray, f'/{leg}/impedance/state',
+                                                  10) for leg in self.references}
+        self.stopped = node.create_publisher(Bool, '/emergency_stopped', LATCHED_QOS)
+        self.joints = node.create_publisher(JointState, '/joint_states', 10)
+        self.cmd_vel = node.create_publisher(Twist, '/cmd_vel', 10)
+        assert self.graph.spin_until(
+            lambda: all(p.get_subscription_count() for p in self.states.values()) and
+            self.odom.get_subscription_count() > 0 and
+            self.joints.get_subscription_count() > 0, 5.0)
+
+    def publish(self, following=('front', 'rear'), down=('front', 'rear'), command=None):
+        """Publish one cycle of the inputs: the body at 0.2 m, the legs' contacts and states."""
         message = Odometry()
         message.pose.pose.position.z = 0.2
         message.pose.pose.orientation.w = 1.0
-        odom.publish(message)
-        joints.publish(stance_joint_state(rig_geometry()))
-        for leg in references:
-            contacts[leg].publish(Bool(data=leg in down))
+        self.odom.publish(message)
+        self.joints.publish(stance_joint_state(rig_geometry()))
+        for leg in self.references:
+            self.contacts[leg].publish(Bool(data=leg in down))
             if leg in following:
-                states[leg].publish(Float64MultiArray(data=[0.0] * 5))
+                self.states[leg].publish(Float64MultiArray(data=[0.0] * 5))
+        if command is not None:
+            self.cmd_vel.publish(command)
+
+    def run(self, seconds, **kwargs):
+        """Spin for ``seconds``, publishing the inputs at 100 Hz."""
+        self.graph.spin_until(lambda: False, seconds, every=lambda: self.publish(**kwargs))
+
+
+def test_the_gait_pauses_while_a_leg_does_not_follow_and_resumes_where_it_stopped():
+    """A controller that holds or is gone, or an emergency stop: no reference moves on."""
+    rig = GaitRig()
+    probe, graph, run = rig.probe, rig.graph, rig.run
 
     def front_x():
-        return references['front'][-1].point.x
-
-    def run(seconds, **kwargs):
-        graph.spin_until(lambda: False, seconds, every=lambda: publish(**kwargs))
+        return rig.references['front'][-1].point.x
 
     def status():
         return probe.diagnostics().get('gait_generator: pause')
@@ -311,13 +326,13 @@ def test_the_gait_pauses_while_a_leg_does_not_follow_and_resumes_where_it_stoppe
         run(0.6, following=('front',))
         assert front_x() == held
         assert graph.spin_until(lambda: status().message.startswith('paused: rear'), 1.0)
-        count = len(references['front'])
+        count = len(rig.references['front'])
         run(0.3)                                        # it follows again
-        assert len(references['front']) > count
-        step = np.diff([r.point.x for r in references['front'][count - 1:]])
+        assert len(rig.references['front']) > count
+        step = np.diff([r.point.x for r in rig.references['front'][count - 1:]])
         assert np.all(np.abs(step) < 0.001), 'the resume jumped'
         assert front_x() < held
-        stopped.publish(Bool(data=True))
+        rig.stopped.publish(Bool(data=True))
         run(0.3)
         held = front_x()
         run(0.5)
@@ -326,3 +341,17 @@ def test_the_gait_pauses_while_a_leg_does_not_follow_and_resumes_where_it_stoppe
         assert int(probe.value('gait_generator: pause', 'paused_cycles')) > 0
     finally:
         graph.close()
+
+
+def test_a_velocity_command_that_stops_mid_command_is_reported_at_once(slow_reports):
+    rig = GaitRig()
+    moving = Twist()
+    moving.linear.x = 0.02
+    try:
+        rig.run(0.5, command=moving)
+        assert 'gait_generator: commands' not in rig.probe.diagnostics()
+        rig.run(1.0)                  # its sender gone: dropped after velocity_timeout_s (0.5 s)
+        status = rig.probe.diagnostics().get('gait_generator: commands')
+        assert status is not None and 'dropped' in status.message, status
+    finally:
+        rig.graph.close()

@@ -131,6 +131,7 @@ class GaitGeneratorNode(Node):
         self.parameter_log = ParameterLog(self, validating_callback(TUNABLE, self._apply))
         self.dt = 1.0 / settings['control_rate_hz']
         self.velocity = {}
+        self.fresh_sources = set()              # of the velocities, at the last cycle
         self.refused_velocities = {'cmd_vel': 0, 'accommodation': 0}
         self.reported_refusals = NewCounts()
         self.contacts = {}
@@ -272,8 +273,7 @@ class GaitGeneratorNode(Node):
     def _commands_status(self):
         """Report the velocity commands: the fresh ones, the refusals since the last report."""
         now = self.now()
-        fresh = sorted(source for source, (stamp, _) in self.velocity.items()
-                       if is_fresh(stamp, now, self.values['velocity_timeout_s']))
+        fresh = sorted(self._fresh_velocities(now))
         refused = self.reported_refusals.since_last(self.refused_velocities)
         problems = [f'{count} non-finite velocity commands refused on {source}'
                     for source, count in refused.items()]
@@ -303,14 +303,17 @@ class GaitGeneratorNode(Node):
         return diagnostic_status(level, 'gait_generator: pause', message, 'body', {
             'paused_cycles': self.paused_cycles, 'last_reason': self.last_pause})
 
+    def _fresh_velocities(self, now):
+        """Return ``{source: velocity}`` of the commands younger than ``velocity_timeout_s``."""
+        return {source: value for source, (stamp, value) in self.velocity.items()
+                if is_fresh(stamp, now, self.values['velocity_timeout_s'])}
+
     def body_velocity(self, now):
         """Return ``(linear velocity, yaw rate)`` from the fresh commands, limited."""
-        fresh = [value for stamp, value in self.velocity.values()
-                 if is_fresh(stamp, now, self.values['velocity_timeout_s'])]
         walking = self.values['walking'] and self.gait.started
         forward = self.gait.parameters.nominal_speed if walking else 0.0
-        return body_velocity(fresh, self.values['max_speed_mps'], self.values['max_yaw_rate'],
-                             forward)
+        return body_velocity(list(self._fresh_velocities(now).values()),
+                             self.values['max_speed_mps'], self.values['max_yaw_rate'], forward)
 
     def _pause_reason(self, now):
         """
@@ -332,6 +335,10 @@ class GaitGeneratorNode(Node):
                 len(self.contacts) < len(self.legs):
             return       # no body height, feet or contacts yet: nothing to plan or start from
         now = self.now()
+        fresh = set(self._fresh_velocities(now))
+        if self.fresh_sources - fresh:          # a velocity went stale: reported now
+            self._publish_diagnostics()
+        self.fresh_sources = fresh
         self.pause = self._pause_reason(now)
         if self.pause is not None:
             self.paused_cycles += 1
