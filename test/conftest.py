@@ -1,9 +1,11 @@
 # Copyright 2026 The hexapod_compliance authors
 # SPDX-License-Identifier: Apache-2.0
-"""Test settings shared by every test: loopback-only DDS, one ROS domain per run."""
+"""Test settings shared by every test: loopback-only DDS, one ROS domain per run, fixtures."""
 
 import os
 import random
+
+import pytest
 
 # Before anything imports rclpy: keep DDS discovery on this machine and apart from parallel runs.
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
@@ -19,3 +21,10 @@ def fresh_ros_domain():
     """
     current = int(os.environ['ROS_DOMAIN_ID'])
     os.environ['ROS_DOMAIN_ID'] = str(1 + (current + random.randint(0, 98)) % 100)   # 1..100
+
+
+@pytest.fixture
+def slow_reports(monkeypatch):
+    """Periodic /diagnostics once a minute: what a test then sees was reported at once."""
+    from hexapod_compliance.nodes import messages       # after the environment is set
+    monkeypatch.setattr(messages, 'DIAGNOSTICS_PERIOD_S', 60.0)

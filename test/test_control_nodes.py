@@ -7,7 +7,6 @@ import math
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, Twist, TwistStamped, WrenchStamped
 from hexapod_compliance.locomotion.body import hexapod_geometry, joint_names, rig_geometry
-from hexapod_compliance.nodes import messages
 from hexapod_compliance.nodes.body_accommodation import BodyAccommodationNode
 from hexapod_compliance.nodes.force_filter import ForceFilterNode
 from hexapod_compliance.nodes.gait_generator import GaitGeneratorNode
@@ -95,24 +94,13 @@ def test_a_sensor_that_never_sent_or_went_silent_is_reported(filter_rig):
     assert filter_rig.probe.diagnostics()[status].level == b'\x02'
 
 
-@pytest.fixture
-def slow_reports(monkeypatch):
-    """Periodic /diagnostics once a minute: what a test then sees was reported at once."""
-    monkeypatch.setattr(messages, 'DIAGNOSTICS_PERIOD_S', 60.0)
-
-
-def test_a_dropout_is_reported_as_soon_as_the_samples_return(slow_reports):
-    rig = FilterRig()
-    try:
-        assert rig.graph.spin_until(lambda: rig.publisher.get_subscription_count() > 0, 2.0)
-        rig.send(np.tile([0.0, 0.0, 12.0, 0.0, 0.0, 0.0], (10, 1)))
-        assert 'force_filter: front' not in rig.probe.diagnostics()
-        after_gap = rclpy.time.Time(seconds=100.5).to_msg()        # 0.41 s after the last
-        rig.publisher.publish(wrench_message(after_gap, 'front_foot', [0, 0, 12], [0, 0, 0]))
-        assert rig.graph.spin_until(lambda: 'samples missing: a gap of 0.410 s' in getattr(
-            rig.probe.diagnostics().get('force_filter: front'), 'message', ''), 2.0)
-    finally:
-        rig.graph.close()
+def test_a_dropout_is_reported_as_soon_as_the_samples_return(slow_reports, filter_rig):
+    filter_rig.send(np.tile([0.0, 0.0, 12.0, 0.0, 0.0, 0.0], (10, 1)))
+    assert 'force_filter: front' not in filter_rig.probe.diagnostics()
+    after_gap = rclpy.time.Time(seconds=100.5).to_msg()            # 0.41 s after the last
+    filter_rig.publisher.publish(wrench_message(after_gap, 'front_foot', [0, 0, 12], [0, 0, 0]))
+    assert filter_rig.graph.spin_until(lambda: 'samples missing: a gap of 0.410 s' in getattr(
+        filter_rig.probe.diagnostics().get('force_filter: front'), 'message', ''), 2.0)
 
 
 def test_a_controller_that_begins_to_hold_reports_it_at_once(slow_reports):

@@ -11,7 +11,6 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from hexapod_compliance.hardware.protocol import BoardState
 from hexapod_compliance.locomotion.kinematics import JOINT_LIMITS
-from hexapod_compliance.nodes import messages
 from hexapod_compliance.nodes.leg_driver import LegDriverNode
 from hexapod_compliance.nodes.sim_hardware import SimHardwareNode
 import numpy as np
@@ -129,9 +128,8 @@ def test_watchdog_holds_the_boards_when_commands_stop(rig):
     assert 'no joint command' in probe.diagnostics()[FRONT].message
 
 
-def test_the_watchdog_reports_the_hold_at_once(monkeypatch):
+def test_the_watchdog_reports_the_hold_at_once(slow_reports):
     """With periodic reports once a minute, the hold still shows right after the timeout."""
-    monkeypatch.setattr(messages, 'DIAGNOSTICS_PERIOD_S', 60.0)
     graph, sim, driver, probe = build()
     try:
         assert graph.spin_until(
