@@ -224,6 +224,11 @@ def test_walking_waits_until_every_foot_stands():
     in_the_air = walk(gait, 1.0, ground=-0.5)            # on the stand: no contact
     assert gait.phase == phase and all(p.stance for plans in in_the_air
                                        for p in plans.values())
+    assert gait.standing_s() == 0.0 and gait.stand_interruptions == 0
+    walk(gait, 0.3)                                      # standing, not yet for a load ramp
+    assert not gait.started and gait.standing_s() == pytest.approx(0.3, abs=2 * DT)
+    walk(gait, 0.1, ground=-0.5)                         # lifted again: the wait starts over
+    assert gait.standing_s() == 0.0 and gait.stand_interruptions == 1
     walk(gait, 0.6)                                      # standing for a load ramp: go
     assert gait.started and gait.phase != phase
 

@@ -210,6 +210,8 @@ class GaitGenerator:
         self.started = False
         self._adopted = False
         self._standing_since = None
+        self.stand_interruptions = 0
+        """Before the start: how often a foot's contact ended the wait for a load ramp."""
         self.support = None
         """The last :class:`~hexapod_compliance.control.force_distribution.Distribution`."""
         self.speed_scale = 1.0
@@ -347,6 +349,10 @@ class GaitGenerator:
         leg.swing_time = swing_time
         leg.searching = False
 
+    def standing_s(self):
+        """Return how long (s) every foot has reported contact, waiting to start (0: not)."""
+        return 0.0 if self._standing_since is None else self.time - self._standing_since
+
     def leg_phase(self, name):
         """Return the leg's phase in [0, 1): in stance while below the duty factor."""
         return (self.phase - self.legs[name].offset) % 1.0
@@ -388,6 +394,8 @@ class GaitGenerator:
             self.adopt_feet(feet, contacts)
         if stepping and not self.started:
             standing = all(contacts.get(name, False) for name in self.legs)
+            if self._standing_since is not None and not standing:
+                self.stand_interruptions += 1
             self._standing_since = (self._standing_since if self._standing_since is not None
                                     else self.time) if standing else None
             if standing and self.time - self._standing_since >= p.load_ramp_s:

@@ -253,7 +253,9 @@ class GaitGeneratorNode(Node):
                              for leg in self.legs)
             array.status.append(diagnostic_status(
                 1, 'gait_generator: start', 'asked to walk, waiting for every foot to stand '
-                f'on the ground (contact: {down})', 'body', {}))
+                f'on the ground (contact: {down})', 'body', {
+                    'standing_s': f'{self.gait.standing_s():.2f}',
+                    'stand_interruptions': self.gait.stand_interruptions}))
         support = self.gait.support
         if support is not None:
             slowed = self.gait.speed_scale < 1.0

@@ -377,8 +377,11 @@ def walks_on(rig, seconds=1.5, at_least_m=0.005):
     how far it went (m).
     """
     walked = walked_in(rig, seconds)
+    start = rig.watch.latest('gait_generator: start')      # a gait that waits says how long
+    waiting = f' (start: {start.values})' if start is not None and \
+        start.time > time.monotonic() - 2.0 else ''
     assert walked > at_least_m, f'walked {walked * 1000:.1f} mm in {seconds} s: ' + \
-        rig.describe()
+        rig.describe() + waiting
     return walked
 
 
