@@ -6,6 +6,8 @@ import math
 
 from hexapod_compliance.control.force_tracking import (
     ForceTrackingConfig, ForceTrackingController, STATE_LABELS)
+from hexapod_compliance.control.leg_controller import LegController
+from hexapod_compliance.locomotion.body import geometry_for
 from hexapod_compliance.sim.point_foot import simulate_point_foot
 from hexapod_compliance.sim.soil import ElasticSoil, PlasticSoil
 import numpy as np
@@ -127,9 +129,9 @@ def test_config_from_a_parameter_mapping():
     assert config.mode == 'adaptive' and config.k_d == 250.0
 
 
-def press_on_spring(controller, stiffness, desired, cycles, start_force=1.0):
+def press_on_spring(controller, stiffness, desired, cycles, start_force=1.0, soil=None):
     """Press the foot on an ideal spring (servo exact); return the commanded depths."""
-    soil, commands = ElasticSoil(stiffness), []
+    soil, commands = ElasticSoil(stiffness) if soil is None else soil, []
     depth = SURFACE + start_force / stiffness
     for k in range(cycles):
         force = soil.reaction(depth - SURFACE)
@@ -178,3 +180,111 @@ def test_soft_ground_is_pressed_at_its_own_pace():
     assert rise_cycles('observed', 2.0e3) < 0.5 * rise_cycles('fixed', 2.0e3)
     stiff = rise_cycles('observed', 1.0e5), rise_cycles('fixed', 1.0e5)
     assert stiff[0] == pytest.approx(stiff[1], abs=3) and stiff[1] > 0
+
+
+def unloading_cycles(soil, sinkage, stiff_retreat=False, high=25.0, low=8.0,
+                     mode='active_compliance'):
+    """
+    Count the cycles after F_p falls from ``high`` to ``low`` until the force is 90 % down.
+
+    On ``soil`` (servo exact), the foot planned ``sinkage(F_p)`` into it (eq. 4's s_p, as the
+    gait plans it for active compliance).
+    """
+    controller = ForceTrackingController(ForceTrackingConfig(mode=mode))
+    if stiff_retreat:             # as before the unloading was observed: every retreat stiff
+        k_max = controller.unloading.k_max
+        controller.unloading.configure(k_max, k_max, controller.unloading.window,
+                                       controller.unloading.min_travel)
+    depth, forces = SURFACE + 1e-3, []
+    for k in range(900):
+        force = soil.reaction(depth - SURFACE)
+        desired = high if k < 300 else low
+        command = controller.update([0.0, 0.0, force], force > 0.5, [0.0, 0.0, -depth],
+                                    [0.0, 0.0, -SURFACE - sinkage(desired)], desired, 0.01)
+        depth = -command[2]
+        forces.append(force)
+    forces = np.array(forces)
+    assert forces[299] == pytest.approx(high, rel=0.05)
+    settled = forces[-1]                 # on sand's stiff branch a little above F_p (eq. 3)
+    return int(np.argmax(np.abs(forces[300:] - settled) <= 0.1 * (high - settled)))
+
+
+@pytest.mark.parametrize('stiffness', [400.0, 2.0e3, 1.0e4])
+def test_soft_ground_is_unloaded_at_its_own_pace(stiffness):
+    """
+    Foam gives back what it was pressed: under active compliance the foot follows it.
+
+    Predicting each retreat with the stiff ground's 2e5 N/m held a foot on 400 N/m foam to a
+    few cm/s, so that the leg being unloaded still carried the body while the others took it
+    over (the hexapod rose 7 mm at every change of tripod).
+    """
+    def elastic(force):
+        return force / stiffness
+    observed = unloading_cycles(ElasticSoil(stiffness), elastic)
+    assert observed < 0.5 * unloading_cycles(ElasticSoil(stiffness), elastic, stiff_retreat=True)
+
+
+@pytest.mark.parametrize('soil', [ElasticSoil(1.0e5), PlasticSoil()], ids=['hard', 'sand'])
+def test_stiff_ground_and_sand_are_unloaded_as_stiff_ground(soil):
+    """Hard ground, and sand along its elastic branch, show their stiffness: nothing changes."""
+    def sinkage(force):              # sand: what the load of 25 N left (a permanent sinkage)
+        return soil.sinkage_at_load(25.0) if isinstance(soil, PlasticSoil) else force / 1.0e5
+    observed = unloading_cycles(soil, sinkage)
+    soil.reset()
+    assert observed == unloading_cycles(soil, sinkage, stiff_retreat=True)
+
+
+@pytest.mark.parametrize('mode', ['adaptive', 'fuzzy_adaptive'])
+def test_the_force_tracking_modes_unload_as_stiff_ground(mode):
+    """Measured on the rig's sand (steady error 1.5 -> 2.3 % with it): every retreat stiff."""
+    def elastic(force):
+        return force / 2.0e3
+    cycles = [unloading_cycles(ElasticSoil(2.0e3), elastic, stiff, mode=mode)
+              for stiff in (False, True)]
+    assert cycles[0] == cycles[1]
+
+
+def stance_on_foam_beyond_reach(wind_up_guard=True):
+    """
+    Plan a hexapod middle leg 8 cm into 400 N/m foam (out of its reach) under 25 N.
+
+    After 1 s the plan comes back within reach under 8 N. Returns the commanded feet (m,
+    base_link, the servo exact) and whether each command was reachable, one row per cycle.
+    """
+    geometry = geometry_for('hexapod')
+    mount = geometry.leg('lm')
+    leg = LegController(mount, ForceTrackingConfig(mode='active_compliance'))
+    if not wind_up_guard:
+        leg.tracking.limit = lambda achieved: None
+    surface = geometry.nominal_foot('lm', 0.16)
+    joints = mount.kinematics.inverse(mount.body_to_leg(surface)).joints
+    feet, reachable = [], []
+    for k in range(200):
+        foot = mount.foot_in_body(joints)
+        force = 400.0 * max(0.0, surface[2] - foot[2])
+        deep, desired = (0.08, 25.0) if k < 100 else (0.02, 8.0)
+        command = leg.update(joints, [0.0, 0.0, force], force > 0.5, True,
+                             surface - [0.0, 0.0, deep], desired, 0.01)
+        joints = command.joints
+        feet.append(mount.foot_in_body(joints) - surface)
+        reachable.append(command.reachable)
+    return np.array(feet), np.array(reachable)
+
+
+def test_a_leg_held_at_its_reach_stays_where_planned_and_comes_back_at_once():
+    """
+    The joint limits stop the command, not the impedance: nothing winds up beyond reach.
+
+    Wound up, the command went on 3 cm beyond the reach, which dragged the stretched foot 1 cm
+    inwards (the closest pose to a target further down) and kept it at the reach for 0.1 s
+    after the plan had come back.
+    """
+    for guarded in (True, False):
+        feet, reachable = stance_on_foam_beyond_reach(guarded)
+        assert not reachable[99]                                # stretched to its reach
+        back = int(np.argmax(reachable[100:]))
+        drag = float(np.max(np.abs(feet[50:100, :2])))
+        if guarded:
+            assert back == 0 and drag < 1e-3
+        else:
+            assert back >= 5 and drag > 5e-3

@@ -1,31 +1,39 @@
 # Copyright 2026 The hexapod_compliance authors
 # SPDX-License-Identifier: Apache-2.0
 """
-The stiffness a foot meets while it presses into the ground, observed from force and travel.
+The stiffness a foot meets while it presses into the ground or unloads it, from force and travel.
 
 Over the last ``window`` samples of the normal force F and the measured foot coordinate x (m,
-along the contact normal, into the ground)::
+along the contact normal, into the ground), with ``d = +1`` for pressing and ``d = -1`` for
+unloading::
 
-    k_press = (F(k) - F(k - window)) / (x(k) - x(k - window))
+    k = (F(k) - F(k - window)) / (x(k) - x(k - window))
 
-within ``[k_min, k_max]``, when the foot has travelled at least ``min_travel`` into the
-ground (travel without a force rise, as when both feet of the rig lift the body, is ``k_min``);
-otherwise (no measurable travel, or the foot retreating) the ground counts as the stiffest
-one assumed, ``k_max``: stiff until shown soft. A foot that comes back by more than half of
-``min_travel`` forgets what it saw (reloading sand below its largest load meets the stiff
-elastic branch). The force impedance uses it to
-predict the force of its next step (:mod:`hexapod_compliance.control.impedance`): on ground
-that yields (fresh sand, foam) the foot then follows the load at the ground's pace instead of
-the stiff ground's, and the step that unloads meets ``k_max`` again.
+within ``[k_min, k_max]``, when the foot has travelled at least ``min_travel`` in direction d
+(travel without a force change, as when both feet of the rig lift the body, is ``k_min``);
+otherwise (no measurable travel, or travel the other way) the ground counts as the stiffest
+one assumed, ``k_max``: stiff until shown soft. A foot that turns back by more than half of
+``min_travel`` forgets what it saw: reloading sand below its largest load meets the stiff
+elastic branch, and so does unloading it. The force impedance predicts the force of its next
+step with them (:mod:`hexapod_compliance.control.force_tracking`,
+:mod:`hexapod_compliance.control.impedance`): on ground that yields (fresh sand, foam) the foot
+then presses at the ground's pace instead of the stiff ground's; under active compliance, on
+ground that gives back as it is unloaded (foam), it retreats at that pace too, while sand shows
+its stiff elastic branch and is unloaded as stiff ground is.
 """
 
 from collections import deque
 import math
 
+PRESSING = 1.0
+"""Direction of :class:`SecantStiffness` that observes a foot pressing into the ground."""
+UNLOADING = -1.0
+"""Direction of :class:`SecantStiffness` that observes a foot coming back out of it."""
 
-class PressingStiffness:
+
+class SecantStiffness:
     """
-    Observer of the pressing stiffness (see module docstring).
+    Observer of the pressing or the unloading stiffness (see module docstring).
 
     Parameters
     ----------
@@ -34,11 +42,17 @@ class PressingStiffness:
     window : int
         Samples between the two ends of the secant (a few times the force filter's delay).
     min_travel : float
-        Travel into the ground (m) below which the secant is not trusted.
+        Travel (m) below which the secant is not trusted.
+    direction : float
+        :data:`PRESSING` or :data:`UNLOADING`.
 
     """
 
-    def __init__(self, k_max=2.0e5, k_min=2.0e3, window=10, min_travel=1.0e-4):
+    def __init__(self, k_max=2.0e5, k_min=2.0e3, window=10, min_travel=1.0e-4,
+                 direction=PRESSING):
+        if direction not in (PRESSING, UNLOADING):
+            raise ValueError(f'direction must be PRESSING or UNLOADING, got {direction}')
+        self.direction = direction
         self.configure(k_max, k_min, window, min_travel)
         self.reset()
 
@@ -59,16 +73,17 @@ class PressingStiffness:
         self.stiffness = self.k_max
 
     def update(self, x, force):
-        """Add one sample (m, N) and return the pressing stiffness (N/m)."""
-        if self.history and x < max(h[0] for h in self.history) - self.min_travel / 2.0:
-            # The foot came back: reloading goes up the ground's stiff elastic branch (sand
-            # below its largest load so far), so it is stiff again until shown soft anew.
+        """Add one sample (m, N) and return the observed stiffness (N/m)."""
+        d = self.direction
+        if self.history and d * x < max(d * h[0] for h in self.history) - self.min_travel / 2.0:
+            # The foot turned back: it goes up the ground's stiff elastic branch (sand), so it
+            # is stiff again until shown soft anew.
             self.history.clear()
         self.history.append((float(x), float(force)))
         self.stiffness = self.k_max
         if len(self.history) == self.history.maxlen:
             x_old, f_old = self.history[0]
-            travel, rise = x - x_old, force - f_old
+            travel, change = d * (x - x_old), d * (force - f_old)
             if travel >= self.min_travel:
-                self.stiffness = min(self.k_max, max(self.k_min, rise / travel))
+                self.stiffness = min(self.k_max, max(self.k_min, change / travel))
         return self.stiffness

@@ -19,6 +19,9 @@ ground reaction on the foot in the mount frame. Per cycle, in contact:
   impedance is eq. 3's first-order compliance (stiffness ``1 / compliance_m_per_n``, damping
   ``compliance_time_s / compliance_m_per_n``) about ``x_r = x_p + Lambda F_r``, x_p the
   reference foot position, which the gait has already lowered by the expected sinkage s_p.
+  Its retreats are predicted with the stiffness the foot has been seen to unload
+  (:mod:`~hexapod_compliance.control.contact_stiffness`), so that a leg on foam gives up its
+  load as fast as the next one takes it; the other modes predict every retreat as stiff.
 
 For a swing leg, before a stance leg's first touchdown, and in ``open_loop``, x_r is the
 reference foot position along n; a stance leg that loses contact keeps its x_r and so pushes
@@ -44,7 +47,7 @@ import math
 
 from hexapod_compliance.control.active_compliance import compliance_reference
 from hexapod_compliance.control.adaptive import GroundEstimator
-from hexapod_compliance.control.contact_stiffness import PressingStiffness
+from hexapod_compliance.control.contact_stiffness import PRESSING, SecantStiffness, UNLOADING
 from hexapod_compliance.control.fuzzy import (
     force_deviation, FuzzyTuner, XI_UPDATE_FORMS, XiSchedule)
 from hexapod_compliance.control.impedance import ImpedanceFilter
@@ -172,9 +175,11 @@ class ForceTrackingController:
                                          (c.x_e_min, c.x_e_max))
         self.tuner = FuzzyTuner(c.gamma_dev_f, c.gamma_inc_f, c.gamma_delta_xi)
         self.xi_schedule = XiSchedule(c.xi0, c.xi_min, c.xi_max, c.xi_update)
-        self.pressing = PressingStiffness(c.contact_stiffness, min(c.pressing_stiffness_min,
-                                                                   c.contact_stiffness),
-                                          min_travel=c.pressing_travel_m)
+        self.pressing, self.unloading = (
+            SecantStiffness(c.contact_stiffness, min(c.pressing_stiffness_min,
+                                                     c.contact_stiffness),
+                            min_travel=c.pressing_travel_m, direction=direction)
+            for direction in (PRESSING, UNLOADING))
         self.reset()
 
     def reset(self, x_e_hat=None, k_e_hat=None):
@@ -187,6 +192,7 @@ class ForceTrackingController:
         self.impedance.reset()
         self.xi_schedule.reset()
         self.pressing.reset()
+        self.unloading.reset()
         self.estimator.reset(0.0 if x_e_hat is None else x_e_hat,
                              self.config.k_e0 if k_e_hat is None else k_e_hat)
         self._estimate_valid = x_e_hat is not None
@@ -212,9 +218,10 @@ class ForceTrackingController:
                                  (new.x_e_min, new.x_e_max))
         self.tuner.set_gains(new.gamma_dev_f, new.gamma_inc_f, new.gamma_delta_xi)
         self.xi_schedule.configure(new.xi0, new.xi_min, new.xi_max, new.xi_update)
-        self.pressing.configure(new.contact_stiffness,
-                                min(new.pressing_stiffness_min, new.contact_stiffness),
-                                self.pressing.window, new.pressing_travel_m)
+        for observer in (self.pressing, self.unloading):
+            observer.configure(new.contact_stiffness,
+                               min(new.pressing_stiffness_min, new.contact_stiffness),
+                               observer.window, new.pressing_travel_m)
         self._reconfigured = True
 
     @staticmethod
@@ -271,11 +278,13 @@ class ForceTrackingController:
                 self.estimator.reset(x)
                 self.xi_schedule.reset()
                 self.pressing.reset()
+                self.unloading.reset()
             window = max(1, round(c.pressing_window_s / dt))
-            if window != self.pressing.window:
-                self.pressing.configure(self.pressing.k_max, self.pressing.k_min, window,
-                                        self.pressing.min_travel)
-            self.pressing.update(x, f)
+            for observer in (self.pressing, self.unloading):
+                if window != observer.window:
+                    observer.configure(observer.k_max, observer.k_min, window,
+                                       observer.min_travel)
+                observer.update(x, f)
             if c.mode == 'fuzzy_adaptive':
                 deviation = force_deviation(desired_force, f, in_contact)
                 self.xi_schedule.update(self.tuner.delta_xi(deviation, increment))
@@ -310,6 +319,19 @@ class ForceTrackingController:
         self._x_r, self._depth = x_r, depth
         return reference + (depth - x_reference) * n
 
+    def limit(self, achieved_position):
+        """
+        Anti-windup: the joint limits held the last command at ``achieved_position`` (m, mount).
+
+        The impedance goes on from the normal coordinate the foot can reach, at rest, not from
+        the command beyond it: a leg stretched to its reach under a planned sinkage (soft soil)
+        that is then asked to unload moves up at once instead of first winding back.
+        """
+        if self._depth is None:
+            return
+        self._depth = float(np.dot(self.normal, achieved_position))
+        self.impedance.reset(self._depth - self._x_r)
+
     def _contact_model(self, in_contact):
         """Stiffnesses the impedance step predicts the force with (none in the air)."""
         c = self.config
@@ -318,7 +340,12 @@ class ForceTrackingController:
         if c.pressing_stiffness == 'fixed':
             return {'contact_stiffness': c.contact_stiffness}
         pressing = min(c.contact_stiffness, c.stiffness_margin * self.pressing.stiffness)
-        return {'contact_stiffness': pressing, 'retreat_stiffness': c.contact_stiffness}
+        retreat = c.contact_stiffness
+        if c.mode == 'active_compliance':
+            # Measured: the force-tracking modes on the rig's sand lose accuracy with it (steady
+            # error 1.5 -> 2.3 % under sensor spikes), so there every retreat stays stiff.
+            retreat = min(retreat, c.stiffness_margin * self.unloading.stiffness)
+        return {'contact_stiffness': pressing, 'retreat_stiffness': retreat}
 
     @property
     def xi(self):

@@ -8,7 +8,8 @@ arrives in ``base_link`` and is moved into the leg's mount frame; the force trac
 (:class:`~hexapod_compliance.control.force_tracking.ForceTrackingController`) tracks F_r along
 the normal for a stance leg from its touchdown on, and follows the reference otherwise; the
 commanded foot position goes back to joint angles through the inverse kinematics, always inside
-the joint limits (an unreachable foot position gives the closest pose and says so).
+the joint limits (an unreachable foot position gives the closest pose and says so, and the force
+tracking goes on from that pose: it does not wind up beyond the leg's reach).
 """
 
 from dataclasses import dataclass
@@ -57,4 +58,6 @@ class LegController:
                                        foot, reference, float(desired_force), dt,
                                        stance=bool(stance))
         solution = kinematics.inverse(command)
+        if not solution.reachable:
+            self.tracking.limit(kinematics.forward(solution.joints))
         return LegCommand(solution.joints, solution.reachable, solution.position_error)
