@@ -227,10 +227,29 @@ def test_walking_waits_until_every_foot_stands():
     assert gait.standing_s() == 0.0 and gait.stand_interruptions == 0
     walk(gait, 0.3)                                      # standing, not yet for a load ramp
     assert not gait.started and gait.standing_s() == pytest.approx(0.3, abs=2 * DT)
-    walk(gait, 0.1, ground=-0.5)                         # lifted again: the wait starts over
+    walk(gait, 0.3, ground=-0.5)                         # lifted again: the wait starts over
     assert gait.standing_s() == 0.0 and gait.stand_interruptions == 1
     walk(gait, 0.6)                                      # standing for a load ramp: go
     assert gait.started and gait.phase != phase
+
+
+def test_a_foot_that_bounces_while_the_gait_waits_does_not_hold_the_start_for_ever():
+    """
+    Contact lost now and then for a few cycles (a landing foot bouncing) is standing.
+
+    Seen in the fault campaign: a restarted gait whose landing foot bounced restarted its wait
+    14 times in 3 s and never walked.
+    """
+    gait = GaitGenerator(rig_geometry())
+    for k in range(int(round(0.6 / DT))):
+        bouncing = k % 15 >= 7                           # 80 ms off in every 150 ms
+        gait.update(DT, np.zeros(3), 0.0, {'front': not bouncing, 'rear': True}, {}, HEIGHT, 0.0)
+    assert gait.started and gait.stand_interruptions == 0
+    gait = GaitGenerator(rig_geometry())
+    for k in range(int(round(1.0 / DT))):
+        lifted = k % 50 >= 20                            # 300 ms off: off the ground
+        gait.update(DT, np.zeros(3), 0.0, {'front': not lifted, 'rear': True}, {}, HEIGHT, 0.0)
+    assert not gait.started and gait.stand_interruptions == 2
 
 
 def test_a_steady_tilt_is_levelled_by_the_attitude_integral_within_its_limit():

@@ -73,6 +73,12 @@ PHASE_OFFSETS = {
 """Phase offset of each leg's stance start, per gait (``stand``: every leg always in stance)."""
 PHASE_STEPS = 400
 """Phases tried when the gait starts (:meth:`GaitGenerator._start_phase`): 0.02 s of 8 s."""
+CONTACT_GRACE_S = 0.2
+"""Before the start, a foot's contact lost for no longer than this does not restart the wait
+for every foot to stand: a foot that searches down and lands bounces once or twice, off the
+ground for 35-80 ms each time in the node graph (traced after restarts of a gait killed
+mid-swing); every bounce restarted the wait, 14 times in 3 s once, and the gait never started.
+A robot on its stand or lifted stays off the ground for far longer."""
 RAISED_FOOT_M = 0.005
 """A foot this far above its nominal stance and without contact when the gait starts is held
 in the air: it searches down for the ground (:meth:`GaitGenerator.adopt_feet`)."""
@@ -210,8 +216,9 @@ class GaitGenerator:
         self.started = False
         self._adopted = False
         self._standing_since = None
+        self._contact_time = {}
         self.stand_interruptions = 0
-        """Before the start: how often a foot's contact ended the wait for a load ramp."""
+        """Before the start: how often a foot's lost contact ended the wait for a load ramp."""
         self.support = None
         """The last :class:`~hexapod_compliance.control.force_distribution.Distribution`."""
         self.speed_scale = 1.0
@@ -316,7 +323,8 @@ class GaitGenerator:
         Enter the gait where the feet stand, at the phase :meth:`_start_phase` fits to them.
 
         It starts once every foot has reported contact for ``load_ramp`` (a robot still on its
-        stand, in the air, or just landing does not start walking).
+        stand, in the air, or just landing does not start walking), contact lost for at most
+        :data:`CONTACT_GRACE_S` not counting as leaving the ground.
 
         The legs whose phase is then in stance go on from where they stand (from the nominal
         stance the phase is ``duty / 2``: the feet are at mid-stance, where the gait's first
@@ -393,7 +401,10 @@ class GaitGenerator:
         if feet is not None and all(name in feet for name in self.legs):
             self.adopt_feet(feet, contacts)
         if stepping and not self.started:
-            standing = all(contacts.get(name, False) for name in self.legs)
+            self._contact_time.update((name, self.time) for name in self.legs
+                                      if contacts.get(name, False))
+            standing = all(self.time - self._contact_time.get(name, -math.inf) <=
+                           CONTACT_GRACE_S for name in self.legs)
             if self._standing_since is not None and not standing:
                 self.stand_interruptions += 1
             self._standing_since = (self._standing_since if self._standing_since is not None

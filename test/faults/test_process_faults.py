@@ -108,8 +108,9 @@ def test_a_killed_node_is_reported_the_boards_hold_and_a_restart_resumes(rig, na
     # The gait pauses while a leg's controller does not follow, so the held legs find their
     # references where they left them (before that pause the rig slid back 74 mm once); a
     # restarted gait goes on from where the feet stand (before, from the nominal stance: the
-    # rig slid back up to 23 mm). Once, before that, a CI run stood still after a restarted
-    # gait, every status OK; `gait_generator: start` now says so if it waits for its feet.
+    # rig slid back up to 23 mm). A restarted gait whose landing foot bounced waited for ever
+    # (a contact lost for a few cycles restarted its wait, 14 times in 3 s); no longer: the
+    # start allows CONTACT_GRACE_S. `gait_generator: start` says so if it waits for its feet.
     walked = walks_on(rig, 3.0, 0.01)
     slid = x_at_restart - min(x for wall, _, x in rig.watch.odom if wall >= restarted.wall)
     record('process', f'{name} {sig.name}', killed, seen,
