@@ -190,6 +190,33 @@ def test_the_hexapod_detects_a_block_and_steps_onto_and_over_it():
 
 
 @pytest.mark.slow
+def test_a_hexapod_held_high_by_a_foot_on_the_block_comes_down_to_the_foot_that_cannot_reach():
+    """
+    hexapod_obstacle under active compliance with the block 7.5 cm nearer (x 0.225-0.325 m).
+
+    A front foot steps onto the block at once and carries the body high; the other front
+    foot searches to its depth and stops at its reach 2 mm above the ground, and the gait
+    waited for it for ever (the body stood at x 0.145 m for the last 12 s). Now the body
+    comes down to it and walks on.
+    """
+    base = scenario('hexapod_obstacle')
+    near = replace(base, overrides={**base.overrides,
+                                    'sim_hardware': {'obstacles': '0.225:0.325:0.02'}})
+    out_of_reach, lowest = set(), 0.0
+    with LockstepExperiment(near, 'active_compliance') as experiment:
+        experiment.start()
+        for _ in range(int(round(near.duration_s / experiment.dt))):
+            experiment.cycle()
+            out_of_reach |= set(experiment.gait.out_of_reach)
+            lowest = min(lowest, experiment.gait.height_offset)
+        travelled = experiment.trace.body['x'][-1]
+        parameters = experiment.gait.parameters
+    assert out_of_reach, 'no foot was ever out of reach: the case is not tried'
+    assert -parameters.max_height_offset_m - 1e-9 <= lowest < -1e-3
+    assert travelled > 0.4                                   # measured 0.46 m
+
+
+@pytest.mark.slow
 def test_the_hexapod_on_foam_keeps_its_clearance_within_the_papers_centimetre():
     """
     hexapod_soft (400 N/m foam, 4-6 cm sinkage) under active compliance with sinkage learnt.

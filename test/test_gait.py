@@ -310,8 +310,47 @@ def test_a_lift_off_waits_while_the_feet_to_carry_the_body_are_not_down():
         plans = gait.update(DT, v, 0.0, contacts, {}, HEIGHT, 0.0)
     assert gait.started and set(second) <= lifted       # the second tripod stepped ...
     assert not lifted & set(first)                       # ... the first never left the ground
-    assert gait.waiting and gait.support.balanced        # it waits, carrying the body
-    assert sum(plans[leg].desired_force for leg in first) == pytest.approx(48.3, abs=1e-4)
+    assert gait.waiting and gait.support.balanced        # it waits, carrying the body ...
+    # ... lowered as far as it may go to the feet that found no ground within their reach
+    # (the body height measured here stays, so the height term asks for less than the weight).
+    assert gait.height_offset == pytest.approx(-parameters.max_height_offset_m)
+    assert sum(plans[leg].desired_force for leg in first) == pytest.approx(
+        48.3 - parameters.height_gain_n_per_m * parameters.max_height_offset_m, abs=1e-4)
+
+
+def test_a_waiting_gait_comes_down_to_a_foot_that_cannot_reach_the_ground_and_walks_on():
+    """
+    Tripod: once walking, the right front foot's ground is 3.5 cm lower.
+
+    That is beyond its 3 cm search, which at 0.2 m is beyond the leg's reach as well: it stops
+    there without contact and the next lift-off waits for it. The ground is where the body's
+    height puts it: a body come down by ``-height_offset`` has it that much nearer. (In the
+    obstacle scenario a foot on the block held the body high and a foot beside it stopped
+    2 mm above the ground at its reach: the gait waited for ever.)
+    """
+    parameters = GaitParameters(gait='tripod', cycle_s=4.0, duty_factor=0.55, stride_m=0.08,
+                                load_ramp_s=0.2, body_weight_n=48.3)
+    gait = GaitGenerator(hexapod_geometry(), parameters)
+    lowered, waited, offsets, swings, out_of_reach = False, 0, [], 0, set()
+    for _ in range(int(round(12.0 / DT))):
+        in_stance = gait.legs['rf'].stance
+        lowered |= not in_stance
+        contacts = {leg: state.reference[2] <= -0.2 - (0.035 if leg == 'rf' and lowered
+                                                       else 0.0) - gait.height_offset + 1e-9
+                    for leg, state in gait.legs.items()}
+        v = [parameters.nominal_speed if gait.started else 0.0, 0.0, 0.0]
+        phase = gait.phase
+        gait.update(DT, v, 0.0, contacts, {}, HEIGHT, 0.0)
+        waited += gait.waiting
+        offsets.append(gait.height_offset)
+        swings += in_stance and not gait.legs['rf'].stance
+        out_of_reach |= set(gait.out_of_reach)
+    assert waited > 0 and lowered and out_of_reach == {'rf'}
+    # Down by the 5 mm the foot lacked (the search's last step and the body's may overlap
+    # by one cycle), no further, and no faster than the search; then the gait walks on.
+    assert offsets[-1] == pytest.approx(-0.005, abs=5e-4)
+    assert min(np.diff(offsets)) >= -parameters.search_speed_mps * DT - 1e-12
+    assert not gait.waiting and gait.phase != phase and swings >= 3   # it steps on and on
 
 
 def stand_still(gait, seconds, **kwargs):

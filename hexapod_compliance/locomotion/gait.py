@@ -43,7 +43,10 @@ support polygon leaves the centre of mass less than ``support_margin`` the gait 
 proportion (the phase and the body stop at the edge), and the distribution reports what it
 could not balance. A lift-off that would leave the feet in contact with less margin than that
 waits (the phase holds, the body stops) until the feet that are to carry the body are down:
-on soft ground a landing can take longer than planned.
+on soft ground a landing can take longer than planned. A foot that searched to its depth
+without ground and is asked for more than its leg reaches (a foot on an obstacle carries the
+body too high) is not waited for in vain: the body comes down to it on the other feet (within
+``max_height_offset``).
 
 Sinkage (hexapod paper eq. 4): given the measured feet, each stance foot's drop in world height
 since its touchdown is fitted against its measured load
@@ -225,12 +228,16 @@ class GaitGenerator:
         """Fraction of the commanded speed walked (below 1 on a poor support polygon)."""
         self.waiting = False
         """The gait holds its phase: a lift-off would leave too poor a support."""
+        self.out_of_reach = ()
+        """While waiting: the stance feet without ground within their reach, which the body
+        comes down to (:meth:`_drop_to_reach`)."""
         self._attitude_integral = np.zeros(3)
         self.heading = None
         """The yaw (rad) the body is to keep: the measured one at the start, turned by the
         commanded yaw rate."""
         self.height_offset = 0.0
-        """Body height (m) above ``body_height`` that vertical velocity commands have added."""
+        """Body height (m) above ``body_height`` that vertical velocity commands have added (or
+        taken away: also the gait, coming down to a foot out of reach)."""
         self.sinkage = {name: SinkageEstimator() for name in self.geometry.leg_names}
         """Each leg's load-sinkage fit of the soil under it."""
         self._reset_legs()
@@ -342,6 +349,34 @@ class GaitGenerator:
                 leg.pending_swing_s = max((1.0 - phase) * p.cycle_s - p.load_ramp_s,
                                           0.25 * (1.0 - p.duty_factor) * p.cycle_s)
 
+    def _drop_to_reach(self, contacts, dt):
+        """
+        Return how far (m) the body comes down this cycle to a foot that cannot reach the ground.
+
+        While the gait waits for a stance foot that has searched to its ``search_depth``, found
+        nothing and is asked for more than its leg reaches (held above the ground by a body
+        that a foot on an obstacle carries too high), the body comes down at ``search_speed``,
+        within ``max_height_offset``, on the feet that stand: the foot in the air keeps its
+        reference, so it comes down with the body. Without this the gait waited for ever. A
+        foot within reach is waited for (its controller searches on).
+        """
+        p = self.parameters
+        self.out_of_reach = tuple(
+            name for name, leg in self.legs.items()
+            if self.waiting and leg.stance and not contacts.get(name, False)
+            and leg.reference[2] <= leg.neutral[2] - p.search_depth_m + 1e-9
+            and not self._reachable(name, leg.reference))
+        drop = min(p.search_speed_mps * dt, max(0.0, p.max_height_offset_m + self.height_offset))
+        if not self.out_of_reach or drop <= 0.0:
+            return 0.0
+        self.height_offset -= drop
+        return drop
+
+    def _reachable(self, name, reference):
+        """Whether leg ``name`` reaches ``reference`` (m, base_link) within its joint limits."""
+        mount = self.geometry.leg(name)
+        return mount.kinematics.inverse(mount.body_to_leg(reference)).reachable
+
     def _support_after(self, lifting, contacts):
         """Return the support margin (m) of the stance feet in contact but for ``lifting``."""
         return support_margin([leg.reference[:2] for name, leg in self.legs.items()
@@ -427,12 +462,15 @@ class GaitGenerator:
                 self.waiting = True
             else:
                 self.waiting = False
+        drop = self._drop_to_reach(contacts, dt)
         self.time += dt
         swing_s = (1.0 - p.duty_factor) * p.cycle_s
         for name, leg in self.legs.items():
             lift_off = stepping and before[name] < p.duty_factor <= self.leg_phase(name)
             if leg.stance:
                 leg.reference = leg.reference - (v + np.cross(omega, leg.reference)) * dt
+                if contacts.get(name, False):
+                    leg.reference[2] += drop         # the body comes down on these feet
                 if lift_off:
                     self._lift_off(leg, swing_s)
                 elif leg.lift_at is not None and self.time >= leg.lift_at:

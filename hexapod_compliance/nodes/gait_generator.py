@@ -100,7 +100,8 @@ TUNABLE = [
     ParameterSpec('max_sinkage_m', _GAIT.max_sinkage_m, 'Largest sinkage compensated, m (0: '
                   'none)', 0.0, 0.1),
     ParameterSpec('max_height_offset_m', _GAIT.max_height_offset_m, 'How far vertical velocity '
-                  'commands may raise or lower the body from body_height_m, m', 0.0, 0.1),
+                  'commands (and the gait, down to a foot out of reach) may raise or lower the '
+                  'body from body_height_m, m', 0.0, 0.1),
     ParameterSpec('heading_gain_per_s', _GAIT.heading_gain_per_s, 'Heading hold: yaw rate per '
                   'radian of yaw error from /body/odom, 1/s (0: off)', 0.0, 10.0),
     ParameterSpec('velocity_timeout_s', 0.5, 'Velocity commands older than this are dropped',
@@ -260,7 +261,10 @@ class GaitGeneratorNode(Node):
         if support is not None:
             slowed = self.gait.speed_scale < 1.0
             level = 0 if support.balanced and not slowed and not self.gait.waiting else 1
+            reach = ', '.join(self.gait.out_of_reach)
             message = 'ok' if level == 0 else (
+                f'waiting for the landing feet before a lift-off; the body comes down to '
+                f'{reach}, out of reach of the ground' if reach else
                 'waiting for the landing feet before a lift-off' if self.gait.waiting else
                 'support polygon too small: slowed down' if slowed else
                 'body wrench not balanced inside the friction cones')
@@ -268,6 +272,7 @@ class GaitGeneratorNode(Node):
                 level, 'gait_generator: support', message, 'body', {
                     'margin_m': f'{support.margin_m:.4f}', 'balanced': support.balanced,
                     'speed_scale': f'{self.gait.speed_scale:.2f}',
+                    'height_offset_m': f'{self.gait.height_offset:.4f}',
                     'residual': ' '.join(f'{v:.2f}' for v in support.residual)}))
         array.status.append(self.parameter_log.status())
         self.diagnostics_publisher.publish(array)
