@@ -54,10 +54,10 @@ def test_rig_gait_timing_stride_and_single_support():
 
 
 def test_support_legs_move_as_the_body_velocity_dictates():
-    gait = GaitGenerator(rig_geometry(), GaitParameters(gait='stand'))
-    start = gait.legs['front'].reference.copy()
+    gait = GaitGenerator(hexapod_geometry(), GaitParameters(gait='stand'))
+    start = gait.legs['lf'].reference.copy()
     walk(gait, 1.0, velocity=[0.02, 0.01, 0.0])
-    np.testing.assert_allclose(gait.legs['front'].reference, start - [0.02, 0.01, 0.0],
+    np.testing.assert_allclose(gait.legs['lf'].reference, start - [0.02, 0.01, 0.0],
                                atol=1e-9)
 
 
@@ -441,3 +441,14 @@ def test_a_gait_started_with_a_foot_in_the_air_lowers_it_to_the_ground_then_walk
                             0.0, feet={name: leg.neutral.copy()
                                        for name, leg in on_stand.legs.items()})
     assert all(plan.stance and not plan.searching for plan in plans.values())
+
+
+def test_the_rig_on_its_rails_takes_no_sideways_motion_and_no_turn():
+    """A /cmd_vel flood once drove the rig's feet 5 cm out of reach, sideways and turned."""
+    gait = GaitGenerator(rig_geometry(), GaitParameters(gait='stand', heading_gain_per_s=1.0))
+    start = {leg: state.reference.copy() for leg, state in gait.legs.items()}
+    contacts = dict.fromkeys(gait.legs, True)
+    for _ in range(100):
+        gait.update(DT, [0.02, 0.1, 0.01], 0.5, contacts, {}, HEIGHT, 0.0, yaw=0.3)
+    for leg, state in gait.legs.items():
+        np.testing.assert_allclose(state.reference, start[leg] - [0.02, 0.0, 0.01], atol=1e-9)

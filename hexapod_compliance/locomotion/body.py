@@ -103,6 +103,9 @@ class BodyGeometry:
         Distance from the mount down to the foot centre in the nominal stance (m).
     foot_radius : float
         The mount stands ``nominal_height + foot_radius`` above flat ground (m).
+    on_rails : bool
+        The body moves along x and z only (the rig's carriage on its rails): it can neither
+        move sideways nor turn.
 
     """
 
@@ -110,6 +113,7 @@ class BodyGeometry:
     legs: tuple
     nominal_height: float
     foot_radius: float = FOOT_RADIUS
+    on_rails: bool = False
 
     @property
     def leg_names(self):
@@ -141,7 +145,7 @@ def rig_geometry(nominal_height=0.2, leg_spacing=0.3):
         LegMount('front', np.array([half, 0.0, 0.0]), LegKinematics(side=1)),
         LegMount('rear', np.array([-half, 0.0, 0.0]), LegKinematics(side=1)),
     )
-    return BodyGeometry('rig', legs, float(nominal_height))
+    return BodyGeometry('rig', legs, float(nominal_height), on_rails=True)
 
 
 def hexapod_geometry(nominal_height=0.2, leg_pitch=0.2, half_width=0.1, spread=0.1):

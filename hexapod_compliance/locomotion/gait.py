@@ -406,9 +406,11 @@ class GaitGenerator:
         """
         Advance by ``dt`` (s) and return ``{leg: LegPlan}``.
 
-        ``velocity`` (m/s, base_link) and ``yaw_rate`` (rad/s) are the commanded body motion;
-        ``contacts`` and ``transfer_forces`` (N, force along the body's x on each foot) come
-        from the force sensors; ``height`` and ``height_rate`` are the body's (m, m/s);
+        ``velocity`` (m/s, base_link) and ``yaw_rate`` (rad/s) are the commanded body motion
+        (a body on rails, the rig, takes only their x and z: it can neither move sideways nor
+        turn, and a foot moved so would be strained out of reach); ``contacts`` and
+        ``transfer_forces`` (N, force along the body's x on each foot) come from the force
+        sensors; ``height`` and ``height_rate`` are the body's (m, m/s);
         ``attitude`` its ``(roll, pitch, roll rate, pitch rate)`` (rad, rad/s). With the
         measured foot positions ``feet`` (m, base_link) and ``normal_forces`` (N) the soil's
         sinkage is learnt, and the stance feet are planned that much lower; before walking
@@ -421,6 +423,8 @@ class GaitGenerator:
         """
         p = self.parameters
         v = np.asarray(velocity, dtype=float) * self.speed_scale
+        if self.geometry.on_rails:                 # the rig: no sideways motion, no turning
+            v[1], yaw_rate, yaw = 0.0, 0.0, None
         raised = min(p.max_height_offset_m, max(-p.max_height_offset_m,
                                                 self.height_offset + v[2] * dt))
         v[2] = (raised - self.height_offset) / dt      # no climbing beyond the offset's bound
