@@ -261,11 +261,15 @@ class GaitGeneratorNode(Node):
         if support is not None:
             slowed = self.gait.speed_scale < 1.0
             level = 0 if support.balanced and not slowed and not self.gait.waiting else 1
-            reach = ', '.join(self.gait.out_of_reach)
+            waiting = 'waiting for the landing feet before a lift-off'
+            if self.gait.out_of_reach:
+                lowest = self.gait.height_offset <= \
+                    -self.gait.parameters.max_height_offset_m + 1e-9
+                waiting += (f'; {", ".join(self.gait.out_of_reach)} out of reach of the '
+                            'ground, ' + ('the body as low as max_height_offset_m lets it'
+                                          if lowest else 'the body comes down to it'))
             message = 'ok' if level == 0 else (
-                f'waiting for the landing feet before a lift-off; the body comes down to '
-                f'{reach}, out of reach of the ground' if reach else
-                'waiting for the landing feet before a lift-off' if self.gait.waiting else
+                waiting if self.gait.waiting else
                 'support polygon too small: slowed down' if slowed else
                 'body wrench not balanced inside the friction cones')
             array.status.append(diagnostic_status(
