@@ -46,7 +46,8 @@ class Recorder(Probe):
                                           lambda m, leg=leg: self._force(leg, m), 10)
         self.node.create_subscription(JointState, '/front/joint_command',
                                       lambda m: self.series['command'].append(
-                                          (time.monotonic(), np.array(m.position))), 10)
+                                          (time.monotonic(), np.array(m.position),
+                                           stamp_seconds(m.header.stamp))), 10)
 
     def _odom(self, message):
         stamp = stamp_seconds(message.header.stamp)
@@ -207,13 +208,18 @@ def test_stale_references_make_the_controller_hold_its_last_command_and_report(
             'holding: no recent foot reference'), 5.0)
     count = len(recorder.series['command'])
     assert graph.spin_until(lambda: len(recorder.series['command']) > count + 20, 10.0)
-    held = recorder.series['command'][count:]
-    # The hold is reported as it begins, so the commands sent just before it may still wait
-    # in the probe's queue (10 deep) when the report is taken: at most those differ.
-    last = held[-1][1]
-    first_held = next(i for i, (_, position) in enumerate(held) if np.array_equal(position, last))
-    assert first_held <= 10, f'{first_held} commands moved after the hold was reported'
-    assert all(np.array_equal(position, last) for _, position in held[first_held:])  # still
+    after_report = recorder.series['command'][count:]
+    # A command is stamped with the force sample it answers, and a held command is the last one
+    # sent again, stamp and all. Commands computed before the hold may still be on their way
+    # (in the writer's and the probe's queues) when the report is read: they are older. None
+    # may be newer than the held one, and the held one repeats, unchanged, to the end.
+    _, held_position, held_stamp = after_report[-1]
+    assert max(stamp for _, _, stamp in after_report) == held_stamp, \
+        'a command newer than the held one was sent during the hold'
+    first_held = next(i for i, (_, _, stamp) in enumerate(after_report) if stamp == held_stamp)
+    assert all(np.array_equal(position, held_position) and stamp == held_stamp
+               for _, position, stamp in after_report[first_held:])
+    assert len(after_report) - first_held >= 10, 'the held command is not sent again'
     processes.update(bringup.start_processes('rig_sand', tmp_path, nodes=('gait_generator',)))
     assert graph.spin_until(
         lambda: getattr(recorder.diagnostics().get(status), 'message', '') == 'tracking', 30.0)

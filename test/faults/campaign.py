@@ -262,6 +262,17 @@ class RunningGraph:
         names = sorted({s.name for s in self.watch.statuses if s.time >= recent})
         return '; '.join(f'{n}: {self.watch.latest(n).message}' for n in names)
 
+    def history(self, since):
+        """Say how each report changed since ``since`` (wall), and the odometry, for failures."""
+        changes, last = [], {}
+        for status in self.watch.statuses:
+            if status.time >= since and last.get(status.name) != status.message:
+                changes.append(f'{status.time - since:+.2f} s {status.name}: {status.message}')
+            last[status.name] = status.message
+        odom = [f'{stamp:.2f} s {x * 1000:.1f} mm' for wall, stamp, x in self.watch.odom[::25]
+                if wall >= since]
+        return '\n'.join(changes + ['odometry: ' + ', '.join(odom)])
+
     def restart(self, name, attempts=2):
         """
         Start node ``name`` again with the scenario's parameters; return the attempts it took.
@@ -376,12 +387,13 @@ def walks_on(rig, seconds=1.5, at_least_m=0.005):
     The gait's 0.15 m per 8 s cycle makes about 28 mm in 1.5 s; a stalled rig, none. Returns
     how far it went (m).
     """
+    began = time.monotonic()
     walked = walked_in(rig, seconds)
     start = rig.watch.latest('gait_generator: start')      # a gait that waits says how long
     waiting = f' (start: {start.values})' if start is not None and \
         start.time > time.monotonic() - 2.0 else ''
     assert walked > at_least_m, f'walked {walked * 1000:.1f} mm in {seconds} s: ' + \
-        rig.describe() + waiting
+        rig.describe() + waiting + '\nsince 5 s before:\n' + rig.history(began - 5.0)
     return walked
 
 
