@@ -11,8 +11,8 @@ from hexapod_compliance.nodes.body_accommodation import BodyAccommodationNode
 from hexapod_compliance.nodes.force_filter import ForceFilterNode
 from hexapod_compliance.nodes.gait_generator import GaitGeneratorNode
 from hexapod_compliance.nodes.impedance_controller import ImpedanceControllerNode
-from hexapod_compliance.nodes.messages import wrench_message
-from hexapod_compliance.nodes.topics import LATCHED_QOS
+from hexapod_compliance.nodes.messages import time_message, wrench_message
+from hexapod_compliance.nodes.topics import CLOCK_QOS, LATCHED_QOS
 from hexapod_compliance.sensing.foot_force import FootForceFilter
 from nav_msgs.msg import Odometry
 import numpy as np
@@ -21,6 +21,7 @@ import rclpy
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from ros_graph import Graph, Probe
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64MultiArray
 
@@ -240,6 +241,39 @@ def test_gait_generator_learns_the_sinkage_from_joint_states_and_forces_and_plan
         assert graph.spin_until(lambda: 'gait_generator: support' in probe.diagnostics(), 3.0)
         assert probe.value('gait_generator: support', 'balanced') == 'True'
         assert probe.diagnostics()['gait_generator: support'].message == 'ok'
+    finally:
+        graph.close()
+
+
+def test_a_velocity_command_keeps_its_age_when_the_clock_jumps_back():
+    """
+    A looping bag takes /clock back 5 s: a command 0.3 s old stays 0.3 s old.
+
+    Once stale it is not obeyed again when the clock catches up with the time it came at (the
+    fault campaign's rig walked backwards on a /cmd_vel flood's last command, 5 s after).
+    """
+    node = GaitGeneratorNode(parameter_overrides=[Parameter('use_sim_time', value=True)])
+    probe = Probe('clock_probe')
+    clock = probe.node.create_publisher(Clock, '/clock', CLOCK_QOS)
+    cmd_vel = probe.node.create_publisher(Twist, '/cmd_vel', 10)
+    graph = Graph(node, probe.node)
+
+    def commanded_at(seconds):
+        clock.publish(Clock(clock=time_message(seconds)))
+        assert graph.spin_until(lambda: abs(node.now() - seconds) < 1e-6, 2.0), node.now()
+        return node.body_velocity(node.now())[0][0]
+
+    try:
+        assert graph.spin_until(lambda: cmd_vel.get_subscription_count() > 0, 5.0)
+        commanded_at(100.0)
+        command = Twist()
+        command.linear.x = -0.05
+        cmd_vel.publish(command)
+        assert graph.spin_until(lambda: node.body_velocity(node.now())[0][0] < 0.0, 2.0)
+        assert commanded_at(100.3) == pytest.approx(-0.05)
+        assert commanded_at(95.3) == pytest.approx(-0.05)       # back 5 s: still 0.3 s old
+        assert commanded_at(95.8) == 0.0                        # 0.8 s old: stale
+        assert commanded_at(100.2) == 0.0                       # and not fresh again
     finally:
         graph.close()
 

@@ -89,6 +89,22 @@ def test_a_clock_that_jumps_back_makes_the_boards_hold_until_commands_come_again
     assert not d.timed_out
 
 
+def test_a_clock_jump_back_that_the_driver_is_told_of_keeps_every_age():
+    """Shifted by the jump, a fresh command stays fresh (no hold), a stopped one stopped."""
+    d = alive(driver(command_timeout_s=0.2), now=100.0)
+    d.setpoint('front', [0.0, 2.0, 1.5], 100.0)
+    d.setpoint('rear', [0.0, 2.0, 1.5], 100.0)
+    d.shift_times(-10.0)                                 # 0.0 s old at 90.0, as it was at 100
+    assert d.watchdog(90.1) == [] and d.boards['front'].alive
+    assert d.frames_per_second(90.1) == 4                # two heartbeats, two setpoints
+    frames = d.watchdog(90.25)                           # then no command for 0.25 s: hold
+    assert [protocol.decode(f).command for f in frames] == [Command.HOLD]
+    stopped = alive(driver(command_timeout_s=0.2), now=100.0)
+    stopped.setpoint('front', [0.0, 2.0, 1.5], 99.0)     # stopped 1 s before the jump
+    stopped.shift_times(-10.0)
+    assert [protocol.decode(f).command for f in stopped.watchdog(90.0)] == [Command.HOLD]
+
+
 FRESHNESS = [(0.0, 0.0, True), (0.0, 0.2, True), (0.0, 0.2001, False), (100.0, 90.0, False),
              (0.1, 0.0999, False), (None, 0.0, False)]
 

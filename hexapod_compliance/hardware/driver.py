@@ -101,6 +101,19 @@ class LegDriver:
         self.heartbeat_timeout_s = float(heartbeat_timeout_s)
         self.timeout_action = timeout_action
 
+    def shift_times(self, delta_s):
+        """
+        Move every time kept by ``delta_s`` (s): the clock jumped back by it.
+
+        The watchdogs and the traffic count go on from the new time with every age kept: a
+        command or heartbeat that was fresh stays fresh, one that had stopped stays stopped.
+        """
+        for board in self.boards.values():
+            for name in ('last_heartbeat', 'last_frame', 'last_command'):
+                if getattr(board, name) is not None:
+                    setattr(board, name, getattr(board, name) + delta_s)
+        self._traffic = deque(seen + delta_s for seen in self._traffic)
+
     def _count_traffic(self, now):
         if self._traffic and self._traffic[-1] > now:
             self._traffic.clear()                    # the clock jumped back

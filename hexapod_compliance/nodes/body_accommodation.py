@@ -28,7 +28,7 @@ from hexapod_compliance.control.insertion import (
 from hexapod_compliance.locomotion.body import geometry_for
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import (
-    diagnostic_status, diagnostics_timer, node_seconds, wrench_array)
+    diagnostic_status, diagnostics_timer, node_seconds, on_clock_jumping_back, wrench_array)
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, LEGS_HELP, ParameterLog, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.runner import run
@@ -141,6 +141,7 @@ class BodyAccommodationNode(Node):
         self.status = None
         self.create_timer(self.dt, self._publish)
         diagnostics_timer(self, self._publish_diagnostics)
+        self.jump_handle = on_clock_jumping_back(self, self._shift_arrivals)
 
     def _apply(self, changes):
         merged = {**self.values, **changes}
@@ -148,6 +149,12 @@ class BodyAccommodationNode(Node):
         self.insertion.configure(**InsertionParameters.from_mapping(merged).__dict__)
         self.law = law
         self.values = merged
+
+    def _shift_arrivals(self, delta_s):
+        self.forces = {source: (seen + delta_s, force)
+                       for source, (seen, force) in self.forces.items()}
+        if self.odom is not None:
+            self.odom = (self.odom[0] + delta_s, self.odom[1])
 
     def _store(self, source, message):
         force = wrench_array(message)[:3]
@@ -202,7 +209,7 @@ class BodyAccommodationNode(Node):
         if not fresh and self.insertion.abort('the tool force is stale'):
             self.get_logger().warning(f'insertion aborted: {self.insertion.reason}')
         position = self.odom[1] if self.odom is not None and \
-            seconds - self.odom[0] <= ODOM_TIMEOUT_S else None
+            is_fresh(self.odom[0], seconds, ODOM_TIMEOUT_S) else None
         phase = self.insertion.phase
         self.status = self.insertion.update(self.dt, fresh[0] if fresh else np.zeros(3),
                                             position)

@@ -17,8 +17,8 @@ from geometry_msgs.msg import WrenchStamped
 from hexapod_compliance.locomotion.body import geometry_for
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import (
-    diagnostic_status, diagnostics_timer, NewCounts, node_seconds, stamp_seconds,
-    wrench_array, wrench_message)
+    diagnostic_status, diagnostics_timer, NewCounts, node_seconds, on_clock_jumping_back,
+    stamp_seconds, wrench_array, wrench_message)
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, LEGS_HELP, ParameterLog, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.runner import run
@@ -95,6 +95,7 @@ class ForceFilterNode(Node):
         self.diagnostics_publisher = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                                            topics.STATE_QOS)
         diagnostics_timer(self, self._publish_diagnostics)
+        self.jump_handle = on_clock_jumping_back(self, self._shift_arrivals)
 
     def _apply(self, changes):
         merged = {**self.values, **changes}
@@ -107,6 +108,10 @@ class ForceFilterNode(Node):
                                     merged['contact_hysteresis_n'])
             chain.guard.configure_checks(merged['jump_threshold_n'], frozen_samples(merged))
         self.values = merged
+
+    def _shift_arrivals(self, delta_s):
+        self.last_arrival = {leg: None if seen is None else seen + delta_s
+                             for leg, seen in self.last_arrival.items()}
 
     def _on_raw(self, leg, message):
         self.last_arrival[leg] = node_seconds(self)

@@ -29,8 +29,8 @@ from hexapod_compliance.locomotion.gait import (
     body_velocity, GAIT_FIELDS, GaitGenerator, GaitParameters, PHASE_OFFSETS)
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import (
-    diagnostic_status, diagnostics_timer, joint_positions, NewCounts, node_seconds, wrench_array,
-    wrench_message)
+    diagnostic_status, diagnostics_timer, joint_positions, NewCounts, node_seconds,
+    on_clock_jumping_back, wrench_array, wrench_message)
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, ParameterLog, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.runner import run
@@ -189,6 +189,7 @@ class GaitGeneratorNode(Node):
                                                            topics.STATE_QOS)
         self.create_timer(self.dt, self._plan)
         diagnostics_timer(self, self._publish_diagnostics)
+        self.jump_handle = on_clock_jumping_back(self, self._shift_arrivals)
 
     def _apply(self, changes):
         merged = {**self.values, **changes}
@@ -200,6 +201,13 @@ class GaitGeneratorNode(Node):
     def now(self):
         """Return the node's time (s): simulated time under ``use_sim_time``."""
         return node_seconds(self)
+
+    def _shift_arrivals(self, delta_s):
+        self.velocity = {source: (stamp + delta_s, value)
+                         for source, (stamp, value) in self.velocity.items()}
+        if self.tool_wrench is not None:
+            self.tool_wrench = (self.tool_wrench[0] + delta_s, self.tool_wrench[1])
+        self.following = {leg: seen + delta_s for leg, seen in self.following.items()}
 
     def _store_velocity(self, source, twist):
         values = [twist.linear.x, twist.linear.y, twist.linear.z, twist.angular.z]

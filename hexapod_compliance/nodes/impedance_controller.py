@@ -24,7 +24,7 @@ from hexapod_compliance.locomotion.body import geometry_for, joint_names
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import (
     diagnostic_status, diagnostics_timer, joint_command_message, joint_positions, node_seconds,
-    wrench_array)
+    on_clock_jumping_back, wrench_array)
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, LEGS_HELP, ParameterLog, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.runner import run
@@ -155,6 +155,7 @@ class ImpedanceControllerNode(Node):
         self.trigger = settings['trigger']
         self.create_timer(self.dt, self._control if self.trigger == 'timer' else self._watch)
         diagnostics_timer(self, self._publish_diagnostics)
+        self.jump_handle = on_clock_jumping_back(self, self._shift_arrivals)
 
     def _apply(self, changes):
         merged = {**self.values, **changes}
@@ -169,6 +170,12 @@ class ImpedanceControllerNode(Node):
     def now(self):
         """Return the node's time (s): simulated time under ``use_sim_time``."""
         return node_seconds(self)
+
+    def _shift_arrivals(self, delta_s):
+        for inputs in self.inputs.values():
+            inputs.times = {name: seen + delta_s for name, seen in inputs.times.items()}
+        if self.joint_time is not None:
+            self.joint_time += delta_s
 
     def _store(self, leg, name, value):
         inputs = self.inputs[leg]

@@ -338,12 +338,16 @@ class LegDriverNode(Node):
         Count a jump of the node's clock (backwards, or ahead by CLOCK_JUMP_S or more).
 
         Not the first simulated time that arrives (from zero) nor a switch of clock source.
+        Back: the watchdogs go on from the new time, every age kept (``LegDriver.shift_times``).
         """
         before = self.get_clock().now().nanoseconds - jump.delta.nanoseconds
         if before == 0 or jump.clock_change != ClockChange.ROS_TIME_NO_CHANGE:
             return
         self.clock_jumps += 1
         self.last_clock_jump_s = jump.delta.nanoseconds * 1e-9
+        if self.last_clock_jump_s < 0.0:
+            with self.lock:
+                self.driver.shift_times(self.last_clock_jump_s)
 
     def _publish_diagnostics(self):
         now = self.now()
@@ -381,9 +385,10 @@ class LegDriverNode(Node):
         if new and level == 0:
             level, message = 1, f'bus open; {new} frames rejected (last: {last_rejection})'
         jumps = self.reported['clock'].since_last({'jumps': self.clock_jumps}).get('jumps')
+        effect = 'every age kept' if self.last_clock_jump_s < 0.0 else 'inputs aged by it'
         clock_level, clock_message = (1, f'the clock jumped {jumps} times, last '
-                                      f'{self.last_clock_jump_s:+.3f} s (watchdogs restart '
-                                      'from the new time)') if jumps else (0, 'ok')
+                                      f'{self.last_clock_jump_s:+.3f} s ({effect})') \
+            if jumps else (0, 'ok')
         if self.get_clock().now().nanoseconds == 0:
             clock_level, clock_message = 1, (f'no /clock yet (use_sim_time): '
                                              f'{self.unstamped_samples} measurements held back')

@@ -6,7 +6,8 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 import numpy as np
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock, ClockType, JumpThreshold
+from rclpy.duration import Duration
 from sensor_msgs.msg import JointState
 
 DIAGNOSTICS_PERIOD_S = 0.25
@@ -16,6 +17,22 @@ DIAGNOSTICS_PERIOD_S = 0.25
 def node_seconds(node):
     """Return the node's time in seconds (simulated time under ``use_sim_time``)."""
     return node.get_clock().now().nanoseconds * 1e-9
+
+
+def on_clock_jumping_back(node, shift):
+    """
+    Call ``shift(delta_s)`` (``delta_s < 0``, s) each time the node's clock jumps back.
+
+    A looping bag or a reset simulator takes ``use_sim_time`` back. ``shift`` moves every
+    arrival time the node keeps by ``delta_s``, so each input keeps its age: one that stopped
+    before the jump (its sender gone) stays stale, instead of being trusted again for its whole
+    timeout once the clock catches up with it, and a fresh one stays fresh. Returns the jump
+    callback's handle, which the node must keep.
+    """
+    return node.get_clock().create_jump_callback(
+        JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1),
+                      on_clock_change=False),
+        post_callback=lambda jump: shift(jump.delta.nanoseconds * 1e-9))
 
 
 def stamp_seconds(stamp):

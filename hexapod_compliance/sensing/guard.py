@@ -9,8 +9,9 @@ def is_fresh(stamp, now, timeout_s):
     """
     Tell whether a value of time ``stamp`` may be used at ``now``: ``0 <= now - stamp <= timeout``.
 
-    A value from the future (the clock jumped back, e.g. a replayed bag looping) is not fresh:
-    it is dropped until a new one arrives, instead of being trusted until time catches up.
+    A value from the future (the clock jumped back, e.g. a replayed bag looping) is not fresh.
+    It would be again once the clock catches up with it: so the nodes also move the times they
+    keep by each jump back (``nodes.messages.on_clock_jumping_back``).
     """
     return stamp is not None and 0.0 <= now - stamp <= timeout_s
 

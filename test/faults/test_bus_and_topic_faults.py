@@ -161,8 +161,14 @@ def test_a_flood_of_wild_velocity_commands_is_limited_and_the_bad_ones_refused(r
 
 
 @pytest.mark.parametrize('jump_s', [-5.0, 5.0])
-def test_a_clock_that_jumps_makes_the_graph_hold_and_resume(rig, jump_s):
-    """The simulator's clock jumps (as a looping bag's does) and runs on from there."""
+def test_a_clock_that_jumps_is_reported_and_the_graph_walks_on(rig, jump_s):
+    """
+    The simulator's clock jumps (as a looping bag's does) and runs on from there.
+
+    Back: every node keeps each input's age, so the flood's last /cmd_vel (its sender gone, just
+    before) is not obeyed again when the clock catches up with it, 2-3 s later: it was, and the
+    rig walked backwards (a CI failure). Ahead: the inputs age by the jump, the driver holds.
+    """
     offset = rig.get_parameter('sim_hardware', 'clock_offset_s')
     injected = rig.now()
     [(successful, reason)] = rig.set_parameters('sim_hardware',
@@ -179,7 +185,11 @@ def test_a_clock_that_jumps_makes_the_graph_hold_and_resume(rig, jump_s):
         f'{seen.name}: {seen.message}', f'tracking again {back.time - injected.wall:.1f} s '
         '(wall) after', 'nothing'))
     assert seen_after < campaign.VISIBLE_WITHIN_S
-    walks_on(rig)
+    walks_on(rig, seconds=4.0 if jump_s < 0 else 1.5)
+    revived = [s.values['body_velocity_mps'] for s in rig.watch.statuses
+               if s.time > back.time and s.name == 'gait_generator: commands' and
+               'cmd_vel' in s.values['fresh']]
+    assert not revived, f'a stale /cmd_vel obeyed again: {revived}'
 
 
 def test_a_bus_that_goes_away_and_comes_back_is_reported_and_the_rig_walks_on(rig):
