@@ -24,6 +24,11 @@ import yaml
 
 NODES = bringup.NODES + ('bag_recorder',)
 STARTUP_TIMEOUT_S = 60.0
+STEADY_S, STEADY_GAP_S = 1.0, 0.1
+"""An insertion starts once the tool force has come for STEADY_S of simulated time without a
+gap over STEADY_GAP_S (half the accommodation's force timeout): the start-up's churn of nine
+processes on two cores once held the driver's tool force back 0.39 s just after the start, and
+the insertion aborted on a stale force."""
 RECORDED = ('/joint_states', '/body/odom', '/clock', '/diagnostics', '/tool/wrench',
             '/body/accommodation', '/insertion/state', '/insertion/phase', '/cmd_vel')
 LEG_TOPICS = ('force/raw', 'force/filtered', 'force/reference', 'contact', 'stance',
@@ -59,6 +64,7 @@ class ClockWatcher:
     def __init__(self):
         os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
         from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import WrenchStamped
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from rosgraph_msgs.msg import Clock
@@ -74,6 +80,10 @@ class ClockWatcher:
             Clock, topics.CLOCK, lambda m: setattr(self, 'seconds', stamp_seconds(m.clock)),
             topics.CLOCK_QOS)
         self.recorded = set()
+        self.tool_stamp, self.tool_steady_since = None, None
+        self.node.create_subscription(
+            WrenchStamped, topics.TOOL_WRENCH,
+            lambda m: self._on_tool(stamp_seconds(m.header.stamp)), topics.SENSOR_QOS)
         self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diagnostics,
                                       topics.STATE_QOS)
         self.trigger = Trigger
@@ -89,6 +99,16 @@ class ClockWatcher:
             if status.name == 'bag_recorder':
                 self.recorded |= {kv.key for kv in status.values
                                   if kv.key.startswith('/') and kv.value not in ('', '0')}
+
+    def _on_tool(self, stamp):
+        if self.tool_stamp is None or not 0.0 <= stamp - self.tool_stamp <= STEADY_GAP_S:
+            self.tool_steady_since = stamp
+        self.tool_stamp = stamp
+
+    def tool_force_steady(self):
+        """Tell whether the tool force has come without a gap for the last ``STEADY_S``."""
+        return self.tool_stamp is not None and \
+            self.tool_stamp - self.tool_steady_since >= STEADY_S
 
     def ask_to_insert(self):
         """
@@ -123,7 +143,8 @@ def run_graph_experiment(name, controller, duration_s=None, bag_directory=None, 
 
     Returns the record of the scenario's measured leg (``runner: graph``, ``bag``). An
     insertion is asked for through ``/insertion/start`` at the scenario's start time, once the
-    recorder has written the insertion's state and the tool force.
+    recorder has written the insertion's state and the tool force, and the tool force comes
+    steadily (``STEADY_S``).
     """
     from hexapod_compliance.bags.reader import bag_records, INSERTION_STATE, TOOL_WRENCH
     scenario = find_scenario(name)
@@ -152,7 +173,8 @@ def run_graph_experiment(name, controller, duration_s=None, bag_directory=None, 
             # Not before the bag holds the insertion's state and force: the bag starts idle.
             if scenario.insertion_start_s is not None and \
                     watcher.seconds - start_clock >= scenario.insertion_start_s and \
-                    {INSERTION_STATE, TOOL_WRENCH} <= watcher.recorded:
+                    {INSERTION_STATE, TOOL_WRENCH} <= watcher.recorded and \
+                    watcher.tool_force_steady():
                 watcher.ask_to_insert()
             if watcher.seconds - start_clock >= duration:
                 break
