@@ -267,11 +267,11 @@ def test_a_velocity_command_keeps_its_age_when_the_clock_jumps_back():
         assert graph.spin_until(lambda: cmd_vel.get_subscription_count() > 0, 5.0)
         commanded_at(100.0)
         command = Twist()
-        command.linear.x = -0.05
+        command.linear.x = -0.02
         cmd_vel.publish(command)
         assert graph.spin_until(lambda: node.body_velocity(node.now())[0][0] < 0.0, 2.0)
-        assert commanded_at(100.3) == pytest.approx(-0.05)
-        assert commanded_at(95.3) == pytest.approx(-0.05)       # back 5 s: still 0.3 s old
+        assert commanded_at(100.3) == pytest.approx(-0.02)
+        assert commanded_at(95.3) == pytest.approx(-0.02)       # back 5 s: still 0.3 s old
         assert commanded_at(95.8) == 0.0                        # 0.8 s old: stale
         assert commanded_at(100.2) == 0.0                       # and not fresh again
     finally:

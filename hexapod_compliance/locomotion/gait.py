@@ -162,6 +162,17 @@ class GaitParameters:
         """Body speed (m/s) that advances one stride per gait cycle: ``stride / cycle``."""
         return self.stride_m / self.cycle_s
 
+    @property
+    def max_speed(self):
+        """
+        Fastest body speed (m/s) whose support feet travel at most a stride in a stance.
+
+        ``stride / (duty_factor cycle)``. Faster, the landing point (half a stance's travel
+        ahead) and the end of a stance leave the legs' reach: at the rig's former limit of
+        0.1 m/s the landing point was 0.3 m ahead, and a /cmd_vel flood flung the body 17 cm.
+        """
+        return self.stride_m / (self.duty_factor * self.cycle_s)
+
 
 GAIT_FIELDS = frozenset(GaitParameters.__dataclass_fields__)
 """Names of the gait's parameters."""

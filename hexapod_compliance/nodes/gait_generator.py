@@ -5,7 +5,9 @@
 
 The body velocity is ``/cmd_vel`` plus ``/body/accommodation`` (each ignored when older than
 ``velocity_timeout_s``), plus the gait's nominal forward speed once it walks; it is limited
-to ``max_speed_mps`` and ``max_yaw_rate``. Contact and the force in the transfer direction come
+to ``max_speed_mps`` and to the speed at which the support feet travel one stride in a stance
+(``stride_m / (duty_factor cycle_s)``: faster, the feet leave the legs' reach), and to
+``max_yaw_rate``. Contact and the force in the transfer direction come
 from the filtered foot forces; the body height, attitude and yaw (for the heading hold,
 ``heading_gain_per_s``) from ``/body/odom``; with ``tool_load`` the feet also take over the
 wrench the tool's sensor measures (``/tool/wrench``). Publishes, at
@@ -110,7 +112,8 @@ TUNABLE = [
                   'than this (its controller holds or is gone) is not following: the gait '
                   'pauses, every reference and force held, until it follows again, s',
                   0.01, 10.0),
-    ParameterSpec('max_speed_mps', 0.1, 'Largest body speed, m/s', 0.0, 1.0),
+    ParameterSpec('max_speed_mps', 0.1, 'Largest body speed, m/s (the gait also keeps it to '
+                  'stride_m / (duty_factor cycle_s), a stride per stance)', 0.0, 1.0),
     ParameterSpec('max_yaw_rate', 0.3, 'Largest body yaw rate, rad/s', 0.0, 3.0),
 ]
 
@@ -330,9 +333,11 @@ class GaitGeneratorNode(Node):
     def body_velocity(self, now):
         """Return ``(linear velocity, yaw rate)`` from the fresh commands, limited."""
         walking = self.values['walking'] and self.gait.started
-        forward = self.gait.parameters.nominal_speed if walking else 0.0
+        gait = self.gait.parameters
+        forward = gait.nominal_speed if walking else 0.0
         return body_velocity(list(self._fresh_velocities(now).values()),
-                             self.values['max_speed_mps'], self.values['max_yaw_rate'], forward)
+                             min(self.values['max_speed_mps'], gait.max_speed),
+                             self.values['max_yaw_rate'], forward)
 
     def _pause_reason(self, now):
         """

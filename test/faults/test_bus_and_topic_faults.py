@@ -149,14 +149,22 @@ def test_a_flood_of_wild_velocity_commands_is_limited_and_the_bad_ones_refused(r
     rig.node.destroy_publisher(publisher)
     speeds = [np.linalg.norm([float(v) for v in s.values['body_velocity_mps'].split()])
               for s in rig.watch.statuses if s.name == status and s.time >= injected.wall]
-    limit = rig.get_parameter('gait_generator', 'max_speed_mps')
+    gait = {name: rig.get_parameter('gait_generator', name)
+            for name in ('max_speed_mps', 'stride_m', 'duty_factor', 'cycle_s')}
+    # A stride per stance at most: 0.025 m/s on the rig. The 0.1 m/s of max_speed_mps once put
+    # the landing point 0.3 m ahead, and the body lunged 17 cm in 0.25 s.
+    limit = min(gait['max_speed_mps'], gait['stride_m'] / (gait['duty_factor'] * gait['cycle_s']))
     assert max(speeds) <= limit + 5e-4, f'{max(speeds)} > {limit}'     # 4 decimals reported
     calm = rig.wait_for_status(injected.wall + 0.5, status, lambda s: 'cmd_vel' not in
                                s.values['fresh'], 10.0)
     assert calm is not None, rig.describe()
+    moved = [x for wall, _, x in rig.watch.odom if injected.wall <= wall <= calm.time]
+    elapsed = calm.stamp - injected.sim
+    assert np.ptp(moved) <= limit * elapsed + 0.01, \
+        f'the body moved {np.ptp(moved) * 1000:.0f} mm in {elapsed:.1f} s'
     record('topic', '2000 /cmd_vel at once, speeds ~100 m/s, 10 % NaN or inf', injected, seen,
-           f'body velocity <= {limit:g} m/s throughout; stale after '
-           f'{calm.stamp - injected.sim:.1f} s', 'nothing')
+           f'body velocity <= {limit:.3f} m/s throughout (a stride per stance); the body moved '
+           f'{np.ptp(moved) * 1000:.0f} mm; stale after {elapsed:.1f} s', 'nothing')
     walks_on(rig)
 
 
