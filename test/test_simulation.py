@@ -135,6 +135,20 @@ def test_setpoint_timeout_holds_and_emergency_stop_cuts_power(rig):
     assert all(c == 0.0 for c in board.currents)
 
 
+def test_an_enable_starts_a_new_stream_of_setpoints(rig):
+    """A restarted driver counts from zero: after its ENABLE the board follows it at once."""
+    enable_all(rig)
+    board = rig.boards['front']
+    positions = rig.joint_states()['front'][0]
+    board.receive(protocol.JointSetpoint(1, (0.0, 2.3, 1.9), 100), rig.time, positions)
+    board.receive(protocol.JointSetpoint(1, (0.0, 2.3, 1.8), 3), rig.time, positions)
+    assert board.rejected_frames == 1                  # 3 after 100: older, stale
+    board.receive(protocol.CommandMessage(1, Command.ENABLE), rig.time, positions)
+    board.receive(protocol.JointSetpoint(1, (0.0, 2.3, 1.8), 1), rig.time, positions)
+    assert board.rejected_frames == 1
+    np.testing.assert_allclose(board.target, (0.0, 2.3, 1.8))
+
+
 def test_force_spikes_dropouts_heartbeat_stop_and_reset_are_scheduled():
     disturbances = Disturbances(force_spikes=[(0.2, 0.3, 35.0)], force_dropouts=[(0.5, 0.7)],
                                 heartbeat_stops=[(0.8, math.inf)], resets=[0.9])

@@ -174,6 +174,8 @@ class SimulatedBoard:
                                   self.limits[:, 1])
             self.state = BoardState.ENABLED if command is Command.ENABLE else BoardState.HOLDING
             self.last_setpoint_time = now
+            if command is Command.ENABLE:   # a new stream of setpoints: a restarted driver's
+                self.last_setpoint_seq = None        # counter starts from zero
 
     def torques(self, positions, velocities, now, dt):
         """Compute the joint torques, N m, and integrate the electrical energy."""
