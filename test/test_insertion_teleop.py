@@ -23,12 +23,12 @@ from rclpy.parameter import Parameter
 class Terminal:
     """The teleop process on a pty; what it prints is collected while the graph spins."""
 
-    def __init__(self):
+    def __init__(self, nudge_s=0.3):
         self.master, self.slave = pty.openpty()
         self.attributes = termios.tcgetattr(self.slave)
         self.process = subprocess.Popen(
             [sys.executable, '-m', 'hexapod_compliance.nodes.insertion_teleop', '--ros-args',
-             '-p', 'nudge_s:=0.3'],
+             '-p', f'nudge_s:={nudge_s}'],
             stdin=self.slave, stdout=self.slave, stderr=self.slave,
             env=bringup.loopback_environment())
         self.screen = ''

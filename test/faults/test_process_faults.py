@@ -148,7 +148,10 @@ def test_a_killed_recorder_loses_at_most_its_flush_period(rig, tmp_path):
 def test_a_teleop_killed_mid_command_is_followed_by_a_zero_command(rig):
     from test_insertion_teleop import Terminal
     status = 'gait_generator: commands'
-    terminal = Terminal()
+    # A press moves the body for 5 s: killed as soon as the motion shows, it is mid-command.
+    # (A key repeated every 0.1 s with 0.3 s nudges once ended its nudge, and sent the zero,
+    # before the kill on a loaded machine: the test then saw no command stopped mid-way.)
+    terminal = Terminal(nudge_s=5.0)
     try:
         def hold_w():                               # a held key repeats: body forward
             terminal.read()
