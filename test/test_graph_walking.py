@@ -213,12 +213,15 @@ def test_stale_references_make_the_controller_hold_its_last_command_and_report(
     # sent again, stamp and all. Commands computed before the hold may still be on their way
     # (in the writer's and the probe's queues) when the report is read: they are older. None
     # may be newer than the held one, and the held one repeats, unchanged, to the end.
+    # Two cycles may answer the same force sample (a late one): stamps are not unique, so the
+    # hold is the final run of identical commands.
     _, held_position, held_stamp = after_report[-1]
     assert max(stamp for _, _, stamp in after_report) == held_stamp, \
         'a command newer than the held one was sent during the hold'
-    first_held = next(i for i, (_, _, stamp) in enumerate(after_report) if stamp == held_stamp)
-    assert all(np.array_equal(position, held_position) and stamp == held_stamp
-               for _, position, stamp in after_report[first_held:])
+    first_held = len(after_report)
+    while first_held > 0 and after_report[first_held - 1][2] == held_stamp and \
+            np.array_equal(after_report[first_held - 1][1], held_position):
+        first_held -= 1
     assert len(after_report) - first_held >= 10, 'the held command is not sent again'
     processes.update(bringup.start_processes('rig_sand', tmp_path, nodes=('gait_generator',)))
     assert graph.spin_until(

@@ -10,12 +10,15 @@ recorder killed mid-recording loses at most its flush period.
 """
 
 import signal
+import time
 
 import campaign
 from campaign import NODE_OF_LEG, record, walks_on
+from geometry_msgs.msg import Twist
 from hexapod_compliance.bags.replay import load_messages
 from hexapod_compliance.bags.storage import salvage
 from hexapod_compliance.hardware.protocol import BoardState, Command
+from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.diagnostics_monitor import STALE
 import pytest
 
@@ -157,13 +160,22 @@ def test_a_teleop_killed_mid_command_is_followed_by_a_zero_command(rig):
             terminal.read()
             terminal.press('w')
 
-        def moving():
-            latest = rig.watch.latest(status)
-            return latest is not None and 'cmd_vel' in latest.values['fresh']
+        sent = []                                   # (wall time, x) of every /cmd_vel
+
+        def moving():                               # a forward command seen just now
+            return bool(sent) and sent[-1][1] > 0.0 and time.monotonic() - sent[-1][0] < 0.2
+
+        listener = rig.node.create_subscription(
+            Twist, topics.CMD_VEL, lambda m: sent.append((time.monotonic(), m.linear.x)),
+            topics.COMMAND_QOS)
         assert rig.graph.spin_until(moving, 30.0, every=hold_w, period=0.1), terminal.screen
         killed = rig.now()
         terminal.process.kill()
         terminal.process.wait()
+        rig.graph.spin_for(0.2)
+        rig.node.destroy_subscription(listener)
+        last = [x for wall, x in sent if wall <= killed.wall]
+        assert last and last[-1] > 0.0, f'the teleop was not mid-command when killed: {last[-3:]}'
         seen = rig.wait_for_status(killed, status,
                                    lambda s: 'stopped mid-command' in s.message)
         dropped = rig.wait_for_status(killed, status,
