@@ -169,6 +169,30 @@ def test_the_foot_stops_where_it_touches_down():
     assert -command[2] == pytest.approx(SURFACE, abs=1e-4)
 
 
+@pytest.mark.parametrize('stance_late_s, searches', [(0.05, True), (0.5, False)])
+def test_a_touch_just_before_the_stance_flag_is_the_touchdown(stance_late_s, searches):
+    """
+    The gait lands a foot on a contact and says so a message later, maybe after a light touch.
+
+    The stance then searches down for the ground; a stance long after any contact follows its
+    reference (a robot on its stand keeps its legs where they are).
+    """
+    controller = ForceTrackingController(ForceTrackingConfig(mode='fuzzy_adaptive'))
+    reference = [0.0, 0.0, -SURFACE]
+    controller.update([0.0, 0.0, 0.7], True, reference, reference, 0.0, 0.01, stance=False)
+    for _ in range(round(stance_late_s / 0.01)):        # the touch is over, still in swing
+        controller.update([0.0, 0.0, 0.0], False, reference, reference, 0.0, 0.01,
+                          stance=False)
+    depths = [-controller.update([0.0, 0.0, 0.0], False, reference, reference, 2.0, 0.01)[2]
+              for _ in range(50)]
+    config = controller.config
+    if searches:
+        assert depths[-1] - SURFACE == pytest.approx(50 * 0.01 * config.search_speed_mps,
+                                                     rel=0.05)
+    else:
+        assert depths == pytest.approx([SURFACE] * 50, abs=1e-4)
+
+
 def test_soft_ground_is_pressed_at_its_own_pace():
     """Observing the pressing stiffness makes the loop faster on soft ground, same on stiff."""
     def rise_cycles(pressing, stiffness):

@@ -58,6 +58,13 @@ PRESSING_STIFFNESS = ('observed', 'fixed')
 REFERENCE_FORMS = ('setpoint', 'trajectory')
 STATE_LABELS = ('k_e_hat', 'x_e_hat', 'xi', 'x_r', 'f_error')
 """Layout of :meth:`ForceTrackingController.state` and of ``/<leg>/impedance/state``."""
+TOUCHDOWN_MEMORY_S = 0.2
+"""A contact seen this long (s) before the gait's stance flag arrives is the stance's touchdown.
+
+The gait lands a foot on the contact it sees and says so a message later; a light touch on sand
+can be over by then. Without this memory the controller took the stance for one before its
+touchdown and followed the reference just above the ground, never pressing: a restarted gait
+waited for that foot for ever (a fault campaign failure)."""
 
 
 @dataclass(frozen=True)
@@ -197,6 +204,7 @@ class ForceTrackingController:
                              self.config.k_e0 if k_e_hat is None else k_e_hat)
         self._estimate_valid = x_e_hat is not None
         self._last_force = None
+        self._since_contact_s = math.inf
         self._x_r = None
         self._f_error = 0.0
         self._depth = None
@@ -250,7 +258,8 @@ class ForceTrackingController:
         dt : float
             Control period (s).
         stance : bool
-            The gait's stance flag. A stance leg tracks F_r from its first touchdown on, and
+            The gait's stance flag. A stance leg tracks F_r from its first touchdown on (a
+            contact in stance, or one at most :data:`TOUCHDOWN_MEMORY_S` before it), and
             keeps pushing towards the ground estimate when contact is lost (it searches for
             the ground instead of lifting); a swing leg follows its reference.
 
@@ -266,19 +275,21 @@ class ForceTrackingController:
         if not all(math.isfinite(v) for v in (f, x, x_reference, desired_force)) or \
                 not (math.isfinite(dt) and dt > 0.0):
             raise ValueError('force tracking needs finite force, positions and F_r, and dt > 0')
-        first_contact = False
         increment = 0.0 if self._last_force is None else f - self._last_force
         self._last_force = f
+        self._since_contact_s = 0.0 if in_contact else self._since_contact_s + dt
         if not stance:
             self._estimate_valid = False
+        # The stance's first contact (not a bounce), or one just before the stance flag came.
+        first_contact = stance and not self._estimate_valid and \
+            self._since_contact_s <= TOUCHDOWN_MEMORY_S
+        if first_contact:
+            self._estimate_valid = True
+            self.estimator.reset(x)
+            self.xi_schedule.reset()
+            self.pressing.reset()
+            self.unloading.reset()
         if in_contact and stance:
-            if not self._estimate_valid:         # the stance's first contact (not a bounce)
-                first_contact = True
-                self._estimate_valid = True
-                self.estimator.reset(x)
-                self.xi_schedule.reset()
-                self.pressing.reset()
-                self.unloading.reset()
             window = max(1, round(c.pressing_window_s / dt))
             for observer in (self.pressing, self.unloading):
                 if window != observer.window:
