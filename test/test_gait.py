@@ -61,6 +61,31 @@ def test_support_legs_move_as_the_body_velocity_dictates():
                                atol=1e-9)
 
 
+@pytest.mark.parametrize('geometry, command', [
+    (rig_geometry, [0.1, 0.05, 0.0]), (hexapod_geometry, [0.06, -0.08, 0.0])])
+def test_the_body_is_kept_to_a_stride_per_stance(geometry, command):
+    """
+    A command faster than ``stride / (duty cycle)`` is walked at that speed, in its direction.
+
+    Faster, the landing point (half a stance's travel ahead) leaves the legs' reach: a /cmd_vel
+    flood at the rig's 0.1 m/s once flung its body 17 cm.
+    """
+    gait = GaitGenerator(geometry(), GaitParameters(gait='stand'))
+    limit = gait.parameters.max_speed
+    start = gait.legs[gait.geometry.leg_names[0]].reference.copy()
+    walk(gait, 1.0, velocity=command)
+    walkable = np.array(command)
+    if gait.geometry.on_rails:
+        walkable[1] = 0.0                        # the rig takes x only
+    expected = walkable * limit / np.linalg.norm(walkable)
+    np.testing.assert_allclose(gait.velocity, expected, atol=1e-12)
+    np.testing.assert_allclose(gait.legs[gait.geometry.leg_names[0]].reference,
+                               start - expected, atol=1e-9)
+    slow = np.array(command) * 0.5 * limit / np.linalg.norm(command)
+    walk(gait, 0.1, velocity=slow)
+    assert np.linalg.norm(gait.velocity) <= np.linalg.norm(slow) + 1e-12   # slower: as asked
+
+
 def test_swing_ends_on_early_contact_and_searches_when_the_ground_is_lower():
     gait = GaitGenerator(rig_geometry())
     high = walk(gait, 5.0, ground=-0.19)                 # ground 1 cm higher than planned

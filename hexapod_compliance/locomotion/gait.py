@@ -237,6 +237,9 @@ class GaitGenerator:
         """The last :class:`~hexapod_compliance.control.force_distribution.Distribution`."""
         self.speed_scale = 1.0
         """Fraction of the commanded speed walked (below 1 on a poor support polygon)."""
+        self.velocity = np.zeros(3)
+        """The body velocity (m/s, base_link) of the last update: the command, on rails without
+        sideways motion, horizontally within ``max_speed``, slowed by ``speed_scale``."""
         self.waiting = False
         """The gait holds its phase: a lift-off would leave too poor a support."""
         self.out_of_reach = ()
@@ -419,7 +422,9 @@ class GaitGenerator:
 
         ``velocity`` (m/s, base_link) and ``yaw_rate`` (rad/s) are the commanded body motion
         (a body on rails, the rig, takes only their x and z: it can neither move sideways nor
-        turn, and a foot moved so would be strained out of reach); ``contacts`` and
+        turn, and a foot moved so would be strained out of reach), the horizontal velocity kept
+        to ``max_speed`` (a stride per stance: faster, the feet leave the legs' reach, its
+        direction kept); ``contacts`` and
         ``transfer_forces`` (N, force along the body's x on each foot) come from the force
         sensors; ``height`` and ``height_rate`` are the body's (m, m/s);
         ``attitude`` its ``(roll, pitch, roll rate, pitch rate)`` (rad, rad/s). With the
@@ -433,9 +438,11 @@ class GaitGenerator:
         measured load on the body, such as the tube's: the feet's forces take it over as well.
         """
         p = self.parameters
-        v = np.asarray(velocity, dtype=float) * self.speed_scale
+        v = np.array(velocity, dtype=float)
         if self.geometry.on_rails:                 # the rig: no sideways motion, no turning
             v[1], yaw_rate, yaw = 0.0, 0.0, None
+        v[:2] = limit_speed(v[:2], p.max_speed)    # a stride per stance at most
+        v *= self.speed_scale
         raised = min(p.max_height_offset_m, max(-p.max_height_offset_m,
                                                 self.height_offset + v[2] * dt))
         v[2] = (raised - self.height_offset) / dt      # no climbing beyond the offset's bound
@@ -477,6 +484,7 @@ class GaitGenerator:
                 self.waiting = True
             else:
                 self.waiting = False
+        self.velocity = v
         drop = self._drop_to_reach(contacts, dt)
         self.time += dt
         swing_s = (1.0 - p.duty_factor) * p.cycle_s

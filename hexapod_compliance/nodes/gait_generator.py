@@ -5,9 +5,10 @@
 
 The body velocity is ``/cmd_vel`` plus ``/body/accommodation`` (each ignored when older than
 ``velocity_timeout_s``), plus the gait's nominal forward speed once it walks; it is limited
-to ``max_speed_mps`` and to the speed at which the support feet travel one stride in a stance
-(``stride_m / (duty_factor cycle_s)``: faster, the feet leave the legs' reach), and to
-``max_yaw_rate``. Contact and the force in the transfer direction come
+to ``max_speed_mps`` and ``max_yaw_rate`` here, and by the gait to the speed at which the
+support feet travel one stride in a stance (``stride_m / (duty_factor cycle_s)``: faster, the
+feet leave the legs' reach; ``/diagnostics`` has both, ``commanded_mps`` and the walked
+``body_velocity_mps``). Contact and the force in the transfer direction come
 from the filtered foot forces; the body height, attitude and yaw (for the heading hold,
 ``heading_gain_per_s``) from ``/body/odom``; with ``tool_load`` the feet also take over the
 wrench the tool's sensor measures (``/tool/wrench``). Publishes, at
@@ -306,10 +307,12 @@ class GaitGeneratorNode(Node):
             problems.append('/cmd_vel stopped mid-command, without a zero (its sender is '
                             'gone?): dropped')
         level, message = (1, '; '.join(problems)) if problems else (0, 'ok')
-        linear, yaw_rate = self.body_velocity(now)
+        commanded, yaw_rate = self.body_velocity(now)
         return diagnostic_status(level, 'gait_generator: commands', message, 'body', {
-            'fresh': ' '.join(fresh) or 'none', 'body_velocity_mps': ' '.join(
-                f'{v:.4f}' for v in linear), 'yaw_rate': f'{yaw_rate:.4f}',
+            'fresh': ' '.join(fresh) or 'none',
+            'commanded_mps': ' '.join(f'{v:.4f}' for v in commanded),
+            'body_velocity_mps': ' '.join(f'{v:.4f}' for v in self.gait.velocity),
+            'yaw_rate': f'{yaw_rate:.4f}',
             **{f'refused_{source}': count for source, count in
                self.refused_velocities.items()}})
 
@@ -331,13 +334,11 @@ class GaitGeneratorNode(Node):
                 if is_fresh(stamp, now, self.values['velocity_timeout_s'])}
 
     def body_velocity(self, now):
-        """Return ``(linear velocity, yaw rate)`` from the fresh commands, limited."""
+        """Return the commanded ``(linear velocity, yaw rate)``: the fresh commands, limited."""
         walking = self.values['walking'] and self.gait.started
-        gait = self.gait.parameters
-        forward = gait.nominal_speed if walking else 0.0
+        forward = self.gait.parameters.nominal_speed if walking else 0.0
         return body_velocity(list(self._fresh_velocities(now).values()),
-                             min(self.values['max_speed_mps'], gait.max_speed),
-                             self.values['max_yaw_rate'], forward)
+                             self.values['max_speed_mps'], self.values['max_yaw_rate'], forward)
 
     def _pause_reason(self, now):
         """
