@@ -1,4 +1,4 @@
-# Scenario hexapod_soft: the six-legged robot on foam (400 N/m: 4-5 cm sinkage), a slow tripod.
+# Scenario hexapod_soft: the six-legged robot on foam (400 N/m: 4-5 cm sinkage), a slow ripple gait.
 #   hexapod-compliance bringup --scenario hexapod_soft
 /**:
   ros__parameters:
@@ -20,10 +20,10 @@ impedance_controller:
     mode: active_compliance
 gait_generator:
   ros__parameters:
-    gait: tripod
+    gait: ripple                   # four or five feet down: no leg carries half the body
     walking: true
-    cycle_s: 6.0                   # soft soil: slow, long double support
-    duty_factor: 0.65
+    cycle_s: 6.0                   # soft soil: slow, long support
+    duty_factor: 0.75
     stride_m: 0.08
     body_height_m: 0.16            # low: leaves the legs reach to compensate 4-5 cm sinkage
     body_weight_n: 48.3

@@ -221,13 +221,13 @@ def test_the_hexapod_on_foam_keeps_its_clearance_within_the_papers_centimetre():
     """
     hexapod_soft (400 N/m foam, 4-6 cm sinkage) under active compliance with sinkage learnt.
 
-    The bar is the paper's (ground clearance within 1 cm, attitude within 1 deg). Met for the
-    clearance (4.2 mm); the attitude is not (1.28 deg), so it is held to what was measured.
-    Before the unloading stiffness was observed the body rose 7 mm at every change of tripod
-    (11.6 mm, 1.8 deg): a regression brings that back.
+    The bar is the paper's (ground clearance within 1 cm, attitude within 1 deg), met on a slow
+    ripple gait: 7.4 mm, 0.81 deg. The tripod it walked before rolled 1.28 deg (the middle leg
+    alone on its side sank to its reach); before the unloading stiffness was observed the body
+    rose 7 mm at every change of tripod (11.6 mm, 1.8 deg).
     """
     soft = scenario('hexapod_soft')
     record = metrics.evaluate(run_lockstep(soft, 'active_compliance'), soft.measured_leg,
                               soft.settle_s)
     assert record['body_height_fluctuation_mm'] < 10.0
-    assert record['attitude_fluctuation_deg'] < 1.6
+    assert record['attitude_fluctuation_deg'] < 1.0

@@ -119,8 +119,9 @@ SCENARIOS = {s.name: s for s in (
              'The hexapod walking a tripod gait on hard flat ground', measured_leg='lm',
              settle_s=3.0, controllers=HEXAPOD_CONTROLLERS),
     Scenario('hexapod_soft', 'hexapod_soft', 18.0, 'hexapod paper, soft soil',
-             'The hexapod walking a tripod gait on foam (400 N/m: a support foot sinks '
-             '4-5 cm)', measured_leg='lm', settle_s=3.0, controllers=HEXAPOD_CONTROLLERS),
+             'The hexapod walking a ripple gait (duty factor 0.75) on foam (400 N/m: a '
+             'support foot sinks 4-5 cm)', measured_leg='lm', settle_s=3.0,
+             controllers=HEXAPOD_CONTROLLERS),
     Scenario('hexapod_sand', 'hexapod_sand', 18.0, '-',
              'The hexapod walking a tripod gait on dry sand (plastic sinkage)',
              measured_leg='lm', settle_s=3.0, controllers=HEXAPOD_CONTROLLERS),

@@ -161,14 +161,25 @@ def test_a_teleop_killed_mid_command_is_followed_by_a_zero_command(rig):
             terminal.press('w')
 
         sent = []                                   # (wall time, x) of every /cmd_vel
+        began = time.monotonic()
 
-        def moving():                               # a forward command seen just now
-            return bool(sent) and sent[-1][1] > 0.0 and time.monotonic() - sent[-1][0] < 0.2
+        def obeyed():
+            """
+            Return whether a forward command came just now and the gait's last report has it.
+
+            The new teleop's discovery by the gait's process can lag the test's: a CI run once
+            killed it while the gait had never had a command from it.
+            """
+            report = rig.watch.latest(status)
+            return bool(sent) and sent[-1][1] > 0.0 and time.monotonic() - sent[-1][0] < 0.2 \
+                and report is not None and report.time >= began and \
+                'cmd_vel' in report.values['fresh']
 
         listener = rig.node.create_subscription(
             Twist, topics.CMD_VEL, lambda m: sent.append((time.monotonic(), m.linear.x)),
             topics.COMMAND_QOS)
-        assert rig.graph.spin_until(moving, 30.0, every=hold_w, period=0.1), terminal.screen
+        assert rig.graph.spin_until(obeyed, 30.0, every=hold_w, period=0.1), \
+            f'{terminal.screen}; {len(sent)} commands sent; {rig.describe()}'
         killed = rig.now()
         terminal.process.kill()
         terminal.process.wait()
