@@ -331,14 +331,14 @@ def test_a_replay_into_the_filter_reproduces_its_output(tmp_path, ros):
     offline = FootForceFilter(2, 20.0, 100.0)
     expected = [offline.step([0, 0, v, 0, 0, 0])[0][2] for v in samples]
     received = []
-    node.create_subscription(WrenchStamped, '/front/force/filtered',
-                             lambda m: received.append(m.wrench.force.z), 200)
+    filtered = node.create_subscription(WrenchStamped, '/front/force/filtered',
+                                        lambda m: received.append(m.wrench.force.z), 200)
     force_filter = replay_timing.node_process('force_filter', tmp_path / 'filter.log',
                                               'robot:=rig', "legs:=['front']")
     player = None
     try:
-        assert spin(60.0, lambda: node.count_subscribers('/front/force/raw') >= 1 and
-                    node.count_publishers('/front/force/filtered') >= 1), 'no force_filter'
+        # Matched, not only seen in the graph: a CI run once received nothing of the replay.
+        assert spin(60.0, lambda: filtered.get_publisher_count() >= 1), 'no force_filter'
         player = replay_timing.start_player(
             node, spin, tmp_path / 'player.log', f'bag:={tmp_path / "raw"}',
             'publish_clock:=false', topics=['/front/force/raw'])

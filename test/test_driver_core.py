@@ -76,6 +76,19 @@ def test_command_timeout_holds_or_disables_once(action, command):
     assert not d.timed_out
 
 
+def test_a_hold_that_could_not_be_sent_is_sent_at_the_next_check():
+    """The bus was closed when the commands stopped: the hold is not claimed, and retried."""
+    d = alive(driver(command_timeout_s=0.2))
+    d.setpoint('front', [0.0, 2.0, 1.5], 0.0)
+    assert len(d.watchdog(0.25)) == 1
+    d.watchdog_not_sent()
+    assert not d.timed_out and d.timeouts == 0
+    assert d.board_level(d.boards['front'], 0.25)[0] == 0
+    frames = d.watchdog(0.3)
+    assert [protocol.decode(f).command for f in frames] == [Command.HOLD]
+    assert d.timed_out and d.timeouts == 1
+
+
 def test_a_clock_that_jumps_back_makes_the_boards_hold_until_commands_come_again():
     """A command from the 'future' (the clock jumped back 10 s) is stale, not fresh for 10 s."""
     d = alive(driver(command_timeout_s=0.2), now=100.0)

@@ -72,17 +72,31 @@ def start_player(node, spin, log, *parameters, topics=()):
     """
     Start a paused bag_player, let discovery settle, then resume it; return the process.
 
-    ``topics`` are the player's outputs: it resumes only once they are seen published (a
-    sample sent before its subscribers are matched is lost), and a second later. ``spin``
-    is ``spin(seconds, until)`` of the caller's executor.
+    ``topics`` are the player's outputs: it resumes only once its ``/diagnostics`` say that each
+    has matched a subscriber (a sample sent before its subscribers are matched is lost: the
+    graph seen from here can be ahead of the player's own discovery on a loaded machine), and
+    a second later. ``spin`` is ``spin(seconds, until)`` of the caller's executor.
     """
+    from diagnostic_msgs.msg import DiagnosticArray
     from std_srvs.srv import SetBool
+    matched = {}
+
+    def on_diagnostics(message):
+        for status in message.status:
+            if status.name == 'bag_player':
+                matched.update({v.key.removeprefix('subscribers '): int(v.value)
+                                for v in status.values if v.key.startswith('subscribers ')})
+    listener = node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 10)
     player = node_process('bag_player', log, *parameters, 'start_paused:=true')
     client = node.create_client(SetBool, '/bag_player/pause')
-    if not spin(30.0, client.service_is_ready):
-        raise RuntimeError('no bag_player came up')
-    if not spin(30.0, lambda: all(node.count_publishers(t) >= 1 for t in topics)):
-        raise RuntimeError('the bag_player does not publish its topics')
+    try:
+        if not spin(30.0, client.service_is_ready):
+            raise RuntimeError('no bag_player came up')
+        if not spin(30.0, lambda: all(matched.get(t, 0) >= 1 for t in topics)):
+            raise RuntimeError(f'the bag_player has no subscriber on some of {topics}: '
+                               f'{matched}')
+    finally:
+        node.destroy_subscription(listener)
     spin(1.0)
     future = client.call_async(SetBool.Request(data=False))
     if not (spin(10.0, future.done) and future.result().success):

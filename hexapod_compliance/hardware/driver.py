@@ -234,6 +234,17 @@ class LegDriver:
             return [self.command(action, now)]
         return []
 
+    def watchdog_not_sent(self):
+        """
+        Take back the last :meth:`watchdog` action: its frames could not be sent (no bus).
+
+        The hold or disable is undone, so the next check acts again and the status does not
+        claim a hold the boards never had (they hold on their own setpoint timeout meanwhile).
+        """
+        if self.timed_out:
+            self.timed_out = False
+            self.timeouts -= 1
+
     def board_level(self, board, now):
         """Return ``(level, message)`` for the diagnostics: 0 OK, 1 WARN, 2 ERROR."""
         if not board.alive:

@@ -12,7 +12,9 @@ resumes) stops and restarts the bag's time. Each topic is published with the QoS
 publishers offered. The replay runs in its own thread; when it ends (and ``loop`` is off) the
 node reports ``done`` in ``/diagnostics`` and keeps its publishers. ``/diagnostics`` also says
 how late the messages were handed to their publisher after they were due (p50, p99, max over
-the last 10000; the time DDS then takes to deliver is not in it).
+the last 10000; the time DDS then takes to deliver is not in it), and how many subscriptions
+each topic's publisher has matched (``subscribers <topic>``: a message published before its
+subscribers are matched is lost, so a replay started paused can wait for them).
 """
 
 import collections
@@ -180,7 +182,9 @@ class BagPlayerNode(Node):
         array.status.append(diagnostic_status(
             0, 'bag_player', state, self.settings['bag'],
             {'published': self.published, 'messages': len(self.messages),
-             'loops': self.loops, **lateness_statistics(self._lateness())}))
+             'loops': self.loops, **lateness_statistics(self._lateness()),
+             **{f'subscribers {topic}': publisher.get_subscription_count()
+                for topic, publisher in self.publishers_by_topic.items()}}))
         array.status.append(self.parameter_log.status())
         self.diagnostics_publisher.publish(array)
 

@@ -276,14 +276,20 @@ class LegDriverNode(Node):
         now = self.now()
         with self.lock:
             alive = [b.alive for b in self.driver.boards.values()]
-            frames = self.driver.watchdog(now)
-            acted = bool(frames) or alive != [b.alive for b in self.driver.boards.values()]
-            if self.settings['enable_on_start'] and not self.enabled_once and \
-                    all(b.alive for b in self.driver.boards.values()):
+            held = self.driver.watchdog(now)
+            acted = bool(held) or alive != [b.alive for b in self.driver.boards.values()]
+            frames = list(held)
+            enabling = self.settings['enable_on_start'] and not self.enabled_once and \
+                all(b.alive for b in self.driver.boards.values())
+            if enabling:
                 self.enabled_once = True
                 frames.append(self.driver.command(Command.ENABLE, now))
-        if frames:
-            self._send(frames)
+        if frames and not self._send(frames):       # tried again at the next check
+            with self.lock:
+                if held:
+                    self.driver.watchdog_not_sent()
+                if enabling:
+                    self.enabled_once = False
         if acted:                  # a board lost or the boards held: reported now, not in 0.25 s
             self._publish_diagnostics()
         if not self.settings['publish_on_arrival']:

@@ -53,7 +53,10 @@ def wait_for_hold(rig, name, killed):
     if name == 'impedance_controller':
         assert rig.spin_until(lambda: any(t >= killed.wall and command is Command.HOLD
                                           for t, _, command in monitor.commands), 10.0), \
-            'no HOLD from the driver'
+            (f'no HOLD from the driver on the bus (the monitor reopened its bus '
+             f'{monitor.reopens} times; board commands since the kill: '
+             f'{[c.name for t, _, c in monitor.commands if t >= killed.wall]}): '
+             f'{rig.describe()}')
         hold = next(t for t, _, command in monitor.commands
                     if t >= killed.wall and command is Command.HOLD)
         last = max(t for t in monitor.setpoint_times[node] if t < hold)
