@@ -245,6 +245,32 @@ def test_gait_generator_learns_the_sinkage_from_joint_states_and_forces_and_plan
         graph.close()
 
 
+def test_a_controller_whose_clock_stands_says_so():
+    """Under use_sim_time without /clock no cycle runs: not "waiting", not "tracking"."""
+    node = ImpedanceControllerNode(parameter_overrides=[
+        Parameter('use_sim_time', value=True), Parameter('legs', value=['front'])])
+    probe = Probe('clock_probe')
+    probe.subscribe(DiagnosticArray, '/diagnostics')
+    clock = probe.node.create_publisher(Clock, '/clock', CLOCK_QOS)
+    graph = Graph(node, probe.node)
+
+    def front():
+        return probe.diagnostics().get('impedance_controller: front')
+    try:
+        assert graph.spin_until(lambda: front() is not None and
+                                front().message.startswith('not cycling'), 5.0)
+        assert front().level == b'\x02'
+        seconds = [100.0]
+
+        def tick():
+            seconds[0] += 0.01
+            clock.publish(Clock(clock=time_message(seconds[0])))
+        assert graph.spin_until(lambda: 'no joint states yet' in front().message, 5.0,
+                                every=tick)
+    finally:
+        graph.close()
+
+
 def test_a_velocity_command_keeps_its_age_when_the_clock_jumps_back():
     """
     A looping bag takes /clock back 5 s: a command 0.3 s old stays 0.3 s old.

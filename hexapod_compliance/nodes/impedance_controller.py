@@ -11,8 +11,13 @@ a leg's cycle on each of its filtered force samples (``trigger: force``). Output
 ``/<leg>/impedance/state`` (``k_e_hat x_e_hat xi x_r f_error``). The control is
 :class:`~hexapod_compliance.control.leg_controller.LegController`. When a sensor input or a
 reference is older than its timeout, the last command is held (sent again, never extrapolated)
-and the leg is reported in ``/diagnostics``. Mode and gains change while running, bumplessly.
+and the leg is reported in ``/diagnostics``. When the control timer has not run for
+:data:`CYCLE_SILENCE_S` of wall time (its clock stands: no ``/clock`` under ``use_sim_time``,
+or a simulation paused), every leg is reported so, not with its last cycle's word. Mode and
+gains change while running, bumplessly.
 """
+
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, WrenchStamped
@@ -33,6 +38,12 @@ import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64MultiArray, MultiArrayDimension
+
+CYCLE_SILENCE_S = 2.0
+"""Wall time (s) without a control timer tick after which the legs are reported not cycling.
+
+A CI run's controller stood for over 10 s after a killed peer, its simulated clock still, and
+went on saying "tracking"."""
 
 STRUCTURAL = [
     ParameterSpec('robot', 'rig', 'Robot whose legs are controlled', choices=('rig', 'hexapod'),
@@ -119,6 +130,7 @@ class ImpedanceControllerNode(Node):
         self.unreachable = dict.fromkeys(self.legs, 0)
         self.held = dict.fromkeys(self.legs, 0)
         self.hold_reported = dict.fromkeys(self.legs, None)
+        self.ticked = time.monotonic()          # the control timer's last tick (wall time)
         self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints,
                                  topics.STATE_QOS)
         self.command_publishers, self.state_publishers = {}, {}
@@ -211,12 +223,14 @@ class ImpedanceControllerNode(Node):
 
     def _control(self):
         """Run every leg's cycle (``trigger: timer``)."""
+        self.ticked = time.monotonic()
         now = self.now()
         for leg in self.legs:
             self._cycle(leg, now)
 
     def _watch(self):
         """Hold and report the legs whose inputs went stale (``trigger: force``)."""
+        self.ticked = time.monotonic()
         now = self.now()
         for leg in self.legs:
             if self._stale(leg, now) is not None:
@@ -258,10 +272,14 @@ class ImpedanceControllerNode(Node):
     def _publish_diagnostics(self):
         array = DiagnosticArray()
         array.header.stamp = self.get_clock().now().to_msg()
+        silent_s = time.monotonic() - self.ticked
         for leg in self.legs:
             # A hold since the last report is reported even if it is over (a short dropout).
             level, message = self.hold_reported[leg] or self.status[leg]
             self.hold_reported[leg] = None
+            if silent_s > CYCLE_SILENCE_S:
+                level, message = 2, (f'not cycling: no control tick for {silent_s:.1f} s '
+                                     '(wall), its clock stands (no /clock under use_sim_time?)')
             array.status.append(diagnostic_status(
                 level, f'impedance_controller: {leg}', message, leg,
                 {'mode': self.values['mode'], 'unreachable_targets': self.unreachable[leg],
