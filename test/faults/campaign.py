@@ -405,7 +405,8 @@ def record(category, fault, injected, status, recovered, lost='nothing'):
                     recovered, lost))
     assert seen_after < VISIBLE_WITHIN_S, (
         f'{fault}: seen only after {seen_after:.2f} s (in at {injected.sim:.3f} s; reported at '
-        f'{status.stamp:.3f} s, its report before at {status.previous_stamp:.3f} s)')
+        f'{status.stamp:.3f} s, its report before at {status.previous_stamp:.3f} s, as '
+        f'"{status.name}: {status.message}" {status.values})')
 
 
 def check_stopped(graph, codes):
