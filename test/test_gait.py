@@ -81,9 +81,8 @@ def test_the_body_is_kept_to_a_stride_per_stance(geometry, command):
     np.testing.assert_allclose(gait.velocity, expected, atol=1e-12)
     np.testing.assert_allclose(gait.legs[gait.geometry.leg_names[0]].reference,
                                start - expected, atol=1e-9)
-    slow = np.array(command) * 0.5 * limit / np.linalg.norm(command)
-    walk(gait, 0.1, velocity=slow)
-    assert np.linalg.norm(gait.velocity) <= np.linalg.norm(slow) + 1e-12   # slower: as asked
+    walk(gait, 0.1, velocity=0.5 * expected)
+    np.testing.assert_allclose(gait.velocity, 0.5 * expected, atol=1e-12)   # slower: as asked
 
 
 def test_swing_ends_on_early_contact_and_searches_when_the_ground_is_lower():
