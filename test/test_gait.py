@@ -476,3 +476,56 @@ def test_the_rig_on_its_rails_takes_no_sideways_motion_and_no_turn():
         gait.update(DT, [0.02, 0.1, 0.01], 0.5, contacts, {}, HEIGHT, 0.0, yaw=0.3)
     for leg, state in gait.legs.items():
         np.testing.assert_allclose(state.reference, start[leg] - [0.02, 0.0, 0.01], atol=1e-9)
+
+
+def _reach_below(gait, leg, point):
+    """Return the lowest point straight below ``point`` (base_link) that ``leg`` reaches."""
+    reachable, unreachable = point[2], point[2] - 0.2
+    while reachable - unreachable > 1e-5:
+        middle = 0.5 * (reachable + unreachable)
+        if gait._reachable(leg, np.r_[point[:2], middle]):
+            reachable = middle
+        else:
+            unreachable = middle
+    return np.r_[point[:2], reachable]
+
+
+@pytest.mark.parametrize('above_reach_m', [0.0, 0.01])
+def test_a_waiting_gait_comes_down_to_a_stance_foot_hanging_at_its_reach(above_reach_m):
+    """
+    Tripod: after its first swing the right front foot hangs in stance at its leg's reach.
+
+    It loses contact, the ground 2 mm below the lowest point its leg reaches (a foot that
+    landed on a block's edge and slid off it hung so, and the gait waited for ever: its
+    reference never searched, the controller did, to the leg's reach). Measured there, the
+    body comes down the 2 mm on the other feet and the gait walks on; measured 1 cm above
+    its reach, the foot is waited for (its controller searches on), and the body stays.
+    """
+    parameters = GaitParameters(gait='tripod', cycle_s=4.0, duty_factor=0.55, stride_m=0.08,
+                                load_ramp_s=0.2, body_weight_n=48.3)
+    gait = GaitGenerator(hexapod_geometry(), parameters)
+    swung, hanging_since, out_of_reach, waited = False, None, set(), 0
+    for _ in range(int(round(12.0 / DT))):
+        rf = gait.legs['rf']
+        swung |= not rf.stance
+        if hanging_since is None and swung and rf.stance:
+            hanging_since = gait.height_offset          # landed, and slides off at once
+        contacts = {leg: state.reference[2] <= -0.2 - gait.height_offset + 1e-9
+                    for leg, state in gait.legs.items()}
+        feet = {leg: state.reference.copy() for leg, state in gait.legs.items()}
+        if hanging_since is not None:
+            contacts['rf'] = hanging_since - gait.height_offset >= 0.002 - 1e-9
+            feet['rf'] = _reach_below(gait, 'rf', rf.reference) + [0.0, 0.0, above_reach_m]
+        v = [parameters.nominal_speed if gait.started else 0.0, 0.0, 0.0]
+        gait.update(DT, v, 0.0, contacts, {}, HEIGHT, 0.0, feet=feet)
+        out_of_reach |= set(gait.out_of_reach)
+        waited += gait.waiting
+    assert hanging_since is not None and waited > 0
+    if above_reach_m == 0.0:
+        assert out_of_reach == {'rf'}
+        assert gait.height_offset - hanging_since == pytest.approx(
+            -0.002, abs=parameters.search_speed_mps * DT + 1e-9)
+        assert not gait.waiting and contacts['rf']               # it walks on
+    else:
+        assert not out_of_reach and gait.height_offset == hanging_since
+        assert gait.waiting                                      # waited for

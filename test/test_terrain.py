@@ -3,7 +3,8 @@
 """Soil behaviours at the foot: plastic sand, elastic ground, patches and friction."""
 
 from hexapod_compliance.sim.soil import ElasticSoil, PlasticSoil
-from hexapod_compliance.sim.terrain import parse_obstacles, parse_terrain, Terrain
+from hexapod_compliance.sim.terrain import (
+    Block, BLOCK_STIFFNESS, parse_obstacles, parse_terrain, Terrain)
 from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
@@ -94,9 +95,10 @@ def test_a_block_is_ground_on_top_and_a_wall_in_front():
     assert terrain.surface_height(0.45) == 0.03 and terrain.surface_height(0.3) == 0.0
     assert terrain.kind_at(0.45) == 'hard' and terrain.kind_at(0.3) == 'sand'
     # A swing foot 1 mm into the front face is pushed back along -x; above the top, free.
-    assert terrain.face_force(0.40 - radius + 0.001, 0.02, radius) == pytest.approx(-100.0)
-    assert terrain.face_force(0.40 - radius + 0.001, 0.03 + radius + 0.001, radius) == 0.0
-    assert terrain.face_force(0.50 + radius - 0.001, 0.02, radius) == pytest.approx(100.0)
+    assert terrain.side_force(0.40 - radius + 0.001, 0.02, radius) == \
+        pytest.approx((-100.0, 0.0))
+    assert terrain.side_force(0.40 - radius + 0.001, 0.03 + radius + 0.001, radius) == (0.0, 0.0)
+    assert terrain.side_force(0.50 + radius - 0.001, 0.02, radius) == pytest.approx((100.0, 0.0))
     contact = terrain.contact(radius)
     on_top = contact.force([0.45, 0.0, 0.03 + radius - 1e-4], [0.0, 0.0, 0.0])
     assert on_top[2] == pytest.approx(10.0) and on_top[0] == 0.0
@@ -112,3 +114,46 @@ def test_obstacles_are_checked():
                         ('a:b:c', 'x_start:x_end:height')):
         with pytest.raises(ValueError, match=reason):
             parse_obstacles(bad)
+
+
+def test_a_foot_coming_down_past_a_blocks_edge_meets_a_force_that_rises_from_zero():
+    """
+    The edge pushes out along the line from it to the foot's centre, by the overlap.
+
+    A face that started at full penetration pushed a foot landing a few millimetres past the
+    edge with hundreds of newtons at once (the 147 N "swing spikes" of the obstacle runs: the
+    force sensor clipped at 300 N, filtered).
+    """
+    terrain = Terrain('hard', '0.40:0.50:0.02')
+    radius = 0.015
+    x = 0.50 + 0.005                                     # 5 mm past the rear edge
+    forces = [np.array(terrain.side_force(x, z, radius))
+              for z in np.arange(0.02 + radius, 0.02 - 0.001, -1e-4)]
+    magnitudes = np.linalg.norm(forces, axis=1)
+    assert magnitudes[0] == 0.0 and magnitudes[-1] == pytest.approx(BLOCK_STIFFNESS * 0.01)
+    assert np.abs(np.diff(magnitudes)).max() <= BLOCK_STIFFNESS * 1e-4 * (1 + 1e-6)  # no step
+    # Above the top the edge pushes up and out; level with the top, out along x only.
+    above = terrain.side_force(x, 0.02 + 0.01, radius)
+    assert above[0] > 0.0 and above[1] > 0.0
+    assert np.hypot(*above) == pytest.approx(BLOCK_STIFFNESS * (radius - np.hypot(0.005, 0.01)))
+    assert terrain.side_force(x, 0.02, radius) == pytest.approx((BLOCK_STIFFNESS * 0.01, 0.0))
+    # The contact passes the edge's upward push on to the foot's normal force.
+    on_edge = terrain.contact(radius).force([x, 0.0, 0.03], [0.0, 0.0, 0.0])
+    assert on_edge[0] == pytest.approx(above[0]) and on_edge[2] == pytest.approx(above[1])
+
+
+@settings(max_examples=200, deadline=None)
+@given(x=st.floats(0.35, 0.55), z=st.floats(-0.01, 0.06), dx=st.floats(-1e-4, 1e-4),
+       dz=st.floats(-1e-4, 1e-4))
+def test_a_blocks_side_force_is_continuous_and_never_pulls(x, z, dx, dz):
+    """Its size is Lipschitz with the block's stiffness anywhere off the top; it pushes out."""
+    block = Block(0.40, 0.50, 0.02)
+    radius = 0.015
+    if block.covers(x) or block.covers(x + dx):
+        return
+    here = np.array(block.side_force(x, z, radius))
+    there = np.array(block.side_force(x + dx, z + dz, radius))
+    assert abs(np.linalg.norm(there) - np.linalg.norm(here)) <= \
+        BLOCK_STIFFNESS * np.hypot(dx, dz) * (1 + 1e-6) + 1e-9
+    outward = -1.0 if x < block.x_start else 1.0
+    assert here[0] * outward >= 0.0 and here[1] >= 0.0

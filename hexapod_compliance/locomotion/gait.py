@@ -82,6 +82,9 @@ for every foot to stand: a foot that searches down and lands bounces once or twi
 ground for 35-80 ms each time in the node graph (traced after restarts of a gait killed
 mid-swing); every bounce restarted the wait, 14 times in 3 s once, and the gait never started.
 A robot on its stand or lifted stays off the ground for far longer."""
+REACH_PROBE_M = 0.005
+"""A waiting stance foot without contact that cannot reach this far below where it is stands at
+its leg's reach (:meth:`GaitGenerator._drop_to_reach`)."""
 RAISED_FOOT_M = 0.005
 """A foot this far above its nominal stance and without contact when the gait starts is held
 in the air: it searches down for the ground (:meth:`GaitGenerator.adopt_feet`)."""
@@ -363,23 +366,29 @@ class GaitGenerator:
                 leg.pending_swing_s = max((1.0 - phase) * p.cycle_s - p.load_ramp_s,
                                           0.25 * (1.0 - p.duty_factor) * p.cycle_s)
 
-    def _drop_to_reach(self, contacts, dt):
+    def _drop_to_reach(self, contacts, dt, feet):
         """
         Return how far (m) the body comes down this cycle to a foot that cannot reach the ground.
 
-        While the gait waits for a stance foot that has searched to its ``search_depth``, found
-        nothing and is asked for more than its leg reaches (held above the ground by a body
-        that a foot on an obstacle carries too high), the body comes down at ``search_speed``,
-        within ``max_height_offset``, on the feet that stand: the foot in the air keeps its
-        reference, so it comes down with the body. Without this the gait waited for ever. A
-        foot within reach is waited for (its controller searches on).
+        While the gait waits for a stance foot without contact that cannot go lower (held above
+        the ground by a body that a foot on an obstacle carries too high), the body comes down
+        at ``search_speed``, within ``max_height_offset``, on the feet that stand: the foot in
+        the air keeps its reference, so it comes down with the body. Without this the gait
+        waited for ever. Such a foot has either searched to its ``search_depth`` and is asked
+        for more than its leg reaches, or (given the measured ``feet``) stands at its leg's
+        reach: :data:`REACH_PROBE_M` below it is out of reach (a foot that touched down on a
+        block's edge and slid off it hung there 2 mm above the ground). A foot within reach is
+        waited for (its controller searches on).
         """
         p = self.parameters
+        feet = feet or {}
         self.out_of_reach = tuple(
             name for name, leg in self.legs.items()
             if self.waiting and leg.stance and not contacts.get(name, False)
-            and leg.reference[2] <= leg.neutral[2] - p.search_depth_m + 1e-9
-            and not self._reachable(name, leg.reference))
+            and ((leg.reference[2] <= leg.neutral[2] - p.search_depth_m + 1e-9
+                  and not self._reachable(name, leg.reference))
+                 or (name in feet and not self._reachable(
+                     name, np.asarray(feet[name], dtype=float) - [0.0, 0.0, REACH_PROBE_M]))))
         drop = min(p.search_speed_mps * dt, max(0.0, p.max_height_offset_m + self.height_offset))
         if not self.out_of_reach or drop <= 0.0:
             return 0.0
@@ -485,7 +494,7 @@ class GaitGenerator:
             else:
                 self.waiting = False
         self.velocity = v
-        drop = self._drop_to_reach(contacts, dt)
+        drop = self._drop_to_reach(contacts, dt, feet)
         self.time += dt
         swing_s = (1.0 - p.duty_factor) * p.cycle_s
         for name, leg in self.legs.items():

@@ -13,7 +13,8 @@ lifts off and lands elsewhere meets fresh soil.
 
 Obstacles are hard blocks across the whole width, ``x_start:x_end:height`` (m): on top of a
 block the ground is at its height (hard soil); its front and rear faces push a foot that runs
-into them back along x, so a swing foot meets the force it must detect.
+into them back along x, so a swing foot meets the force it must detect, and its edges push a
+foot that meets them out along the line from the edge to the foot's centre.
 """
 
 from dataclasses import dataclass
@@ -50,13 +51,27 @@ class Block:
         """Tell whether world ``x`` (m) lies over the block's top."""
         return self.x_start <= x <= self.x_end
 
-    def face_force(self, x, z, radius):
-        """Return the force along x (N) of the block's faces on a foot centred at (x, z)."""
-        if z - radius >= self.height or self.covers(x):
-            return 0.0
-        if x < self.x_start:
-            return -BLOCK_STIFFNESS * max(0.0, x + radius - self.x_start)
-        return BLOCK_STIFFNESS * max(0.0, self.x_end - (x - radius))
+    def side_force(self, x, z, radius):
+        """
+        Return the force ``(f_x, f_z)`` (N) of the block's faces and edges on a foot at (x, z).
+
+        The foot (a sphere of ``radius``) beside the block is pushed out of the block's cross
+        section from its nearest point ``c`` (on a face, or the top edge):
+        ``f = K (radius - d) (p - c) / d``, ``d = |p - c|``. Beside a face that is along x
+        alone; at an edge it turns continuously from along x to up, so a foot coming down
+        past the edge meets a force that rises from zero (a face that began at full
+        penetration pushed a foot landing a few millimetres past the edge with hundreds of
+        newtons at once). On top (the centre over the block) the ground's surface carries it.
+        """
+        if self.covers(x):
+            return 0.0, 0.0
+        edge_x = self.x_start if x < self.x_start else self.x_end
+        dx, dz = x - edge_x, max(0.0, z - self.height)
+        distance = math.hypot(dx, dz)
+        if distance >= radius:
+            return 0.0, 0.0
+        push = BLOCK_STIFFNESS * (radius - distance)
+        return push * dx / distance, push * dz / distance
 
 
 def parse_obstacles(description):
@@ -130,9 +145,10 @@ class Terrain:
         block = self.block_at(x)
         return 0.0 if block is None else block.height
 
-    def face_force(self, x, z, radius):
-        """Return the force along x (N) of all blocks' faces on a foot centred at (x, z)."""
-        return sum(block.face_force(x, z, radius) for block in self.blocks)
+    def side_force(self, x, z, radius):
+        """Return the force ``(f_x, f_z)`` (N) of all blocks' faces and edges on a foot."""
+        forces = [block.side_force(x, z, radius) for block in self.blocks]
+        return sum(f[0] for f in forces), sum(f[1] for f in forces)
 
     def contact(self, foot_radius):
         """Return a new :class:`FootContact` for a foot of ``foot_radius`` (m)."""
@@ -163,7 +179,7 @@ class FootContact:
 
     def force(self, position, velocity):
         """Compute the ground's force on a foot at ``position``: N, world frame."""
-        face = self.terrain.face_force(position[0], position[2], self.radius)
+        side_x, side_z = self.terrain.side_force(position[0], position[2], self.radius)
         penetration = self.radius - (position[2] - self.terrain.surface_height(position[0]))
         self.penetration = penetration
         horizontal = np.array(position[:2], dtype=float)
@@ -173,7 +189,7 @@ class FootContact:
         normal = self.soil.reaction(penetration, -velocity[2]) if penetration > 0.0 else 0.0
         if normal <= 0.0:
             self.anchor = None
-            return np.array([face, 0.0, 0.0])
+            return np.array([side_x, 0.0, side_z])
         if self.anchor is None:
             self.anchor = horizontal.copy()
         tangential = -self.tangential_stiffness * (horizontal - self.anchor) \
@@ -185,7 +201,7 @@ class FootContact:
             new_anchor = horizontal + tangential / self.tangential_stiffness
             self.slip += float(np.linalg.norm(new_anchor - self.anchor))
             self.anchor = new_anchor
-        return np.array([tangential[0] + face, tangential[1], normal])
+        return np.array([tangential[0] + side_x, tangential[1], normal + side_z])
 
     def _new_footprint(self, horizontal):
         self.footprint = horizontal.copy()
