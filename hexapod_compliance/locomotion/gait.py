@@ -44,9 +44,9 @@ proportion (the phase and the body stop at the edge), and the distribution repor
 could not balance. A lift-off that would leave the feet in contact with less margin than that
 waits (the phase holds, the body stops) until the feet that are to carry the body are down:
 on soft ground a landing can take longer than planned. A foot that searched to its depth
-without ground and is asked for more than its leg reaches (a foot on an obstacle carries the
-body too high) is not waited for in vain: the body comes down to it on the other feet (within
-``max_height_offset``).
+without ground and is asked for more than its leg reaches, or a stance foot without contact
+measured at its leg's reach (a foot on an obstacle carries the body too high), is not waited
+for in vain: the body comes down to it on the other feet (within ``max_height_offset``).
 
 Sinkage (hexapod paper eq. 4): given the measured feet, each stance foot's drop in world height
 since its touchdown is fitted against its measured load
