@@ -269,12 +269,22 @@ def test_recording_a_running_graph_and_salvaging_a_killed_one(tmp_path, ros):
     # or the recorder drop a few): told apart by the driver's stamps, not by receive times.
     _, raw = load_messages(tmp_path / 'closed', ['/front/force/raw'])
     _, filtered = load_messages(tmp_path / 'closed', ['/front/force/filtered'])
-    raw_stamps = {header_seconds(data) for _, _, data in raw}
+    raw_stamps = [header_seconds(data) for _, _, data in raw]
     filtered_stamps = [header_seconds(data) for _, _, data in filtered]
-    echoed = sum(stamp in raw_stamps for stamp in filtered_stamps)
-    assert echoed >= 0.95 * len(filtered_stamps), 'filtered samples carry no raw sample stamp'
-    span = filtered_stamps[-1] - filtered_stamps[0]
-    assert len(filtered_stamps) == pytest.approx(100.0 * span + 1, rel=0.1)
+    # Within the stamps both topics were recorded for (the recorder subscribes to one topic
+    # after the other: 0.28 s of filtered samples came before the first raw one once).
+    first = max(raw_stamps[0], filtered_stamps[0])
+    last = min(raw_stamps[-1], filtered_stamps[-1])
+    answered = [stamp for stamp in filtered_stamps if first <= stamp <= last]
+    recorded = [stamp for stamp in raw_stamps if first <= stamp <= last]
+    recorded_stamps = set(recorded)
+    echoed = sum(stamp in recorded_stamps for stamp in answered)
+    assert echoed >= 0.95 * len(answered), 'filtered samples carry no raw sample stamp'
+    # As many as the raw samples there. Not 100 Hz times their span: the stamps come from a
+    # /clock that arrives in bursts on a loaded machine, so samples share stamps and their
+    # density per stamped second varies (308 and 406 filtered samples against 355 and 365 so
+    # expected, in two runs of the suite, the raw ones within 10 %).
+    assert len(answered) == pytest.approx(len(recorded), rel=0.05)
     assert all(later >= earlier for earlier, later in zip(filtered_stamps, filtered_stamps[1:]))
     assert len(bag_information(tmp_path / 'killed')['files']) >= 2, 'finished files listed'
     salvaged = salvage(tmp_path / 'killed')
