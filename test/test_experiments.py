@@ -237,6 +237,43 @@ def test_a_hexapod_held_high_by_a_foot_on_the_block_comes_down_to_the_foot_that_
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize('swing_done', [0.9, 0.95])
+def test_a_velocity_step_as_a_swing_ends_does_not_drag_the_rig_back(swing_done):
+    """
+    rig_sand: walking backwards, the command dropped when the rear swing is this far done.
+
+    The landing point jumps 13 cm forward at once (``dV duty cycle / 2``), the foot cannot
+    follow it and lands short of it. Its stance reference stayed at the landing point and
+    dragged the foot over the sand to it: the body slid back 18 and 22 mm in a quarter second
+    here, and 46 mm at the end of a /cmd_vel flood on the graph (a CI failure). The stance now
+    begins where the foot landed.
+    """
+    rig = scenario('rig_sand')
+    with LockstepExperiment(rig, 'fuzzy_adaptive') as experiment:
+        experiment.start()
+        rear = experiment.gait.legs['rear']
+        while experiment.time < 8.0:                     # the rear leg swings from 7.2 s
+            experiment.cycle()
+        backwards_from = experiment.time
+        experiment.command[0] = -2.0 * experiment.gait.parameters.max_speed
+        while rear.stance or rear.swing_progress < swing_done:
+            experiment.cycle()
+        dropped_at = experiment.time
+        experiment.command[:] = 0.0
+        while experiment.time < dropped_at + 3.0:
+            experiment.cycle()
+        limit = experiment.gait.parameters.max_speed
+        quarter = int(round(0.25 / experiment.dt))
+        time, x = experiment.trace.body['time'], experiment.trace.body['x']
+    assert dropped_at - backwards_from < 2.0, 'the rear leg was not in its swing'
+    since = x[time >= backwards_from]
+    worst = float(np.min(since[quarter:] - since[:-quarter]))           # measured -7.5 mm
+    assert worst > -(0.25 * limit + 0.003), f'slid {worst * 1000:.1f} mm in 0.25 s'
+    walked = x[-1] - x[np.searchsorted(time, dropped_at)]
+    assert walked > 0.05, walked     # 3 s at the nominal 0.019 m/s: 56 mm; measured 58 mm
+
+
+@pytest.mark.slow
 def test_the_hexapod_on_foam_keeps_its_clearance_within_the_papers_centimetre():
     """
     hexapod_soft (400 N/m foam, 4-6 cm sinkage) under active compliance with sinkage learnt.

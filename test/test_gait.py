@@ -128,6 +128,36 @@ def test_a_force_against_the_swing_stops_the_foot():
     assert gait.legs['front'].detour[2] == lift and lift == pytest.approx(speed * 0.3)
 
 
+@pytest.mark.parametrize('measured', [True, False])
+def test_a_stance_begins_where_the_foot_touched_down(measured):
+    """
+    Rig: the front foot lands early, 4 cm behind its swing reference.
+
+    A leg that did not keep up with a landing point a velocity step moved on lands so. Given
+    the measured foot, its stance begins where it stands (the height stays the reference's)
+    and moves back as the body velocity dictates: a stance reference left 4 cm ahead drags the
+    foot over the ground to it, and the body back. Without a measured foot, at the swing's
+    reference.
+    """
+    gait = GaitGenerator(rig_geometry())
+    walk(gait, 4.0)                                       # the front leg is in swing now
+    front = gait.legs['front']
+    while front.swing_progress <= 0.6:
+        walk(gait, DT)
+    assert not front.stance
+    swing_reference = front.reference.copy()
+    foot = swing_reference - [0.04, 0.0, 0.01]
+    feet = {'front': foot, 'rear': gait.legs['rear'].reference.copy()} if measured else None
+    velocity = np.array([gait.parameters.nominal_speed, 0.0, 0.0])
+    contacts = {'front': True, 'rear': True}
+    gait.update(DT, velocity, 0.0, contacts, {}, HEIGHT, 0.0, feet=feet)
+    assert front.stance
+    landed = np.r_[(foot if measured else swing_reference)[:2], swing_reference[2]]
+    np.testing.assert_allclose(front.reference, landed, atol=1e-12)
+    gait.update(DT, velocity, 0.0, contacts, {}, HEIGHT, 0.0, feet=feet)
+    np.testing.assert_allclose(front.reference, landed - velocity * DT, atol=1e-12)
+
+
 def test_body_height_term_and_limits_of_the_desired_force():
     gait = GaitGenerator(rig_geometry(), GaitParameters(gait='stand'))
     low = walk(gait, 0.6, height=HEIGHT - 0.01)[-1]

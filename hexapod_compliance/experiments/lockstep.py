@@ -113,6 +113,10 @@ class LockstepExperiment:
                             for leg in self.legs}
         self.gait = GaitGenerator(self.geometry, GaitParameters.from_mapping(gait_values))
         self.walking = bool(gait_values.get('walking', False))
+        self.command = np.zeros(4)
+        """The operator's ``(vx, vy, vz, yaw rate)`` (m/s, rad/s, base_link), as ``/cmd_vel``:
+        added to the nominal speed and kept by the gait to a stride per stance
+        (``gait_generator``'s ``max_speed_mps`` is not applied here)."""
         self.tool_load = bool(gait_values.get('tool_load', False)) and self.insertion is not None
         self.filtered = {leg: np.zeros(6) for leg in self.legs}
         self.raw = {leg: np.zeros(6) for leg in self.legs}
@@ -198,15 +202,16 @@ class LockstepExperiment:
         position, orientation, linear, angular = self.simulation.body_pose()
         forward = self.gait.parameters.nominal_speed if self.walking and self.gait.started \
             else 0.0
-        velocity = np.array([forward, 0.0, 0.0])
+        velocity = np.array([forward, 0.0, 0.0]) + self.command[:3]
+        yaw_rate = float(self.command[3])
         if self.insertion is not None:
             velocity = velocity + self._insert(t, position, orientation)
         outgoing = []
         roll, pitch, yaw = roll_pitch_yaw(orientation)
-        plans = self.gait.update(self.dt, velocity, 0.0, self.contacts,
+        plans = self.gait.update(self.dt, velocity, yaw_rate, self.contacts,
                                  {leg: float(self.filtered[leg][0]) for leg in self.legs},
                                  float(position[2]), float(linear[2]),
-                                 walking=self.walking or bool(np.any(velocity)),
+                                 walking=self.walking or bool(np.any(velocity) or yaw_rate),
                                  attitude=(roll, pitch, angular[0], angular[1]),
                                  feet={leg: self.geometry.leg(leg).foot_in_body(
                                      self.driver.boards[leg].positions) for leg in self.legs},

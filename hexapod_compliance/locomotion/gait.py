@@ -6,23 +6,24 @@ Gait generation: stance and swing of each leg, foot references and the desired f
 The body advances one ``stride`` per gait cycle. Each leg has a phase ``phi`` in [0, 1) that
 advances by ``dt / cycle`` (so changing the cycle time never makes it jump); a leg lifts off
 when its phase reaches ``duty_factor`` and is in stance again from touchdown, which contact
-decides (early, on time, or after searching). Walking begins from where the feet stand, at
-the phase that fits them best (see :meth:`GaitGenerator._start_stepping`; from the nominal
-stance that is mid-stance). In stance the foot reference moves as
-the support-leg law (hexapod paper eq. 2) dictates, ``dr/dt + omega x r = -V`` in
-``base_link``. A swing runs from the lift-off point to a landing point half a stance's travel
-ahead of the neutral stance (``V duty cycle / 2``): forward along a raised cosine (which starts
-after the first and ends before the last ``swing_lift_fraction`` of the swing, so that over
-rough ground the foot rises before it moves on and comes down from above), up and down by
+decides (early, on time, or after searching). Walking begins from where the feet stand, at the
+phase that fits them best (see :meth:`GaitGenerator._start_stepping`; from the nominal stance
+that is mid-stance). In stance the foot reference moves as the support-leg law (hexapod paper
+eq. 2) dictates, ``dr/dt + omega x r = -V`` in ``base_link``, from where the foot touched down
+(the measured foot's horizontal position: a foot that landed short of its swing reference is
+not dragged on to it). A swing runs from the lift-off point to a landing point half a stance's
+travel ahead of the neutral stance (``V duty cycle / 2``): forward along a raised cosine (which
+starts after the first and ends before the last ``swing_lift_fraction`` of the swing, so that
+over rough ground the foot rises before it moves on and comes down from above), up and down by
 ``clearance sin^2(pi s)``, so the foot lifts off and lands with zero velocity (no impact on
 hard ground) on the ground where the measured body height puts it (within ``search_depth`` of
-the neutral stance); the swing ends at contact once past its top, or, when the ground is
-lower, the foot keeps searching downward (up to ``search_depth``) until it finds contact; a
-force in the transfer direction above ``obstacle_force`` stops the foot's forward motion,
-backs it off and lifts it at ``obstacle_lift_speed`` until the force is gone; the rest of the
-swing keeps that detour, so the foot passes over the obstacle and lands on or beyond it. A foot
-that meets a face while searching for the ground climbs it (up and a little forward while the
-force lasts, down again when it is gone) and lands on top.
+the neutral stance); the swing ends at contact once past its top, or, when the ground is lower,
+the foot keeps searching downward (up to ``search_depth``) until it finds contact; a force in
+the transfer direction above ``obstacle_force`` stops the foot's forward motion, backs it off
+and lifts it at ``obstacle_lift_speed`` until the force is gone; the rest of the swing keeps
+that detour, so the foot passes over the obstacle and lands on or beyond it. A foot that meets
+a face while searching for the ground climbs it (up and a little forward while the force lasts,
+down again when it is gone) and lands on top.
 
 A vertical body velocity moves the stance feet (eq. 2) and raises or lowers the body-height
 target ``h_ref`` with them (within ``max_height_offset`` of ``body_height``, beyond which it is
@@ -510,7 +511,7 @@ class GaitGenerator:
             else:
                 self._swing(leg, dt / leg.swing_time, v, contacts.get(name, False),
                             transfer_forces.get(name, 0.0), dt, height,
-                            self._clearance(name))
+                            self._clearance(name), (feet or {}).get(name))
         to_level = level_rotation(*(float(a) for a in attitude[:2]))
         if feet is not None and normal_forces is not None:
             self._learn_sinkage(feet, normal_forces, contacts, height, to_level)
@@ -538,7 +539,7 @@ class GaitGenerator:
         return p.clearance_m + self.sinkage[name].expected_sinkage(share)
 
     def _swing(self, leg, progress_step, velocity, in_contact, transfer_force, dt, height,
-               clearance):
+               clearance, foot=None):
         p = self.parameters
         landing = leg.neutral + velocity * (p.duty_factor * p.cycle_s / 2.0)
         # Land on the ground where the body's height puts it (within the search band).
@@ -548,7 +549,7 @@ class GaitGenerator:
         leg.blocked = abs(transfer_force) > p.obstacle_force_n
         if leg.searching:
             if in_contact or leg.reference[2] <= leg.neutral[2] - p.search_depth_m:
-                self._touch_down(leg)
+                self._touch_down(leg, foot)
             else:
                 # Down to the ground; up and on over an obstacle's face it lands against.
                 step = np.array([0.25, 0.0, 1.0]) * (p.obstacle_lift_speed_mps * dt) \
@@ -556,7 +557,7 @@ class GaitGenerator:
                 leg.reference = leg.reference + step
             return
         if in_contact and leg.swing_progress > 0.5:
-            self._touch_down(leg)
+            self._touch_down(leg, foot)
             return
         if leg.blocked:
             # Stopped by an obstacle: back off a little and rise over it; the swing goes on
@@ -575,11 +576,23 @@ class GaitGenerator:
             return
         if s >= 1.0:
             if in_contact:
-                self._touch_down(leg)
+                self._touch_down(leg, foot)
             else:
                 leg.searching = True
 
-    def _touch_down(self, leg):
+    def _touch_down(self, leg, foot):
+        """
+        Begin the stance where the foot is: the measured ``foot``'s horizontal position.
+
+        The foot may have landed short of its swing reference: early on raised ground, or
+        behind a landing point that a velocity step moved at once by ``dV duty cycle / 2`` (13 cm
+        on the rig for a step from -0.025 to +0.019 m/s at the swing's end). A stance reference
+        left there drags the foot to it over the ground, and the body back by as much: 46 mm in
+        0.25 s on the rig after a /cmd_vel flood. The height stays the reference's (the force
+        loop sets it). Without a measured foot, the swing reference.
+        """
+        if foot is not None and np.all(np.isfinite(foot)):
+            leg.reference[:2] = np.asarray(foot, dtype=float)[:2]
         leg.stance = True
         leg.searching = False
         leg.touchdown_time = self.time
