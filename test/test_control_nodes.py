@@ -3,6 +3,7 @@
 """force_filter, impedance_controller, body_accommodation, gait_generator on an rclpy graph."""
 
 import math
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, Twist, TwistStamped, WrenchStamped
@@ -80,6 +81,26 @@ def test_force_filter_output_equals_the_sensing_chain_and_drops_bad_samples(filt
     assert filter_rig.graph.spin_until(
         lambda: filter_rig.probe.value('force_filter: front', 'rejected_nonfinite') == '2' and
         filter_rig.probe.value('force_filter: front', 'rejected_out_of_range') == '1', 2.0)
+
+
+def test_a_starved_filter_catches_up_on_every_sample_it_missed(filter_rig):
+    """
+    Forty raw samples (0.4 s) arrive while the filter does not run; it filters all of them.
+
+    Its input keeps 0.5 s of samples (``FILTER_INPUT_QOS``): the Butterworth state assumes
+    every one. Keeping the last 10, a starved filter dropped the rest.
+    """
+    samples = np.column_stack([np.zeros((40, 2)), 12.0 + np.arange(40) * 0.1, np.zeros((40, 3))])
+    for k, sample in enumerate(samples):                 # the filter's node does not spin
+        stamp = rclpy.time.Time(seconds=100 + 0.01 * k).to_msg()
+        filter_rig.publisher.publish(wrench_message(stamp, 'front_foot', sample[:3], sample[3:]))
+    time.sleep(0.3)                                       # delivered into its queue meanwhile
+    assert filter_rig.graph.spin_until(lambda: len(filter_rig.filtered) >= 40, 5.0), \
+        f'{len(filter_rig.filtered)} of 40 samples filtered'
+    reference = FootForceFilter()
+    expected = np.array([reference.step(s)[0][2] for s in samples])
+    np.testing.assert_allclose([m.wrench.force.z for m in filter_rig.filtered], expected,
+                               atol=1e-9)
 
 
 def test_a_sensor_that_never_sent_or_went_silent_is_reported(filter_rig):

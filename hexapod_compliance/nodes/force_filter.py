@@ -91,7 +91,7 @@ class ForceFilterNode(Node):
                 Bool, topics.leg_topic(leg, topics.CONTACT), topics.SENSOR_QOS)
             self.create_subscription(WrenchStamped, topics.leg_topic(leg, topics.FORCE_RAW),
                                      lambda message, leg=leg: self._on_raw(leg, message),
-                                     topics.SENSOR_QOS)
+                                     topics.FILTER_INPUT_QOS)
         self.diagnostics_publisher = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                                            topics.STATE_QOS)
         diagnostics_timer(self, self._publish_diagnostics)

@@ -8,6 +8,12 @@ SENSOR_QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
                         reliability=ReliabilityPolicy.RELIABLE)
 """Reliable, keep last 10: high-rate measurements. Reliable rather than best effort so that any
 subscriber (a default-QoS tool, the bag recorder) is compatible; on loopback it costs nothing."""
+FILTER_INPUT_QOS = QoSProfile(depth=50, history=HistoryPolicy.KEEP_LAST,
+                              reliability=ReliabilityPolicy.RELIABLE)
+"""Reliable, keep last 50 (0.5 s at 100 Hz): the raw force samples into ``force_filter``, which
+wants every one (the Butterworth state assumes uniform sampling): a filter starved for a while
+catches up instead of dropping them (keeping the last 10, a bag recorded on this loaded 2-core
+machine held 292 filtered samples against 331 raw ones)."""
 COMMAND_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                          reliability=ReliabilityPolicy.RELIABLE)
 """Reliable, keep last 1: a stale command is worth nothing."""
