@@ -45,7 +45,8 @@ class BusMonitor:
         self.violations = []
         self.heartbeats = {node: [] for node in self.limits}
         self.commands = []
-        self.reopens = 0
+        self.reopened = []
+        """When (monotonic s) :func:`watch` closed and opened the bus again (frames lost)."""
 
     def observe(self, frame, now):
         """Take one frame seen at ``now`` (s)."""
@@ -94,7 +95,7 @@ def watch(open_bus, monitor, stop, silence_s=1.0):
 
     A bus that fails or falls silent for ``silence_s`` (a socketcand server that went away:
     python-can's client reads nothing, it raises nothing) is closed, counted in
-    :attr:`BusMonitor.reopens` and opened again.
+    in :attr:`BusMonitor.reopened` and opened again.
     """
     bus, heard = None, time.monotonic()
     while not stop.is_set():
@@ -108,7 +109,7 @@ def watch(open_bus, monitor, stop, silence_s=1.0):
             if bus is not None:
                 bus.shutdown()
                 bus = None
-                monitor.reopens += 1
+                monitor.reopened.append(time.monotonic())
             stop.wait(0.2)
             continue
         if message is None or message.is_error_frame or message.is_remote_frame:

@@ -51,12 +51,17 @@ def wait_for_hold(rig, name, killed):
     node = NODE_OF_LEG['front']
     monitor = rig.monitor
     if name == 'impedance_controller':
+        def no_hold():
+            before = [(round(t - killed.wall, 2), c.name) for t, _, c in monitor.commands
+                      if killed.wall - 2.0 <= t < killed.wall]
+            return (f'no HOLD from the driver on the bus (the monitor reopened its bus at '
+                    f'{[round(t - killed.wall, 2) for t in monitor.reopened]} s from the kill; '
+                    f'board commands since the kill: '
+                    f'{[c.name for t, _, c in monitor.commands if t >= killed.wall]}, in the 2 s '
+                    f'before it: {before}): {rig.describe()}')
         assert rig.spin_until(lambda: any(t >= killed.wall and command is Command.HOLD
                                           for t, _, command in monitor.commands), 10.0), \
-            (f'no HOLD from the driver on the bus (the monitor reopened its bus '
-             f'{monitor.reopens} times; board commands since the kill: '
-             f'{[c.name for t, _, c in monitor.commands if t >= killed.wall]}): '
-             f'{rig.describe()}')
+            no_hold()
         hold = next(t for t, _, command in monitor.commands
                     if t >= killed.wall and command is Command.HOLD)
         last = max(t for t in monitor.setpoint_times[node] if t < hold)
