@@ -123,6 +123,21 @@ rclpy.spin(node)
 """
 
 
+def read_until(process, expected):
+    """
+    Read ``process``'s stdout up to the line ``expected``: ``(found, the lines before it)``.
+
+    Fast DDS logs to stdout too: "RTPS_TRANSPORT_SHM Error ... open_and_lock_file failed" for a
+    shared-memory port it cannot lock (it goes on over UDP) came before the reader's own line.
+    """
+    before = []
+    for line in process.stdout:
+        if line == expected:
+            return True, before
+        before.append(line)
+    return False, before
+
+
 @pytest.mark.slow
 def test_nodes_stop_on_ctrl_c_after_their_readers_vanished():
     """Readers SIGKILLed mid-stream, then Ctrl-C: the driver and simulator stop in time."""
@@ -133,12 +148,19 @@ def test_nodes_stop_on_ctrl_c_after_their_readers_vanished():
     probe = Probe('vanishing_readers_probe')
     probe.subscribe(JointState, '/joint_states')
     graph = Graph(probe.node)
+    readers = []
     try:
         assert graph.spin_until(lambda: probe.counts.get('/joint_states', 0) > 50, 60.0)
         for _ in range(2):
             readers = [subprocess.Popen([sys.executable, '-c', READER], stdout=subprocess.PIPE,
-                                        text=True) for _ in range(3)]
-            assert all(reader.stdout.readline() == 'subscribed\n' for reader in readers)
+                                        stderr=subprocess.PIPE, text=True) for _ in range(3)]
+            started = [read_until(reader, 'subscribed\n') for reader in readers]
+            if not all(found for found, _ in started):
+                for reader in readers:
+                    reader.kill()
+                pytest.fail('a reader did not subscribe: ' + repr(
+                    [(before, reader.wait(), reader.stderr.read()[-2000:])
+                     for (_, before), reader in zip(started, readers)]))
             graph.spin_for(1.5)                          # matched and streaming
             for reader in readers:
                 reader.kill()
@@ -149,6 +171,9 @@ def test_nodes_stop_on_ctrl_c_after_their_readers_vanished():
         assert codes == {'sim_hardware': 0, 'leg_driver': 0}, \
             (codes, driver.stderr.read(), sim.stderr.read())
     finally:
+        for reader in readers:             # a failed check left none running (they did once)
+            reader.kill()
+            reader.wait()
         graph.close()
         stop(sim)
         stop(driver)
