@@ -19,6 +19,7 @@ from nav_msgs.msg import Odometry
 import numpy as np
 import pytest
 import rclpy
+import rclpy.duration
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from ros_graph import Graph, Probe
@@ -133,6 +134,56 @@ def test_a_controller_that_begins_to_hold_reports_it_at_once(slow_reports):
     try:
         assert graph.spin_until(lambda: getattr(probe.diagnostics().get(
             'impedance_controller: front'), 'message', '') == 'holding: no joint states yet', 2.0)
+    finally:
+        graph.close()
+
+
+@pytest.mark.parametrize('sent_before_s', [0.0, None, 0.6])
+def test_a_reference_counts_as_old_as_its_stamp_says(sent_before_s):
+    """
+    References arriving all the time, stamped now, unstamped, or 0.6 s ago (timeout 0.5 s).
+
+    The last holds: a controller that takes its queue in late would count a dead gait's last
+    references fresh from then (a killed ``gait_generator`` was seen only after 1.0 s).
+    """
+    controller = ImpedanceControllerNode(parameter_overrides=[
+        Parameter('legs', value=['front'])])
+    probe = Probe('reference_age_probe')
+    probe.subscribe(DiagnosticArray, '/diagnostics')
+    node = probe.node
+    joints = node.create_publisher(JointState, '/joint_states', 10)
+    force = node.create_publisher(WrenchStamped, '/front/force/filtered', 10)
+    contact = node.create_publisher(Bool, '/front/contact', 10)
+    stance = node.create_publisher(Bool, '/front/stance', 10)
+    desired = node.create_publisher(WrenchStamped, '/front/force/reference', 10)
+    reference = node.create_publisher(PointStamped, '/front/foot/reference', 10)
+    foot = rig_geometry().nominal_foot('front')
+    graph = Graph(controller, probe.node)
+
+    def publish():
+        now = node.get_clock().now()
+        joints.publish(stance_joint_state(rig_geometry()))
+        force.publish(wrench_message(now.to_msg(), 'front_foot', (0.0, 0.0, 12.0),
+                                     (0.0, 0.0, 0.0)))
+        contact.publish(Bool(data=True))
+        stance.publish(Bool(data=True))
+        desired.publish(wrench_message(now.to_msg(), 'front_foot', (0.0, 0.0, 12.0),
+                                       (0.0, 0.0, 0.0)))
+        point = PointStamped()
+        if sent_before_s is not None:
+            point.header.stamp = (now - rclpy.duration.Duration(seconds=sent_before_s)).to_msg()
+        point.header.frame_id = 'base_link'
+        point.point.x, point.point.y, point.point.z = (float(v) for v in foot)
+        reference.publish(point)
+
+    def front():
+        return getattr(probe.diagnostics().get('impedance_controller: front'), 'message', '')
+    try:
+        graph.spin_until(lambda: False, 1.5, every=publish)
+        if sent_before_s == 0.6:
+            assert front() == 'holding: no recent foot reference'
+        else:
+            assert not front().startswith('holding'), front()
     finally:
         graph.close()
 

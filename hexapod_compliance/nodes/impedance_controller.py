@@ -10,8 +10,9 @@ a leg's cycle on each of its filtered force samples (``trigger: force``). Output
 ``/<leg>/joint_command`` (stamped with the force sample it answers) and
 ``/<leg>/impedance/state`` (``k_e_hat x_e_hat xi x_r f_error``). The control is
 :class:`~hexapod_compliance.control.leg_controller.LegController`. When a sensor input or a
-reference is older than its timeout, the last command is held (sent again, never extrapolated)
-and the leg is reported in ``/diagnostics``. When the control timer has not run for
+reference is older than its timeout (a reference from its stamp, when that is earlier than its
+arrival), the last command is held (sent again, never extrapolated) and the leg is reported in
+``/diagnostics``. When the control timer has not run for
 :data:`CYCLE_SILENCE_S` of wall time (its clock stands: no ``/clock`` under ``use_sim_time``,
 or a simulation paused), every leg is reported so, not with its last cycle's word. Mode and
 gains change while running, bumplessly.
@@ -29,7 +30,7 @@ from hexapod_compliance.locomotion.body import geometry_for, joint_names
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import (
     diagnostic_status, diagnostics_timer, joint_command_message, joint_positions, node_seconds,
-    on_clock_jumping_back, wrench_array)
+    on_clock_jumping_back, stamp_seconds, wrench_array)
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, LEGS_HELP, ParameterLog, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.runner import run
@@ -146,11 +147,9 @@ class ImpedanceControllerNode(Node):
             self.create_subscription(Bool, topic(topics.STANCE),
                                      lambda m, leg=leg: self._store(leg, 'stance', m.data),
                                      topics.STATE_QOS)
-            self.create_subscription(
-                PointStamped, topic(topics.FOOT_REFERENCE),
-                lambda m, leg=leg: self._store(leg, 'reference',
-                                               np.array([m.point.x, m.point.y, m.point.z])),
-                topics.STATE_QOS)
+            self.create_subscription(PointStamped, topic(topics.FOOT_REFERENCE),
+                                     lambda m, leg=leg: self._on_reference(leg, m),
+                                     topics.STATE_QOS)
             self.create_subscription(
                 WrenchStamped, topic(topics.FORCE_REFERENCE),
                 lambda m, leg=leg: self._store(leg, 'desired_force', m.wrench.force.z),
@@ -193,6 +192,22 @@ class ImpedanceControllerNode(Node):
         inputs = self.inputs[leg]
         setattr(inputs, name, value)
         inputs.times[name] = self.now()
+
+    def _on_reference(self, leg, message):
+        """
+        Store a foot reference; its age counts from when it was sent, if that was earlier.
+
+        Sent: its stamp (0: unstamped, its arrival). A controller that takes its queue in late
+        (starved on a loaded machine) would otherwise count a dead gait's last references
+        fresh from then (a killed ``gait_generator`` was seen only 1.0 s after, its timeout
+        0.5 s).
+        """
+        self._store(leg, 'reference', np.array([message.point.x, message.point.y,
+                                                message.point.z]))
+        sent = stamp_seconds(message.header.stamp)
+        if sent > 0.0:
+            times = self.inputs[leg].times
+            times['reference'] = min(times['reference'], sent)
 
     def _on_force(self, leg, message):
         self._store(leg, 'wrench', wrench_array(message))
