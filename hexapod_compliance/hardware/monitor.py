@@ -94,8 +94,8 @@ def watch(open_bus, monitor, stop, silence_s=1.0):
     Show every frame of the bus ``open_bus()`` opens to ``monitor`` until ``stop`` is set.
 
     A bus that fails or falls silent for ``silence_s`` (a socketcand server that went away:
-    python-can's client reads nothing, it raises nothing) is closed, counted in
-    in :attr:`BusMonitor.reopened` and opened again.
+    python-can's client reads nothing, it raises nothing) is closed, its time kept in
+    :attr:`BusMonitor.reopened`, and opened again.
     """
     bus, heard = None, time.monotonic()
     while not stop.is_set():

@@ -12,10 +12,9 @@ a leg's cycle on each of its filtered force samples (``trigger: force``). Output
 :class:`~hexapod_compliance.control.leg_controller.LegController`. When a sensor input or a
 reference is older than its timeout (a reference from its stamp, when that is earlier than its
 arrival), the last command is held (sent again, never extrapolated) and the leg is reported in
-``/diagnostics``. When the control timer has not run for
-:data:`CYCLE_SILENCE_S` of wall time (its clock stands: no ``/clock`` under ``use_sim_time``,
-or a simulation paused), every leg is reported so, not with its last cycle's word. Mode and
-gains change while running, bumplessly.
+``/diagnostics``. When the control timer has not run for :data:`CYCLE_SILENCE_S` of wall time
+(its clock stands: no ``/clock`` under ``use_sim_time``, or a simulation paused), every leg is
+reported so, not with its last cycle's word. Mode and gains change while running, bumplessly.
 """
 
 import time
