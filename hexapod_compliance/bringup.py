@@ -22,6 +22,7 @@ import subprocess
 import sys
 import time
 
+from hexapod_compliance.dds_environment import keep_dds_local, local_environment
 from hexapod_compliance.nodes.runner import PARENT_ENVIRONMENT, spin_until_stopped
 from hexapod_compliance.resources import resource_path
 
@@ -44,13 +45,6 @@ def scenario_file(scenario):
         raise FileNotFoundError(f'no scenario {scenario!r}; scenarios: {known}') from None
 
 
-def loopback_environment():
-    """Return this process's environment with DDS discovery kept on the machine."""
-    environment = dict(os.environ)
-    environment['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    return environment
-
-
 def start_processes(scenario, log_directory, nodes=NODES, extra_arguments=(),
                     parameter_file=None, extra_environment=None):
     """
@@ -67,8 +61,8 @@ def start_processes(scenario, log_directory, nodes=NODES, extra_arguments=(),
         log = open(log_directory / f'{node}.log', 'w', encoding='utf-8')
         command = [sys.executable, '-m', f'hexapod_compliance.nodes.{node}', '--ros-args',
                    '--params-file', str(parameters), *extra_arguments]
-        environment = {**loopback_environment(), **(extra_environment or {}),
-                       PARENT_ENVIRONMENT: str(os.getpid())}
+        environment = local_environment(**{**(extra_environment or {}),
+                                           PARENT_ENVIRONMENT: str(os.getpid())})
         processes[node] = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT,
                                            env=environment, process_group=0)
         log.close()
@@ -132,7 +126,7 @@ def run_processes(scenario, log_directory, duration=None):
 
 def run_composed(scenario, duration=None):
     """Run every node of ``scenario`` in this process on one SingleThreadedExecutor."""
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    keep_dds_local()
     import importlib
 
     import rclpy

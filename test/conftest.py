@@ -5,10 +5,11 @@
 import os
 import random
 
+from hexapod_compliance.dds_environment import keep_dds_local
 import pytest
 
 # Before anything imports rclpy: keep DDS discovery on this machine and apart from parallel runs.
-os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+keep_dds_local()
 os.environ.setdefault('ROS_DOMAIN_ID', str(random.Random(os.getpid()).randint(1, 100)))
 
 

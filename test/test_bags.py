@@ -19,6 +19,7 @@ from geometry_msgs.msg import WrenchStamped
 from hexapod_compliance import bringup
 from hexapod_compliance.bags.replay import parse_remaps, ReplayTimeline
 from hexapod_compliance.bags.storage import BagError, BagWriter, salvage, TYPESTORE
+from hexapod_compliance.dds_environment import local_environment
 from hexapod_compliance.experiments import replay_timing
 from hexapod_compliance.nodes.messages import stamp_seconds
 from hexapod_compliance.nodes.topics import CLOCK_QOS
@@ -224,7 +225,7 @@ def test_recording_a_running_graph_and_salvaging_a_killed_one(tmp_path, ros):
              '-p', f'output:={tmp_path / name}', '-p', f'topics:={topics}',
              '-p', f'max_bag_duration_s:={split_s}'],
             stdout=open(tmp_path / f'{name}.log', 'w'), stderr=subprocess.STDOUT,
-            env=bringup.loopback_environment())
+            env=local_environment())
     clock = []
     node.create_subscription(Clock, '/clock',
                              lambda m: clock.append(stamp_seconds(m.clock)),
@@ -402,7 +403,7 @@ def test_a_disk_that_fills_up_stops_the_recording_with_an_error_and_keeps_what_w
         [sys.executable, '-c', FILLED_DISK, '65536', '--ros-args', '-p',
          f'output:={tmp_path / "full"}', '-p', "topics:=['/front/force/raw']"],
         stdout=open(tmp_path / 'recorder.log', 'w'), stderr=subprocess.STDOUT,
-        env=bringup.loopback_environment())
+        env=local_environment())
     try:
         assert spin(60.0, lambda: node.count_subscribers('/front/force/raw') >= 1), 'no recorder'
         sent = 0

@@ -12,8 +12,8 @@ import termios
 
 from conftest import fresh_ros_domain
 from geometry_msgs.msg import Twist, WrenchStamped
-from hexapod_compliance import bringup
 from hexapod_compliance.control.insertion import Phase
+from hexapod_compliance.dds_environment import local_environment
 from hexapod_compliance.nodes.insertion_teleop import KEY_BINDINGS, key_help
 from hexapod_compliance.nodes.messages import wrench_message
 import pytest
@@ -30,7 +30,7 @@ class Terminal:
             [sys.executable, '-m', 'hexapod_compliance.nodes.insertion_teleop', '--ros-args',
              '-p', f'nudge_s:={nudge_s}'],
             stdin=self.slave, stdout=self.slave, stderr=self.slave,
-            env=bringup.loopback_environment())
+            env=local_environment())
         self.screen = ''
 
     def read(self):

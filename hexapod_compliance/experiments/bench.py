@@ -11,6 +11,7 @@ import time
 
 from hexapod_compliance.control.force_tracking import ForceTrackingController
 from hexapod_compliance.control.fuzzy import CENTRES, FuzzyTuner, LABELS, RULES, SIGMA
+from hexapod_compliance.dds_environment import keep_dds_local
 from hexapod_compliance.hardware import protocol
 from hexapod_compliance.hardware.driver import LegDriver
 from hexapod_compliance.hardware.protocol import Command
@@ -236,7 +237,7 @@ def bench_graph_load(scenario='rig_sand', executors=('single', 'events'), second
     from hexapod_compliance.nodes import topics
     from hexapod_compliance.nodes.messages import stamp_seconds
     from hexapod_compliance.nodes.runner import EXECUTOR_ENVIRONMENT
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    keep_dds_local()
     rclpy.init()
     clock_reader = rclpy.create_node('graph_load_clock')
     latest = {}

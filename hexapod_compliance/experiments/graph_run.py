@@ -13,11 +13,11 @@ Disturbance scenarios are lockstep-only: their spikes are scheduled from the mom
 leaves its stand, which only the lockstep runner knows exactly.
 """
 
-import os
 from pathlib import Path
 import time
 
 from hexapod_compliance import bringup
+from hexapod_compliance.dds_environment import keep_dds_local
 from hexapod_compliance.experiments.scenarios import scenario as find_scenario
 from hexapod_compliance.resources import resource_path
 import yaml
@@ -62,7 +62,7 @@ class ClockWatcher:
     """A small rclpy node in this process that follows ``/clock``."""
 
     def __init__(self):
-        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        keep_dds_local()
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import WrenchStamped
         import rclpy

@@ -12,11 +12,11 @@ answers. With ``trigger: timer`` (the default) the latency includes the wait for
 control tick; with ``trigger: force`` a cycle runs on each filtered force sample.
 """
 
-import os
 import subprocess
 import sys
 import time
 
+from hexapod_compliance.dds_environment import keep_dds_local, local_environment
 import numpy as np
 
 LEG = 'front'
@@ -100,8 +100,7 @@ def measure(rate_hz, composed, trigger='timer', executor='events', seconds=3.0):
         for node in nodes:
             spinner.add_node(node)
     else:
-        environment = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
-        environment[EXECUTOR_ENVIRONMENT] = executor
+        environment = local_environment(**{EXECUTOR_ENVIRONMENT: executor})
         for module, chosen in (('force_filter', parameters[:2]),
                                ('impedance_controller', parameters[2:])):
             arguments = [a for n, v in chosen for a in ('-p', f'{n}:={v}')]
@@ -143,7 +142,7 @@ def measure(rate_hz, composed, trigger='timer', executor='events', seconds=3.0):
 def bench_latency(rates=(100.0, 500.0, 1000.0), executors=('events', 'single')):
     """Measure the latency at each rate, composed and across processes, per trigger, executor."""
     import rclpy
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    keep_dds_local()
     rclpy.init()
     try:
         return {(rate, composed, trigger, executor): measure(rate, composed, trigger, executor)

@@ -20,6 +20,7 @@ import subprocess
 import sys
 import time
 
+from hexapod_compliance.dds_environment import keep_dds_local, local_environment
 import numpy as np
 
 TOPIC = '/replay/points'
@@ -61,11 +62,10 @@ def spin_until(executor, seconds, until=None):
 
 def node_process(module, log, *parameters):
     """Start node ``module`` in its own process with loopback discovery, output to ``log``."""
-    from hexapod_compliance.bringup import loopback_environment
     command = [sys.executable, '-m', f'hexapod_compliance.nodes.{module}', '--ros-args',
                *[item for parameter in parameters for item in ('-p', parameter)]]
     return subprocess.Popen(command, stdout=open(log, 'w'), stderr=subprocess.STDOUT,
-                            env=loopback_environment())
+                            env=local_environment())
 
 
 def start_player(node, spin, log, *parameters, topics=()):
@@ -145,11 +145,9 @@ def measure_replay(node, spin, directory, gaps, rate):
 
 def bench_replay(directory, rates=(1.0, 2.0), count=300, seed=3):
     """Measure the replay timing at each rate, in one run; return ``{rate: figures}``."""
-    import os
-
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    keep_dds_local()
     gaps = np.random.default_rng(seed).uniform(0.002, 0.03, count)
     results = {}
     rclpy.init()

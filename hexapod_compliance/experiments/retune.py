@@ -16,12 +16,12 @@ same data, which is what re-tuning from a recording can show.
 """
 
 import math
-import os
 from pathlib import Path
 import time
 
 from hexapod_compliance import bringup
 from hexapod_compliance.bags.storage import TYPESTORE
+from hexapod_compliance.dds_environment import keep_dds_local
 from hexapod_compliance.locomotion.body import HEXAPOD_LEGS, RIG_LEGS
 import numpy as np
 import yaml
@@ -114,7 +114,7 @@ def compare_runs(original, retuned, legs):
 
 
 def _wait_until_played(processes, logs, watched):
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    keep_dds_local()
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from std_srvs.srv import SetBool

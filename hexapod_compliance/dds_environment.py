@@ -1,0 +1,24 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+The DDS environment this package's own tools start rclpy in: discovery kept on the machine.
+
+The bring-up, the experiments and benchmarks, and the tests set ``ROS_AUTOMATIC_DISCOVERY_RANGE=
+LOCALHOST`` before ``rclpy.init()`` and give it to every process they start (a robot's ``ros2
+run`` keeps its own setting). No ROS here.
+"""
+
+import os
+
+LOCAL_DISCOVERY = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
+
+
+def keep_dds_local(environment=os.environ):
+    """Keep DDS discovery on this machine in ``environment`` (this process's); return it."""
+    environment.update(LOCAL_DISCOVERY)
+    return environment
+
+
+def local_environment(**extra):
+    """Return a copy of this process's environment for a child: ``extra``, discovery local."""
+    return keep_dds_local({**os.environ, **extra})
