@@ -3,12 +3,13 @@
 """The simulator's socketcand server with python-can's own socketcand clients (no ROS)."""
 
 import itertools
+import socket
 import threading
 import time
 
 import can
 from hexapod_compliance.hardware.bus import BusSettings, open_bus
-from hexapod_compliance.sim.socketcand_server import SocketcandServer
+from hexapod_compliance.sim.socketcand_server import RAWMODE_SETTLE_S, SocketcandServer
 import pytest
 
 _channels = (f'socketcand-test-{i}' for i in itertools.count())
@@ -84,3 +85,17 @@ def test_an_outage_drops_every_client_and_the_server_returns_on_the_same_port(se
 def test_the_server_binds_to_loopback_only():
     with pytest.raises(ValueError, match='loopback'):
         SocketcandServer(next(_channels), host='0.0.0.0')
+
+
+def test_an_outage_also_drops_a_client_still_in_its_handshake(server):
+    """Registered after its rawmode settle, it outlived the outage (a bus monitor heard on)."""
+    with socket.create_connection(('127.0.0.1', server.port), timeout=2.0) as raw:
+        assert raw.recv(16) == b'< hi >'
+        raw.sendall(b'< open vcan0 >')
+        assert raw.recv(16) == b'< ok >'
+        raw.sendall(b'< rawmode >')
+        assert raw.recv(16) == b'< ok >'          # the server now settles before it registers
+        server.interrupt(0.2)
+        assert raw.recv(16) == b''                # dropped: end of stream
+    time.sleep(RAWMODE_SETTLE_S + 0.05)
+    assert server.clients == []

@@ -7,8 +7,8 @@ A bus monitor: every frame on the CAN bus watched, as ``candump`` would, with ch
 every one outside that board's joint limits (a *violation*: nothing may ever send one), the
 states and faults its heartbeats report, the board commands sent, and the frames that could
 not be decoded. :func:`watch` feeds it from a python-can bus in a thread (a ``socketcand``
-client sees what every other client and the boards send), opening it again when it fails.
-No ROS here.
+client sees what every other client and the boards send), opening it again when it fails, and
+opening a second one beside it when it falls silent. No ROS here.
 """
 
 from collections import Counter
@@ -42,11 +42,14 @@ class BusMonitor:
         self.frames = 0
         self.undecodable = Counter()
         self.setpoint_times = {node: [] for node in self.limits}
+        self.feedback_times = {node: [] for node in self.limits}
+        """When each board's position feedback came: it counts the board's own time (a frame
+        per feedback period), which stands still with a stalled simulator."""
         self.violations = []
         self.heartbeats = {node: [] for node in self.limits}
         self.commands = []
         self.reopened = []
-        """When (monotonic s) :func:`watch` closed and opened the bus again (frames lost)."""
+        """When (monotonic s) :func:`watch` gave up a connection to the bus for a new one."""
 
     def observe(self, frame, now):
         """Take one frame seen at ``now`` (s)."""
@@ -60,6 +63,8 @@ class BusMonitor:
             function, node = protocol.split_id(frame.arbitration_id)
             if function is Function.SETPOINT:
                 self._setpoint(node, np.array(message.values), now)
+            elif function is Function.FEEDBACK_POSITION:
+                self.feedback_times.setdefault(node, []).append(now)
             elif function is Function.HEARTBEAT and node in self.heartbeats:
                 self.heartbeats[node].append((now, message.state, message.faults))
             elif function is Function.COMMAND:
@@ -77,6 +82,11 @@ class BusMonitor:
         with self.lock:
             return sum(start <= t < end for t in self.setpoint_times.get(node, ()))
 
+    def feedbacks_between(self, node, start, end):
+        """Return how many position feedback frames ``node`` sent in ``[start, end)``."""
+        with self.lock:
+            return sum(start <= t < end for t in self.feedback_times.get(node, ()))
+
     def first_heartbeat(self, node, since, condition):
         """Return when ``node`` first reported ``condition(state, faults)`` after ``since``."""
         with self.lock:
@@ -93,31 +103,46 @@ def watch(open_bus, monitor, stop, silence_s=1.0):
     """
     Show every frame of the bus ``open_bus()`` opens to ``monitor`` until ``stop`` is set.
 
-    A bus that fails or falls silent for ``silence_s`` (a socketcand server that went away:
-    python-can's client reads nothing, it raises nothing) is closed, its time kept in
-    :attr:`BusMonitor.reopened`, and opened again.
+    A bus that fails is closed and opened again. One silent for ``silence_s`` may have lost its
+    server (python-can's socketcand client then reads nothing and raises nothing), or the boards
+    may all be quiet (a simulator whose publish of ``/clock`` blocks in DDS): a second bus is
+    opened beside it, and whichever hears a frame first is kept, the other closed. Closing the
+    first at once lost the frames sent while the new one was set up (the driver's HOLD, once).
+    The times a connection was given up are kept in :attr:`BusMonitor.reopened`.
     """
-    bus, heard = None, time.monotonic()
+    bus = spare = None
+    heard = time.monotonic()
     while not stop.is_set():
         try:
             if bus is None:
                 bus, heard = open_bus(), time.monotonic()
             message = bus.recv(timeout=0.1)
-            if message is None and time.monotonic() - heard > silence_s:
-                raise can.CanError(f'nothing heard for {silence_s} s')
+            if message is not None and spare is not None:
+                spare.shutdown()                     # the bus was quiet, this one hears again
+                spare = None
+            elif message is None and spare is not None:
+                message = spare.recv(timeout=0.0)
+                if message is not None:              # only the new one hears the bus
+                    bus.shutdown()
+                    bus, spare = spare, None
+                    monitor.reopened.append(time.monotonic())
+            elif message is None and time.monotonic() - heard > silence_s:
+                spare = open_bus()
         except (can.CanError, OSError, TimeoutError):
-            if bus is not None:
-                bus.shutdown()
-                bus = None
-                monitor.reopened.append(time.monotonic())
+            for lost in (bus, spare):
+                if lost is not None:
+                    lost.shutdown()
+            bus = spare = None
+            monitor.reopened.append(time.monotonic())
             stop.wait(0.2)
             continue
         if message is None or message.is_error_frame or message.is_remote_frame:
             continue
         heard = time.monotonic()
         monitor.observe(Frame(message.arbitration_id, bytes(message.data)), time.monotonic())
-    if bus is not None:
-        bus.shutdown()
+    for bus_left in (bus, spare):
+        if bus_left is not None:
+            bus_left.shutdown()
 
 
 def start_watching(open_bus, monitor):

@@ -66,6 +66,7 @@ class SocketcandServer:
         self.listener = socket.create_server((LOOPBACK, port))
         self.port = self.listener.getsockname()[1]
         self.clients = []
+        self.connections = set()      # every client, in raw mode or still in its handshake
         self.lock = threading.Lock()
         self.running = True
         self.frames_from_clients = 0
@@ -83,10 +84,10 @@ class SocketcandServer:
         Then listen again on the same port (a client reconnects as to a restarted server).
         """
         with self.lock:
-            clients, self.clients = self.clients, []
+            connections, self.connections, self.clients = self.connections, set(), []
             listener, self.listener = self.listener, None
         self._stop_listening(listener)
-        self._drop(clients)
+        self._drop(connections)
         timer = threading.Timer(seconds, self._listen_again)
         timer.daemon = True
         timer.start()
@@ -130,6 +131,8 @@ class SocketcandServer:
 
     def _serve(self, connection):
         raw = False
+        with self.lock:
+            self.connections.add(connection)
         try:
             connection.sendall(b'< hi >')
             buffer = ''
@@ -149,6 +152,7 @@ class SocketcandServer:
             with self.lock:
                 if connection in self.clients:
                     self.clients.remove(connection)
+                self.connections.discard(connection)
             connection.close()
 
     def _handle(self, connection, command, raw):
@@ -163,6 +167,8 @@ class SocketcandServer:
             # had the time to read it (on a busy bus the next frame follows within a ms).
             time.sleep(RAWMODE_SETTLE_S)
             with self.lock:
+                if connection not in self.connections:       # dropped while it settled
+                    return False
                 self.clients.append(connection)
             return True
         elif words[0] == 'send' and raw:
@@ -199,9 +205,9 @@ class SocketcandServer:
         """Stop serving: close every client connection, the listener and the bus."""
         self.running = False
         with self.lock:
-            clients, self.clients = self.clients, []
+            connections, self.connections, self.clients = self.connections, set(), []
             listener = self.listener
-        self._drop(clients)
+        self._drop(connections)
         if listener is not None:
             self._stop_listening(listener)
         for thread in self.threads:

@@ -226,10 +226,16 @@ class RunningGraph:
         assert report is not None, f'the simulator did not report {fault}: {self.describe()}'
         return Injection(asked, float(report.values['last_fault_at_s']))
 
-    def real_time_factor(self):
-        """Return simulated over wall time across the odometry seen so far."""
-        (wall_0, sim_0, _), (wall_1, sim_1, _) = self.watch.odom[0], self.watch.odom[-1]
-        return (sim_1 - sim_0) / max(1e-9, wall_1 - wall_0)
+    def board_seconds_between(self, node, start, end):
+        """
+        Return the board ``node``'s own time from wall ``start`` to ``end``: its feedback frames.
+
+        Simulated time, told by the boards: one frame each feedback period (a simulator that
+        stalls, its publish of ``/clock`` blocked in DDS when a subscriber is killed, stands
+        still, and so do they), not by the arrival times of this process's messages.
+        """
+        rate = self.get_parameter('sim_hardware', 'feedback_rate_hz')
+        return self.monitor.feedbacks_between(node, start, end) / rate
 
     def wait_for_status(self, since, name, condition, timeout=5.0):
         """Spin until a status named ``name`` meets ``condition`` after ``since``; return it."""

@@ -46,26 +46,35 @@ HELD_BY = {
 }
 
 
+HOLD_SLACK_S = 0.1
+"""The driver's HOLD may follow its command timeout by this much simulated time (its checks run
+at 100 Hz, on the /clock it has taken in)."""
+
+
 def wait_for_hold(rig, name, killed):
     """Check that the boards hold as :data:`HELD_BY` says; return a figure for the table."""
     node = NODE_OF_LEG['front']
     monitor = rig.monitor
     if name == 'impedance_controller':
-        def no_hold():
+        def bus_story():
             before = [(round(t - killed.wall, 2), c.name) for t, _, c in monitor.commands
                       if killed.wall - 2.0 <= t < killed.wall]
-            return (f'no HOLD from the driver on the bus (the monitor reopened its bus at '
+            return (f'(the monitor gave up a connection at '
                     f'{[round(t - killed.wall, 2) for t in monitor.reopened]} s from the kill; '
                     f'board commands since the kill: '
                     f'{[c.name for t, _, c in monitor.commands if t >= killed.wall]}, in the 2 s '
                     f'before it: {before}): {rig.describe()}')
         assert rig.spin_until(lambda: any(t >= killed.wall and command is Command.HOLD
                                           for t, _, command in monitor.commands), 10.0), \
-            no_hold()
+            f'no HOLD from the driver on the bus {bus_story()}'
         hold = next(t for t, _, command in monitor.commands
                     if t >= killed.wall and command is Command.HOLD)
         last = max(t for t in monitor.setpoint_times[node] if t < hold)
-        return f'HOLD ~{(hold - last) * rig.real_time_factor():.2f} s after the last setpoint'
+        after = rig.board_seconds_between(node, last, hold)
+        timeout = rig.get_parameter('leg_driver', 'command_timeout_s')
+        assert after <= timeout + HOLD_SLACK_S, \
+            f'HOLD {after:.2f} s (simulated) after the last setpoint {bus_story()}'
+        return f'HOLD ~{after:.2f} s after the last setpoint (wall: {hold - last:.2f} s)'
     if name == 'leg_driver':
         held = None
 
@@ -76,8 +85,8 @@ def wait_for_hold(rig, name, killed):
             return held is not None
         assert rig.spin_until(holding, 10.0), 'the boards did not hold on their own'
         last = max(t for t in monitor.setpoint_times[node] if t < held)
-        return f'boards HOLDING ~{(held - last) * rig.real_time_factor():.2f} s after the last ' \
-            'setpoint'
+        after = rig.board_seconds_between(node, last, held)
+        return f'boards HOLDING ~{after:.2f} s after the last setpoint'
     if name == 'body_accommodation':
         return 'walks on'
     start = killed.wall + 0.5          # its input gone, the controller still commands
