@@ -273,9 +273,11 @@ def test_recording_a_running_graph_and_salvaging_a_killed_one(tmp_path, ros):
     raw_stamps = [header_seconds(data) for _, _, data in raw]
     filtered_stamps = [header_seconds(data) for _, _, data in filtered]
     # Within the stamps both topics were recorded for (the recorder subscribes to one topic
-    # after the other: 0.28 s of filtered samples came before the first raw one once).
+    # after the other: 0.28 s of filtered samples came before the first raw one once), before
+    # the other recorder's SIGKILL: Fast DDS's shared memory can then stall a publisher to it
+    # for a second or more (README, the fault campaign), the filter's input queue overflows.
     first = max(raw_stamps[0], filtered_stamps[0])
-    last = min(raw_stamps[-1], filtered_stamps[-1])
+    last = min(raw_stamps[-1], filtered_stamps[-1], killed_at)
     answered = [stamp for stamp in filtered_stamps if first <= stamp <= last]
     recorded = [stamp for stamp in raw_stamps if first <= stamp <= last]
     recorded_stamps = set(recorded)
