@@ -232,7 +232,9 @@ class RunningGraph:
 
         Simulated time, told by the boards: one frame each feedback period (a simulator that
         stalls, its publish of ``/clock`` blocked in DDS when a subscriber is killed, stands
-        still, and so do they), not by the arrival times of this process's messages.
+        still, and so do they), not by the arrival times of this process's messages. To within
+        the jitter of the server's relaying of the boards' frames against the driver's (0.06 s
+        seen: a HOLD 0.14 s after the last setpoint, against the driver's 0.2 s timeout).
         """
         rate = self.get_parameter('sim_hardware', 'feedback_rate_hz')
         return self.monitor.feedbacks_between(node, start, end) / rate
