@@ -129,11 +129,12 @@ def watch(open_bus, monitor, stop, silence_s=1.0):
             elif message is None and time.monotonic() - heard > silence_s:
                 spare = open_bus()
         except (can.CanError, OSError, TimeoutError):
-            for lost in (bus, spare):
-                if lost is not None:
-                    lost.shutdown()
+            lost = [b for b in (bus, spare) if b is not None]
+            for given_up in lost:
+                given_up.shutdown()
+            if lost:
+                monitor.reopened.append(time.monotonic())
             bus = spare = None
-            monitor.reopened.append(time.monotonic())
             stop.wait(0.2)
             continue
         if message is None or message.is_error_frame or message.is_remote_frame:
