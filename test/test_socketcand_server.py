@@ -69,7 +69,7 @@ def test_an_outage_drops_every_client_and_the_server_returns_on_the_same_port(se
     port = server.port
     server.interrupt(0.5)
     # python-can's client does not notice a closed connection: it reads silence (the driver
-    # and the bus monitor reopen after a silent second).
+    # reopens after a silent second, the bus monitor opens a second connection beside it).
     assert received(first, 1, timeout=0.3) == []
     first.shutdown()
     time.sleep(0.6)

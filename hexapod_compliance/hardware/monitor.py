@@ -129,10 +129,7 @@ def watch(open_bus, monitor, stop, silence_s=1.0):
             elif message is None and time.monotonic() - heard > silence_s:
                 spare = open_bus()
         except (can.CanError, OSError, TimeoutError):
-            lost = [b for b in (bus, spare) if b is not None]
-            for given_up in lost:
-                given_up.shutdown()
-            if lost:
+            if _shut_down(bus, spare):
                 monitor.reopened.append(time.monotonic())
             bus = spare = None
             stop.wait(0.2)
@@ -141,9 +138,15 @@ def watch(open_bus, monitor, stop, silence_s=1.0):
             continue
         heard = time.monotonic()
         monitor.observe(Frame(message.arbitration_id, bytes(message.data)), time.monotonic())
-    for bus_left in (bus, spare):
-        if bus_left is not None:
-            bus_left.shutdown()
+    _shut_down(bus, spare)
+
+
+def _shut_down(*buses):
+    """Shut down those of ``buses`` that are open (not None); return how many were."""
+    opened = [bus for bus in buses if bus is not None]
+    for bus in opened:
+        bus.shutdown()
+    return len(opened)
 
 
 def start_watching(open_bus, monitor):

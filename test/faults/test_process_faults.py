@@ -85,7 +85,7 @@ def wait_for_hold(rig, name, killed):
         after = rig.board_seconds_between(node, last, hold)
         timeout = rig.get_parameter('leg_driver', 'command_timeout_s')
         assert after <= timeout + HOLD_SLACK_S, \
-            f'HOLD {after:.2f} s (simulated) after the last setpoint {bus_story()}'
+            f"HOLD {after:.2f} s of the board's time after the last setpoint {bus_story()}"
         return f'HOLD ~{after:.2f} s after the last setpoint (wall: {hold - last:.2f} s)'
     if name == 'leg_driver':
         held = None
