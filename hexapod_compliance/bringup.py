@@ -131,10 +131,10 @@ def run_composed(scenario, duration=None):
 
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
-    parameters = scenario_file(scenario)
-    rclpy.init(args=['bringup', '--ros-args', '--params-file', str(parameters),
-                     '-p', 'sim_hardware:can_interface:=virtual',
-                     '-p', 'leg_driver:can_interface:=virtual'])
+    arguments = ['bringup', '--ros-args', '--params-file', str(scenario_file(scenario)),
+                 '-p', 'sim_hardware:can_interface:=virtual',
+                 '-p', 'leg_driver:can_interface:=virtual']
+    rclpy.init(args=arguments)
     node_classes = []
     for name in NODES:
         module = importlib.import_module(f'hexapod_compliance.nodes.{name}')
@@ -143,7 +143,7 @@ def run_composed(scenario, duration=None):
     end = None if duration is None else time.monotonic() + duration
     spin_until_stopped(
         node_classes, lambda _: end is None or time.monotonic() < end,
-        executor=SingleThreadedExecutor(),
+        executor_for=lambda context: SingleThreadedExecutor(context=context), args=arguments,
         started=lambda nodes: print(f'scenario {scenario}: {len(nodes)} nodes composed in one '
                                     'process', flush=True))
     return 0

@@ -29,3 +29,13 @@ def slow_reports(monkeypatch):
     """Periodic /diagnostics once a minute: what a test then sees was reported at once."""
     from hexapod_compliance.nodes import messages       # after the environment is set
     monkeypatch.setattr(messages, 'DIAGNOSTICS_PERIOD_S', 60.0)
+
+
+@pytest.fixture(scope='module')
+def ros_in_a_domain_of_its_own():
+    """Initialise rclpy for a test module in a ROS domain of its own; shut it down after."""
+    fresh_ros_domain()
+    import rclpy
+    rclpy.init()
+    yield
+    rclpy.try_shutdown()

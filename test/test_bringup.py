@@ -175,8 +175,8 @@ from hexapod_compliance.nodes.runner import run
 class HungNode(Node):
     NAME = 'hung_node'
 
-    def __init__(self):
-        super().__init__(self.NAME)
+    def __init__(self, **kwargs):
+        super().__init__(self.NAME, **kwargs)
         self.create_timer(0.2, self.stall)
 
     def stall(self):

@@ -13,12 +13,10 @@ import socket
 import subprocess
 import sys
 
-from conftest import fresh_ros_domain
 from diagnostic_msgs.msg import DiagnosticArray
 from hexapod_compliance.bringup import stop_processes
 import numpy as np
 import pytest
-import rclpy
 from ros_graph import Graph, joint_command, Probe
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
@@ -52,12 +50,7 @@ def stop(process):
             process.wait()
 
 
-@pytest.fixture(scope='module', autouse=True)
-def ros():
-    fresh_ros_domain()
-    rclpy.init()
-    yield
-    rclpy.try_shutdown()
+pytestmark = pytest.mark.usefixtures('ros_in_a_domain_of_its_own')
 
 
 @pytest.mark.slow

@@ -31,6 +31,7 @@ from hexapod_compliance.nodes.messages import (
     diagnostic_status, diagnostics_timer, node_seconds, on_clock_jumping_back, wrench_array)
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, LEGS_HELP, ParameterLog, ParameterSpec, validating_callback)
+from hexapod_compliance.nodes.rejoin import REJOIN_AFTER, RejoinWatch
 from hexapod_compliance.nodes.runner import run
 from hexapod_compliance.sensing.guard import is_fresh
 from nav_msgs.msg import Odometry
@@ -105,22 +106,21 @@ class BodyAccommodationNode(Node):
         self.law = Accommodation(self.values['gains'], self.values['programmed_force'],
                                  self.values['max_speed_mps'])
         self.insertion = InsertionController(InsertionParameters.from_mapping(self.values))
+        self.rejoin = RejoinWatch(self)
         self.parameter_log = ParameterLog(self, validating_callback(TUNABLE, self._apply))
         self.dt = 1.0 / settings['rate_hz']
         self.tool = settings['source'] == 'tool'
         self.forces = {}
         self.odom = None
         if self.tool:
-            self.create_subscription(WrenchStamped, topics.TOOL_WRENCH,
-                                     lambda m: self._store('tool', m), topics.SENSOR_QOS)
+            self.rejoin.subscribe(WrenchStamped, topics.TOOL_WRENCH,
+                                  lambda m: self._store('tool', m), topics.SENSOR_QOS)
             self.create_subscription(Odometry, topics.BODY_ODOM, self._on_odom,
                                      topics.STATE_QOS)
         else:
             for leg in legs:
-                self.create_subscription(WrenchStamped,
-                                         topics.leg_topic(leg, topics.FORCE_FILTERED),
-                                         lambda m, leg=leg: self._store(leg, m),
-                                         topics.SENSOR_QOS)
+                self.rejoin.subscribe(WrenchStamped, topics.leg_topic(leg, topics.FORCE_FILTERED),
+                                      lambda m, leg=leg: self._store(leg, m), topics.SENSOR_QOS)
         self.sources = ['tool'] if self.tool else legs
         self.publisher = self.create_publisher(TwistStamped, topics.BODY_ACCOMMODATION,
                                                topics.COMMAND_QOS)
@@ -248,12 +248,13 @@ class BodyAccommodationNode(Node):
                 f'{phase.value}: {self.insertion.reason}', 'tool',
                 {'law': self.values['law'], 'normal_force_n': f'{normal_force:.2f}'}))
         array.status.append(self.parameter_log.status())
+        array.status.append(self.rejoin.status())
         self.diagnostics_publisher.publish(array)
 
 
 def main(args=None):
     """Run the ``body_accommodation`` node."""
-    run(BodyAccommodationNode, STRUCTURAL + [LEGS_HELP] + TUNABLE, args)
+    run(BodyAccommodationNode, STRUCTURAL + [LEGS_HELP] + TUNABLE + [REJOIN_AFTER], args)
 
 
 if __name__ == '__main__':

@@ -21,6 +21,7 @@ from hexapod_compliance.nodes.messages import (
     stamp_seconds, wrench_array, wrench_message)
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, LEGS_HELP, ParameterLog, ParameterSpec, validating_callback)
+from hexapod_compliance.nodes.rejoin import REJOIN_AFTER, RejoinWatch
 from hexapod_compliance.nodes.runner import run
 from hexapod_compliance.sensing.foot_force import FootForceFilter
 from hexapod_compliance.sensing.guard import is_fresh
@@ -82,6 +83,7 @@ class ForceFilterNode(Node):
         self.last_stamp = dict.fromkeys(self.legs)
         self.last_arrival = dict.fromkeys(self.legs)    # node time of the last raw sample
         self.longest_gap = dict.fromkeys(self.legs, 0.0)       # since the last report
+        self.rejoin = RejoinWatch(self)
         self.parameter_log = ParameterLog(self, validating_callback(TUNABLE, self._apply))
         self.filtered_publishers, self.contact_publishers = {}, {}
         for leg in self.legs:
@@ -89,9 +91,9 @@ class ForceFilterNode(Node):
                 WrenchStamped, topics.leg_topic(leg, topics.FORCE_FILTERED), topics.SENSOR_QOS)
             self.contact_publishers[leg] = self.create_publisher(
                 Bool, topics.leg_topic(leg, topics.CONTACT), topics.SENSOR_QOS)
-            self.create_subscription(WrenchStamped, topics.leg_topic(leg, topics.FORCE_RAW),
-                                     lambda message, leg=leg: self._on_raw(leg, message),
-                                     topics.FILTER_INPUT_QOS)
+            self.rejoin.subscribe(WrenchStamped, topics.leg_topic(leg, topics.FORCE_RAW),
+                                  lambda message, leg=leg: self._on_raw(leg, message),
+                                  topics.FILTER_INPUT_QOS)
         self.diagnostics_publisher = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                                            topics.STATE_QOS)
         diagnostics_timer(self, self._publish_diagnostics)
@@ -174,12 +176,13 @@ class ForceFilterNode(Node):
                     'longest_gap_s': f'{gap:.3f}',
                     'in_contact': self.filters[leg].contact.in_contact}))
         array.status.append(self.parameter_log.status())
+        array.status.append(self.rejoin.status())
         self.diagnostics_publisher.publish(array)
 
 
 def main(args=None):
     """Run the ``force_filter`` node."""
-    run(ForceFilterNode, STRUCTURAL + [LEGS_HELP] + TUNABLE, args)
+    run(ForceFilterNode, STRUCTURAL + [LEGS_HELP] + TUNABLE + [REJOIN_AFTER], args)
 
 
 if __name__ == '__main__':

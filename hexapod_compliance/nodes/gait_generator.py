@@ -36,6 +36,7 @@ from hexapod_compliance.nodes.messages import (
     on_clock_jumping_back, wrench_array, wrench_message)
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, ParameterLog, ParameterSpec, validating_callback)
+from hexapod_compliance.nodes.rejoin import REJOIN_AFTER, RejoinWatch
 from hexapod_compliance.nodes.runner import run
 from hexapod_compliance.sensing.guard import is_fresh
 from nav_msgs.msg import Odometry
@@ -133,6 +134,7 @@ class GaitGeneratorNode(Node):
             raise ValueError('the gait plans every leg of the robot together')
         self.values = declare(self, TUNABLE)
         self.gait = GaitGenerator(self.geometry, GaitParameters.from_mapping(self.values))
+        self.rejoin = RejoinWatch(self)
         self.parameter_log = ParameterLog(self, validating_callback(TUNABLE, self._apply))
         self.dt = 1.0 / settings['control_rate_hz']
         self.velocity = {}
@@ -157,8 +159,7 @@ class GaitGeneratorNode(Node):
         if settings['tool_load']:
             self.create_subscription(WrenchStamped, topics.TOOL_WRENCH, self._on_tool,
                                      topics.SENSOR_QOS)
-        self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints,
-                                 topics.SENSOR_QOS)
+        self.rejoin.subscribe(JointState, topics.JOINT_STATES, self._on_joints, topics.SENSOR_QOS)
         self.following = {}
         self.emergency_stopped = False
         self.pause = None
@@ -171,14 +172,14 @@ class GaitGeneratorNode(Node):
                                  topics.LATCHED_QOS)
         self.publishers_by_leg = {}
         for leg in self.legs:
-            self.create_subscription(
+            self.rejoin.subscribe(
                 Float64MultiArray, topics.leg_topic(leg, topics.IMPEDANCE_STATE),
                 lambda m, leg=leg: self.following.__setitem__(leg, self.now()),
                 topics.STATE_QOS)
             self.create_subscription(Bool, topics.leg_topic(leg, topics.CONTACT),
                                      lambda m, leg=leg: self.contacts.__setitem__(leg, m.data),
                                      topics.SENSOR_QOS)
-            self.create_subscription(
+            self.rejoin.subscribe(
                 WrenchStamped, topics.leg_topic(leg, topics.FORCE_FILTERED),
                 lambda m, leg=leg: self._on_force(leg, m), topics.SENSOR_QOS)
             self.publishers_by_leg[leg] = (
@@ -291,6 +292,7 @@ class GaitGeneratorNode(Node):
                     'height_offset_m': f'{self.gait.height_offset:.4f}',
                     'residual': ' '.join(f'{v:.2f}' for v in support.residual)}))
         array.status.append(self.parameter_log.status())
+        array.status.append(self.rejoin.status())
         self.diagnostics_publisher.publish(array)
 
     def _commands_status(self):
@@ -397,7 +399,7 @@ class GaitGeneratorNode(Node):
 
 def main(args=None):
     """Run the ``gait_generator`` node."""
-    run(GaitGeneratorNode, STRUCTURAL + TUNABLE, args)
+    run(GaitGeneratorNode, STRUCTURAL + TUNABLE + [REJOIN_AFTER], args)
 
 
 if __name__ == '__main__':

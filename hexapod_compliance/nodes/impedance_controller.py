@@ -32,6 +32,7 @@ from hexapod_compliance.nodes.messages import (
     on_clock_jumping_back, stamp_seconds, wrench_array)
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, LEGS_HELP, ParameterLog, ParameterSpec, validating_callback)
+from hexapod_compliance.nodes.rejoin import REJOIN_AFTER, RejoinWatch
 from hexapod_compliance.nodes.runner import run
 from hexapod_compliance.sensing.guard import is_fresh
 import numpy as np
@@ -120,6 +121,7 @@ class ImpedanceControllerNode(Node):
         self.values = declare(self, TUNABLE)
         config = ForceTrackingConfig.from_mapping(self.values)
         self.controllers = {leg: LegController(geometry.leg(leg), config) for leg in self.legs}
+        self.rejoin = RejoinWatch(self)
         self.parameter_log = ParameterLog(self, validating_callback(TUNABLE, self._apply))
         self.dt = 1.0 / settings['control_rate_hz']
         self.inputs = {leg: LegInputs() for leg in self.legs}
@@ -131,24 +133,21 @@ class ImpedanceControllerNode(Node):
         self.held = dict.fromkeys(self.legs, 0)
         self.hold_reported = dict.fromkeys(self.legs, None)
         self.ticked = time.monotonic()          # the control timer's last tick (wall time)
-        self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints,
-                                 topics.STATE_QOS)
+        self.rejoin.subscribe(JointState, topics.JOINT_STATES, self._on_joints, topics.STATE_QOS)
         self.command_publishers, self.state_publishers = {}, {}
         for leg in self.legs:
             def topic(name, leg=leg):
                 return topics.leg_topic(leg, name)
-            self.create_subscription(WrenchStamped, topic(topics.FORCE_FILTERED),
-                                     lambda m, leg=leg: self._on_force(leg, m),
-                                     topics.SENSOR_QOS)
+            self.rejoin.subscribe(WrenchStamped, topic(topics.FORCE_FILTERED),
+                                  lambda m, leg=leg: self._on_force(leg, m), topics.SENSOR_QOS)
             self.create_subscription(Bool, topic(topics.CONTACT),
                                      lambda m, leg=leg: self._store(leg, 'contact', m.data),
                                      topics.SENSOR_QOS)
             self.create_subscription(Bool, topic(topics.STANCE),
                                      lambda m, leg=leg: self._store(leg, 'stance', m.data),
                                      topics.STATE_QOS)
-            self.create_subscription(PointStamped, topic(topics.FOOT_REFERENCE),
-                                     lambda m, leg=leg: self._on_reference(leg, m),
-                                     topics.STATE_QOS)
+            self.rejoin.subscribe(PointStamped, topic(topics.FOOT_REFERENCE),
+                                  lambda m, leg=leg: self._on_reference(leg, m), topics.STATE_QOS)
             self.create_subscription(
                 WrenchStamped, topic(topics.FORCE_REFERENCE),
                 lambda m, leg=leg: self._store(leg, 'desired_force', m.wrench.force.z),
@@ -299,12 +298,13 @@ class ImpedanceControllerNode(Node):
                 {'mode': self.values['mode'], 'unreachable_targets': self.unreachable[leg],
                  'held_cycles': self.held[leg]}))
         array.status.append(self.parameter_log.status())
+        array.status.append(self.rejoin.status())
         self.diagnostics_publisher.publish(array)
 
 
 def main(args=None):
     """Run the ``impedance_controller`` node."""
-    run(ImpedanceControllerNode, STRUCTURAL + [LEGS_HELP] + TUNABLE, args)
+    run(ImpedanceControllerNode, STRUCTURAL + [LEGS_HELP] + TUNABLE + [REJOIN_AFTER], args)
 
 
 if __name__ == '__main__':

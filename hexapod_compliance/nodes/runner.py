@@ -12,7 +12,9 @@ import sys
 import threading
 import time
 
+from hexapod_compliance.nodes.rejoin import REJOINS
 import rclpy
+from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 try:                                 # rclpy.experimental: in the Jazzy wheels used here (7.1.6)
     from rclpy.experimental import EventsExecutor
@@ -94,9 +96,9 @@ EXECUTOR_ENVIRONMENT = 'HEXAPOD_COMPLIANCE_EXECUTOR'
 EXECUTORS = ('events', 'single')
 
 
-def make_executor(choice):
+def make_executor(choice, context=None):
     """
-    Return an executor: ``events`` (rclpy's EventsExecutor, if it has one) or ``single``.
+    Return an executor on ``context``: ``events`` (rclpy's EventsExecutor) or ``single``.
 
     rclpy's SingleThreadedExecutor rebuilds its wait set in Python on every wake-up; the
     EventsExecutor queues events in C++. ``hexapod-compliance bench`` runs the rig's graph and
@@ -108,53 +110,103 @@ def make_executor(choice):
     if choice not in EXECUTORS:
         raise ValueError(f'executor {choice!r}: expected {" or ".join(EXECUTORS)}')
     if choice == 'events' and EventsExecutor is not None:
-        return EventsExecutor()
-    return SingleThreadedExecutor()
+        return EventsExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
 
 
-def process_executor():
+def process_executor(context=None):
     """Return a node process's executor: ``$HEXAPOD_COMPLIANCE_EXECUTOR``, else ``single``."""
-    return make_executor(os.environ.get(EXECUTOR_ENVIRONMENT, 'single'))
+    return make_executor(os.environ.get(EXECUTOR_ENVIRONMENT, 'single'), context)
 
 
 def spin_until_stopped(node_classes, keep_going, grace=SHUTDOWN_GRACE_S, started=None,
-                       executor=None):
+                       executor_for=process_executor, args=None):
     """
-    Make ``node_classes``' nodes, spin them on ``executor`` while ``keep_going(nodes)``.
+    Make ``node_classes``' nodes, spin them while ``keep_going(nodes)``; rejoin when one asks.
 
-    The executor is :func:`process_executor`'s unless given. ``started(nodes)`` is called once
-    they all exist. Then the executor is shut down and released, the nodes are destroyed (the
-    last made first: their threads stopped) and only then is rclpy shut down, so nothing runs
-    on a context being torn down. A spin loop stalled for HANG_EXIT_S, or a shutdown longer
-    than ``grace``, prints every stack and exits with status 1 (:class:`HangWatchdog`).
+    Each class is called with Node's ``context`` and ``parameter_overrides`` keywords; the
+    executor is ``executor_for(context)``'s. ``started(nodes)`` is called once they all exist.
+    A node whose ``rejoin.requested`` is set (:mod:`hexapod_compliance.nodes.rejoin`) has them
+    all made again on a new context (rclpy initialised with ``args``, as the default context
+    was), each with its parameters as they were. At the end the executor is shut down
+    and released, the nodes are destroyed (the last made first: their threads stopped) and only
+    then is the context shut down, so nothing runs on a context being torn down. A spin loop
+    stalled for HANG_EXIT_S, or a shutdown longer than ``grace``, prints every stack and exits
+    with status 1 (:class:`HangWatchdog`).
     """
-    nodes = []
-    executor = process_executor() if executor is None else executor
+    context, parameters, placeholder = rclpy.get_default_context(), {}, None
     watchdog = HangWatchdog()
-    try:
-        for node_class in node_classes:
-            nodes.append(node_class())
-            executor.add_node(nodes[-1])
-        if started is not None:
-            started(nodes)
-        while rclpy.ok() and keep_going(nodes):
-            watchdog.alive()
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        watchdog.stopping(grace)
-        for node in nodes:
-            executor.remove_node(node)
-        executor.shutdown()
-        # Released here, under the watchdog and while its nodes exist: an EventsExecutor left
-        # to the frame's teardown released its nodes' entities after rclpy's shutdown and hung
-        # there (once in CI, unwatched, until the bring-up killed it).
-        del executor
-        for node in reversed(nodes):
-            node.destroy_node()
-        rclpy.try_shutdown()
-        watchdog.cancel()
+    while True:
+        nodes, executor, reason, joined = [], executor_for(context), None, None
+        try:
+            for node_class in node_classes:
+                nodes.append(node_class(context=context,
+                                        parameter_overrides=parameters.get(node_class, [])))
+                executor.add_node(nodes[-1])
+            if placeholder is not None:
+                placeholder.destroy_node()
+            if started is not None:
+                started(nodes)
+                started = None
+            while context.ok() and keep_going(nodes) and reason is None:
+                watchdog.alive()
+                executor.spin_once(timeout_sec=0.1)
+                reason = rejoin_reason(nodes)
+            if reason is not None:
+                joined = new_participant(args)
+                parameters = {type(node): current_parameters(node) for node in nodes}
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        finally:
+            watchdog.stopping(grace)
+            tear_down(nodes, executor, context)
+            watchdog.cancel()
+        if joined is None:
+            return
+        context, placeholder = joined
+        name, text = reason
+        REJOINS.setdefault(name, []).append(text)
+
+
+def rejoin_reason(nodes):
+    """Return ``(node name, reason)`` of the first node asking to rejoin the graph, or None."""
+    for node in nodes:
+        watch = getattr(node, 'rejoin', None)
+        if watch is not None and watch.requested is not None:
+            return node.get_name(), watch.requested
+    return None
+
+
+def new_participant(args):
+    """
+    Return ``(context, placeholder node)``: a new context whose DDS participant already exists.
+
+    Made while the old participant still holds its participant id, so Fast DDS gives the new
+    one another (the lowest free one) and, with it, new shared-memory and UDP ports.
+    """
+    context = Context()
+    rclpy.init(args=args, context=context, signal_handler_options=SignalHandlerOptions.NO)
+    return context, rclpy.create_node(f'rejoining_{os.getpid()}', context=context,
+                                      start_parameter_services=False)
+
+
+def current_parameters(node):
+    """Return ``node``'s parameters as they are now, as overrides for the node made anew."""
+    return [node.get_parameter(name) for name in node.list_parameters([], 0).names]
+
+
+def tear_down(nodes, executor, context):
+    """Release ``executor``, destroy ``nodes`` (the last made first), shut ``context`` down."""
+    for node in nodes:
+        executor.remove_node(node)
+    executor.shutdown()
+    # Released here, under the watchdog and while its nodes exist: an EventsExecutor left to the
+    # frame's teardown released its nodes' entities after rclpy's shutdown and hung there (once
+    # in CI, unwatched, until the bring-up killed it).
+    del executor
+    for node in reversed(nodes):
+        node.destroy_node()
+    context.try_shutdown()
 
 
 def run(node_class, specs, args=None):
@@ -183,7 +235,7 @@ def run(node_class, specs, args=None):
         spin_until_stopped(
             [node_class], lambda nodes: not stop.is_set() and
             not getattr(nodes[0], 'finished', False),
-            getattr(node_class, 'SHUTDOWN_GRACE_S', SHUTDOWN_GRACE_S))
+            getattr(node_class, 'SHUTDOWN_GRACE_S', SHUTDOWN_GRACE_S), args=argv)
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)
