@@ -3,7 +3,7 @@
 """
 A node deaf to a publisher still in the graph rejoins it on a new DDS participant.
 
-The rule (:class:`~hexapod_compliance.silent_inputs.SilentInputs`) without ROS, then a
+The rule (:class:`~hexapod_compliance.sensing.guard.SilentInputs`) without ROS, then a
 ``force_filter`` process whose raw samples stop while their publisher stays: it rejoins once,
 keeps the parameters it was given at run time, says so in ``/diagnostics`` and filters again
 when the samples come back. No publisher at all is no reason to rejoin.
@@ -17,7 +17,7 @@ from hexapod_compliance.bringup import stop_processes
 from hexapod_compliance.experiments import replay_timing
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import wrench_message
-from hexapod_compliance.silent_inputs import SilentInputs
+from hexapod_compliance.sensing.guard import SilentInputs
 from hypothesis import given, strategies as st
 import pytest
 from rclpy.parameter import Parameter
@@ -28,23 +28,13 @@ AFTER_S = 20.0
 TOPIC = '/front/force/raw'
 
 
-def watched(heard_wall=0.0, heard_node=0.0):
-    inputs = SilentInputs(AFTER_S)
-    inputs.watch(TOPIC, heard_wall, heard_node)
-    return inputs
-
-
 def test_an_input_silent_for_long_from_a_present_publisher_is_reported_with_its_silence():
-    inputs = watched()
+    inputs = SilentInputs(AFTER_S)
     inputs.heard(TOPIC, 5.0, 5.0)
-    assert inputs.silent(24.9, 30.0, lambda topic: 1) == []
-    assert inputs.silent(25.0, 30.0, lambda topic: 1) == [(TOPIC, 20.0)]
-
-
-def test_an_input_never_heard_counts_from_when_it_was_watched():
-    inputs = watched(heard_wall=100.0, heard_node=3.0)
-    assert inputs.silent(119.0, 50.0, lambda topic: 2) == []
-    assert inputs.silent(121.0, 50.0, lambda topic: 2) == [(TOPIC, 21.0)]
+    assert inputs.silent(25.0, 30.0, lambda topic: 1) == []
+    assert inputs.silent(25.5, 30.0, lambda topic: 1) == [(TOPIC, 20.5)]
+    inputs.after_s = 30.0                              # rejoin_after_s changed at run time
+    assert inputs.silent(25.5, 30.0, lambda topic: 1) == []
 
 
 @given(silence=st.floats(0.0, 1e6), clock_ran=st.floats(0.0, 1e3), publishers=st.integers(0, 3),
@@ -52,9 +42,9 @@ def test_an_input_never_heard_counts_from_when_it_was_watched():
 def test_only_a_silence_past_the_bar_with_a_publisher_and_a_running_clock_is_reported(
         silence, clock_ran, publishers, after_s):
     inputs = SilentInputs(after_s)
-    inputs.watch(TOPIC, 0.0, 0.0)
+    inputs.heard(TOPIC, 0.0, 0.0)
     reported = inputs.silent(silence, clock_ran, lambda topic: publishers)
-    expected = after_s > 0.0 and silence >= after_s and clock_ran > 0.0 and publishers > 0
+    expected = after_s > 0.0 and silence > after_s and clock_ran > 0.0 and publishers > 0
     assert reported == ([(TOPIC, silence)] if expected else [])
 
 

@@ -5,9 +5,9 @@ A node that hears nothing from a publisher still in the graph rejoins it on a ne
 
 A node makes its steady inputs (sensor streams, the states it follows) with
 :meth:`RejoinWatch.subscribe`. Once a second of wall time the watch asks
-:class:`~hexapod_compliance.silent_inputs.SilentInputs` which of them were silent for
+:class:`~hexapod_compliance.sensing.guard.SilentInputs` which of them were silent for
 ``rejoin_after_s`` while their publishers stayed in the graph and the node's clock ran on (a
-deaf DDS link: see that module); one such input sets :attr:`RejoinWatch.requested`, and
+deaf DDS link: see that class); one such input sets :attr:`RejoinWatch.requested`, and
 :func:`~hexapod_compliance.nodes.runner.spin_until_stopped` then rebuilds the process's nodes
 on a new rclpy context, their parameters as they were. Its DDS participant is made while the
 old one still holds its participant id, so it takes another, and with it new shared-memory
@@ -18,7 +18,7 @@ import time
 
 from hexapod_compliance.nodes.messages import diagnostic_status, node_seconds
 from hexapod_compliance.nodes.parameters import declare, ParameterSpec
-from hexapod_compliance.silent_inputs import SilentInputs
+from hexapod_compliance.sensing.guard import SilentInputs
 from rclpy.clock import Clock, ClockType
 
 REJOIN_AFTER = ParameterSpec(
@@ -46,7 +46,7 @@ class RejoinWatch:
     def subscribe(self, message_type, topic, callback, qos):
         """Create a subscription of a steady input: ``node.create_subscription``, watched."""
         name = self.node.resolve_topic_name(topic)
-        self.inputs.watch(name, time.monotonic(), node_seconds(self.node))
+        self.inputs.heard(name, time.monotonic(), node_seconds(self.node))
         if REJOINS.get(self.node.get_name()):
             self.not_heard_since_rejoin.add(name)
 

@@ -130,3 +130,44 @@ class SilenceWatch:
         """Return the sources silent for longer than ``after_s`` at ``now``, sorted."""
         return [source for source, heard in sorted(self.last_heard.items())
                 if not is_fresh(heard, now, self.after_s)]
+
+
+class SilentInputs:
+    """
+    A node's inputs silent while their publishers stayed in the graph: a deaf DDS link.
+
+    Fast DDS 2.14 (Jazzy's default middleware) can leave a subscriber deaf to a publisher that
+    is alive and matched when a third process is SIGKILLed over its shared-memory transport
+    (eProsima/Fast-DDS#5469, #5053): the publisher writes on and the subscriber hears nothing,
+    for as long as both live. :meth:`silent` returns the inputs for which, at once, the
+    :class:`SilenceWatch` of wall time finds them silent for over ``after_s``, the node's clock
+    ran on since (a paused simulation or bag stops both, and is no failure) and
+    ``publishers(topic) > 0`` (a killed publisher stays in the graph for the DDS lease, ~20 s:
+    ``after_s`` is best longer). An input never heard counts from when it was watched;
+    ``after_s = 0`` (or NaN) turns the check off. Seconds: wall and node time, each monotonic.
+    """
+
+    def __init__(self, after_s):
+        self.wall = SilenceWatch(after_s)
+        self.node_time_heard = {}
+
+    @property
+    def after_s(self):
+        return self.wall.after_s
+
+    @after_s.setter
+    def after_s(self, seconds):
+        self.wall.after_s = float(seconds)
+
+    def heard(self, topic, wall, node_time):
+        """Note a message on ``topic`` (also: start watching it as if heard now)."""
+        self.wall.heard(topic, wall)
+        self.node_time_heard[topic] = node_time
+
+    def silent(self, wall, node_time, publishers):
+        """Return ``[(topic, seconds silent)]`` of the silent inputs (see the class)."""
+        if not self.after_s > 0.0:
+            return []
+        silences = self.wall.silences(wall)
+        return [(topic, silences[topic]) for topic in self.wall.silent(wall)
+                if node_time > self.node_time_heard[topic] and publishers(topic) > 0]
