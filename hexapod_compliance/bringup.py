@@ -131,9 +131,11 @@ def run_composed(scenario, duration=None):
 
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
+    # One participant for every node, so no node rejoins the graph on a new one (the
+    # simulation would start again with it): rejoin_after_s 0.
     arguments = ['bringup', '--ros-args', '--params-file', str(scenario_file(scenario)),
                  '-p', 'sim_hardware:can_interface:=virtual',
-                 '-p', 'leg_driver:can_interface:=virtual']
+                 '-p', 'leg_driver:can_interface:=virtual', '-p', 'rejoin_after_s:=0.0']
     rclpy.init(args=arguments)
     node_classes = []
     for name in NODES:

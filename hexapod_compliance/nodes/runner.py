@@ -156,7 +156,9 @@ def spin_until_stopped(node_classes, keep_going, grace=SHUTDOWN_GRACE_S, started
                 joined = new_participant(args)
                 parameters = {type(node): current_parameters(node) for node in nodes}
         except (KeyboardInterrupt, ExternalShutdownException):
-            pass
+            if joined is not None:              # stopped while rejoining: no new graph
+                joined[0].try_shutdown()
+                joined = None
         finally:
             watchdog.stopping(grace)
             tear_down(nodes, executor, context)

@@ -13,6 +13,7 @@ table. A test module makes its fixtures from :func:`running_rig` and :func:`chec
 (:func:`fixtures`).
 """
 
+import bisect
 from dataclasses import dataclass
 import math
 import os
@@ -90,6 +91,7 @@ class DiagnosticsWatch:
 
     def __init__(self, node, legs=LEGS):
         self.statuses = []
+        self.by_name = {}                   # status name: its statuses, in order of arrival
         self.last_stamps = {}               # status name: the stamp of its last report
         self.clock = None                   # the last simulated time on /clock
         self.clock_taken = -math.inf        # and when it was taken (time.monotonic())
@@ -107,9 +109,11 @@ class DiagnosticsWatch:
         now = time.monotonic()
         stamp = stamp_seconds(message.header.stamp)
         for status in message.status:
-            self.statuses.append(Status(now, stamp, status.name, status.level[0],
-                                        status.message, {v.key: v.value for v in status.values},
-                                        self.last_stamps.get(status.name, math.nan)))
+            entry = Status(now, stamp, status.name, status.level[0], status.message,
+                           {v.key: v.value for v in status.values},
+                           self.last_stamps.get(status.name, math.nan))
+            self.statuses.append(entry)
+            self.by_name.setdefault(status.name, []).append(entry)
             self.last_stamps[status.name] = stamp
 
     def _on_clock(self, message):
@@ -121,12 +125,14 @@ class DiagnosticsWatch:
 
     def first(self, since, name, condition=lambda status: status.level > 0):
         """Return the first status named ``name`` since ``since`` meeting ``condition``."""
-        return next((s for s in self.statuses if s.time >= since and s.name == name and
-                     condition(s)), None)
+        entries = self.by_name.get(name, [])
+        start = bisect.bisect_left(entries, since, key=lambda status: status.time)
+        return next((s for s in entries[start:] if condition(s)), None)
 
     def latest(self, name):
         """Return the last status named ``name``, or None."""
-        return next((s for s in reversed(self.statuses) if s.name == name), None)
+        entries = self.by_name.get(name)
+        return entries[-1] if entries else None
 
 
 class RunningGraph:
