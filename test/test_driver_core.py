@@ -76,6 +76,18 @@ def test_command_timeout_holds_or_disables_once(action, command):
     assert not d.timed_out
 
 
+def test_the_timeout_action_acts_once_per_stop_whichever_watchdog_calls_it():
+    """``time_out``: the second watchdog's way in (leg_driver's on wall time)."""
+    d = alive(driver(command_timeout_s=0.2))
+    assert d.time_out(0.0) == []                                        # never commanded
+    d.setpoint('front', [0.0, 2.0, 1.5], 0.0)
+    assert [protocol.decode(f).command for f in d.time_out(0.05)] == [Command.HOLD]
+    assert d.watchdog(0.3) == [] and d.time_out(0.3) == [] and d.timeouts == 1
+    d.setpoint('front', [0.0, 2.0, 1.5], 0.35)                          # commands resume
+    d.command(Command.EMERGENCY_STOP, 0.4)
+    assert d.time_out(0.6) == [] and d.watchdog(0.6) == []
+
+
 def test_a_hold_that_could_not_be_sent_is_sent_at_the_next_check():
     """The bus was closed when the commands stopped: the hold is not claimed, and retried."""
     d = alive(driver(command_timeout_s=0.2))

@@ -128,6 +128,29 @@ def test_watchdog_holds_the_boards_when_commands_stop(rig):
     assert 'no joint command' in probe.diagnostics()[FRONT].message
 
 
+def test_the_driver_holds_on_wall_time_while_its_executor_is_held_up(rig):
+    """
+    No spin at all after the last command (its executor stalled in a DDS write, say).
+
+    The second watchdog (wall time, its own thread) holds the boards after command_timeout_s,
+    before their own setpoint timeout (0.5 s); the executor reports it once it runs again.
+    """
+    graph, sim, driver, probe = rig
+    command_loop(graph, probe, front_joints(probe), 0.5)
+    board = sim.simulation.boards['front']
+    assert board.state is BoardState.ENABLED
+    while not driver.driver.timed_out and time.monotonic() - driver.last_command_wall < 2.0:
+        time.sleep(0.005)
+    held_after = time.monotonic() - driver.last_command_wall
+    assert driver.driver.timed_out and 0.2 <= held_after < 0.35, held_after
+    deadline = time.monotonic() + 0.1
+    while board.state is not BoardState.HOLDING and time.monotonic() < deadline:
+        time.sleep(0.005)
+    assert board.state is BoardState.HOLDING
+    assert graph.spin_until(lambda: 'no joint command' in getattr(
+        probe.diagnostics().get(FRONT), 'message', ''), 1.0)
+
+
 def test_the_watchdog_reports_the_hold_at_once(slow_reports):
     """With periodic reports once a minute, the hold still shows right after the timeout."""
     graph, sim, driver, probe = build()

@@ -225,14 +225,25 @@ class LegDriver:
             if board.alive and not is_fresh(board.last_heartbeat, now, self.heartbeat_timeout_s):
                 board.alive = False
         commanded = [b.last_command for b in self.boards.values() if b.last_command is not None]
-        if not commanded or self.timed_out or self.emergency_stopped:
-            return []
-        if not is_fresh(max(commanded), now, self.command_timeout_s):
-            self.timed_out = True
-            self.timeouts += 1
-            action = Command.HOLD if self.timeout_action == 'hold' else Command.DISABLE
-            return [self.command(action, now)]
+        if commanded and not is_fresh(max(commanded), now, self.command_timeout_s):
+            return self.time_out(now)
         return []
+
+    def time_out(self, now):
+        """
+        Return the frame of the timeout action (hold or disable), once per stop of the commands.
+
+        Nothing before the first command, after an emergency stop, or when the stop was acted on
+        already (``timed_out``, until the next setpoint). Called by :meth:`watchdog`, and by a
+        node's second watchdog on another clock (``leg_driver``'s on wall time).
+        """
+        if self.timed_out or self.emergency_stopped or \
+                all(b.last_command is None for b in self.boards.values()):
+            return []
+        self.timed_out = True
+        self.timeouts += 1
+        action = Command.HOLD if self.timeout_action == 'hold' else Command.DISABLE
+        return [self.command(action, now)]
 
     def watchdog_not_sent(self):
         """

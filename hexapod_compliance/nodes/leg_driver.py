@@ -9,7 +9,9 @@ The logic (frames, clamping, watchdogs) is :class:`~hexapod_compliance.hardware.
 this node owns the bus (reopened with backoff when it is lost) and the ROS interfaces. With
 ``publish_on_arrival`` (default) a force sample is published as soon as its two frames have
 arrived and the joint states when a board's feedback is complete, from the bus thread: the
-control loop then waits for no timer between the board and the controller.
+control loop then waits for no timer between the board and the controller. The command
+watchdog runs twice: on the node's clock in the executor, and on wall time in a thread that
+makes no DDS call (:meth:`LegDriverNode._wall_watchdog_loop`), whichever acts first.
 """
 
 import threading
@@ -108,6 +110,8 @@ class LegDriverNode(Node):
         self.bus_reopens = 0
         self.last_bus_error = ''
         self.enabled_once = False
+        self.last_command_wall = None             # time.monotonic() of the last joint command
+        self.timeouts_reported = 0
         self.joint_names = [name for leg in self.legs for name in joint_names(leg)]
         self.joint_state_publisher = self.create_publisher(JointState, topics.JOINT_STATES,
                                                            topics.STATE_QOS)
@@ -139,6 +143,9 @@ class LegDriverNode(Node):
         self.running = True
         self.bus_thread = threading.Thread(target=self._bus_loop, name='can-rx', daemon=True)
         self.bus_thread.start()
+        self.watchdog_thread = threading.Thread(target=self._wall_watchdog_loop,
+                                                name='wall-watchdog', daemon=True)
+        self.watchdog_thread.start()
 
     def _apply(self, changes):
         merged = {**self.tunable, **changes}
@@ -240,6 +247,7 @@ class LegDriverNode(Node):
             self.get_logger().warning(f'refused joint command: {error}',
                                       throttle_duration_sec=1.0)
             return
+        self.last_command_wall = time.monotonic()
         if frame is not None:
             self._send([frame])
 
@@ -277,7 +285,9 @@ class LegDriverNode(Node):
         with self.lock:
             alive = [b.alive for b in self.driver.boards.values()]
             held = self.driver.watchdog(now)
-            acted = bool(held) or alive != [b.alive for b in self.driver.boards.values()]
+            acted = self.driver.timeouts != self.timeouts_reported or \
+                alive != [b.alive for b in self.driver.boards.values()]
+            self.timeouts_reported = self.driver.timeouts
             frames = list(held)
             enabling = self.settings['enable_on_start'] and not self.enabled_once and \
                 all(b.alive for b in self.driver.boards.values())
@@ -294,6 +304,29 @@ class LegDriverNode(Node):
             self._publish_diagnostics()
         if not self.settings['publish_on_arrival']:
             self._publish_measurements(True, True)
+
+    def _wall_watchdog_loop(self):
+        """
+        Run the command watchdog again, on wall time, in a thread that makes no DDS call.
+
+        The node's own (:meth:`_publish`) runs in the executor on the node's clock. A DDS write
+        that stalls there holds it up: Fast DDS's shared memory blocks a publisher for a second
+        or more after a subscriber is SIGKILLed (README); with the controller killed, the HOLD
+        once came 0.82 s of the boards' time after the last setpoint. This one acts when no
+        joint command came for ``command_timeout_s`` of wall time, unless the first acted
+        (:meth:`LegDriver.time_out`, once per stop); it is reported at the next check.
+        """
+        period = 1.0 / self.settings['publish_rate_hz']
+        while self.running:
+            time.sleep(period)
+            last = self.last_command_wall
+            if last is None or time.monotonic() - last <= self.tunable['command_timeout_s']:
+                continue
+            with self.lock:
+                frames = self.driver.time_out(self.now())
+            if frames and not self._send(frames):           # tried again at the next check
+                with self.lock:
+                    self.driver.watchdog_not_sent()
 
     def _on_frame(self, message):
         """Publish what a frame completes (``publish_on_arrival``): forces, joint states."""
@@ -417,6 +450,7 @@ class LegDriverNode(Node):
         """Stop the bus thread and close the bus."""
         self.running = False
         self.bus_thread.join(timeout=2.0)
+        self.watchdog_thread.join(timeout=2.0)
         with self.send_lock:
             bus, self.bus = self.bus, None
         if bus is not None:
