@@ -9,7 +9,7 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
-from hexapod_compliance.hardware.protocol import BoardState
+from hexapod_compliance.hardware.protocol import BoardState, Fault
 from hexapod_compliance.locomotion.kinematics import JOINT_LIMITS
 from hexapod_compliance.nodes.leg_driver import LegDriverNode
 from hexapod_compliance.nodes.sim_hardware import SimHardwareNode
@@ -132,21 +132,20 @@ def test_the_driver_holds_on_wall_time_while_its_executor_is_held_up(rig):
     """
     No spin at all after the last command (its executor stalled in a DDS write, say).
 
-    The second watchdog (wall time, its own thread) holds the boards after command_timeout_s,
-    before their own setpoint timeout (0.5 s); the executor reports it once it runs again.
+    The second watchdog (wall time, its own thread) holds the boards after command_timeout_s:
+    by its HOLD, not by their own setpoint timeout (0.5 s, which flags SETPOINT_TIMEOUT); the
+    executor reports it once it runs again.
     """
     graph, sim, driver, probe = rig
     command_loop(graph, probe, front_joints(probe), 0.5)
     board = sim.simulation.boards['front']
     assert board.state is BoardState.ENABLED
-    while not driver.driver.timed_out and time.monotonic() - driver.last_command_wall < 2.0:
+    while board.state is BoardState.ENABLED and time.monotonic() - driver.last_command_wall < 2:
         time.sleep(0.005)
     held_after = time.monotonic() - driver.last_command_wall
-    assert driver.driver.timed_out and 0.2 <= held_after < 0.35, held_after
-    deadline = time.monotonic() + 0.1
-    while board.state is not BoardState.HOLDING and time.monotonic() < deadline:
-        time.sleep(0.005)
-    assert board.state is BoardState.HOLDING
+    assert driver.driver.timed_out and held_after >= 0.2, held_after
+    assert board.state is BoardState.HOLDING and not board.faults & Fault.SETPOINT_TIMEOUT, \
+        (board.state, board.faults, held_after)
     assert graph.spin_until(lambda: 'no joint command' in getattr(
         probe.diagnostics().get(FRONT), 'message', ''), 1.0)
 
