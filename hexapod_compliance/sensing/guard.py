@@ -144,7 +144,8 @@ class SilentInputs:
     ran on since (a paused simulation or bag stops both, and is no failure) and
     ``publishers(topic) > 0`` (a killed publisher stays in the graph for the DDS lease, ~20 s:
     ``after_s`` is best longer). An input never heard counts from when it was watched;
-    ``after_s = 0`` (or NaN) turns the check off. Seconds: wall and node time, each monotonic.
+    ``after_s = 0`` (or NaN) turns the check off. Seconds: monotonic wall time, and the node's
+    clock (after a jump back it counts as standing still until it is past the last message).
     """
 
     def __init__(self, after_s):
