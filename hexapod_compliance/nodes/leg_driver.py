@@ -33,6 +33,7 @@ from hexapod_compliance.nodes.messages import (
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, LEGS_HELP, ParameterLog, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.runner import run
+from hexapod_compliance.sensing.guard import is_fresh
 from rclpy.clock import ClockChange, JumpThreshold
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -320,7 +321,7 @@ class LegDriverNode(Node):
         while self.running:
             time.sleep(period)
             last = self.last_command_wall
-            if last is None or time.monotonic() - last <= self.tunable['command_timeout_s']:
+            if last is None or is_fresh(last, time.monotonic(), self.tunable['command_timeout_s']):
                 continue
             with self.lock:
                 frames = self.driver.time_out(self.now())

@@ -127,12 +127,12 @@ def test_a_killed_node_is_reported_the_boards_hold_and_a_restart_resumes(rig, na
             seen = seen_down(rig, name, killed) or seen
         assert seen is not None, rig.describe()
         held = wait_for_hold(rig, name, killed)
-    finally:                 # restarted even when a check failed: the next tests need the graph
-        restarted = rig.now()
-        x_at_restart = rig.watch.odom[-1][2]
-        attempts = rig.restart(name)
-    back = rig.wait_for_any(restarted, [RECOVERED.get(
-        name, (FRONT, lambda s: s.message == 'tracking'))], 60.0)
+    finally:        # restarted and waited for even when a check failed: the next tests need
+        restarted = rig.now()                    # the graph walking (a HOLD asserted late once
+        x_at_restart = rig.watch.odom[-1][2]     # left the next kill's controller not yet
+        attempts = rig.restart(name)             # commanding: no HOLD to see)
+        back = rig.wait_for_any(restarted, [RECOVERED.get(
+            name, (FRONT, lambda s: s.message == 'tracking'))], 60.0)
     assert back is not None, f'{rig.describe()}; nodes: {rig.node.get_node_names()}'
     if name in ('impedance_controller', 'leg_driver'):
         enabled = rig.wait_for_status(restarted, 'leg_driver: front board',
