@@ -113,6 +113,65 @@ def test_a_killed_recording_is_salvaged_up_to_its_last_flush(tmp_path, storage, 
     assert salvage(path) == {}                         # a closed bag is left alone
 
 
+SPLIT_STEPS = [('Writer', 'close'), ('Path', 'rename'), ('Path', 'unlink'), ('Path', 'rmdir'),
+               ('storage', 'write_metadata'), ('BagWriter', '_open_file')]
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+@pytest.mark.parametrize('owner, step', SPLIT_STEPS)
+def test_a_recording_killed_in_the_middle_of_a_split_loses_nothing(tmp_path, storage, owner, step):
+    """
+    File 0 is finished (200 messages), file 1 holds 100 when its split is killed after ``step``.
+
+    Each step leaves the disk in another state: the file closed in its sub-directory, moved up
+    but not listed in ``metadata.yaml``, listed but the next file not yet begun, and so on.
+    """
+    path = tmp_path / 'killed'
+    code = textwrap.dedent(f"""
+        import os
+        from pathlib import Path
+        from rosbags.rosbag2 import Writer
+        from hexapod_compliance.bags import storage
+        from hexapod_compliance.bags.storage import BagWriter
+        from test_bags import wrench_bytes
+        owner = {owner}
+        original = getattr(owner, {step!r})
+        armed = False
+
+        def killed_after(*args, **kwargs):
+            result = original(*args, **kwargs)
+            if armed:
+                os._exit(0)                # as abrupt as SIGKILL: nothing closes
+            return result
+
+        setattr(owner, {step!r}, killed_after)
+        writer = BagWriter({str(path)!r}, {storage!r})
+        writer.add_topic('/front/force/raw', {WRENCH!r})
+        for i in range(300):
+            if i == 200:
+                writer.split()
+            writer.write('/front/force/raw', i * 10**7, wrench_bytes(i * 10**7, i))
+        writer.flush()
+        armed = True
+        writer.split()
+        raise SystemExit('the split was not killed')
+    """)
+    subprocess.run([sys.executable, '-c', code], check=True, cwd=Path(__file__).parent)
+    listed = step == 'write_metadata'                  # both files listed: a valid bag already
+    assert salvage(path) == ({} if listed else {'/front/force/raw': 300})
+    assert read_with_rosbags(path) == {'/front/force/raw': 300}
+    from hexapod_compliance.bags.replay import load_messages
+    _, messages = load_messages(path, ['/front/force/raw'])
+    assert [header_seconds(data) for _, _, data in messages] == \
+        pytest.approx([i * 0.01 for i in range(300)])   # each once, in order
+    information = bag_information(path)
+    suffix = '.mcap' if storage == 'mcap' else '.db3'
+    assert information['relative_file_paths'][:2] == [f'killed_{i}{suffix}' for i in range(2)]
+    assert all((path / name).exists() for name in information['relative_file_paths'])
+    assert not [item for item in path.iterdir() if item.is_dir()]
+    assert salvage(path) == {}                         # mended: left alone from now on
+
+
 @pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
 def test_a_bag_is_split_by_duration_into_files_that_read_as_one(tmp_path, storage):
     writer = BagWriter(tmp_path / 'split', storage, max_file_duration_ns=2 * 10**9)

@@ -9,7 +9,9 @@ written before a flush is on disk in a readable form. With MCAP the pending chun
 and written (MCAP keeps every completed chunk readable); with sqlite3 the transaction is
 committed. What is missing after a SIGKILL is the summary and ``metadata.yaml``, which
 :func:`salvage` rebuilds: it reads every complete record of the storage files and writes a new,
-valid bag in their place (the damaged files are kept next to it as ``*.damaged``).
+valid bag in their place (the damaged files are kept next to it as ``*.damaged``). A kill
+in the middle of a split leaves a finished file that ``metadata.yaml`` does not list yet;
+:func:`salvage` lists it too.
 
 A bag is split into files as ``ros2 bag record --max-bag-size/--max-bag-duration`` does: one
 directory, files ``<name>_0.mcap``, ``<name>_1.mcap``, ... and one ``metadata.yaml`` that
@@ -237,36 +239,38 @@ def _sqlite_records(path):
         connection.close()
 
 
-def _live_file(path):
-    """Return the storage file a killed recording was writing (in ``<name>_<i>/``), or None."""
-    found = sorted(f for pattern in ('*/*.mcap', '*/*.db3') for f in path.glob(pattern)
-                   if not f.parent.name.endswith('.salvaging'))
-    return found[0] if found else None
+def _file_index(file):
+    """Sort key of a storage file ``<name>_<i>.<ext>``: by ``i`` (files named otherwise last)."""
+    index = file.stem.rsplit('_', 1)[-1]
+    return (0, int(index), file.name) if index.isdigit() else (1, 0, file.name)
 
 
-def salvage(path):
+def _unlisted_files(path, listed):
     """
-    Rebuild a valid bag from a recording that was killed before it closed.
+    Return the storage files of the bag at ``path`` that ``listed`` lacks, in file order.
 
-    The files finished before the kill are kept as they are; the one being written is read up
-    to its last complete record and written anew. Returns ``{topic: messages in the bag}``;
-    a bag that closed properly is left alone (``{}``). Raises :class:`BagError` when the
-    directory holds no storage file.
+    They are the file a killed recording was writing (in ``<name>_<i>/``) and a finished file
+    that the kill caught after it was moved up into the bag, before ``metadata.yaml`` listed it.
+    """
+    patterns = ('*.mcap', '*.db3', '*/*.mcap', '*/*.db3')
+    found = [f for pattern in patterns for f in path.glob(pattern)
+             if f.name not in listed and not f.parent.name.endswith('.salvaging')]
+    return sorted(found, key=_file_index)
+
+
+def _rebuild(path, source):
+    """
+    Write the complete records of ``source`` anew as file ``source.name`` of the bag at ``path``.
+
+    The file it was read from (and, for the one being written, its sub-directory's journal and
+    metadata) is kept as ``*.damaged``. Returns the bag information of the new file.
     """
     from rosbags.rosbag2.metadata import parse_qos
-    path = Path(path)
-    source = _live_file(path)
-    if source is None:
-        if (path / 'metadata.yaml').exists():
-            return {}
-        raise BagError(f'{path} holds no .mcap or .db3 file to salvage')
-    finished = read_metadata(path)               # the files closed before the kill
-    storage = 'mcap' if source.suffix == '.mcap' else 'sqlite3'
-    records = _mcap_records if storage == 'mcap' else _sqlite_records
+    records = _mcap_records if source.suffix == '.mcap' else _sqlite_records
     rebuilt = path / (source.stem + '.salvaging')
     if rebuilt.exists():
         shutil.rmtree(rebuilt)
-    writer = BagWriter(rebuilt, storage)
+    writer = BagWriter(rebuilt, 'mcap' if source.suffix == '.mcap' else 'sqlite3')
     for topic, msgtype, qos, timestamp, data in records(source):
         if topic not in writer.topics:
             try:
@@ -276,14 +280,40 @@ def salvage(path):
             writer.add_topic(topic, msgtype, profiles)
         writer.write(topic, timestamp, data)
     writer.close()
-    for leftover in source.parent.iterdir():      # the cut file, its journal, any metadata
-        leftover.rename(path / (leftover.name + '.damaged'))
-    source.parent.rmdir()
+    if source.parent == path:                     # finished, moved up, not listed
+        source.rename(path / (source.name + '.damaged'))
+        if (path / source.stem).is_dir():         # its sub-directory, left with its metadata
+            shutil.rmtree(path / source.stem)
+    else:                                         # the cut file, its journal, any metadata
+        for leftover in source.parent.iterdir():
+            leftover.rename(path / (leftover.name + '.damaged'))
+        source.parent.rmdir()
     information = writer.finished[0]
     (rebuilt / information['relative_file_paths'][0]).rename(path / source.name)
     shutil.rmtree(rebuilt)
     information['relative_file_paths'] = [source.name]
     information['files'] = [dict(information['files'][0], path=source.name)]
-    write_metadata(path, ([finished] if finished else []) + [information])
+    return information
+
+
+def salvage(path):
+    """
+    Rebuild a valid bag from a recording that was killed before it closed.
+
+    The files ``metadata.yaml`` lists are kept as they are; every other storage file (the one
+    being written, or one finished but not yet listed when the kill came) is read up to its last
+    complete record and written anew. Returns ``{topic: messages in the bag}``; a bag that closed
+    properly is left alone (``{}``). Raises :class:`BagError` when the directory holds no
+    storage file.
+    """
+    path = Path(path)
+    finished = read_metadata(path)               # the files listed before the kill
+    sources = _unlisted_files(path, set(finished['relative_file_paths']) if finished else set())
+    if not sources:
+        if finished is not None:
+            return {}
+        raise BagError(f'{path} holds no .mcap or .db3 file to salvage')
+    parts = ([finished] if finished else []) + [_rebuild(path, source) for source in sources]
+    write_metadata(path, parts)
     return {entry['topic_metadata']['name']: entry['message_count']
             for entry in read_metadata(path)['topics_with_message_count']}
