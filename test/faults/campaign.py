@@ -394,21 +394,30 @@ def walked_in(rig, seconds):
     return odom[-1][2] - start_x
 
 
-def walks_on(rig, seconds=1.5, at_least_m=0.005):
+def walks_on(rig, seconds=1.5, at_least_m=0.005, spans=3):
     """
-    Check that the rig walks on: ``at_least_m`` forward in ``seconds`` of simulated time.
+    Check that the rig walks on: ``at_least_m`` forward in ``seconds`` of simulated time, in
+    one of the next ``spans`` such spans.
 
-    The gait's 0.15 m per 8 s cycle makes about 28 mm in 1.5 s; a stalled rig, none. Returns
-    how far it went (m).
+    The gait's 0.15 m per 8 s cycle makes about 28 mm in 1.5 s; a stalled rig, none. A fault
+    that shoved the body can slide it back by more than that in a quarter second: a leg yanked
+    to its joint limits while it stands (30 mm measured), a velocity step at a swing's end on a
+    loaded graph (43 mm in a CI run). The span that holds the slide is not the walk after it.
+    Returns how far it went (m) in the span that made it.
     """
     began = time.monotonic()
-    walked = walked_in(rig, seconds)
+    walked = []
+    while len(walked) < spans:
+        walked.append(walked_in(rig, seconds))
+        if walked[-1] > at_least_m:
+            return walked[-1]
     start = rig.watch.latest('gait_generator: start')      # a gait that waits says how long
     waiting = f' (start: {start.values})' if start is not None and \
         start.time > time.monotonic() - 2.0 else ''
-    assert walked > at_least_m, f'walked {walked * 1000:.1f} mm in {seconds} s: ' + \
-        rig.describe() + waiting + '\nsince 5 s before:\n' + rig.history(began - 5.0)
-    return walked
+    raise AssertionError(
+        f'walked {", ".join(f"{w * 1000:.1f}" for w in walked)} mm in {spans} spans of '
+        f'{seconds} s: ' + rig.describe() + waiting + '\nsince 5 s before:\n' +
+        rig.history(began - 5.0))
 
 
 def record(category, fault, injected, status, recovered, lost='nothing'):
