@@ -162,13 +162,40 @@ def test_a_board_that_restarts_is_followed_from_its_new_counters():
     assert d.boards['front'].state is BoardState.DISABLED
 
 
-def test_emergency_stop_blocks_setpoints_until_enabled_again():
+def test_emergency_stop_blocks_setpoints_until_reset():
+    """As on the boards, only a reset leaves the stop (``/leg_driver/enable`` sends one)."""
     d = alive(driver())
     stop = d.command(Command.EMERGENCY_STOP, 0.0)
     assert protocol.decode(stop).command is Command.EMERGENCY_STOP
     assert d.setpoint('front', [0.0, 2.0, 1.5], 0.1) is None
     d.command(Command.ENABLE, 0.2)
-    assert d.setpoint('front', [0.0, 2.0, 1.5], 0.3) is not None
+    assert d.emergency_stopped and d.setpoint('front', [0.0, 2.0, 1.5], 0.25) is None
+    d.command(Command.RESET, 0.3)
+    d.command(Command.ENABLE, 0.3)
+    assert d.setpoint('front', [0.0, 2.0, 1.5], 0.35) is not None
+
+
+def test_a_driver_that_hears_a_board_in_its_emergency_stop_is_stopped_until_reset():
+    """A driver restarted during a stop: its boards' heartbeats tell it, it sends nothing."""
+    d = driver(heartbeat_timeout_s=0.5)
+    d.handle_frame(heartbeat(1, 0, 1000, BoardState.EMERGENCY_STOP), 0.0)
+    d.handle_frame(heartbeat(2, 0, 1000, BoardState.EMERGENCY_STOP), 0.0)
+    assert d.emergency_stopped
+    d.command(Command.ENABLE, 0.05)                  # enable_on_start: the boards ignore it
+    assert d.setpoint('front', [0.0, 2.0, 1.5], 0.1) is None
+    d.command(Command.RESET, 0.2)
+    assert not d.emergency_stopped
+    # A heartbeat the board sent before it took the reset is not a new stop ...
+    d.handle_frame(heartbeat(1, 1, 1100, BoardState.EMERGENCY_STOP), 0.3)
+    assert not d.emergency_stopped
+    d.handle_frame(heartbeat(1, 2, 1200, BoardState.DISABLED), 0.4)
+    # ... but one heard after the heartbeat timeout is: someone stopped the board again.
+    d.handle_frame(heartbeat(1, 3, 1800, BoardState.EMERGENCY_STOP), 0.8)
+    assert d.emergency_stopped
+    d.command(Command.RESET, 0.9)
+    d.shift_times(-10.0)                             # the clock jumped back: the ages kept
+    d.handle_frame(heartbeat(1, 4, 1900, BoardState.EMERGENCY_STOP), -9.0)
+    assert not d.emergency_stopped                   # 0.1 s after the reset, as before
 
 
 def test_invalid_watchdog_settings_are_refused():

@@ -13,6 +13,7 @@ from hexapod_compliance.hardware.protocol import BoardState, Fault
 from hexapod_compliance.locomotion.kinematics import JOINT_LIMITS
 from hexapod_compliance.nodes.leg_driver import LegDriverNode
 from hexapod_compliance.nodes.sim_hardware import SimHardwareNode
+from hexapod_compliance.nodes.topics import LATCHED_QOS
 import numpy as np
 import pytest
 import rclpy
@@ -20,6 +21,7 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from ros_graph import Graph, joint_command, Probe
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool
 from std_srvs.srv import SetBool, Trigger
 
 channels = (f'hw-{os.getpid()}-{i}' for i in itertools.count())
@@ -208,6 +210,43 @@ def test_emergency_stop_and_enable_services(rig):
     assert result.success
     assert graph.spin_until(
         lambda: sim.simulation.boards['front'].state is BoardState.ENABLED, 1.0)
+
+
+def test_a_driver_restarted_during_an_emergency_stop_stays_stopped_until_enabled(rig):
+    """
+    The boards keep their stop; the new driver learns it from their heartbeats.
+
+    It used to publish ``/emergency_stopped`` false on start, with every board still stopped,
+    and would have gone on so: the gait walked on in its plans while no leg moved.
+    """
+    graph, sim, driver, probe = rig
+    stopped = []
+    probe.node.create_subscription(Bool, '/emergency_stopped',
+                                   lambda m: stopped.append(m.data), LATCHED_QOS)
+    assert call(graph, probe.node, Trigger, '/emergency_stop', Trigger.Request()).success
+    assert graph.spin_until(lambda: stopped[-1:] == [True], 1.0)
+    heard = len(stopped)
+    channel = driver.get_parameter('can_channel').value
+    graph.executor.remove_node(driver)
+    graph.nodes.remove(driver)
+    driver.destroy_node()
+    restarted = LegDriverNode(parameter_overrides=[Parameter('can_channel', value=channel),
+                                                   Parameter('enable_on_start', value=True)])
+    graph.add(restarted)
+    assert graph.spin_until(lambda: len(stopped) > heard, 2.0), stopped
+    graph.spin_for(0.5)
+    assert stopped[heard:] == [True] and restarted.driver.emergency_stopped   # never "false"
+    sent = restarted.driver.boards['front'].frames_sent
+    command_loop(graph, probe, (0.1, 2.0, 1.5), 0.5)
+    assert restarted.driver.boards['front'].frames_sent == sent      # no setpoint sent
+    assert sim.simulation.boards['front'].state is BoardState.EMERGENCY_STOP
+    assert call(graph, probe.node, SetBool, '/leg_driver/enable',
+                SetBool.Request(data=True)).success
+    assert graph.spin_until(
+        lambda: sim.simulation.boards['front'].state is BoardState.ENABLED, 1.0)
+    assert graph.spin_until(lambda: stopped[-1:] == [False], 1.0)
+    graph.spin_for(1.0)                          # no heartbeat from before the reset stops it
+    assert stopped[-1] is False and not restarted.driver.emergency_stopped
 
 
 def set_parameters(graph, node, parameters, target='leg_driver'):

@@ -87,6 +87,8 @@ class LegDriver:
         self.timed_out = False
         self.timeouts = 0
         self.emergency_stopped = False
+        """Sent an emergency stop, or heard a board in one, and no reset since."""
+        self.last_reset = None
         self._traffic = deque()
 
     def configure(self, command_timeout_s, heartbeat_timeout_s, timeout_action):
@@ -112,6 +114,8 @@ class LegDriver:
             for name in ('last_heartbeat', 'last_frame', 'last_command'):
                 if getattr(board, name) is not None:
                     setattr(board, name, getattr(board, name) + delta_s)
+        if self.last_reset is not None:
+            self.last_reset += delta_s
         self._traffic = deque(seen + delta_s for seen in self._traffic)
 
     def _count_traffic(self, now):
@@ -165,6 +169,7 @@ class LegDriver:
             board.state, board.faults = message.state, message.faults
             board.last_heartbeat = now
             board.alive = True
+            self._adopt_emergency_stop(board, now)
         elif function is Function.FEEDBACK_POSITION:
             board.positions = np.array(message.values)
         elif function is Function.FEEDBACK_VELOCITY:
@@ -177,6 +182,19 @@ class LegDriver:
         elif function is Function.FOOT_MOMENT:
             board.foot_moment = np.array(message.values[:2])
         return message
+
+    def _adopt_emergency_stop(self, board, now):
+        """
+        Be emergency-stopped when a board says it is: only a reset leaves a board's stop.
+
+        A driver restarted during a stop, or one that missed the stop (another sender on the
+        bus), learns it so. A heartbeat sent before the board took this driver's last reset
+        (within ``heartbeat_timeout_s`` of it) is not taken for a new stop.
+        """
+        if board.state is BoardState.EMERGENCY_STOP and \
+                (self.last_reset is None or not is_fresh(self.last_reset, now,
+                                                         self.heartbeat_timeout_s)):
+            self.emergency_stopped = True
 
     def setpoint(self, leg, positions, now):
         """
@@ -212,8 +230,9 @@ class LegDriver:
         """Return the frame of a board command to ``leg`` (None: every board, broadcast)."""
         if command is Command.EMERGENCY_STOP:
             self.emergency_stopped = True
-        elif command in (Command.RESET, Command.ENABLE):
+        elif command is Command.RESET:              # as on the boards: ENABLE alone does not
             self.emergency_stopped = False
+            self.last_reset = now
         self.command_seq = (self.command_seq + 1) & 0xFF
         self._count_traffic(now)
         node = protocol.BROADCAST if leg is None else self.boards[leg].node

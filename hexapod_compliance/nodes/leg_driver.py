@@ -138,7 +138,8 @@ class LegDriverNode(Node):
         self.create_service(Trigger, topics.EMERGENCY_STOP_SERVICE, self._on_emergency_stop)
         self.emergency_publisher = self.create_publisher(Bool, topics.EMERGENCY_STOPPED,
                                                          topics.LATCHED_QOS)
-        self.emergency_publisher.publish(Bool(data=False))
+        self.emergency_published = None
+        self._publish_emergency_state()
         self.create_timer(1.0 / self.settings['publish_rate_hz'], self._publish)
         diagnostics_timer(self, self._publish_diagnostics)
         self.running = True
@@ -266,8 +267,8 @@ class LegDriverNode(Node):
             else:
                 frames = [self.driver.command(Command.DISABLE, now)]
         response.success = self._send(frames)
-        if response.success and request.data:
-            self.emergency_publisher.publish(Bool(data=False))
+        if response.success:
+            self._publish_emergency_state()
         response.message = ('boards enabled' if request.data else 'boards disabled') \
             if response.success else f'bus not open: {self.last_bus_error}'
         return response
@@ -276,7 +277,7 @@ class LegDriverNode(Node):
         with self.lock:
             frame = self.driver.command(Command.EMERGENCY_STOP, self.now())
         response.success = self._send([frame])
-        self.emergency_publisher.publish(Bool(data=True))   # also when the bus is down
+        self._publish_emergency_state()                      # also when the bus is down
         response.message = 'emergency stop sent' if response.success else \
             f'bus not open ({self.last_bus_error}): boards stop on their own setpoint timeout'
         return response
@@ -303,8 +304,23 @@ class LegDriverNode(Node):
                     self.enabled_once = False
         if acted:                  # a board lost or the boards held: reported now, not in 0.25 s
             self._publish_diagnostics()
+        self._publish_emergency_state()
         if not self.settings['publish_on_arrival']:
             self._publish_measurements(True, True)
+
+    def _publish_emergency_state(self):
+        """
+        Publish ``/emergency_stopped`` (latched) when the driver's stop changed.
+
+        Set by ``/emergency_stop`` or by a board heard in its stop (a driver restarted during
+        one), cleared by ``/leg_driver/enable``'s reset. Not "false" before every board was
+        heard: a restarted driver would say so, then learn the boards' stop.
+        """
+        stopped = self.driver.emergency_stopped
+        heard = all(b.last_heartbeat is not None for b in self.driver.boards.values())
+        if stopped != self.emergency_published and (stopped or heard):
+            self.emergency_published = stopped
+            self.emergency_publisher.publish(Bool(data=stopped))
 
     def _wall_watchdog_loop(self):
         """

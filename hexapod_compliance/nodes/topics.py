@@ -35,7 +35,8 @@ CMD_VEL = '/cmd_vel'
 BODY_ACCOMMODATION = '/body/accommodation'
 INSERTION_PHASE = '/insertion/phase'
 EMERGENCY_STOPPED = '/emergency_stopped'
-"""std_msgs/Bool, latched: true from ``/emergency_stop`` until ``/leg_driver/enable`` true."""
+"""std_msgs/Bool, latched: true from ``/emergency_stop`` (or a board heard in its stop) until
+``/leg_driver/enable`` true resets the boards."""
 INSERTION_STATE = '/insertion/state'
 INSERTION_STATE_LABELS = ('normal_force', 'contact', 'programmed_normal_force', 'phase')
 """Layout of ``/insertion/state`` (std_msgs/Float64MultiArray): F_n (N), contact (0/1), F_p (N),

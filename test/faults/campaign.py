@@ -396,14 +396,14 @@ def walked_in(rig, seconds):
 
 def walks_on(rig, seconds=1.5, at_least_m=0.005, spans=3):
     """
-    Check that the rig walks on: ``at_least_m`` forward in ``seconds`` of simulated time, in
-    one of the next ``spans`` such spans.
+    Check that the rig walks on: ``at_least_m`` forward in one of the next ``spans`` spans.
 
-    The gait's 0.15 m per 8 s cycle makes about 28 mm in 1.5 s; a stalled rig, none. A fault
-    that shoved the body can slide it back by more than that in a quarter second: a leg yanked
-    to its joint limits while it stands (30 mm measured), a velocity step at a swing's end on a
-    loaded graph (43 mm in a CI run). The span that holds the slide is not the walk after it.
-    Returns how far it went (m) in the span that made it.
+    A span is ``seconds`` of simulated time. The gait's 0.15 m per 8 s cycle makes about 28 mm
+    in 1.5 s; a stalled rig, none. A fault that shoved the body can slide it back by more than
+    that in a quarter second: a leg yanked to its joint limits while it stands (30 mm
+    measured), a velocity step at a swing's end on a loaded graph (43 mm in a CI run). The span
+    that holds the slide is not the walk after it. Returns how far it went (m) in the span that
+    made it.
     """
     began = time.monotonic()
     walked = []
