@@ -170,7 +170,9 @@ def test_emergency_stop_blocks_setpoints_until_reset():
     assert d.setpoint('front', [0.0, 2.0, 1.5], 0.1) is None
     d.command(Command.ENABLE, 0.2)
     assert d.emergency_stopped and d.setpoint('front', [0.0, 2.0, 1.5], 0.25) is None
-    d.command(Command.RESET, 0.3)
+    d.command(Command.RESET, 0.3)                    # a reset that could not be sent
+    assert d.emergency_stopped
+    d.reset_sent(0.3)
     d.command(Command.ENABLE, 0.3)
     assert d.setpoint('front', [0.0, 2.0, 1.5], 0.35) is not None
 
@@ -183,7 +185,7 @@ def test_a_driver_that_hears_a_board_in_its_emergency_stop_is_stopped_until_rese
     assert d.emergency_stopped
     d.command(Command.ENABLE, 0.05)                  # enable_on_start: the boards ignore it
     assert d.setpoint('front', [0.0, 2.0, 1.5], 0.1) is None
-    d.command(Command.RESET, 0.2)
+    d.reset_sent(0.2)
     assert not d.emergency_stopped
     # A heartbeat the board sent before it took the reset is not a new stop ...
     d.handle_frame(heartbeat(1, 1, 1100, BoardState.EMERGENCY_STOP), 0.3)
@@ -192,7 +194,7 @@ def test_a_driver_that_hears_a_board_in_its_emergency_stop_is_stopped_until_rese
     # ... but one heard after the heartbeat timeout is: someone stopped the board again.
     d.handle_frame(heartbeat(1, 3, 1800, BoardState.EMERGENCY_STOP), 0.8)
     assert d.emergency_stopped
-    d.command(Command.RESET, 0.9)
+    d.reset_sent(0.9)
     d.shift_times(-10.0)                             # the clock jumped back: the ages kept
     d.handle_frame(heartbeat(1, 4, 1900, BoardState.EMERGENCY_STOP), -9.0)
     assert not d.emergency_stopped                   # 0.1 s after the reset, as before

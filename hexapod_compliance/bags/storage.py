@@ -266,11 +266,12 @@ def _rebuild(path, source):
     metadata) is kept as ``*.damaged``. Returns the bag information of the new file.
     """
     from rosbags.rosbag2.metadata import parse_qos
-    records = _mcap_records if source.suffix == '.mcap' else _sqlite_records
+    storage = 'mcap' if source.suffix == '.mcap' else 'sqlite3'
+    records = _mcap_records if storage == 'mcap' else _sqlite_records
     rebuilt = path / (source.stem + '.salvaging')
     if rebuilt.exists():
         shutil.rmtree(rebuilt)
-    writer = BagWriter(rebuilt, 'mcap' if source.suffix == '.mcap' else 'sqlite3')
+    writer = BagWriter(rebuilt, storage)
     for topic, msgtype, qos, timestamp, data in records(source):
         if topic not in writer.topics:
             try:

@@ -229,14 +229,21 @@ class LegDriver:
     def command(self, command, now, leg=None):
         """Return the frame of a board command to ``leg`` (None: every board, broadcast)."""
         if command is Command.EMERGENCY_STOP:
-            self.emergency_stopped = True
-        elif command is Command.RESET:              # as on the boards: ENABLE alone does not
-            self.emergency_stopped = False
-            self.last_reset = now
+            self.emergency_stopped = True           # also when it cannot be sent
         self.command_seq = (self.command_seq + 1) & 0xFF
         self._count_traffic(now)
         node = protocol.BROADCAST if leg is None else self.boards[leg].node
         return protocol.CommandMessage(node, command, self.command_seq).encode()
+
+    def reset_sent(self, now):
+        """
+        Leave the emergency stop: a reset went out to the boards (only a reset leaves theirs).
+
+        Not on building the frame: a reset that could not be sent (no bus) leaves every board
+        stopped, and the driver with them.
+        """
+        self.emergency_stopped = False
+        self.last_reset = now
 
     def watchdog(self, now):
         """Check heartbeats and command age; return the frames to send (hold or disable)."""

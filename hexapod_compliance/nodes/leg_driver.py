@@ -267,7 +267,9 @@ class LegDriverNode(Node):
             else:
                 frames = [self.driver.command(Command.DISABLE, now)]
         response.success = self._send(frames)
-        if response.success:
+        if response.success and request.data:
+            with self.lock:
+                self.driver.reset_sent(now)
             self._publish_emergency_state()
         response.message = ('boards enabled' if request.data else 'boards disabled') \
             if response.success else f'bus not open: {self.last_bus_error}'
