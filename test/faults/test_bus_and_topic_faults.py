@@ -15,10 +15,11 @@ import time
 import campaign
 from campaign import record, SOCKETCAND_PORT, walks_on
 import can
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import PointStamped, Twist
 from hexapod_compliance.hardware.bus import BusSettings, open_bus
 from hexapod_compliance.hardware.protocol import Function
 from hexapod_compliance.nodes import topics
+from hexapod_compliance.nodes.messages import time_message
 from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
 import pytest
@@ -165,6 +166,41 @@ def test_a_flood_of_wild_velocity_commands_is_limited_and_the_bad_ones_refused(r
     record('topic', '2000 /cmd_vel at once, speeds ~100 m/s, 10 % NaN or inf', injected, seen,
            f'body velocity <= {limit:.3f} m/s throughout (a stride per stance); the body moved '
            f'{np.ptp(moved) * 1000:.0f} mm; stale after {elapsed:.1f} s', 'nothing')
+    walks_on(rig)
+
+
+def test_stale_foot_references_make_the_controller_hold_and_not_follow_them(rig):
+    """
+    References stamped 2 s ago, 5 cm ahead of the gait's, on ``/front/foot/reference``.
+
+    A lagging or replayed publisher sends such. The controller counts a reference's age from
+    its stamp: it holds while they come, rather than drive the foot to them, and follows the
+    gait's own again after.
+    """
+    topic = topics.leg_topic('front', topics.FOOT_REFERENCE)
+    gait_references = []
+    rig.node.create_subscription(PointStamped, topic, gait_references.append, topics.STATE_QOS)
+    publisher = rig.node.create_publisher(PointStamped, topic, topics.STATE_QOS)
+    rig.spin_until(lambda: False, 1.0)              # let it be discovered
+    status = 'impedance_controller: front'
+    latest = gait_references[-1].point
+    injected = rig.now()
+    for _ in range(50):                              # 1 s at 50 Hz
+        stale = PointStamped()
+        stale.header.stamp = time_message(rig.watch.clock - 2.0)
+        stale.header.frame_id = 'base_link'
+        stale.point.x, stale.point.y, stale.point.z = latest.x + 0.05, latest.y, latest.z
+        publisher.publish(stale)
+        rig.graph.spin_for(0.02)
+    ended = rig.now()
+    rig.node.destroy_publisher(publisher)
+    seen = rig.wait_for_status(injected, status,
+                               lambda s: s.message == 'holding: no recent foot reference')
+    back = rig.wait_for_status(ended.wall, status, lambda s: s.message == 'tracking')
+    assert back is not None, rig.describe()
+    record('topic', '50 foot references stamped 2 s old, 5 cm off, on /front/foot/reference',
+           injected, seen, f'the controller held, not following them; tracking '
+           f'{back.stamp - ended.sim:.2f} s after they stopped', 'nothing')
     walks_on(rig)
 
 
