@@ -66,11 +66,18 @@ def pyramid_qp(positions, weights, force, moment, mu, f_max, floors):
             rows += [mu * (fz - floor) - sx * fx - sy * fy for sx in (-1, 1) for sy in (-1, 1)]
             rows += [fz - floor, f_max - fz]
         return np.array(rows)
+    # Both constraints are linear: their matrices, read column by column, are exact gradients
+    # (SLSQP's finite differences once stalled it: "positive directional derivative").
+    size = 3 * len(legs)
+    columns = np.eye(size)
+    a_eq = np.column_stack([balance(e) - balance(np.zeros(size)) for e in columns])
+    a_in = np.column_stack([cones(e) - cones(np.zeros(size)) for e in columns])
+    scale = np.repeat([1.0 / weights[leg] for leg in legs], 3)
     x0 = np.tile([0.0, 0.0, force[2] / len(legs)], len(legs))
-    result = minimize(lambda x: sum(x[3 * i:3 * i + 3] @ x[3 * i:3 * i + 3] / weights[leg]
-                                    for i, leg in enumerate(legs)), x0, method='SLSQP',
-                      constraints=[{'type': 'eq', 'fun': balance},
-                                   {'type': 'ineq', 'fun': cones}],
+    result = minimize(lambda x: float(x @ (scale * x)), x0, jac=lambda x: 2.0 * scale * x,
+                      method='SLSQP',
+                      constraints=[{'type': 'eq', 'fun': balance, 'jac': lambda x: a_eq},
+                                   {'type': 'ineq', 'fun': cones, 'jac': lambda x: a_in}],
                       options={'ftol': 1e-12, 'maxiter': 500})
     assert result.success
     return split(result.x), result.fun
