@@ -283,7 +283,7 @@ class RunningGraph:
             if status.time >= since and last.get(status.name) != status.message:
                 changes.append(f'{status.time - since:+.2f} s {status.name}: {status.message}')
             last[status.name] = status.message
-        odom = [f'{stamp:.2f} s {x * 1000:.1f} mm' for wall, stamp, x in self.watch.odom[::25]
+        odom = [f'{stamp:.2f} s {x * 1000:.1f} mm' for wall, stamp, x in self.watch.odom[::10]
                 if wall >= since]
         return '\n'.join(changes + ['odometry: ' + ', '.join(odom)])
 

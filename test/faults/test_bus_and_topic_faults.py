@@ -161,8 +161,10 @@ def test_a_flood_of_wild_velocity_commands_is_limited_and_the_bad_ones_refused(r
     assert calm is not None, rig.describe()
     moved = [x for wall, _, x in rig.watch.odom if injected.wall <= wall <= calm.time]
     elapsed = calm.stamp - injected.sim
+    # A loaded CI run once saw 100 mm here (not reproduced): the history says what the graph did.
     assert np.ptp(moved) <= limit * elapsed + 0.01, \
-        f'the body moved {np.ptp(moved) * 1000:.0f} mm in {elapsed:.1f} s'
+        f'the body moved {np.ptp(moved) * 1000:.0f} mm in {elapsed:.1f} s:\n' + \
+        rig.history(injected.wall - 1.0)
     record('topic', '2000 /cmd_vel at once, speeds ~100 m/s, 10 % NaN or inf', injected, seen,
            f'body velocity <= {limit:.3f} m/s throughout (a stride per stance); the body moved '
            f'{np.ptp(moved) * 1000:.0f} mm; stale after {elapsed:.1f} s', 'nothing')
