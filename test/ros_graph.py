@@ -51,6 +51,12 @@ class Graph:
         self.nodes.append(node)
         self.executor.add_node(node)
 
+    def remove(self, node):
+        """Stop spinning ``node`` and destroy it (a node stopped in the middle of a test)."""
+        self.nodes.remove(node)
+        self.executor.remove_node(node)
+        node.destroy_node()
+
     def spin_for(self, seconds):
         end = time.monotonic() + seconds
         while time.monotonic() < end:
@@ -74,9 +80,8 @@ class Graph:
         return False
 
     def close(self):
-        for node in self.nodes:
-            self.executor.remove_node(node)
-            node.destroy_node()
+        for node in list(self.nodes):
+            self.remove(node)
         self.executor.shutdown()
 
 

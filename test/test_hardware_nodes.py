@@ -227,9 +227,7 @@ def test_a_driver_restarted_during_an_emergency_stop_stays_stopped_until_enabled
     assert graph.spin_until(lambda: stopped[-1:] == [True], 1.0)
     heard = len(stopped)
     channel = driver.get_parameter('can_channel').value
-    graph.executor.remove_node(driver)
-    graph.nodes.remove(driver)
-    driver.destroy_node()
+    graph.remove(driver)
     restarted = LegDriverNode(parameter_overrides=[Parameter('can_channel', value=channel),
                                                    Parameter('enable_on_start', value=True)])
     graph.add(restarted)
