@@ -154,12 +154,21 @@ def _publish_table(arguments, records, first=('scenario', 'controller')):
 def run_compare(arguments):
     """Run every controller on one scenario and print the side-by-side table."""
     from hexapod_compliance.experiments import report
-    if arguments.study:
-        if arguments.scenario != 'insertion':
-            print('--study is the insertion study: --scenario insertion', file=sys.stderr)
-            return 2
+    obstacle_study = arguments.study and arguments.scenario == 'hexapod_obstacle'
+    if (arguments.study and arguments.scenario not in ('insertion', 'hexapod_obstacle')) or \
+            (arguments.block_height is not None and not obstacle_study):
+        print('--study is the insertion study (--scenario insertion) or the obstacle study '
+              '(--scenario hexapod_obstacle, which alone takes --block-height)', file=sys.stderr)
+        return 2
+    if arguments.study and arguments.scenario == 'insertion':
         _publish_table(arguments, report.insertion_study(seed=arguments.seed, progress=True),
                        first=('offset_y_m', 'offset_z_m', 'law'))
+        return 0
+    if obstacle_study:
+        records = report.obstacle_study(block_height_m=arguments.block_height,
+                                        seed=arguments.seed, progress=True)
+        _publish_table(arguments, records, first=('block_shift_m', 'controller'))
+        print('\n' + report.obstacle_summary(records))
         return 0
     results = report.compare(arguments.scenario, arguments.duration, arguments.seed,
                              progress=True)
@@ -250,7 +259,11 @@ def build_parser():
     comparison.add_argument('--markdown', help='write the table to this file')
     comparison.add_argument('--plots', help='write the figures into this directory')
     comparison.add_argument('--study', action='store_true', help='insertion: both laws (and '
-                            'eq. 6 as written) from hole offsets across the funnel mouth')
+                            'eq. 6 as written) from hole offsets across the funnel mouth; '
+                            'hexapod_obstacle: both controllers with the block at 20 places '
+                            'over a stride')
+    comparison.add_argument('--block-height', type=float,
+                            help="with hexapod_obstacle --study: the block's height, m")
     comparison.set_defaults(handler=run_compare)
     reporting = commands.add_parser('report', help='measure bags; write the full report')
     reporting.add_argument('bags', nargs='*', help='rosbag2 directories to measure')

@@ -350,6 +350,31 @@ def test_a_swing_can_rise_before_it_moves_on_and_come_down_from_above():
         GaitParameters(swing_lift_fraction=0.5).validated(('front', 'rear'))
 
 
+def test_a_swing_that_comes_down_from_above_comes_straight_down_whatever_the_velocity_does():
+    """
+    Once its transfer is over the foot comes straight down, onto the landing point of then.
+
+    The landing point is planned with the walked velocity, which a gait slowing at its support
+    margin changes every cycle: a foot that followed it came down 3.5 cm back and forth a
+    cycle, and met the obstacle's face moving at 0.3 m/s (46.8 N).
+    """
+    gait = GaitGenerator(rig_geometry(), GaitParameters(swing_lift_fraction=0.3))
+    walk(gait, 4.0)
+    front = gait.legs['front']
+    assert not front.stance
+    speed, rng = gait.parameters.max_speed, np.random.default_rng(3)
+    references = []
+    while not front.stance:
+        progress = front.swing_progress
+        walk(gait, DT, velocity=[rng.choice([-speed, speed]), 0.0, 0.0])
+        references.append((progress, front.reference.copy()))
+    transfer = np.array([r for s, r in references if 0.3 < s < 0.7])
+    descent = np.array([r for s, r in references if s >= 0.7])
+    assert np.max(np.abs(np.diff(transfer[:, 0]))) > 0.01    # the landing point moved before
+    assert len(descent) > 10 and np.ptp(descent[:, :2], axis=0).max() < 1e-12
+    assert descent[0, 2] > descent[-1, 2] + 0.01                          # on the way down
+
+
 def test_a_lift_off_waits_while_the_feet_to_carry_the_body_are_not_down():
     """Tripod: the second tripod never reports contact, so the first never lifts off."""
     parameters = GaitParameters(gait='tripod', cycle_s=4.0, duty_factor=0.55, stride_m=0.08,

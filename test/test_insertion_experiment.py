@@ -115,4 +115,7 @@ def test_the_command_line_refuses_a_leg_mode_for_the_insertion_and_a_law_elsewhe
                  'fuzzy_adaptive']) == 2
     assert main(['experiment', '--scenario', 'rig_sand', '--controller', 'linear']) == 2
     assert main(['compare', '--scenario', 'rig_sand', '--study']) == 2
-    assert 'an insertion takes normal_tangent, linear' in capsys.readouterr().err
+    assert main(['compare', '--scenario', 'insertion', '--study', '--block-height', '0.03']) == 2
+    errors = capsys.readouterr().err
+    assert 'an insertion takes normal_tangent, linear' in errors
+    assert 'hexapod_obstacle, which alone takes --block-height' in errors

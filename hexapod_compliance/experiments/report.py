@@ -22,6 +22,7 @@ from hexapod_compliance.experiments import plots
 from hexapod_compliance.experiments.lockstep import LockstepExperiment
 from hexapod_compliance.experiments.metrics import evaluate
 from hexapod_compliance.experiments.scenarios import scenario as find_scenario
+import numpy as np
 
 METRIC_COLUMNS = (
     ('rise_time_s', 'rise [s]', '{:.2f}'), ('overshoot_pct', 'overshoot [%]', '{:.1f}'),
@@ -139,6 +140,56 @@ def insertion_study(offsets=INSERTION_OFFSETS, seed=0, progress=False):
     for (y, z, label), (record, _) in zip(labels, run_many(jobs)):
         records.append({**record, 'offset_y_m': y, 'offset_z_m': z, 'law': label})
     return records
+
+
+OBSTACLE_SHIFTS = tuple(round(-0.075 + 0.15 * index / 19, 5) for index in range(20))
+"""Shifts (m, along x) of hexapod_obstacle's block in the obstacle study: 7.5 cm nearer to
+7.5 cm further, over more than a stride, at steps that no stride divides."""
+SWING_FORCE_LIMIT_N = 40.0
+"""The obstacle's bar: no swing force along the body's x above this (the stated limit)."""
+
+
+def obstacle_study(shifts=OBSTACLE_SHIFTS, block_height_m=None, seed=0, progress=False):
+    """
+    Run hexapod_obstacle's controllers with its block moved by each shift; return the records.
+
+    Which foot meets the block, and how, turns on where the block lies in the stride, so one
+    position proves little. Each record has ``block_shift_m``, ``block_height_m`` and
+    ``travelled_m`` (the body's x at the end: a stalled gait shows).
+    """
+    scenario = find_scenario('hexapod_obstacle')
+    start, end, height = (float(v) for v in
+                          scenario.parameters('sim_hardware')['obstacles'].split(':'))
+    height = height if block_height_m is None else float(block_height_m)
+    jobs, labels = [], []
+    for shift in shifts:
+        block = f'{start + shift:.5f}:{end + shift:.5f}:{height:.5f}'
+        for controller in scenario.controllers:
+            jobs.append(('hexapod_obstacle', controller, None, seed, progress, None, None, False,
+                         {'sim_hardware': {'obstacles': block}}))
+            labels.append((shift, controller))
+    return [{**record, 'block_shift_m': shift, 'block_height_m': height,
+             'travelled_m': float(trace.body['x'][-1]), 'controller': controller}
+            for (shift, controller), (record, trace) in zip(labels, run_many(jobs))]
+
+
+def obstacle_summary(records):
+    """Return a Markdown table per controller: median (min-max) of the obstacle's measures."""
+    measures = (('swing_force_peak_n', 'swing F_x peak [N]', 1.0),
+                ('attitude_fluctuation_deg', 'attitude p-p [deg]', 1.0),
+                ('body_height_fluctuation_mm', 'height p-p [mm]', 1.0),
+                ('slip_m', 'slip [mm]', 1000.0), ('travelled_m', 'travelled [m]', 1.0))
+    lines = ['| controller | positions | ' + ' | '.join(title for _, title, _ in measures) +
+             f' | peaks above {SWING_FORCE_LIMIT_N:g} N |', '|' + '---|' * (len(measures) + 3)]
+    for controller in dict.fromkeys(r['controller'] for r in records):
+        rows = [r for r in records if r['controller'] == controller]
+        cells = []
+        for name, _, scale in measures:
+            values = scale * np.array([r[name] for r in rows], dtype=float)
+            cells.append(f'{np.median(values):.2f} ({values.min():.2f}-{values.max():.2f})')
+        above = sum(r['swing_force_peak_n'] > SWING_FORCE_LIMIT_N for r in rows)
+        lines.append(f'| {controller} | {len(rows)} | ' + ' | '.join(cells) + f' | {above} |')
+    return '\n'.join(lines)
 
 
 def _cell(value, form):

@@ -12,9 +12,12 @@ that is mid-stance). In stance the foot reference moves as the support-leg law (
 eq. 2) dictates, ``dr/dt + omega x r = -V`` in ``base_link``, from where the foot touched down
 (the measured foot's horizontal position: a foot that landed short of its swing reference is
 not dragged on to it). A swing runs from the lift-off point to a landing point half a stance's
-travel ahead of the neutral stance (``V duty cycle / 2``): forward along a raised cosine (which
-starts after the first and ends before the last ``swing_lift_fraction`` of the swing, so that
-over rough ground the foot rises before it moves on and comes down from above), up and down by
+travel ahead of the neutral stance (``V duty cycle / 2``, with the walked velocity ``V``):
+forward along a raised cosine (which starts after the first and ends before the last
+``swing_lift_fraction`` of the swing, so that over rough ground the foot rises before it moves
+on and comes down from above; the landing point is fixed when the transfer ends, and the foot
+comes straight down, not after a landing point that a gait slowing at its support margin moves
+by centimetres a cycle), up and down by
 ``clearance sin^2(pi s)``, so the foot lifts off and lands with zero velocity (no impact on
 hard ground) on the ground where the measured body height puts it (within ``search_depth`` of
 the neutral stance); the swing ends at contact once past its top, or, when the ground is lower,
@@ -211,6 +214,7 @@ class _LegState:
         self.searching = False
         self.blocked = False
         self.touchdown_time = -math.inf
+        self.landing = None                  # (x, y) fixed when the swing's transfer ends
 
 
 class GaitGenerator:
@@ -415,6 +419,7 @@ class GaitGenerator:
         leg.swing_progress = 0.0
         leg.swing_time = swing_time
         leg.searching = False
+        leg.landing = None
 
     def standing_s(self):
         """Return how long (s) every foot has reported contact, waiting to start (0: not)."""
@@ -542,6 +547,8 @@ class GaitGenerator:
                clearance, foot=None):
         p = self.parameters
         landing = leg.neutral + velocity * (p.duty_factor * p.cycle_s / 2.0)
+        if leg.landing is not None:              # the transfer is over: straight down
+            landing[:2] = leg.landing
         # Land on the ground where the body's height puts it (within the search band).
         ground = self.geometry.foot_radius - height
         landing[2] = min(leg.neutral[2] + p.search_depth_m,
@@ -568,6 +575,8 @@ class GaitGenerator:
         s = leg.swing_progress
         lift = p.swing_lift_fraction                # the foot rises before it moves on
         transfer = min(1.0, max(0.0, (s - lift) / (1.0 - 2.0 * lift)))
+        if transfer >= 1.0 and leg.landing is None:
+            leg.landing = landing[:2].copy()
         blend = 0.5 - 0.5 * math.cos(math.pi * transfer)
         reference = leg.swing_start + blend * (landing - leg.swing_start) + leg.detour
         reference[2] += clearance * math.sin(math.pi * s) ** 2
