@@ -260,7 +260,7 @@ def build_parser():
     comparison.add_argument('--plots', help='write the figures into this directory')
     comparison.add_argument('--study', action='store_true', help='insertion: both laws (and '
                             'eq. 6 as written) from hole offsets across the funnel mouth; '
-                            'hexapod_obstacle: both controllers with the block at 20 places '
+                            'hexapod_obstacle: every controller with the block at 20 places '
                             'over a stride')
     comparison.add_argument('--block-height', type=float,
                             help="with hexapod_obstacle --study: the block's height, m")
