@@ -161,16 +161,16 @@ def obstacle_study(shifts=OBSTACLE_SHIFTS, block_height_m=None, seed=0, progress
     start, end, height = (float(v) for v in
                           scenario.parameters('sim_hardware')['obstacles'].split(':'))
     height = height if block_height_m is None else float(block_height_m)
-    jobs, labels = [], []
+    jobs, job_shifts = [], []
     for shift in shifts:
         block = f'{start + shift:.5f}:{end + shift:.5f}:{height:.5f}'
         for controller in scenario.controllers:
             jobs.append(('hexapod_obstacle', controller, None, seed, progress, None, None, False,
                          {'sim_hardware': {'obstacles': block}}))
-            labels.append((shift, controller))
+            job_shifts.append(shift)
     return [{**record, 'block_shift_m': shift, 'block_height_m': height,
-             'travelled_m': float(trace.body['x'][-1]), 'controller': controller}
-            for (shift, controller), (record, trace) in zip(labels, run_many(jobs))]
+             'travelled_m': float(trace.body['x'][-1])}
+            for shift, (record, trace) in zip(job_shifts, run_many(jobs))]
 
 
 def obstacle_summary(records):
