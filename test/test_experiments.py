@@ -15,7 +15,8 @@ from hexapod_compliance import cli
 from hexapod_compliance.control.force_distribution import inside_cone
 from hexapod_compliance.experiments import metrics, plots
 from hexapod_compliance.experiments.lockstep import LockstepExperiment, run_lockstep
-from hexapod_compliance.experiments.report import obstacle_summary, run_experiment, write_report
+from hexapod_compliance.experiments.report import (
+    obstacle_study, obstacle_summary, run_experiment, write_report)
 from hexapod_compliance.experiments.scenarios import scenario, SCENARIOS
 from hexapod_compliance.experiments.timeseries import Trace
 import numpy as np
@@ -202,6 +203,11 @@ def test_the_obstacle_summary_gives_each_controllers_median_range_and_peaks_abov
                         '6.00 (4.00-9.00) | 4.00 (4.00-4.00) | 0.50 (0.50-0.50) | 1 |')
     assert lines[3].startswith('| active_compliance | 1 | 40.00 (40.00-40.00) |')
     assert lines[3].endswith('| 0 |')                         # the limit itself is not above
+
+
+def test_the_obstacle_study_refuses_a_block_height_the_simulator_does_not_take_before_any_run():
+    with pytest.raises(ValueError, match=r'height must lie in \(0, 0.2\] m'):
+        obstacle_study(block_height_m=0.5)
 
 
 @pytest.mark.slow

@@ -22,6 +22,7 @@ from hexapod_compliance.experiments import plots
 from hexapod_compliance.experiments.lockstep import LockstepExperiment
 from hexapod_compliance.experiments.metrics import evaluate
 from hexapod_compliance.experiments.scenarios import scenario as find_scenario
+from hexapod_compliance.sim.terrain import parse_obstacles
 import numpy as np
 
 METRIC_COLUMNS = (
@@ -158,15 +159,15 @@ def obstacle_study(shifts=OBSTACLE_SHIFTS, block_height_m=None, seed=0, progress
     ``travelled_m`` (the body's x at the end: a stalled gait shows).
     """
     scenario = find_scenario('hexapod_obstacle')
-    start, end, height = (float(v) for v in
-                          scenario.parameters('sim_hardware')['obstacles'].split(':'))
-    height = height if block_height_m is None else float(block_height_m)
+    (block,) = parse_obstacles(scenario.parameters('sim_hardware')['obstacles'])
+    height = block.height if block_height_m is None else float(block_height_m)
     jobs, job_shifts = [], []
     for shift in shifts:
-        block = f'{start + shift:.5f}:{end + shift:.5f}:{height:.5f}'
+        placed = f'{block.x_start + shift:.5f}:{block.x_end + shift:.5f}:{height:.5f}'
+        parse_obstacles(placed)                    # a bad height is refused before any run
         for controller in scenario.controllers:
             jobs.append(('hexapod_obstacle', controller, None, seed, progress, None, None, False,
-                         {'sim_hardware': {'obstacles': block}}))
+                         {'sim_hardware': {'obstacles': placed}}))
             job_shifts.append(shift)
     return [{**record, 'block_shift_m': shift, 'block_height_m': height,
              'travelled_m': float(trace.body['x'][-1])}
