@@ -12,7 +12,7 @@ from geometry_msgs.msg import WrenchStamped
 from hexapod_compliance.hardware.protocol import BoardState, Fault
 from hexapod_compliance.locomotion.kinematics import JOINT_LIMITS
 from hexapod_compliance.nodes.leg_driver import LegDriverNode
-from hexapod_compliance.nodes.sim_hardware import SimHardwareNode
+from hexapod_compliance.nodes.sim_hardware import FACTOR_WINDOW_S, SimHardwareNode
 from hexapod_compliance.nodes.topics import LATCHED_QOS
 import numpy as np
 import pytest
@@ -286,6 +286,17 @@ def test_the_simulator_reports_each_fault_it_injects_with_its_time_on_the_clock(
     assert values['last_fault'] == 'front:dropout:0.2'
     assert before + 100.0 <= float(values['last_fault_at_s']) <= after + 100.0 + 1e-3
     assert float(values['real_time_factor']) > 0.0
+
+
+def test_a_report_at_once_after_another_repeats_the_measured_real_time_factor(rig):
+    """A fault reported a millisecond after the periodic report once read 0.000 x real time."""
+    graph, sim, driver, probe = rig
+    graph.spin_for(2.0 * FACTOR_WINDOW_S)
+    measured = sim.real_time_factor()
+    assert measured > 0.0
+    assert [sim.real_time_factor() for _ in range(100)] == [measured] * 100
+    graph.spin_for(2.0 * FACTOR_WINDOW_S)
+    assert sim.real_time_factor() > 0.0
 
 
 def test_bus_load_and_frame_counts_are_in_the_diagnostics(rig):

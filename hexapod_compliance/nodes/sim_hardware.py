@@ -38,6 +38,8 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
 BUS_OUTAGE = 'bus:outage:'
+FACTOR_WINDOW_S = 0.1
+"""The shortest wall time (s) the real-time factor is measured over."""
 
 STRUCTURAL = [
     ParameterSpec('robot', 'rig', 'Robot to simulate', choices=('rig', 'hexapod'),
@@ -130,6 +132,7 @@ class SimHardwareNode(Node):
                                                            topics.STATE_QOS)
         self.faults_injected, self.last_fault, self.last_fault_at = 0, '', math.nan
         self.last_report = (time.monotonic(), self.simulation.time)
+        self.measured_factor = None
         diagnostics_timer(self, self._publish_diagnostics)
         self.running = True
         self.thread = threading.Thread(target=self._run, name='physics', daemon=True)
@@ -156,11 +159,25 @@ class SimHardwareNode(Node):
         """Return the time on /clock now: the simulated time plus ``clock_offset_s``."""
         return self.simulation.time + self.tunable['clock_offset_s']
 
-    def _publish_diagnostics(self):
-        """Report the real-time factor since the last report and the last fault injected."""
+    def real_time_factor(self):
+        """
+        Return simulated over wall seconds since the last measure, over FACTOR_WINDOW_S at least.
+
+        A report sooner after the last (a fault's, at once) repeats the last measure: over a
+        millisecond the physics may not have stepped at all, and read 0 x real time.
+        """
         wall, simulated = time.monotonic(), self.simulation.time
-        factor = (simulated - self.last_report[1]) / max(1e-9, wall - self.last_report[0])
-        self.last_report = (wall, simulated)
+        elapsed = wall - self.last_report[0]
+        if self.measured_factor is not None and elapsed < FACTOR_WINDOW_S:
+            return self.measured_factor
+        factor = (simulated - self.last_report[1]) / max(1e-9, elapsed)
+        if elapsed >= FACTOR_WINDOW_S:
+            self.last_report, self.measured_factor = (wall, simulated), factor
+        return factor
+
+    def _publish_diagnostics(self):
+        """Report the real-time factor (:meth:`real_time_factor`) and the last fault injected."""
+        simulated, factor = self.simulation.time, self.real_time_factor()
         array = DiagnosticArray()
         array.header.stamp = time_message(self._clock_seconds())
         array.status.append(diagnostic_status(
