@@ -10,10 +10,17 @@ A probe node publishes a leg's raw force (stamped with the time of publishing), 
 and references at the control rate; the joint command carries the stamp of the force sample it
 answers. With ``trigger: timer`` (the default) the latency includes the wait for the next
 control tick; with ``trigger: force`` a cycle runs on each filtered force sample.
+
+The floor: the same messages through relay nodes that compute nothing (``relay=True``), a
+``relay_filter`` and a ``relay_controller`` with the real nodes' topics, QoS and trigger. What
+they take is rclpy's and DDS's own cost, which no control code can go below.
 """
 
+import argparse
+import signal
 import subprocess
 import sys
+import threading
 import time
 
 from hexapod_compliance.dds_environment import keep_dds_local, local_environment
@@ -21,6 +28,10 @@ import numpy as np
 
 LEG = 'front'
 JOINTS = (0.0, 2.3, 1.9)
+GOALS_S = {(1000.0, True): 1e-3, (500.0, False): 2e-3}
+"""The issue's p99 goals (s) by ``(rate_hz, composed)``; across processes with no loss too."""
+DRAIN_S = 0.2
+"""How long (s) answers are still taken after the last sample, which would count lost else."""
 
 
 def _graph_inputs(node):
@@ -57,24 +68,128 @@ def _graph_inputs(node):
     return publish
 
 
-def measure(rate_hz, composed, trigger='timer', executor='events', seconds=3.0):
+def relay_filter(_rate_hz, _trigger):
+    """Return a node with ``force_filter``'s messages: each raw sample, as filtered and contact."""
+    from geometry_msgs.msg import WrenchStamped
+    from rclpy.node import Node
+    from std_msgs.msg import Bool
+
+    from hexapod_compliance.nodes import topics
+    node = Node('relay_filter')
+    filtered = node.create_publisher(WrenchStamped, topics.leg_topic(LEG, topics.FORCE_FILTERED),
+                                     topics.SENSOR_QOS)
+    contact = node.create_publisher(Bool, topics.leg_topic(LEG, topics.CONTACT),
+                                    topics.SENSOR_QOS)
+
+    def on_raw(message):
+        filtered.publish(message)
+        contact.publish(Bool(data=True))
+    node.create_subscription(WrenchStamped, topics.leg_topic(LEG, topics.FORCE_RAW), on_raw,
+                             topics.FILTER_INPUT_QOS)
+    return node
+
+
+def relay_controller(rate_hz, trigger):
+    """
+    Return a node with ``impedance_controller``'s messages and trigger, and no control.
+
+    It keeps every input and answers with a joint command stamped as the force sample it
+    answers (and an impedance state), on each filtered sample or, with ``trigger: timer``, on
+    its tick at ``rate_hz``.
+    """
+    from geometry_msgs.msg import PointStamped, WrenchStamped
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Bool, Float64MultiArray
+
+    from hexapod_compliance.locomotion.body import joint_names
+    from hexapod_compliance.nodes import topics
+
+    def leg_topic(name):
+        return topics.leg_topic(LEG, name)
+    node = Node('relay_controller')
+    latest = {}
+    command = node.create_publisher(JointState, leg_topic(topics.JOINT_COMMAND),
+                                    topics.COMMAND_QOS)
+    state = node.create_publisher(Float64MultiArray, leg_topic(topics.IMPEDANCE_STATE),
+                                  topics.STATE_QOS)
+
+    def answer():
+        if 'force' in latest:
+            message = JointState(name=list(joint_names(LEG)), position=list(JOINTS))
+            message.header.stamp = latest['force'].header.stamp
+            command.publish(message)
+            state.publish(Float64MultiArray(data=[0.0] * 12))
+
+    def keep(name, answers=False):
+        def store(message):
+            latest[name] = message
+            if answers:
+                answer()
+        return store
+    for message_type, name, topic, qos in (
+            (JointState, 'joints', topics.JOINT_STATES, topics.STATE_QOS),
+            (Bool, 'contact', leg_topic(topics.CONTACT), topics.SENSOR_QOS),
+            (Bool, 'stance', leg_topic(topics.STANCE), topics.STATE_QOS),
+            (PointStamped, 'reference', leg_topic(topics.FOOT_REFERENCE), topics.STATE_QOS),
+            (WrenchStamped, 'desired', leg_topic(topics.FORCE_REFERENCE), topics.STATE_QOS)):
+        node.create_subscription(message_type, topic, keep(name), qos)
+    node.create_subscription(WrenchStamped, leg_topic(topics.FORCE_FILTERED),
+                             keep('force', trigger == 'force'), topics.SENSOR_QOS)
+    if trigger == 'timer':
+        node.create_timer(1.0 / rate_hz, answer)
+    return node
+
+
+RELAYS = (relay_filter, relay_controller)
+"""The floor's nodes, in the order of the path."""
+
+
+def _node_parameters(rate_hz, trigger):
+    """Return the filter's and the controller's parameters at ``rate_hz`` as name-value pairs."""
+    return ([('sample_rate_hz', float(rate_hz)), ('cutoff_hz', float(rate_hz) / 5.0)],
+            [('control_rate_hz', float(rate_hz)), ('trigger', trigger)])
+
+
+def _control_nodes(rate_hz, trigger):
+    from rclpy.parameter import Parameter
+
+    from hexapod_compliance.nodes.force_filter import ForceFilterNode
+    from hexapod_compliance.nodes.impedance_controller import ImpedanceControllerNode
+    return [node_class(parameter_overrides=[Parameter(n, value=v) for n, v in chosen])
+            for node_class, chosen in zip((ForceFilterNode, ImpedanceControllerNode),
+                                          _node_parameters(rate_hz, trigger))]
+
+
+def _control_commands(rate_hz, trigger):
+    return [[sys.executable, '-m', f'hexapod_compliance.nodes.{module}', '--ros-args',
+             *[a for n, v in chosen for a in ('-p', f'{n}:={v}')]]
+            for module, chosen in zip(('force_filter', 'impedance_controller'),
+                                      _node_parameters(rate_hz, trigger))]
+
+
+def _relay_commands(rate_hz, trigger):
+    return [[sys.executable, '-m', __name__, '--relay', str(index), '--rate', str(rate_hz),
+             '--trigger', trigger] for index in range(len(RELAYS))]
+
+
+def measure(rate_hz, composed, trigger='timer', executor='events', seconds=3.0, relay=False):
     """
     Measure the joint commands' latency at ``rate_hz``, composed or across processes.
 
     ``executor`` (``runner.EXECUTORS``) is what the nodes spin on: the probe's and the nodes'
     in this process when composed, the node processes' otherwise (the probe then spins on the
-    SingleThreadedExecutor). Returns the latencies (s) and, over the measured ``seconds``, the
-    force samples published and how many of them a command answered (the rest were lost or
-    skipped by the timer).
+    SingleThreadedExecutor). ``relay``: the relay nodes (the floor) instead of ``force_filter``
+    and ``impedance_controller``. Returns the latencies (s) and, over the measured
+    ``seconds``, the force samples published, how many of them a command answered (the rest
+    were lost or skipped by the timer) and the node processes' exit codes (SIGINT at the end).
     """
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
-    from rclpy.parameter import Parameter
     from sensor_msgs.msg import JointState
 
+    from hexapod_compliance.bringup import stop_processes
     from hexapod_compliance.nodes import topics
-    from hexapod_compliance.nodes.force_filter import ForceFilterNode
-    from hexapod_compliance.nodes.impedance_controller import ImpedanceControllerNode
     from hexapod_compliance.nodes.messages import stamp_seconds
     from hexapod_compliance.nodes.runner import EXECUTOR_ENVIRONMENT, make_executor
     probe = rclpy.create_node('latency_probe')
@@ -82,7 +197,7 @@ def measure(rate_hz, composed, trigger='timer', executor='events', seconds=3.0):
 
     def on_command(message):
         sent = stamp_seconds(message.header.stamp)
-        if sent > 0.0:
+        if sent > 0.0 and sent not in answered:      # a sample's first answer, not a repeat
             latencies.append(time.time() - sent)
             answered.add(sent)
     probe.create_subscription(JointState, topics.leg_topic(LEG, topics.JOINT_COMMAND),
@@ -90,24 +205,17 @@ def measure(rate_hz, composed, trigger='timer', executor='events', seconds=3.0):
     spinner = make_executor(executor) if composed else SingleThreadedExecutor()
     spinner.add_node(probe)
     nodes, processes = [], []
-    parameters = [('sample_rate_hz', float(rate_hz)), ('cutoff_hz', float(rate_hz) / 5.0),
-                  ('control_rate_hz', float(rate_hz)), ('trigger', trigger)]
     if composed:
-        nodes = [ForceFilterNode(parameter_overrides=[Parameter(n, value=v)
-                                                      for n, v in parameters[:2]]),
-                 ImpedanceControllerNode(parameter_overrides=[Parameter(n, value=v)
-                                                              for n, v in parameters[2:]])]
+        nodes = [relay(rate_hz, trigger) for relay in RELAYS] if relay else \
+            _control_nodes(rate_hz, trigger)
         for node in nodes:
             spinner.add_node(node)
     else:
         environment = local_environment(**{EXECUTOR_ENVIRONMENT: executor})
-        for module, chosen in (('force_filter', parameters[:2]),
-                               ('impedance_controller', parameters[2:])):
-            arguments = [a for n, v in chosen for a in ('-p', f'{n}:={v}')]
-            processes.append(subprocess.Popen(
-                [sys.executable, '-m', f'hexapod_compliance.nodes.{module}', '--ros-args',
-                 *arguments], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                env=environment))
+        for command in (_relay_commands(rate_hz, trigger) if relay
+                        else _control_commands(rate_hz, trigger)):
+            processes.append(subprocess.Popen(command, stdout=subprocess.DEVNULL,
+                                              stderr=subprocess.DEVNULL, env=environment))
     publish = _graph_inputs(probe)
     published = 0
     try:
@@ -126,37 +234,77 @@ def measure(rate_hz, composed, trigger='timer', executor='events', seconds=3.0):
             if time.monotonic() < warm_up:
                 latencies.clear()
                 answered.clear()
+        while time.monotonic() < end + DRAIN_S:       # the last samples' answers
+            spinner.spin_once(timeout_sec=period)
     finally:
         for node in nodes:
             spinner.remove_node(node)
             node.destroy_node()
         spinner.remove_node(probe)
         probe.destroy_node()
-        for process in processes:
-            process.terminate()
-            process.wait(timeout=10)
+        codes = stop_processes(dict(enumerate(processes)))
     return {'latencies': np.array(latencies), 'published': published,
-            'answered': len(answered)}
+            'answered': len(answered), 'exit_codes': list(codes.values())}
 
 
 def bench_latency(rates=(100.0, 500.0, 1000.0), executors=('events', 'single')):
-    """Measure the latency at each rate, composed and across processes, per trigger, executor."""
+    """
+    Measure the latency at each rate, composed and across processes, per trigger, executor.
+
+    At the goals' rates and placements (``GOALS_S``) the relays' floor is measured as well.
+    Keys: ``(rate_hz, composed, trigger, executor, relay)``.
+    """
     import rclpy
     keep_dds_local()
     rclpy.init()
     try:
-        return {(rate, composed, trigger, executor): measure(rate, composed, trigger, executor)
+        return {(rate, composed, trigger, executor, relay):
+                measure(rate, composed, trigger, executor, relay=relay)
                 for trigger in ('timer', 'force') for rate in rates
-                for composed in (True, False) for executor in executors}
+                for composed in (True, False) for executor in executors
+                for relay in ((False, True) if (rate, composed) in GOALS_S else (False,))}
     finally:
         rclpy.try_shutdown()
 
 
+def _p99(result):
+    latencies = result['latencies']
+    return np.percentile(latencies, 99) if len(latencies) else np.inf
+
+
+def goal_verdicts(results):
+    """
+    Return a line per goal of ``GOALS_S``: the best of the nodes' runs and of the relays'.
+
+    A run meets its goal when its p99 is below the goal and, across processes, every sample
+    was answered.
+    """
+    lines = []
+    for (rate, composed), goal in GOALS_S.items():
+        for relay in (False, True):
+            runs = {key: result for key, result in results.items()
+                    if key[:2] == (rate, composed) and key[4] == relay}
+            if not runs:
+                continue
+            key, best = min(runs.items(), key=lambda item: _p99(item[1]))
+            lossless = composed or best['answered'] >= best['published']
+            met = _p99(best) < goal and lossless
+            lines.append(f'  goal {rate:.0f} Hz {"composed" if composed else "processes"} p99 < '
+                         f'{goal * 1e3:.0f} ms{"" if composed else ", no loss"}: '
+                         f'{"relays (the floor)" if relay else "the nodes"} best '
+                         f'{_p99(best) * 1e3:.2f} ms ({key[2]}, {key[3]}), answered '
+                         f'{best["answered"]} of {best["published"]}: '
+                         f'{"met" if met else "not met"}')
+    return lines
+
+
 def format_latency(results):
-    """Format the latency distributions and the samples answered for people."""
-    lines = ['force sample -> force_filter -> impedance_controller -> joint command latency:']
-    for (rate, composed, trigger, executor), result in results.items():
-        where = ('composed ' if composed else 'processes') + f' {trigger:<5} {executor:<6}'
+    """Format the latency distributions, the samples answered and the goals for people."""
+    lines = ['force sample -> force_filter -> impedance_controller -> joint command latency '
+             '("relay": the same messages through nodes that compute nothing):']
+    for (rate, composed, trigger, executor, relay), result in results.items():
+        where = ('composed ' if composed else 'processes') + \
+            f' {trigger:<5} {executor:<6} {"relay" if relay else "nodes"}'
         latencies = result['latencies']
         if len(latencies) == 0:
             lines.append(f'  {rate:6.0f} Hz {where}  no commands received')
@@ -165,4 +313,32 @@ def format_latency(results):
         lines.append(f'  {rate:6.0f} Hz {where}  p50 {p50:6.2f} ms  p99 {p99:6.2f} ms  '
                      f'max {latencies.max() * 1e3:6.2f} ms  answered {result["answered"]} of '
                      f'{result["published"]} samples')
-    return '\n'.join(lines)
+    return '\n'.join(lines + goal_verdicts(results))
+
+
+def main(args=None):
+    """Spin one relay node (``--relay 0``: the filter, ``1``: the controller) until stopped."""
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    from hexapod_compliance.nodes.runner import process_executor, tear_down
+    parser = argparse.ArgumentParser(description='A relay node of the latency floor.')
+    parser.add_argument('--relay', type=int, choices=range(len(RELAYS)), required=True)
+    parser.add_argument('--rate', type=float, required=True)
+    parser.add_argument('--trigger', choices=('timer', 'force'), required=True)
+    arguments = parser.parse_args(args)
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    keep_dds_local()
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    node = RELAYS[arguments.relay](arguments.rate, arguments.trigger)
+    executor = process_executor()
+    executor.add_node(node)
+    while not stop.is_set():
+        executor.spin_once(timeout_sec=0.1)
+    tear_down([node], executor, rclpy.get_default_context())
+
+
+if __name__ == '__main__':
+    main()
