@@ -12,3 +12,4 @@ leg_driver:
     timeout_action: hold
     heartbeat_timeout_s: 0.5
     bus_timeout_s: 1.0
+    clamp_tolerance_rad: 0.05    # a command further outside the joint limits is refused, not clamped

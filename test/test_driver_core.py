@@ -28,15 +28,22 @@ def alive(d, now=0.0):
     return d
 
 
-@given(st.tuples(*[st.floats(-10.0, 10.0)] * 3))
-def test_every_setpoint_is_clamped_to_the_joint_limits(command):
-    d = alive(driver())
+@given(st.tuples(*[st.floats(-10.0, 10.0)] * 3), st.sampled_from([0.0, 0.05, 0.5]))
+def test_a_setpoint_is_clamped_to_the_joint_limits_or_refused_when_far_outside(
+        command, tolerance):
+    d = alive(driver(clamp_tolerance_rad=tolerance))
+    q = np.array(command)
+    outside = np.max(np.maximum(JOINT_LIMITS[:, 0] - q, q - JOINT_LIMITS[:, 1]))
+    board = d.boards['front']
+    if outside > tolerance:
+        with pytest.raises(ValueError, match='outside the joint limits'):
+            d.setpoint('front', command, 0.1)
+        assert (board.refused_commands, board.frames_sent, board.last_command) == (1, 0, None)
+        return
     frame = d.setpoint('front', command, 0.1)
     sent = np.array(protocol.decode(frame).values)
     assert np.all(sent >= JOINT_LIMITS[:, 0]) and np.all(sent <= JOINT_LIMITS[:, 1])
-    inside = np.all((np.array(command) >= JOINT_LIMITS[:, 0]) &
-                    (np.array(command) <= JOINT_LIMITS[:, 1]))
-    assert d.boards['front'].clamped_setpoints == (0 if inside else 1)
+    assert board.clamped_setpoints == (0 if outside <= 0.0 else 1)
 
 
 @pytest.mark.parametrize('bad', [[math.nan, 2.0, 1.5], [0.0, math.inf, 1.5], [0.0, 2.0]])
@@ -200,14 +207,16 @@ def test_a_driver_that_hears_a_board_in_its_emergency_stop_is_stopped_until_rese
     assert not d.emergency_stopped                   # 0.1 s after the reset, as before
 
 
-def test_invalid_watchdog_settings_are_refused():
+def test_invalid_watchdog_and_clamp_settings_are_refused_and_the_old_ones_kept():
     d = driver()
-    for args, reason in (((0.0, 0.5, 'hold'), 'command_timeout_s'),
-                         ((0.2, math.nan, 'hold'), 'heartbeat_timeout_s'),
-                         ((0.2, 0.5, 'panic'), 'timeout_action')):
+    for args, reason in (((0.0, 0.5, 'hold', 0.05), 'command_timeout_s'),
+                         ((0.2, math.nan, 'hold', 0.05), 'heartbeat_timeout_s'),
+                         ((0.2, 0.5, 'panic', 0.05), 'timeout_action'),
+                         ((0.1, 0.5, 'hold', -0.01), 'clamp_tolerance_rad'),
+                         ((0.1, 0.5, 'hold', math.inf), 'clamp_tolerance_rad')):
         with pytest.raises(ValueError, match=reason):
             d.configure(*args)
-    assert d.timeout_action == 'hold'
+    assert (d.command_timeout_s, d.timeout_action, d.clamp_tolerance_rad) == (0.2, 'hold', 0.05)
 
 
 def test_tool_sensor_frames_fill_the_tool_wrench():

@@ -105,18 +105,24 @@ def test_double_support_on_hard_ground_each_foot_reads_half_the_body_weight(rig)
 def test_setpoints_are_clamped_to_the_joint_limits_and_the_clamp_reported(rig):
     graph, sim, driver, probe = rig
     beyond = front_joints(probe).copy()
-    beyond[2] = JOINT_LIMITS[2, 1] + 0.5                   # knee past 148 deg
+    beyond[2] = JOINT_LIMITS[2, 1] + 0.03                  # knee past 148 deg, within 0.05 rad
     command_loop(graph, probe, beyond, 1.5)
     assert front_joints(probe)[2] <= JOINT_LIMITS[2, 1] + math.radians(1.0)
     assert int(probe.value(FRONT, 'clamped_setpoints')) > 0
     assert not sim.simulation.boards['front'].faults      # the board never saw it out of range
 
 
-def test_a_nan_command_is_refused_and_nothing_moves(rig):
+@pytest.mark.parametrize('joint, bad', [(0, math.nan), (2, JOINT_LIMITS[2, 1] + 0.5)],
+                         ids=['nan root', 'knee 0.5 rad past its limit'])
+def test_a_nan_or_far_out_of_range_command_is_refused_and_nothing_moves(rig, joint, bad):
     graph, sim, driver, probe = rig
     before = front_joints(probe)
-    command_loop(graph, probe, [math.nan, before[1], before[2]], 0.6)
-    assert graph.spin_until(lambda: int(probe.value(FRONT, 'refused_commands') or 0) > 0, 2.0)
+    command = before.copy()
+    command[joint] = bad
+    refused = int(probe.value(FRONT, 'refused_commands') or 0)
+    command_loop(graph, probe, command, 0.6)
+    assert graph.spin_until(
+        lambda: int(probe.value(FRONT, 'refused_commands') or 0) > refused, 2.0)
     np.testing.assert_allclose(front_joints(probe), before, atol=math.radians(0.5))
 
 

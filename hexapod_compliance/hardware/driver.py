@@ -5,10 +5,11 @@ The leg driver's logic without ROS or I/O: what the bus says, what to send, and 
 
 :class:`LegDriver` keeps one :class:`BoardView` per board from the frames it is handed
 (rejecting malformed, unknown and stale frames with a counted reason), turns joint commands into
-setpoint frames (NaN refused, every setpoint clamped to the joint limits, nothing sent to a
-board that is not alive), and runs the watchdogs: no command for ``command_timeout_s`` -> hold
-(or disable) the boards; no heartbeat for ``heartbeat_timeout_s`` -> the board is reported ERROR
-and not commanded until its heartbeat returns. Times are seconds on any monotonic clock.
+setpoint frames (NaN and commands far outside the joint limits refused, the rest clamped to the
+limits, nothing sent to a board that is not alive), and runs the watchdogs: no command for
+``command_timeout_s`` -> hold (or disable) the boards; no heartbeat for ``heartbeat_timeout_s``
+-> the board is reported ERROR and not commanded until its heartbeat returns. Times are seconds
+on any monotonic clock.
 """
 
 from collections import Counter, deque
@@ -68,18 +69,22 @@ class LegDriver:
     heartbeat_timeout_s : float
         Age of the last heartbeat after which a board is reported ERROR and not commanded.
     timeout_action : {'hold', 'disable'}
+    clamp_tolerance_rad : float
+        How far (rad) a joint command may pass a joint limit and still be clamped to it;
+        further, it is refused.
 
     """
 
     def __init__(self, legs, command_timeout_s=0.2, heartbeat_timeout_s=0.5,
-                 timeout_action='hold', tool_node=None):
+                 timeout_action='hold', tool_node=None, clamp_tolerance_rad=0.05):
         self.boards = {leg: BoardView(leg, node, np.asarray(limits, dtype=float))
                        for leg, (node, limits) in legs.items()}
         self.by_node = {board.node: board for board in self.boards.values()}
         self.tool_node = tool_node
         self.tool_wrench = np.zeros(6)
         self.new_tool_wrench = False
-        self.configure(command_timeout_s, heartbeat_timeout_s, timeout_action)
+        self.configure(command_timeout_s, heartbeat_timeout_s, timeout_action,
+                       clamp_tolerance_rad)
         self.rejected = Counter()
         """Rejected frames by reason: 'malformed', 'unknown node', 'stale'."""
         self.last_rejection = ''
@@ -91,14 +96,18 @@ class LegDriver:
         self.last_reset = None
         self._traffic = deque()
 
-    def configure(self, command_timeout_s, heartbeat_timeout_s, timeout_action):
-        """Set the watchdog settings; raise :class:`ValueError` on a bad one."""
+    def configure(self, command_timeout_s, heartbeat_timeout_s, timeout_action,
+                  clamp_tolerance_rad):
+        """Set the watchdog and clamp settings; raise :class:`ValueError` on a bad one."""
         if not (math.isfinite(command_timeout_s) and command_timeout_s > 0.0):
             raise ValueError(f'command_timeout_s must be positive, got {command_timeout_s}')
         if not (math.isfinite(heartbeat_timeout_s) and heartbeat_timeout_s > 0.0):
             raise ValueError(f'heartbeat_timeout_s must be positive, got {heartbeat_timeout_s}')
         if timeout_action not in TIMEOUT_ACTIONS:
             raise ValueError(f'timeout_action must be one of {TIMEOUT_ACTIONS}')
+        if not (math.isfinite(clamp_tolerance_rad) and clamp_tolerance_rad >= 0.0):
+            raise ValueError(f'clamp_tolerance_rad must be >= 0, got {clamp_tolerance_rad}')
+        self.clamp_tolerance_rad = float(clamp_tolerance_rad)
         self.command_timeout_s = float(command_timeout_s)
         self.heartbeat_timeout_s = float(heartbeat_timeout_s)
         self.timeout_action = timeout_action
@@ -200,15 +209,24 @@ class LegDriver:
         """
         Return the setpoint frame for ``leg``'s joint ``positions`` (rad), or None.
 
-        Raises :class:`ValueError` for a non-finite command (nothing is sent). The setpoint
-        is clamped to the joint limits (counted). None when the board is not alive, or the
-        driver is emergency-stopped.
+        Raises :class:`ValueError` for a non-finite command, or one further than
+        ``clamp_tolerance_rad`` outside the joint limits (nothing is sent, counted: such a
+        command is not the controller's, whose inverse kinematics stays inside them, and
+        clamped it would throw the leg to its limit). A setpoint within the tolerance is
+        clamped to the limits (counted). None when the board is not alive, or the driver is
+        emergency-stopped.
         """
         board = self.boards[leg]
         q = np.asarray(positions, dtype=float)
         if q.shape != (3,) or not np.all(np.isfinite(q)):
             board.refused_commands += 1
             raise ValueError(f'{leg}: joint command must be 3 finite angles, got {q.tolist()}')
+        outside = float(np.max(np.maximum(board.limits[:, 0] - q, q - board.limits[:, 1])))
+        if outside > self.clamp_tolerance_rad:
+            board.refused_commands += 1
+            raise ValueError(f'{leg}: joint command {np.round(q, 4).tolist()} is {outside:.4f} '
+                             f'rad outside the joint limits (clamp_tolerance_rad '
+                             f'{self.clamp_tolerance_rad:g})')
         board.last_command = now
         self.timed_out = False
         if not board.alive or self.emergency_stopped:

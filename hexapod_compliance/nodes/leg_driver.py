@@ -76,6 +76,8 @@ TUNABLE = [
                   choices=TIMEOUT_ACTIONS),
     ParameterSpec('bus_timeout_s', 1.0, 'Silence from every board for this long: reopen the bus',
                   0.1, 60.0),
+    ParameterSpec('clamp_tolerance_rad', 0.05, 'A joint command up to this far outside the '
+                  'joint limits is clamped to them; further, refused', 0.0, 0.5),
 ]
 
 
@@ -95,7 +97,8 @@ class LegDriverNode(Node):
         self.driver = LegDriver(nodes, self.tunable['command_timeout_s'],
                                 self.tunable['heartbeat_timeout_s'],
                                 self.tunable['timeout_action'],
-                                tool_node=self.settings['tool_node'] or None)
+                                tool_node=self.settings['tool_node'] or None,
+                                clamp_tolerance_rad=self.tunable['clamp_tolerance_rad'])
         self.parameter_log = ParameterLog(self, validating_callback(TUNABLE, self._apply))
         self.bus_settings = BusSettings(self.settings['can_interface'],
                                         self.settings['can_channel'],
@@ -153,7 +156,7 @@ class LegDriverNode(Node):
         merged = {**self.tunable, **changes}
         with self.lock:
             self.driver.configure(merged['command_timeout_s'], merged['heartbeat_timeout_s'],
-                                  merged['timeout_action'])
+                                  merged['timeout_action'], merged['clamp_tolerance_rad'])
         self.tunable = merged
 
     def now(self):
@@ -422,7 +425,8 @@ class LegDriverNode(Node):
                 if new and level == 0:
                     level, message = 1, ', '.join(
                         f'{count} {what}' for what, count in (
-                            ('joint commands refused (not 3 finite angles)', new.get('refused')),
+                            ('joint commands refused (not 3 finite angles, or far outside '
+                             'the limits)', new.get('refused')),
                             ('joint commands clamped to the joint limits', new.get('clamped')),
                             (f'command timeouts ({self.driver.timeout_action})',
                              new.get('timeouts'))) if count)

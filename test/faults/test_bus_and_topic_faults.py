@@ -18,6 +18,7 @@ import can
 from geometry_msgs.msg import PointStamped, Twist
 from hexapod_compliance.hardware.bus import BusSettings, open_bus
 from hexapod_compliance.hardware.protocol import Function
+from hexapod_compliance.locomotion.kinematics import JOINT_LIMITS
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import time_message
 from hypothesis import given, HealthCheck, settings, strategies as st
@@ -112,8 +113,14 @@ def test_a_flood_of_frames_does_not_stop_the_control(rig, injector):
     walks_on(rig)
 
 
+# Just past three limits (within clamp_tolerance_rad 0.05): clamped; far past them: refused.
+JUST_PAST = tuple(round(float(v), 4) for v in (
+    JOINT_LIMITS[0, 1] + 0.03, JOINT_LIMITS[1, 0] - 0.03, JOINT_LIMITS[2, 1] + 0.03))
+
+
 @pytest.mark.parametrize('bad, what', [((math.nan, 0.5, 1.2), 'refused'),
-                                       ((3.0, -3.0, 3.0), 'clamped')])
+                                       ((3.0, -3.0, 3.0), 'refused'),
+                                       (JUST_PAST, 'clamped')])
 def test_bad_joint_commands_never_leave_the_joint_limits(rig, bad, what):
     publisher = rig.node.create_publisher(type(joint_command('front', bad)),
                                           topics.leg_topic('front', topics.JOINT_COMMAND),
@@ -126,8 +133,12 @@ def test_bad_joint_commands_never_leave_the_joint_limits(rig, bad, what):
     seen = rig.wait_for_status(injected, 'leg_driver: front board',
                                lambda s: what in s.message)
     rig.node.destroy_publisher(publisher)
+    rig.spin_until(lambda: False, 0.5)
+    x = np.array([x for wall, _, x in rig.watch.odom if wall >= injected.wall])
+    slid = np.max(np.maximum.accumulate(x) - x)
     record('topic', f'20 joint commands {bad} on /front/joint_command', injected, seen,
-           f'{what}; no setpoint outside the limits on the bus', 'nothing')
+           f'{what}; no setpoint outside the limits on the bus; the body slid back '
+           f'{slid * 1000:.0f} mm at most in the 0.7 s after', 'nothing')
     walks_on(rig)
 
 
