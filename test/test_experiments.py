@@ -14,9 +14,9 @@ import math
 from hexapod_compliance import cli
 from hexapod_compliance.control.force_distribution import inside_cone
 from hexapod_compliance.experiments import metrics, plots
-from hexapod_compliance.experiments.lockstep import LockstepExperiment, run_lockstep
+from hexapod_compliance.experiments.lockstep import LockstepExperiment
 from hexapod_compliance.experiments.report import (
-    obstacle_study, obstacle_summary, run_experiment, write_report)
+    obstacle_study, obstacle_summary, run_experiment, run_many, write_report)
 from hexapod_compliance.experiments.scenarios import scenario, SCENARIOS
 from hexapod_compliance.experiments.timeseries import Trace
 import numpy as np
@@ -60,10 +60,10 @@ def test_energy_of_the_joints_is_the_motor_model_integrated():
 @pytest.fixture(scope='module')
 def short_runs():
     """rig_sand (two gait cycles) under every controller, and the static load step."""
-    runs = {c: run_experiment('rig_sand', c, 12.0)[0] for c in
-            ('open_loop', 'adaptive', 'fuzzy_adaptive')}
-    runs['static'] = run_experiment('rig_static_sand', 'fuzzy_adaptive', 6.0)[0]
-    return runs
+    names = ('open_loop', 'adaptive', 'fuzzy_adaptive', 'static')
+    results = run_many([('rig_sand', c, 12.0) for c in names[:3]] +
+                       [('rig_static_sand', 'fuzzy_adaptive', 6.0)])
+    return {name: record for name, (record, _) in zip(names, results)}
 
 
 def test_compliance_holds_the_force_and_the_body_far_better_than_open_loop(short_runs):
@@ -210,10 +210,26 @@ def test_the_obstacle_study_refuses_a_block_height_the_simulator_does_not_take_b
         obstacle_study(block_height_m=0.5)
 
 
+BLOCKS = ('0.3039:0.4039:0.02', '0.2408:0.3408:0.02', '0.27237:0.37237:0.02')
+
+
+@pytest.fixture(scope='module')
+def hexapod_runs():
+    """
+    ``{block: (record, trace)}`` of hexapod_obstacle, and ``'foam'``: hexapod_soft's.
+
+    Under active compliance, run side by side.
+    """
+    jobs = [('hexapod_obstacle', 'active_compliance', None, 0, False, None, None, False,
+             {'sim_hardware': {'obstacles': block}}) for block in BLOCKS]
+    return dict(zip(BLOCKS + ('foam',),
+                    run_many(jobs + [('hexapod_soft', 'active_compliance')])))
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize('block', ['0.3039:0.4039:0.02', '0.2408:0.3408:0.02',
-                                   '0.27237:0.37237:0.02'])
-def test_the_hexapod_passes_the_block_without_a_swing_spike_above_the_stated_40_n(block):
+@pytest.mark.parametrize('block', BLOCKS)
+def test_the_hexapod_passes_the_block_without_a_swing_spike_above_the_stated_40_n(block,
+                                                                                  hexapod_runs):
     """
     hexapod_obstacle under active compliance, the 2 cm block 3.9 mm further, 5.9 and 2.8 cm nearer.
 
@@ -225,10 +241,7 @@ def test_the_hexapod_passes_the_block_without_a_swing_spike_above_the_stated_40_
     landing point that the gait, slowing at its support margin, moved by 3.5 cm a cycle, and
     met the face at 46.8 N; now it comes straight down once its transfer is over.
     """
-    base = scenario('hexapod_obstacle')
-    placed = replace(base, overrides={**base.overrides, 'sim_hardware': {'obstacles': block}})
-    trace = run_lockstep(placed, 'active_compliance')
-    record = metrics.evaluate(trace, placed.measured_leg, placed.settle_s)
+    record, trace = hexapod_runs[block]
     assert record['swing_force_peak_n'] < 40.0              # measured 21.5 N, 27.5 N, 8.7 N
     assert trace.body['x'][-1] > 0.5                        # measured 0.59 m, 0.60 m, 0.55 m
 
@@ -298,7 +311,7 @@ def test_a_velocity_step_as_a_swing_ends_does_not_drag_the_rig_back(swing_done):
 
 
 @pytest.mark.slow
-def test_the_hexapod_on_foam_keeps_its_clearance_within_the_papers_centimetre():
+def test_the_hexapod_on_foam_keeps_its_clearance_within_the_papers_centimetre(hexapod_runs):
     """
     hexapod_soft (400 N/m foam, 4-6 cm sinkage) under active compliance with sinkage learnt.
 
@@ -307,8 +320,6 @@ def test_the_hexapod_on_foam_keeps_its_clearance_within_the_papers_centimetre():
     alone on its side sank to its reach); before the unloading stiffness was observed the body
     rose 7 mm at every change of tripod (11.6 mm, 1.8 deg).
     """
-    soft = scenario('hexapod_soft')
-    record = metrics.evaluate(run_lockstep(soft, 'active_compliance'), soft.measured_leg,
-                              soft.settle_s)
+    record, _ = hexapod_runs['foam']
     assert record['body_height_fluctuation_mm'] < 10.0
     assert record['attitude_fluctuation_deg'] < 1.0

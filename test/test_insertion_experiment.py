@@ -9,7 +9,7 @@ import can
 from hexapod_compliance.control.insertion import Phase
 from hexapod_compliance.experiments.lockstep import LockstepExperiment
 from hexapod_compliance.experiments.metrics import insertion_measures
-from hexapod_compliance.experiments.report import run_experiment, write_plots
+from hexapod_compliance.experiments.report import run_many, write_plots
 from hexapod_compliance.experiments.scenarios import scenario
 from hexapod_compliance.experiments.timeseries import Series, TOOL_CHANNELS
 from hexapod_compliance.hardware.driver import LegDriver
@@ -67,11 +67,20 @@ def test_insertion_measures_count_the_contact_lost_on_the_funnel_only():
     assert measures['insertion_time_s'] == pytest.approx(0.5)
 
 
+LAWS = ('normal_tangent', 'linear')
+
+
+@pytest.fixture(scope='module')
+def insertions():
+    """``{law: (record, trace)}`` of the insertion scenario, the laws run side by side."""
+    return dict(zip(LAWS, run_many(('insertion', law) for law in LAWS)))
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize('law', ['normal_tangent', 'linear'])
-def test_the_hexapod_inserts_the_tube_by_moving_its_body(law, tmp_path):
+@pytest.mark.parametrize('law', LAWS)
+def test_the_hexapod_inserts_the_tube_by_moving_its_body(law, insertions, tmp_path):
     """Hole 4 cm left of and 1.5 cm above the tube: each law gets it in, in simulation."""
-    record, trace, _ = run_experiment('insertion', law)
+    record, trace = insertions[law]
     assert record['inserted'] and trace.metadata['tube_in_bore']
     assert record['insertion_time_s'] < scenario('insertion').duration_s
     tool = trace.tool
