@@ -11,8 +11,9 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from hexapod_compliance.hardware.protocol import BoardState, Fault
 from hexapod_compliance.locomotion.kinematics import JOINT_LIMITS
+from hexapod_compliance.nodes import sim_hardware
 from hexapod_compliance.nodes.leg_driver import LegDriverNode
-from hexapod_compliance.nodes.sim_hardware import FACTOR_WINDOW_S, SimHardwareNode
+from hexapod_compliance.nodes.sim_hardware import SimHardwareNode
 from hexapod_compliance.nodes.topics import LATCHED_QOS
 import numpy as np
 import pytest
@@ -294,14 +295,18 @@ def test_the_simulator_reports_each_fault_it_injects_with_its_time_on_the_clock(
     assert float(values['real_time_factor']) > 0.0
 
 
-def test_a_report_at_once_after_another_repeats_the_measured_real_time_factor(rig):
+def test_a_report_at_once_after_another_repeats_the_measured_real_time_factor(
+        rig, monkeypatch):
     """A fault reported a millisecond after the periodic report once read 0.000 x real time."""
     graph, sim, driver, probe = rig
-    graph.spin_for(2.0 * FACTOR_WINDOW_S)
+    graph.spin_for(3.0 * sim_hardware.FACTOR_WINDOW_S)
     measured = sim.real_time_factor()
     assert measured > 0.0
+    # Every call from now on comes sooner than the window after that measure.
+    monkeypatch.setattr(sim_hardware, 'FACTOR_WINDOW_S', 60.0)
     assert [sim.real_time_factor() for _ in range(100)] == [measured] * 100
-    graph.spin_for(2.0 * FACTOR_WINDOW_S)
+    monkeypatch.undo()
+    graph.spin_for(3.0 * sim_hardware.FACTOR_WINDOW_S)
     assert sim.real_time_factor() > 0.0
 
 
