@@ -69,7 +69,11 @@ def _graph_inputs(node):
 
 
 def relay_filter(_rate_hz, _trigger):
-    """Return a node with ``force_filter``'s messages: each raw sample, as filtered and contact."""
+    """
+    Return a node with ``force_filter``'s messages: each raw sample, as filtered and contact.
+
+    Rate and trigger are not its to use: every relay of :data:`RELAYS` takes both.
+    """
     from geometry_msgs.msg import WrenchStamped
     from rclpy.node import Node
     from std_msgs.msg import Bool
@@ -254,8 +258,8 @@ def bench_latency(rates=(100.0, 500.0, 1000.0), executors=('events', 'single')):
     At the goals' rates and placements (``GOALS_S``) the relays' floor is measured as well.
     Keys: ``(rate_hz, composed, trigger, executor, relay)``.
     """
+    keep_dds_local()                     # before rclpy is imported
     import rclpy
-    keep_dds_local()
     rclpy.init()
     try:
         return {(rate, composed, trigger, executor, relay):
@@ -318,6 +322,7 @@ def format_latency(results):
 
 def main(args=None):
     """Spin one relay node (``--relay 0``: the filter, ``1``: the controller) until stopped."""
+    keep_dds_local()                     # before rclpy is imported
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
@@ -330,7 +335,6 @@ def main(args=None):
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
-    keep_dds_local()
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = RELAYS[arguments.relay](arguments.rate, arguments.trigger)
     executor = process_executor()
