@@ -17,6 +17,7 @@ they take is rclpy's and DDS's own cost, which no control code can go below.
 """
 
 import argparse
+import functools
 import signal
 import subprocess
 import sys
@@ -68,18 +69,19 @@ def _graph_inputs(node):
     return publish
 
 
-def relay_filter(_rate_hz, _trigger):
+def relay_filter(_rate_hz, _trigger, **node_options):
     """
     Return a node with ``force_filter``'s messages: each raw sample, as filtered and contact.
 
-    Rate and trigger are not its to use: every relay of :data:`RELAYS` takes both.
+    Rate and trigger are not its to use: every relay of :data:`RELAYS` takes both (and
+    ``node_options`` for :class:`rclpy.node.Node`).
     """
     from geometry_msgs.msg import WrenchStamped
     from rclpy.node import Node
     from std_msgs.msg import Bool
 
     from hexapod_compliance.nodes import topics
-    node = Node('relay_filter')
+    node = Node('relay_filter', **node_options)
     filtered = node.create_publisher(WrenchStamped, topics.leg_topic(LEG, topics.FORCE_FILTERED),
                                      topics.SENSOR_QOS)
     contact = node.create_publisher(Bool, topics.leg_topic(LEG, topics.CONTACT),
@@ -93,13 +95,13 @@ def relay_filter(_rate_hz, _trigger):
     return node
 
 
-def relay_controller(rate_hz, trigger):
+def relay_controller(rate_hz, trigger, **node_options):
     """
     Return a node with ``impedance_controller``'s messages and trigger, and no control.
 
     It keeps every input and answers with a joint command stamped as the force sample it
     answers (and an impedance state), on each filtered sample or, with ``trigger: timer``, on
-    its tick at ``rate_hz``.
+    its tick at ``rate_hz``. ``node_options`` go to :class:`rclpy.node.Node`.
     """
     from geometry_msgs.msg import PointStamped, WrenchStamped
     from rclpy.node import Node
@@ -111,7 +113,7 @@ def relay_controller(rate_hz, trigger):
 
     def leg_topic(name):
         return topics.leg_topic(LEG, name)
-    node = Node('relay_controller')
+    node = Node('relay_controller', **node_options)
     latest = {}
     command = node.create_publisher(JointState, leg_topic(topics.JOINT_COMMAND),
                                     topics.COMMAND_QOS)
@@ -326,7 +328,7 @@ def main(args=None):
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
-    from hexapod_compliance.nodes.runner import process_executor, tear_down
+    from hexapod_compliance.nodes.runner import spin_until_stopped
     parser = argparse.ArgumentParser(description='A relay node of the latency floor.')
     parser.add_argument('--relay', type=int, choices=range(len(RELAYS)), required=True)
     parser.add_argument('--rate', type=float, required=True)
@@ -336,12 +338,8 @@ def main(args=None):
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    node = RELAYS[arguments.relay](arguments.rate, arguments.trigger)
-    executor = process_executor()
-    executor.add_node(node)
-    while not stop.is_set():
-        executor.spin_once(timeout_sec=0.1)
-    tear_down([node], executor, rclpy.get_default_context())
+    spin_until_stopped([functools.partial(RELAYS[arguments.relay], arguments.rate,
+                                          arguments.trigger)], lambda _: not stop.is_set())
 
 
 if __name__ == '__main__':
