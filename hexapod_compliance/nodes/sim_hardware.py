@@ -131,7 +131,7 @@ class SimHardwareNode(Node):
         self.diagnostics_publisher = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                                            topics.STATE_QOS)
         self.faults_injected, self.last_fault, self.last_fault_at = 0, '', math.nan
-        self.last_report = (time.monotonic(), self.simulation.time)
+        self.last_measure = (time.monotonic(), self.simulation.time)
         self.measured_factor = None
         diagnostics_timer(self, self._publish_diagnostics)
         self.running = True
@@ -167,12 +167,12 @@ class SimHardwareNode(Node):
         millisecond the physics may not have stepped at all, and read 0 x real time.
         """
         wall, simulated = time.monotonic(), self.simulation.time
-        elapsed = wall - self.last_report[0]
+        elapsed = wall - self.last_measure[0]
         if self.measured_factor is not None and elapsed < FACTOR_WINDOW_S:
             return self.measured_factor
-        factor = (simulated - self.last_report[1]) / max(1e-9, elapsed)
+        factor = (simulated - self.last_measure[1]) / max(1e-9, elapsed)
         if elapsed >= FACTOR_WINDOW_S:
-            self.last_report, self.measured_factor = (wall, simulated), factor
+            self.last_measure, self.measured_factor = (wall, simulated), factor
         return factor
 
     def _publish_diagnostics(self):
