@@ -1,4 +1,5 @@
-# Two commands do all the set-up: `make demo` and `make test` (both create .venv on first use).
+# Two commands do all the set-up: `make demo` and `make test` (both create .venv on first use);
+# `make quick` is the quick tier of the tests.
 PYTHON ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
@@ -7,7 +8,7 @@ STAMP := $(VENV)/.installed
 # DDS discovery stays on this machine (never multicast off it).
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 
-.PHONY: venv demo test bench lint clean
+.PHONY: venv demo test quick bench lint clean
 
 venv: $(STAMP)
 
@@ -24,6 +25,10 @@ demo: venv
 
 test: venv
 	$(BIN)/python -m pytest
+
+# The quick tier: the algorithm, protocol and simulation tests, no ROS graph and no process.
+quick: venv
+	$(BIN)/python -m pytest -m 'not graph and not slow'
 
 bench: venv
 	$(BIN)/hexapod-compliance bench

@@ -12,7 +12,9 @@ Each node runs in a process group of its own, so a terminal's Ctrl-C reaches the
 alone. Each child also gets SIGTERM if the bring-up itself dies (Linux ``PR_SET_PDEATHSIG``,
 set by the node itself at start-up: see :data:`PARENT_ENVIRONMENT`), so no node is left
 orphaned. ``--composed`` runs all nodes in one process on a single-threaded executor, over an
-in-process CAN bus.
+in-process CAN bus. ``--set [NODE:]NAME=VALUE`` overrides a parameter of the scenario's file (a
+bare NAME: every node). The bring-up prints the simulator's pace whenever it changes: a machine
+that cannot keep real time is never silent (:class:`PaceReport`).
 """
 
 import os
@@ -22,8 +24,10 @@ import subprocess
 import sys
 import time
 
+from diagnostic_msgs.msg import DiagnosticArray
 from hexapod_compliance.dds_environment import keep_dds_local, local_environment
 from hexapod_compliance.nodes.runner import PARENT_ENVIRONMENT, spin_until_stopped
+from hexapod_compliance.overrides import parse_overrides, ros_arguments
 from hexapod_compliance.resources import resource_path
 
 NODES = ('sim_hardware', 'leg_driver', 'force_filter', 'impedance_controller',
@@ -97,10 +101,107 @@ def stop_processes(processes, timeout=STOP_TIMEOUT_S):
     return {name: codes[name] for name in processes}
 
 
-def run_processes(scenario, log_directory, duration=None):
-    """Run the graph as processes until Ctrl-C, SIGTERM, ``duration`` s, or a node dies."""
-    processes = start_processes(scenario, log_directory)
+def graph_defaults():
+    """
+    Return ``{node: {parameter: default}}`` of the graph's nodes (what ``--set`` types by).
+
+    Every :class:`~hexapod_compliance.nodes.parameters.ParameterSpec` of a node's module, and
+    rclpy's own ``use_sim_time``.
+    """
+    import importlib
+
+    from hexapod_compliance.nodes.parameters import ParameterSpec
+    defaults = {}
+    for name in NODES:
+        specs = {'use_sim_time': False}
+        for value in vars(importlib.import_module(f'hexapod_compliance.nodes.{name}')).values():
+            for spec in value if isinstance(value, list) else [value]:
+                if isinstance(spec, ParameterSpec):
+                    specs[spec.name] = spec.default
+        defaults[name] = specs
+    return defaults
+
+
+def override_arguments(entries):
+    """
+    Return ``--set [NODE:]NAME=VALUE`` entries as ROS arguments, node by node.
+
+    A bare NAME goes to every node that has that parameter (a ``-p NAME:=VALUE`` for all
+    nodes would lose to the scenario file's entry under the node's name). ValueError names an
+    unknown node, or a parameter that the node (or every node) lacks.
+    """
+    defaults = graph_defaults()
+    changes = {}
+    for node, values in parse_overrides(entries, defaults, None).items():
+        if node is not None and node not in defaults:
+            raise ValueError(f'--set {node}:...: no node {node!r}; nodes: {", ".join(NODES)}')
+        for name, value in values.items():
+            owners = [n for n in ([node] if node else NODES) if name in defaults[n]]
+            if not owners:
+                raise ValueError(f'--set {name}: not a parameter of {node or "any node"}')
+            for owner in owners:
+                changes.setdefault(owner, {})[name] = value
+    return ros_arguments(changes)
+
+
+class PaceReport:
+    """
+    Print the simulator's pace when its status changes level (WARN: the machine cannot keep up).
+
+    A participant of its own in this process takes ``/diagnostics`` serialized and reads only
+    the simulator's arrays, so the bring-up costs the graph next to nothing.
+    """
+
+    STATUS = 'sim_hardware: simulation'
+
+    def __init__(self):
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.signals import SignalHandlerOptions
+
+        from hexapod_compliance.nodes import topics
+        keep_dds_local()
+        self.context = Context()
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        self.node = rclpy.create_node('bringup', context=self.context)
+        self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diagnostics,
+                                      topics.STATE_QOS, raw=True)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.level = 0
+
+    def _on_diagnostics(self, serialized):
+        if self.STATUS.encode() not in serialized:
+            return
+        from rclpy.serialization import deserialize_message
+        for status in deserialize_message(serialized, DiagnosticArray).status:
+            if status.name == self.STATUS and status.level[0] != self.level:
+                self.level = status.level[0]
+                word = 'WARN' if self.level else 'OK'
+                print(f'{self.STATUS} {word}: {status.message}', flush=True)
+
+    def spin(self, seconds):
+        """Take what arrived, waiting up to ``seconds``."""
+        self.executor.spin_once(timeout_sec=seconds)
+
+    def close(self):
+        """Leave the graph (before the nodes stop, while their endpoints are still there)."""
+        import rclpy
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def run_processes(scenario, log_directory, duration=None, overrides=()):
+    """
+    Run the graph as processes until Ctrl-C, SIGTERM, ``duration`` s, or a node dies.
+
+    ``overrides``: ROS arguments added to every node's (:func:`override_arguments`).
+    """
+    processes = start_processes(scenario, log_directory, extra_arguments=overrides)
     print(f'scenario {scenario}: {len(processes)} nodes, logs in {log_directory}', flush=True)
+    pace = PaceReport()
     stopping = []
 
     def request_stop(signum, _frame):
@@ -115,8 +216,9 @@ def run_processes(scenario, log_directory, duration=None):
                 break
             if duration is not None and time.monotonic() - started >= duration:
                 break
-            time.sleep(0.1)
+            pace.spin(0.1)
     finally:
+        pace.close()
         codes = stop_processes(processes)
         for signum, handler in previous.items():
             signal.signal(signum, handler)
@@ -124,8 +226,13 @@ def run_processes(scenario, log_directory, duration=None):
     return 0 if all(code in (0, -signal.SIGINT) for code in codes.values()) else 1
 
 
-def run_composed(scenario, duration=None):
-    """Run every node of ``scenario`` in this process on one SingleThreadedExecutor."""
+def run_composed(scenario, duration=None, overrides=()):
+    """
+    Run every node of ``scenario`` in this process on one SingleThreadedExecutor.
+
+    ``overrides``: ROS arguments after the scenario's (:func:`override_arguments`); the
+    simulator logs its own pace warnings here.
+    """
     keep_dds_local()
     import importlib
 
@@ -135,7 +242,8 @@ def run_composed(scenario, duration=None):
     # simulation would start again with it): rejoin_after_s 0.
     arguments = ['bringup', '--ros-args', '--params-file', str(scenario_file(scenario)),
                  '-p', 'sim_hardware:can_interface:=virtual',
-                 '-p', 'leg_driver:can_interface:=virtual', '-p', 'rejoin_after_s:=0.0']
+                 '-p', 'leg_driver:can_interface:=virtual', '-p', 'rejoin_after_s:=0.0',
+                 *overrides]
     rclpy.init(args=arguments)
     node_classes = []
     for name in NODES:

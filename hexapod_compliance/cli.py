@@ -83,7 +83,10 @@ def run_bench(_arguments):
     print(bench.format_hardware_bench(simulations, bench.bench_driver_frames()))
     from hexapod_compliance.experiments.latency import bench_latency, format_latency
     print(format_latency(bench_latency()))
-    print(bench.format_graph_load(bench.bench_graph_load()))
+    from hexapod_compliance.experiments.graph_load import (format_graph_load, GRAPH_LOAD_RUNS,
+                                                           measure_graph)
+    print(format_graph_load({run: measure_graph(run[0], composed=run[1] == 'composed')
+                             for run in GRAPH_LOAD_RUNS}))
     import tempfile
 
     from hexapod_compliance.experiments.replay_timing import bench_replay, format_replay
@@ -95,10 +98,16 @@ def run_bench(_arguments):
 def run_bringup(arguments):
     """Bring the scenario's node graph up (processes, or composed) until Ctrl-C."""
     from hexapod_compliance import bringup
+    try:
+        overrides = bringup.override_arguments(arguments.set)
+    except ValueError as error:
+        print(f'hexapod-compliance bringup: {error}', file=sys.stderr)
+        return 2
     if arguments.composed:
-        return bringup.run_composed(arguments.scenario, arguments.duration)
+        return bringup.run_composed(arguments.scenario, arguments.duration, overrides)
     log_directory = arguments.log_dir or f'log/bringup-{arguments.scenario}-{int(time.time())}'
-    return bringup.run_processes(arguments.scenario, log_directory, arguments.duration)
+    return bringup.run_processes(arguments.scenario, log_directory, arguments.duration,
+                                 overrides)
 
 
 def _print_record(record):
@@ -234,6 +243,8 @@ def build_parser():
                     help='all nodes in one process on one executor')
     up.add_argument('--duration', type=float, help='stop after this many seconds')
     up.add_argument('--log-dir', help='where each node writes its output')
+    up.add_argument('--set', action='append', default=[], metavar='[NODE:]NAME=VALUE',
+                    help="a parameter instead of the scenario file's (a bare NAME: every node)")
     up.set_defaults(handler=run_bringup)
     from hexapod_compliance.control.force_tracking import MODES
     from hexapod_compliance.experiments.scenarios import INSERTION_LAWS, SCENARIOS

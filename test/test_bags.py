@@ -28,6 +28,8 @@ import numpy as np
 import pytest
 from rosgraph_msgs.msg import Clock
 
+pytestmark = pytest.mark.graph
+
 WRENCH = 'geometry_msgs/msg/WrenchStamped'
 
 

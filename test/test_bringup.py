@@ -5,6 +5,7 @@
 import os
 from pathlib import Path
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -15,7 +16,7 @@ from hexapod_compliance.nodes.runner import EXECUTOR_ENVIRONMENT, process_execut
 import pytest
 import rclpy
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
 
 def children_of(pid):
@@ -148,7 +149,7 @@ def test_composed_graph_runs_in_one_process_and_stops(tmp_path):
 
 
 @pytest.mark.parametrize('choice, executor', [
-    (None, 'SingleThreadedExecutor'), ('events', 'EventsExecutor'),
+    (None, 'EventsExecutor'), ('events', 'EventsExecutor'),
     ('single', 'SingleThreadedExecutor')])
 def test_a_node_process_spins_on_the_executor_its_environment_names(monkeypatch, choice,
                                                                     executor):
@@ -207,3 +208,24 @@ def test_a_node_stuck_in_a_call_that_keeps_the_gil_prints_its_stacks_and_exits()
     assert hung.returncode == 1
     assert time.monotonic() - stalled < 10.0
     assert 'Timeout (0:00:02)!' in errors and 'in stall' in errors, errors
+
+
+def test_the_bring_up_prints_when_the_machine_cannot_keep_the_simulators_pace(tmp_path):
+    """An unreachable pace (--set, the command line's override) is printed, with the factor."""
+    fresh_ros_domain()
+    with socket.create_server(('127.0.0.1', 0)) as probe:      # a port no other run holds
+        port = probe.getsockname()[1]
+    bringup = start(tmp_path, '--duration', '15', '--set', 'sim_hardware:real_time_factor=500',
+                    '--set', f'socketcand_port={port}')
+    output, _ = bringup.communicate(timeout=90)
+    assert bringup.returncode == 0, output
+    [warning] = [line for line in output.splitlines() if 'sim_hardware: simulation' in line]
+    assert 'WARN' in warning and 'cannot keep up' in warning and 'target 500' in warning
+
+
+def test_a_bad_override_is_refused_before_any_node_starts(tmp_path):
+    bringup = start(tmp_path, '--set', 'sim_hardware:no_such_parameter=1')
+    output, _ = bringup.communicate(timeout=60)
+    assert bringup.returncode == 2
+    assert 'no_such_parameter: not a parameter of sim_hardware' in output
+    assert not list(tmp_path.glob('*.log'))

@@ -27,6 +27,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float64MultiArray
 
+pytestmark = pytest.mark.graph
+
 
 @pytest.fixture(scope='module', autouse=True)
 def ros():

@@ -11,6 +11,8 @@ import rclpy
 from rclpy.parameter import Parameter
 from ros_graph import Graph, Probe
 
+pytestmark = pytest.mark.graph
+
 STATUS = 'diagnostics_monitor: fake_node'
 
 

@@ -225,3 +225,34 @@ def test_tool_sensor_frames_fill_the_tool_wrench():
     d.handle_frame(protocol.ToolTorque(7, (0.1, 0.2, -0.3), 0).encode(), 0.0)
     np.testing.assert_allclose(d.tool_wrench, [1.0, -2.0, 30.0, 0.1, 0.2, -0.3], atol=1e-3)
     assert d.new_tool_wrench and not d.rejected
+
+
+def feedback(d, node, seq, now):
+    """One board's feedback of a cycle: positions, velocities, then currents (the last)."""
+    for message_class in (protocol.JointPositions, protocol.JointVelocities,
+                          protocol.MotorCurrents):
+        d.handle_frame(message_class(node, (0.1, 2.0, 1.5), seq, 1).encode(), now)
+
+
+def test_the_joint_states_go_out_once_per_cycle_when_every_board_has_reported():
+    d = alive(driver())
+    feedback(d, 1, 0, 0.000)
+    assert not d.take_joint_cycle(0.000, 0.01)          # the rear board has never reported
+    feedback(d, 2, 0, 0.001)
+    assert d.take_joint_cycle(0.001, 0.01)
+    assert not d.take_joint_cycle(0.002, 0.01)          # nothing new since
+    feedback(d, 2, 1, 0.010)
+    assert not d.take_joint_cycle(0.011, 0.01)          # the front board's is still to come
+    feedback(d, 1, 1, 0.012)
+    assert d.take_joint_cycle(0.012, 0.01)
+
+
+def test_a_silent_board_delays_the_other_legs_joint_states_by_the_wait_only():
+    d = alive(driver())
+    feedback(d, 1, 0, 0.0)
+    feedback(d, 2, 0, 0.0)
+    assert d.take_joint_cycle(0.0, 0.01)
+    feedback(d, 1, 1, 0.010)                            # the rear board fell silent
+    assert not d.take_joint_cycle(0.015, 0.01)
+    assert d.take_joint_cycle(0.020, 0.01)
+    assert not d.take_joint_cycle(0.030, 0.01)          # and nothing more until new feedback

@@ -15,7 +15,7 @@ from hexapod_compliance.experiments.graph_run import run_graph_experiment
 import numpy as np
 import pytest
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
 
 def test_the_graph_inserts_the_tube_when_asked_and_the_bag_shows_it(tmp_path):

@@ -26,7 +26,7 @@ from ros_graph import Graph, Probe
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.graph, pytest.mark.slow]
 LEGS = ('front', 'rear')
 STRIDE, CYCLE, HEIGHT = 0.15, 8.0, 0.2 + 0.015          # mount height above ground
 

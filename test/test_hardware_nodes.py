@@ -25,6 +25,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool, Trigger
 
+pytestmark = pytest.mark.graph
+
 channels = (f'hw-{os.getpid()}-{i}' for i in itertools.count())
 FRONT = 'leg_driver: front board'
 BUS = 'leg_driver: CAN bus'
@@ -348,3 +350,38 @@ def test_under_sim_time_nothing_is_stamped_zero_before_the_first_clock():
                                 2.0, every=lambda: clock.publish(Clock(clock=Time(sec=100))))
     finally:
         graph.close()
+
+
+@pytest.mark.slow
+def test_a_simulator_that_cannot_keep_its_pace_warns_with_the_factor_and_recovers():
+    """An unreachable pace (500 x real time) is WARN after the window, OK once it is dropped."""
+    graph, sim, driver, probe = start(sim_parameters=[Parameter('real_time_factor',
+                                                                value=500.0)])
+    try:
+        def level():
+            status = probe.diagnostics().get(SIMULATION)
+            return None if status is None else status.level[0]
+        assert graph.spin_until(lambda: level() == 1, sim.pace.window_s + 3.0)
+        status = probe.diagnostics()[SIMULATION]
+        values = {kv.key: kv.value for kv in status.values}
+        assert 'cannot keep up' in status.message and 'target 500' in status.message
+        assert 0.0 < float(values['windowed_real_time_factor']) < 0.95 * 500.0
+        assert values['window_s'] == f'{sim.pace.window_s:g}'
+        [result] = set_parameters(graph, probe.node, [Parameter('real_time_factor', value=1.0)],
+                                  'sim_hardware')
+        assert result.successful
+        assert graph.spin_until(lambda: level() == 0, 2.0)
+    finally:
+        graph.close()
+
+
+def test_a_new_pace_is_kept_from_when_it_is_set_without_a_stall(rig):
+    """Slowed from 1 to 0.5, the simulator once slept as long as it had run, to catch up."""
+    graph, sim, driver, probe = rig
+    graph.spin_for(3.0)
+    [result] = set_parameters(graph, probe.node, [Parameter('real_time_factor', value=0.5)],
+                              'sim_hardware')
+    assert result.successful
+    before = sim.simulation.time
+    graph.spin_for(1.5)
+    assert sim.simulation.time - before > 0.2

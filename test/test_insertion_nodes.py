@@ -15,6 +15,8 @@ from ros_graph import Graph, Probe
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
+pytestmark = pytest.mark.graph
+
 
 @pytest.fixture(scope='module', autouse=True)
 def ros():

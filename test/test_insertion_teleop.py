@@ -19,6 +19,8 @@ from hexapod_compliance.nodes.messages import wrench_message
 import pytest
 from rclpy.parameter import Parameter
 
+pytestmark = pytest.mark.graph
+
 
 class Terminal:
     """The teleop process on a pty; what it prints is collected while the graph spins."""

@@ -11,7 +11,7 @@ from hexapod_compliance.experiments import latency
 import numpy as np
 import pytest
 
-pytestmark = pytest.mark.usefixtures('ros_in_a_domain_of_its_own')
+pytestmark = [pytest.mark.graph, pytest.mark.usefixtures('ros_in_a_domain_of_its_own')]
 
 
 def answered_a_share(result):

@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """Conversions between seconds and ROS time stamps."""
 
-from hexapod_compliance.nodes.messages import time_message
+from hexapod_compliance.nodes.messages import ChangeOrRepeat, time_message
 from hypothesis import given, strategies as st
 
 
@@ -29,3 +29,17 @@ def test_a_time_just_below_a_whole_second_is_not_a_second_early():
     assert seconds < 2.0
     stamp = time_message(seconds)
     assert (stamp.sec, stamp.nanosec) == (2, 0)
+
+
+def test_a_state_flag_goes_out_on_change_and_else_every_repeat_period():
+    due = ChangeOrRepeat(repeat_s=0.1)
+    sent = [t for t, value in [(0.00, True), (0.01, True), (0.05, True), (0.06, False),
+                               (0.07, False), (0.15, False), (0.16, False), (0.17, True)]
+            if due.due(value, t)]
+    assert sent == [0.00, 0.06, 0.16, 0.17]
+
+
+def test_a_state_flag_is_sent_again_when_the_clock_jumps_back():
+    due = ChangeOrRepeat(repeat_s=0.1)
+    assert due.due(True, 5.0) and not due.due(True, 5.05)
+    assert due.due(True, 1.0)                     # a looping bag took the clock back

@@ -24,6 +24,8 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from ros_graph import Graph, Probe
 
+pytestmark = pytest.mark.graph
+
 AFTER_S = 20.0
 TOPIC = '/front/force/raw'
 

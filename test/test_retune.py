@@ -7,7 +7,7 @@ from hexapod_compliance.experiments.graph_run import run_graph_experiment
 from hexapod_compliance.experiments.retune import parse_changes, retune
 import pytest
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
 
 def test_parameter_changes_are_parsed_with_their_node_and_type():

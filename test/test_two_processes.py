@@ -50,7 +50,7 @@ def stop(process):
             process.wait()
 
 
-pytestmark = pytest.mark.usefixtures('ros_in_a_domain_of_its_own')
+pytestmark = [pytest.mark.graph, pytest.mark.usefixtures('ros_in_a_domain_of_its_own')]
 
 
 @pytest.mark.slow

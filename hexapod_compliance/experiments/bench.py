@@ -4,14 +4,11 @@
 
 import itertools
 import os
-from pathlib import Path
 import statistics
-import tempfile
 import time
 
 from hexapod_compliance.control.force_tracking import ForceTrackingController
 from hexapod_compliance.control.fuzzy import CENTRES, FuzzyTuner, LABELS, RULES, SIGMA
-from hexapod_compliance.dds_environment import keep_dds_local
 from hexapod_compliance.hardware import protocol
 from hexapod_compliance.hardware.driver import LegDriver
 from hexapod_compliance.hardware.protocol import Command
@@ -203,92 +200,4 @@ def format_lockstep_bench(results, goals=(('rig_sand', 20.0), ('hexapod_flat', 5
     for result, (_, goal) in zip(results, goals):
         lines.append(f'  {result["scenario"]:<13} real-time factor '
                      f'{result["real_time_factor"]:5.1f}   (goal {goal:g})')
-    return '\n'.join(lines)
-
-
-def process_cpu_seconds(pid):
-    """Return the CPU time (user + system, s) process ``pid`` has used (Linux /proc)."""
-    fields = Path(f'/proc/{pid}/stat').read_text().rpartition(')')[2].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
-
-
-def machine_idle_seconds():
-    """Return the idle and total CPU time (s, summed over cores) of the machine (/proc/stat)."""
-    ticks = [int(v) for v in Path('/proc/stat').read_text().split('\n')[0].split()[1:]]
-    return ticks[3] + ticks[4], sum(ticks[:8])
-
-
-def bench_graph_load(scenario='rig_sand', executors=('single', 'events'), seconds=15.0,
-                     settle_s=10.0):
-    """
-    Return, per executor, each node process's CPU (cores), the idle share and the sim's pace.
-
-    The scenario's graph runs as the bring-up's separate processes, once per executor of
-    ``runner.process_executor``, one run after the other; the figures are taken over
-    ``seconds`` after ``settle_s`` of start-up. A node's CPU is what it got, not what it
-    wanted: on a saturated machine (idle near 0) the demand is higher, and the simulator falls
-    behind its real-time factor of 1 (``real_time_factor``: simulated over wall time, /clock).
-    """
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-    from rosgraph_msgs.msg import Clock
-
-    from hexapod_compliance.bringup import start_processes, stop_processes
-    from hexapod_compliance.nodes import topics
-    from hexapod_compliance.nodes.messages import stamp_seconds
-    from hexapod_compliance.nodes.runner import EXECUTOR_ENVIRONMENT
-    keep_dds_local()
-    rclpy.init()
-    clock_reader = rclpy.create_node('graph_load_clock')
-    latest = {}
-    clock_reader.create_subscription(
-        Clock, topics.CLOCK, lambda m: latest.update(sim=stamp_seconds(m.clock)),
-        topics.CLOCK_QOS)
-    reader = SingleThreadedExecutor()
-    reader.add_node(clock_reader)
-
-    def spin_for(duration):
-        end = time.monotonic() + duration
-        while time.monotonic() < end:
-            reader.spin_once(timeout_sec=0.05)
-        return time.monotonic(), latest.get('sim', 0.0)
-    results = {}
-    try:
-        for executor in executors:
-            with tempfile.TemporaryDirectory(prefix='graph-load-') as logs:
-                processes = start_processes(scenario, logs,
-                                            extra_environment={EXECUTOR_ENVIRONMENT: executor})
-                try:
-                    wall_0, sim_0 = spin_for(settle_s)
-                    cpu_0 = {n: process_cpu_seconds(p.pid) for n, p in processes.items()}
-                    idle_0, total_0 = machine_idle_seconds()
-                    wall_1, sim_1 = spin_for(seconds)
-                    cpu_1 = {n: process_cpu_seconds(p.pid) for n, p in processes.items()}
-                    idle_1, total_1 = machine_idle_seconds()
-                finally:
-                    stop_processes(processes)
-            latest.clear()
-            results[executor] = {
-                'cores': {n: (cpu_1[n] - cpu_0[n]) / (wall_1 - wall_0) for n in processes},
-                'idle': (idle_1 - idle_0) / max(1e-9, total_1 - total_0),
-                'real_time_factor': (sim_1 - sim_0) / (wall_1 - wall_0)}
-    finally:
-        clock_reader.destroy_node()
-        rclpy.try_shutdown()
-    return results
-
-
-def format_graph_load(results, scenario='rig_sand'):
-    """Format :func:`bench_graph_load`: CPU per node and in all, idle share, the sim's pace."""
-    executors = list(results)
-    nodes = list(results[executors[0]]['cores'])
-    lines = [f'graph load, {scenario} as separate processes (CPU in cores, '
-             f'{os.cpu_count()} here):',
-             '  ' + ' ' * 22 + ''.join(f'{e:>10}' for e in executors)]
-    rows = [(node, [f'{results[e]["cores"][node]:10.2f}' for e in executors]) for node in nodes]
-    rows += [('all nodes', [f'{sum(results[e]["cores"].values()):10.2f}' for e in executors]),
-             ('machine idle', [f'{results[e]["idle"]:10.0%}' for e in executors]),
-             ('sim real-time factor',
-              [f'{results[e]["real_time_factor"]:10.2f}' for e in executors])]
-    lines += [f'  {label:<22}' + ''.join(cells) for label, cells in rows]
     return '\n'.join(lines)

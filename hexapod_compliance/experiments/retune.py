@@ -23,6 +23,7 @@ from hexapod_compliance import bringup
 from hexapod_compliance.bags.storage import TYPESTORE
 from hexapod_compliance.dds_environment import keep_dds_local
 from hexapod_compliance.locomotion.body import HEXAPOD_LEGS, RIG_LEGS
+from hexapod_compliance.overrides import parse_overrides
 import numpy as np
 import yaml
 
@@ -41,19 +42,7 @@ def _defaults():
 
 def parse_changes(entries):
     """Parse ``['k_d=400', 'force_filter:cutoff_hz=10']`` into ``{node: {name: value}}``."""
-    changes = {}
-    for entry in entries:
-        name, separator, text = entry.partition('=')
-        if not separator or not name:
-            raise ValueError(f'parameter change {entry!r} is not [node:]name=value')
-        node, _, parameter = name.rpartition(':')
-        node = node or 'impedance_controller'
-        value = yaml.safe_load(text)
-        if isinstance(value, int) and not isinstance(value, bool) and \
-                not isinstance(_defaults().get(node, {}).get(parameter), int):
-            value = float(value)                 # 400 for a double parameter means 400.0
-        changes.setdefault(node, {})[parameter] = value
-    return changes
+    return parse_overrides(entries, _defaults(), 'impedance_controller')
 
 
 def _bag_legs(path):

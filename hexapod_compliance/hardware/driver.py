@@ -49,6 +49,9 @@ class BoardView:
     sequences: dict = field(default_factory=dict)
     setpoint_seq: int = 0
     new_force: bool = False
+    new_feedback: float = None
+    """When (s) this board's feedback (its currents, the last frame) came in since the joint
+    states last went out; None: nothing new."""
     last_command: float = None
 
     def has_feedback(self):
@@ -185,12 +188,33 @@ class LegDriver:
             board.velocities = np.array(message.values)
         elif function is Function.FEEDBACK_CURRENT:
             board.currents = np.array(message.values)
+            if board.new_feedback is None:
+                board.new_feedback = now
         elif function is Function.FOOT_FORCE:
             board.foot_force = np.array(message.values)
             board.new_force = True
         elif function is Function.FOOT_MOMENT:
             board.foot_moment = np.array(message.values[:2])
         return message
+
+    def take_joint_cycle(self, now, wait_s):
+        """
+        Return True once per cycle of joint feedback: the joint states go out now.
+
+        One message per cycle for the whole robot, not one per board: a cycle is complete
+        when every board has sent new feedback (its currents, the last frame), or ``wait_s``
+        after the first new feedback of the cycle (a silent board must not stop the other
+        legs' joint states). Nothing before every board has sent feedback once.
+        """
+        boards = list(self.boards.values())
+        pending = [b.new_feedback for b in boards if b.new_feedback is not None]
+        if not pending or not all(b.has_feedback() for b in boards):
+            return False
+        if len(pending) < len(boards) and now - min(pending) < wait_s:
+            return False
+        for board in boards:
+            board.new_feedback = None
+        return True
 
     def _adopt_emergency_stop(self, board, now):
         """

@@ -17,8 +17,8 @@ from geometry_msgs.msg import WrenchStamped
 from hexapod_compliance.locomotion.body import geometry_for
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import (
-    diagnostic_status, diagnostics_timer, NewCounts, node_seconds, on_clock_jumping_back,
-    stamp_seconds, wrench_array, wrench_message)
+    ChangeOrRepeat, diagnostic_status, diagnostics_timer, NewCounts, node_seconds,
+    on_clock_jumping_back, stamp_seconds, wrench_array, wrench_message)
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, LEGS_HELP, ParameterLog, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.rejoin import REJOIN_AFTER, RejoinWatch
@@ -86,6 +86,7 @@ class ForceFilterNode(Node):
         self.rejoin = RejoinWatch(self)
         self.parameter_log = ParameterLog(self, validating_callback(TUNABLE, self._apply))
         self.filtered_publishers, self.contact_publishers = {}, {}
+        self.contact_due = {leg: ChangeOrRepeat() for leg in self.legs}
         for leg in self.legs:
             self.filtered_publishers[leg] = self.create_publisher(
                 WrenchStamped, topics.leg_topic(leg, topics.FORCE_FILTERED), topics.SENSOR_QOS)
@@ -127,7 +128,8 @@ class ForceFilterNode(Node):
         self.filtered_publishers[leg].publish(
             wrench_message(message.header.stamp, message.header.frame_id, filtered[:3],
                            filtered[3:]))
-        self.contact_publishers[leg].publish(Bool(data=bool(in_contact)))
+        if self.contact_due[leg].due(bool(in_contact), stamp):
+            self.contact_publishers[leg].publish(Bool(data=bool(in_contact)))
         if gap > self.values['max_sample_gap_s']:     # a dropout ended: reported now
             self._publish_diagnostics()
 

@@ -32,7 +32,7 @@ from hexapod_compliance.locomotion.gait import (
     body_velocity, GAIT_FIELDS, GaitGenerator, GaitParameters, PHASE_OFFSETS)
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import (
-    diagnostic_status, diagnostics_timer, joint_positions, NewCounts, node_seconds,
+    ChangeOrRepeat, diagnostic_status, diagnostics_timer, joint_positions, NewCounts, node_seconds,
     on_clock_jumping_back, wrench_array, wrench_message)
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, ParameterLog, ParameterSpec, validating_callback)
@@ -171,6 +171,7 @@ class GaitGeneratorNode(Node):
                                  lambda m: setattr(self, 'emergency_stopped', m.data),
                                  topics.LATCHED_QOS)
         self.publishers_by_leg = {}
+        self.stance_due = {leg: ChangeOrRepeat() for leg in self.legs}
         for leg in self.legs:
             self.rejoin.subscribe(
                 Float64MultiArray, topics.leg_topic(leg, topics.IMPEDANCE_STATE),
@@ -384,7 +385,9 @@ class GaitGeneratorNode(Node):
         self._publish_plans(plans)
 
     def _publish_plans(self, plans):
-        stamp = self.get_clock().now().to_msg()
+        """Publish each leg's reference and force every cycle, its stance on change."""
+        now = self.get_clock().now()
+        stamp, seconds = now.to_msg(), now.nanoseconds * 1e-9
         for leg, plan in plans.items():
             reference_publisher, force_publisher, stance_publisher = self.publishers_by_leg[leg]
             point = PointStamped()
@@ -394,7 +397,8 @@ class GaitGeneratorNode(Node):
             reference_publisher.publish(point)
             force_publisher.publish(wrench_message(stamp, f'{leg}_foot', plan.ground_force,
                                                    (0.0, 0.0, 0.0)))
-            stance_publisher.publish(Bool(data=bool(plan.stance)))
+            if self.stance_due[leg].due(bool(plan.stance), seconds):
+                stance_publisher.publish(Bool(data=bool(plan.stance)))
 
 
 def main(args=None):

@@ -8,9 +8,10 @@ subscribes ``/<leg>/joint_command``; serves ``/leg_driver/enable`` and ``/emerge
 The logic (frames, clamping, watchdogs) is :class:`~hexapod_compliance.hardware.driver.LegDriver`;
 this node owns the bus (reopened with backoff when it is lost) and the ROS interfaces. With
 ``publish_on_arrival`` (default) a force sample is published as soon as its two frames have
-arrived and the joint states when a board's feedback is complete, from the bus thread: the
-control loop then waits for no timer between the board and the controller. The command
-watchdog runs twice: on the node's clock in the executor, and on wall time in a thread that
+arrived, and the joint states of every leg once per cycle, when every board's feedback has
+arrived (or a watchdog period after the first, without a board that fell silent), from the bus
+thread: the control loop then waits for no timer between the board and the controller. The
+command watchdog runs twice: on the node's clock in the executor, and on wall time in a thread that
 makes no DDS call (:meth:`LegDriverNode._wall_watchdog_loop`), whichever acts first.
 """
 
@@ -61,8 +62,9 @@ STRUCTURAL = [
     ParameterSpec('publish_rate_hz', 100.0, 'Rate of the watchdog checks (and of /joint_states '
                   'and the forces without publish_on_arrival), Hz', 1.0, 2000.0,
                   read_only=True),
-    ParameterSpec('publish_on_arrival', True, 'Publish a force sample and the joint states as '
-                  'soon as their frames arrive (lowest latency), not on the timer',
+    ParameterSpec('publish_on_arrival', True, 'Publish a force sample as soon as its frames '
+                  "arrive, and the joint states once every board's feedback of the cycle has "
+                  '(lowest latency), not on the timer',
                   read_only=True),
     ParameterSpec('enable_on_start', False, 'Enable the boards once their heartbeats arrive',
                   read_only=True),
@@ -143,7 +145,8 @@ class LegDriverNode(Node):
                                                          topics.LATCHED_QOS)
         self.emergency_published = None
         self._publish_emergency_state()
-        self.create_timer(1.0 / self.settings['publish_rate_hz'], self._publish)
+        self.period = 1.0 / self.settings['publish_rate_hz']
+        self.create_timer(self.period, self._publish)
         diagnostics_timer(self, self._publish_diagnostics)
         self.running = True
         self.bus_thread = threading.Thread(target=self._bus_loop, name='can-rx', daemon=True)
@@ -310,8 +313,8 @@ class LegDriverNode(Node):
         if acted:                  # a board lost or the boards held: reported now, not in 0.25 s
             self._publish_diagnostics()
         self._publish_emergency_state()
-        if not self.settings['publish_on_arrival']:
-            self._publish_measurements(True, True)
+        # On arrival, the tick only sends a cycle that a silent board left incomplete.
+        self._publish_measurements(True, not self.settings['publish_on_arrival'])
 
     def _publish_emergency_state(self):
         """
@@ -354,12 +357,13 @@ class LegDriverNode(Node):
         """Publish what a frame completes (``publish_on_arrival``): forces, joint states."""
         if isinstance(message, protocol.FootMoment):       # the second frame of a sample
             self._publish_measurements(False, True)
-        elif isinstance(message, protocol.MotorCurrents):  # the last of the feedback
+        elif isinstance(message, protocol.MotorCurrents):  # the last of a board's feedback
             self._publish_measurements(True, False)
         elif isinstance(message, protocol.ToolTorque):
             self._publish_measurements(False, True)
 
     def _publish_measurements(self, joints, forces):
+        """Publish the joint states of a complete cycle (LegDriver.take_joint_cycle), forces."""
         now = self.get_clock().now()
         if now.nanoseconds == 0:      # use_sim_time before the first /clock: no time to stamp
             self.unstamped_samples += 1
@@ -368,7 +372,7 @@ class LegDriverNode(Node):
         state, wrenches, tool = None, [], None
         with self.lock:
             boards = [self.driver.boards[leg] for leg in self.legs]
-            if joints and all(board.has_feedback() for board in boards):
+            if joints and self.driver.take_joint_cycle(now.nanoseconds * 1e-9, self.period):
                 state = JointState()
                 state.header.stamp = stamp
                 state.name = self.joint_names

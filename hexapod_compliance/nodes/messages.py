@@ -95,6 +95,32 @@ def diagnostics_timer(node, callback):
                              clock=Clock(clock_type=ClockType.STEADY_TIME))
 
 
+STATE_REPEAT_S = 0.1
+"""A flag published on change (contact, stance) also goes out this often: a subscriber that
+joins late (a restarted node) knows it within this time, on any QoS."""
+
+
+class ChangeOrRepeat:
+    """
+    Tell when a state flag is due: at once when it changes, else every ``repeat_s`` (s).
+
+    A contact or stance flag changes a few times per gait cycle; sent every control cycle it
+    was most of the graph's messages for nothing.
+    """
+
+    def __init__(self, repeat_s=STATE_REPEAT_S):
+        self.repeat_s = repeat_s
+        self.value, self.sent_at = None, None
+
+    def due(self, value, now):
+        """Return True (and take it as sent) if ``value`` is to be published at ``now`` (s)."""
+        if value == self.value and self.sent_at is not None and \
+                self.sent_at <= now < self.sent_at + self.repeat_s:
+            return False
+        self.value, self.sent_at = value, now
+        return True
+
+
 class NewCounts:
     """How much each of a set of counters rose since the last report (a fault between reports)."""
 

@@ -92,7 +92,8 @@ class HangWatchdog:
 
 
 EXECUTOR_ENVIRONMENT = 'HEXAPOD_COMPLIANCE_EXECUTOR'
-"""``single`` (the default) or ``events`` (where rclpy has it): what a node process spins on."""
+"""``events`` (the default, where rclpy has it) or ``single``: what a node process spins on."""
+DEFAULT_EXECUTOR = 'events' if EventsExecutor is not None else 'single'
 EXECUTORS = ('events', 'single')
 
 
@@ -100,12 +101,12 @@ def make_executor(choice, context=None):
     """
     Return an executor on ``context``: ``events`` (rclpy's EventsExecutor) or ``single``.
 
-    rclpy's SingleThreadedExecutor rebuilds its wait set in Python on every wake-up; the
-    EventsExecutor queues events in C++. ``hexapod-compliance bench`` runs the rig's graph and
-    the latency probe on both, side by side: with seven processes on two cores the difference
-    is the margin the timeouts need (on the SingleThreadedExecutor the simulator fell behind
-    real time). The EventsExecutor is experimental in rclpy, and not yet the default here:
-    each of its five runs of the suite failed somewhere (README).
+    rclpy's SingleThreadedExecutor rebuilds its wait set in Python on every wake-up, which
+    costs more with every subscription, publisher (their QoS event handlers) and service of
+    the node; the EventsExecutor queues events in C++. Measured here on a node with 12
+    subscriptions and 12 publishers, a timer's wake-up cost 820 us on the first and 130 us on
+    the second (docs/decisions.md): the graph's own floor, relays that compute nothing,
+    saturated the two cores on the first.
     """
     if choice not in EXECUTORS:
         raise ValueError(f'executor {choice!r}: expected {" or ".join(EXECUTORS)}')
@@ -115,8 +116,8 @@ def make_executor(choice, context=None):
 
 
 def process_executor(context=None):
-    """Return a node process's executor: ``$HEXAPOD_COMPLIANCE_EXECUTOR``, else ``single``."""
-    return make_executor(os.environ.get(EXECUTOR_ENVIRONMENT, 'single'), context)
+    """Return a node process's executor: ``$HEXAPOD_COMPLIANCE_EXECUTOR``, else the default."""
+    return make_executor(os.environ.get(EXECUTOR_ENVIRONMENT, DEFAULT_EXECUTOR), context)
 
 
 def spin_until_stopped(node_classes, keep_going, grace=SHUTDOWN_GRACE_S, started=None,

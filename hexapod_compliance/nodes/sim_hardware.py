@@ -15,7 +15,9 @@ socketcand server goes away and comes back); ``clock_offset_s`` makes
 the published clock jump (what a looping bag does to ``use_sim_time`` nodes). Its status
 ``sim_hardware: simulation`` on ``/diagnostics`` gives the real-time factor and the last fault
 injected with its time on ``/clock`` (reported at once, so a fault's effects can be timed from
-when it went in, not from when it was asked for).
+when it went in, not from when it was asked for). When the machine cannot keep the pace (the
+factor below 0.95 of ``real_time_factor`` over 5 s of wall time: :mod:`~hexapod_compliance.sim.
+pace`) that status is WARN with the factor, and the node logs it.
 """
 
 import math
@@ -30,6 +32,7 @@ from hexapod_compliance.nodes.messages import diagnostic_status, diagnostics_tim
 from hexapod_compliance.nodes.parameters import declare, ParameterSpec, validating_callback
 from hexapod_compliance.nodes.runner import run
 from hexapod_compliance.sim.boards import FAULT_KINDS, parse_disturbances, parse_fault
+from hexapod_compliance.sim.pace import PaceWatch
 from hexapod_compliance.sim.simulation import HardwareSimulation
 from hexapod_compliance.sim.socketcand_server import SocketcandServer
 from hexapod_compliance.sim.terrain import parse_obstacles, parse_terrain
@@ -133,6 +136,8 @@ class SimHardwareNode(Node):
         self.faults_injected, self.last_fault, self.last_fault_at = 0, '', math.nan
         self.last_measure = (time.monotonic(), self.simulation.time)
         self.measured_factor = None
+        self.pace = PaceWatch()
+        self.was_lagging = False
         diagnostics_timer(self, self._publish_diagnostics)
         self.running = True
         self.thread = threading.Thread(target=self._run, name='physics', daemon=True)
@@ -176,16 +181,33 @@ class SimHardwareNode(Node):
         return factor
 
     def _publish_diagnostics(self):
-        """Report the real-time factor (:meth:`real_time_factor`) and the last fault injected."""
+        """Report the real-time factor (WARN when the pace lags: :class:`PaceWatch`), faults."""
         simulated, factor = self.simulation.time, self.real_time_factor()
+        windowed = self.pace.update(time.monotonic(), simulated, self.tunable['real_time_factor'])
+        lagging = self.pace.lagging()
+        if lagging != self.was_lagging:
+            self.was_lagging = lagging
+            if lagging:
+                self.get_logger().warning(self._pace_message(lagging, windowed))
+            else:
+                self.get_logger().info(self._pace_message(lagging, windowed))
         array = DiagnosticArray()
         array.header.stamp = time_message(self._clock_seconds())
         array.status.append(diagnostic_status(
-            0, f'{self.NAME}: simulation', f'{factor:.2f} x real time', 'simulator', {
+            1 if lagging else 0, f'{self.NAME}: simulation', self._pace_message(lagging, factor),
+            'simulator', {
                 'simulated_time_s': f'{simulated:.3f}', 'real_time_factor': f'{factor:.3f}',
+                'windowed_real_time_factor': f'{windowed:.3f}',
+                'window_s': f'{self.pace.window_s:g}',
                 'faults_injected': self.faults_injected, 'last_fault': self.last_fault,
                 'last_fault_at_s': f'{self.last_fault_at:.3f}'}))
         self.diagnostics_publisher.publish(array)
+
+    def _pace_message(self, lagging, factor):
+        if lagging:
+            return (f'{self.pace.factor():.2f} x real time over the last {self.pace.window_s:g} '
+                    f's, target {self.pace.target:g}: the machine cannot keep up')
+        return f'{factor:.2f} x real time'
 
     def _interrupt_bus(self, fault):
         """``bus:outage:SECONDS``: the socketcand server goes away for that long, then returns."""
@@ -205,6 +227,7 @@ class SimHardwareNode(Node):
         odom_every = max(1, round(1.0 / (self.settings['odom_rate_hz'] * sim.dt)))
         step = 0
         wall_start, sim_start = time.monotonic(), sim.time
+        paced_at = self.tunable['real_time_factor']
         while self.running:
             sim.step()
             step += 1
@@ -213,6 +236,8 @@ class SimHardwareNode(Node):
             if step % odom_every == 0:
                 self._publish_odom()
             factor = self.tunable['real_time_factor']
+            if factor != paced_at:               # a new pace is kept from now on
+                wall_start, sim_start, paced_at = time.monotonic(), sim.time, factor
             if factor > 0.0:
                 ahead = (sim.time - sim_start) / factor - (time.monotonic() - wall_start)
                 if ahead > 0.002:

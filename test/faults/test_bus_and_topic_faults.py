@@ -26,7 +26,7 @@ import numpy as np
 import pytest
 from ros_graph import joint_command
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.graph, pytest.mark.slow]
 rig_fixture, nothing_broke_fixture = campaign.fixtures()
 FORGED = (Function.COMMAND, Function.SETPOINT)
 BUS = 'leg_driver: CAN bus'

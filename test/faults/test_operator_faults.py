@@ -18,7 +18,7 @@ import pytest
 from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.graph, pytest.mark.slow]
 INSERTION = 'body_accommodation: insertion'
 
 

@@ -22,7 +22,7 @@ from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.diagnostics_monitor import STALE
 import pytest
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.graph, pytest.mark.slow]
 rig_fixture, nothing_broke_fixture = campaign.fixtures()
 FRONT = 'impedance_controller: front'
 SEEN_AS = {   # what shows that the node is gone, in whose status: a node that misses it

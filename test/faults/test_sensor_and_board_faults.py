@@ -13,7 +13,7 @@ from campaign import record, walked_in, walks_on
 import numpy as np
 import pytest
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.graph, pytest.mark.slow]
 rig_fixture, nothing_broke_fixture = campaign.fixtures()
 
 
