@@ -228,7 +228,7 @@ def run_processes(scenario, log_directory, duration=None, overrides=()):
 
 def run_composed(scenario, duration=None, overrides=()):
     """
-    Run every node of ``scenario`` in this process on one SingleThreadedExecutor.
+    Run every node of ``scenario`` in this process on one executor (``runner.process_executor``).
 
     ``overrides``: ROS arguments after the scenario's (:func:`override_arguments`); the
     simulator logs its own pace warnings here.
@@ -237,7 +237,6 @@ def run_composed(scenario, duration=None, overrides=()):
     import importlib
 
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
     # One participant for every node, so no node rejoins the graph on a new one (the
     # simulation would start again with it): rejoin_after_s 0.
     arguments = ['bringup', '--ros-args', '--params-file', str(scenario_file(scenario)),
@@ -253,7 +252,7 @@ def run_composed(scenario, duration=None, overrides=()):
     end = None if duration is None else time.monotonic() + duration
     spin_until_stopped(
         node_classes, lambda _: end is None or time.monotonic() < end,
-        executor_for=lambda context: SingleThreadedExecutor(context=context), args=arguments,
+        args=arguments,
         started=lambda nodes: print(f'scenario {scenario}: {len(nodes)} nodes composed in one '
                                     'process', flush=True))
     return 0

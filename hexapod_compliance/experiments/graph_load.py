@@ -182,7 +182,7 @@ class Observer:
         if not client.wait_for_services(timeout_sec=30.0):      # a starved graph is slow
             raise RuntimeError('sim_hardware has no parameter services')
         future = client.set_parameters([Parameter('real_time_factor', value=float(factor))])
-        end = time.monotonic() + 10.0
+        end = time.monotonic() + 30.0
         while not future.done() and time.monotonic() < end:
             self.executor.spin_once(timeout_sec=0.05)
         if not future.done() or not future.result().results[0].successful:
@@ -252,22 +252,23 @@ def _start(command, log, environment):
                                 env=local_environment(**environment), process_group=0)
 
 
-def measure_graph(scenario, composed=False, executor='single', seconds=15.0, settle_s=8.0,
+def measure_graph(scenario, composed=False, executor=None, seconds=15.0, settle_s=8.0,
                   floor=True, extra_environment=None, capture_s=CAPTURE_S):
     """
     Return the load of ``scenario``'s graph and, with ``floor``, of its relay floor.
 
     ``{'nodes': load, 'floor': load or None, 'traffic': ...}``; a load is ``{'cores':
     {process: cores}, 'idle': share, 'real_time_factor': x}`` over ``seconds`` after
-    ``settle_s``, the traffic counted over ``capture_s``. ``executor`` names what the node processes spin on
-    (``runner.process_executor``); composed, the graph and the floor each run in one
-    process on a SingleThreadedExecutor, as the composed bring-up does. ``extra_environment``
-    goes to every process of the graph (another source tree's ``PYTHONPATH``, say).
+    ``settle_s``, the traffic counted over ``capture_s``. ``executor`` names what the
+    processes spin on (``runner.EXECUTORS``; None: ``runner.DEFAULT_EXECUTOR``), composed or
+    not. ``extra_environment`` goes to every process of the graph (another source tree's
+    ``PYTHONPATH``, say).
     """
     from hexapod_compliance.bringup import (NODES, override_arguments, start_processes,
                                             stop_processes)
     from hexapod_compliance.nodes.runner import EXECUTOR_ENVIRONMENT
-    environment = {**(extra_environment or {}), EXECUTOR_ENVIRONMENT: executor}
+    environment = {**(extra_environment or {}),
+                   **({EXECUTOR_ENVIRONMENT: executor} if executor else {})}
     with socket.create_server(('127.0.0.1', 0)) as free:     # no other graph's bus port
         port = free.getsockname()[1]
     observer = Observer()
@@ -380,7 +381,6 @@ def main(args=None):
     """Spin the relay nodes named after ``TRAFFIC_JSON`` (:func:`relay_node`) until stopped."""
     keep_dds_local()                     # before rclpy is imported
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
     from hexapod_compliance.nodes.runner import process_executor, spin_until_stopped
@@ -394,11 +394,7 @@ def main(args=None):
         signal.signal(signum, lambda *_: stop.set())
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     relays = [_relay_class(name, traffic[name]) for name in arguments.nodes]
-    composed = len(relays) > 1
-    spin_until_stopped(
-        relays, lambda _: not stop.is_set(),
-        executor_for=(lambda context: SingleThreadedExecutor(context=context)) if composed
-        else process_executor)
+    spin_until_stopped(relays, lambda _: not stop.is_set(), executor_for=process_executor)
 
 
 def _relay_class(name, traffic):

@@ -190,7 +190,7 @@ class SimHardwareNode(Node):
             if lagging:
                 self.get_logger().warning(self._pace_message(lagging, windowed))
             else:
-                self.get_logger().info(self._pace_message(lagging, windowed))
+                self.get_logger().info(self._pace_message(lagging, factor))
         array = DiagnosticArray()
         array.header.stamp = time_message(self._clock_seconds())
         array.status.append(diagnostic_status(
