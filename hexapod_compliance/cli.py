@@ -85,8 +85,10 @@ def run_bench(_arguments):
     print(format_latency(bench_latency()))
     from hexapod_compliance.experiments.graph_load import (format_graph_load, GRAPH_LOAD_RUNS,
                                                            measure_graph)
-    print(format_graph_load({run: measure_graph(run[0], composed=run[1] == 'composed')
-                             for run in GRAPH_LOAD_RUNS}))
+    print(format_graph_load({
+        (scenario, mode): measure_graph(scenario, composed=mode == 'composed',
+                                        discovery_probes=probes)
+        for scenario, mode, probes in GRAPH_LOAD_RUNS}))
     import tempfile
 
     from hexapod_compliance.experiments.replay_timing import bench_replay, format_replay

@@ -99,17 +99,21 @@ def test_the_rows_put_the_nodes_beside_their_floor():
     nodes = {'cores': {'driver': 0.30, 'filter': 0.20}, 'idle': 0.45, 'real_time_factor': 0.99}
     floor = {'cores': {'driver': 0.10, 'filter': 0.05}, 'idle': 0.80, 'real_time_factor': None}
     text = graph_load.format_graph_load({('rig_sand', 'processes'): {
-        'nodes': nodes, 'floor': floor, 'traffic': TRAFFIC}})
+        'nodes': nodes, 'floor': floor, 'traffic': TRAFFIC,
+        'discovery': [(0.5, 0.01), (3.4, 0.02), (None, None)]}})
     row = next(line for line in text.splitlines() if line.strip().startswith('rig_sand'))
     assert row.split() == ['rig_sand', 'processes', '400', '600', '0.99', '0.50', '45%',
                            '0.15', '80%']
     assert 'driver 0.30/0.10, filter 0.20/0.05' in text
+    assert ('every node seen within 3 s in 1 of 3 (slowest 3.4 s), a parameter answer within '
+            '1 s in 2 of 3') in text
 
 
 @pytest.mark.slow
 def test_the_rig_graph_and_its_floor_are_measured_and_stop_cleanly():
     fresh_ros_domain()
-    result = graph_load.measure_graph('rig_sand', seconds=1.0, settle_s=1.0, capture_s=2.0)
+    result = graph_load.measure_graph('rig_sand', seconds=1.0, settle_s=1.0, capture_s=2.0,
+                                      discovery_probes=2)
     assert set(result['nodes']['cores']) == set(result['floor']['cores']) == {
         'sim_hardware', 'leg_driver', 'force_filter', 'impedance_controller', 'gait_generator',
         'body_accommodation', 'diagnostics_monitor'}
@@ -118,5 +122,8 @@ def test_the_rig_graph_and_its_floor_are_measured_and_stop_cleanly():
     rates = {t[0]: t[2] for node in result['traffic'].values() for t in node['publish']}
     for topic in ('/front/force/raw', '/rear/joint_command', '/clock', '/joint_states'):
         assert rates[topic] > 0.0, topic
+    assert len(result['discovery']) == 2
+    for seen, answered in result['discovery']:
+        assert seen is not None and seen > 0.0 and answered is not None and answered > 0.0
     controller = result['traffic']['impedance_controller']
     assert '/front/force/filtered' in [t[0] for t in controller['subscribe']]

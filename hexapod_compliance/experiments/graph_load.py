@@ -30,13 +30,17 @@ import time
 
 from hexapod_compliance.dds_environment import keep_dds_local, local_environment
 
-GRAPH_LOAD_RUNS = (('rig_sand', 'processes'), ('hexapod_flat', 'processes'),
-                   ('insertion', 'processes'), ('hexapod_flat', 'composed'))
-"""What ``make bench`` measures: ``(scenario, mode)``."""
+GRAPH_LOAD_RUNS = (('rig_sand', 'processes', 20), ('hexapod_flat', 'processes', 20),
+                   ('insertion', 'processes', 0), ('hexapod_flat', 'composed', 0))
+"""What ``make bench`` measures: ``(scenario, mode, new participants probed)``."""
 SKIPPED_TOPICS = ('/rosout', '/parameter_events')
 """rclpy's own topics, which every node (a relay too) has anyway."""
 WALL_TIME_TOPICS = ('/diagnostics',)
 """Published on wall time (``messages.diagnostics_timer``), not on the simulated clock."""
+DISCOVERY_GOAL_S = 3.0
+"""A new participant (what ``ros2 node list`` starts) should see every node this soon."""
+ANSWER_GOAL_S = 1.0
+"""... and get a parameter answer (``ros2 param get``) this soon."""
 CAPTURE_S = 5.0
 """Wall seconds over which the traffic is counted."""
 CAPTURE_PACE = 0.2
@@ -174,6 +178,45 @@ class Observer:
                     [topic, type_name, describe_qos(endpoint.qos_profile)])
         return traffic
 
+    def probe_discovery(self, nodes, count, answering='impedance_controller'):
+        """
+        Return ``count`` ``(discovery s, answer s)``: a new participant each, as a CLI tool's.
+
+        Each probe is a context of its own: the time until it sees every node of ``nodes``,
+        then the time of a ``get_parameters`` answer from ``answering``; None when it took
+        more than ten times the goal.
+        """
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.parameter_client import AsyncParameterClient
+        from rclpy.signals import SignalHandlerOptions
+        results = []
+        for index in range(count):
+            context = Context()
+            rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+            start = time.monotonic()
+            probe = rclpy.create_node(f'discovery_probe_{index}', context=context,
+                                      start_parameter_services=False)
+            executor = SingleThreadedExecutor(context=context)
+            executor.add_node(probe)
+            try:
+                seen = _until(lambda: set(nodes) <= set(probe.get_node_names()), executor,
+                              start, 10 * DISCOVERY_GOAL_S)
+                asked = time.monotonic()
+                client = AsyncParameterClient(probe, answering)
+                future = None
+                if client.wait_for_services(timeout_sec=10 * ANSWER_GOAL_S):
+                    future = client.get_parameters(['use_sim_time'])
+                answered = None if future is None else _until(
+                    future.done, executor, asked, 10 * ANSWER_GOAL_S)
+                results.append((seen, answered))
+            finally:
+                executor.shutdown()
+                probe.destroy_node()
+                rclpy.try_shutdown(context=context)
+        return results
+
     def set_pace(self, factor):
         """Set the simulator's ``real_time_factor`` (RuntimeError: it did not take it)."""
         from rclpy.parameter import Parameter
@@ -194,6 +237,15 @@ class Observer:
         self.executor.shutdown()
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
+
+
+def _until(condition, executor, start, timeout):
+    """Spin ``executor`` until ``condition()``; return the time since ``start`` or None."""
+    while time.monotonic() - start < timeout:
+        if condition():
+            return time.monotonic() - start
+        executor.spin_once(timeout_sec=0.02)
+    return None
 
 
 def relay_node(name, traffic, **node_options):
@@ -253,16 +305,18 @@ def _start(command, log, environment):
 
 
 def measure_graph(scenario, composed=False, executor=None, seconds=15.0, settle_s=8.0,
-                  floor=True, extra_environment=None, capture_s=CAPTURE_S):
+                  floor=True, extra_environment=None, capture_s=CAPTURE_S,
+                  discovery_probes=0):
     """
     Return the load of ``scenario``'s graph and, with ``floor``, of its relay floor.
 
-    ``{'nodes': load, 'floor': load or None, 'traffic': ...}``; a load is ``{'cores':
-    {process: cores}, 'idle': share, 'real_time_factor': x}`` over ``seconds`` after
-    ``settle_s``, the traffic counted over ``capture_s``. ``executor`` names what the
-    processes spin on (``runner.EXECUTORS``; None: ``runner.DEFAULT_EXECUTOR``), composed or
-    not. ``extra_environment`` goes to every process of the graph (another source tree's
-    ``PYTHONPATH``, say).
+    ``{'nodes': load, 'floor': load or None, 'traffic': ..., 'discovery': ...}``; a load is
+    ``{'cores': {process: cores}, 'idle': share, 'real_time_factor': x}`` over ``seconds``
+    after ``settle_s``, the traffic counted over ``capture_s``; after the load, with the graph
+    at full pace, ``discovery_probes`` new participants (:meth:`Observer.probe_discovery`).
+    ``executor`` names what the processes spin on (``runner.EXECUTORS``; None:
+    ``runner.DEFAULT_EXECUTOR``), composed or not. ``extra_environment`` goes to every
+    process of the graph (another source tree's ``PYTHONPATH``, say).
     """
     from hexapod_compliance.bringup import (NODES, override_arguments, start_processes,
                                             stop_processes)
@@ -286,6 +340,7 @@ def measure_graph(scenario, composed=False, executor=None, seconds=15.0, settle_
                 _wait_for_graph(observer, NODES, processes, logs)
                 observer.spin_for(settle_s)
                 nodes = _window(observer, {n: p.pid for n, p in processes.items()}, seconds)
+                discovery = observer.probe_discovery(NODES, discovery_probes)
                 observer.set_pace(CAPTURE_PACE)
                 observer.spin_for(2.0)
                 traffic = observer.capture_traffic(NODES, capture_s)
@@ -297,7 +352,7 @@ def measure_graph(scenario, composed=False, executor=None, seconds=15.0, settle_
                                         seconds, settle_s)
     finally:
         observer.close()
-    return {'nodes': nodes, 'floor': relays, 'traffic': traffic}
+    return {'nodes': nodes, 'floor': relays, 'traffic': traffic, 'discovery': discovery}
 
 
 def _wait_for_graph(observer, names, processes, logs, timeout=60.0):
@@ -374,6 +429,17 @@ def format_graph_load(results):
         cells = [f'{name} {cores:.2f}' + (f'/{relays[name]:.2f}' if name in relays else '')
                  for name, cores in result['nodes']['cores'].items()]
         lines.append(f'    {scenario} {mode}: ' + ', '.join(cells))
+    for (scenario, mode), result in results.items():
+        probes = result.get('discovery') or []
+        if probes:
+            seen = sum(1 for found, _ in probes if found is not None and found < DISCOVERY_GOAL_S)
+            answered = sum(1 for _, answer in probes
+                           if answer is not None and answer < ANSWER_GOAL_S)
+            slowest = max((found for found, _ in probes if found is not None), default=None)
+            lines.append(f'  {scenario} {mode}, a new participant: every node seen within '
+                         f'{DISCOVERY_GOAL_S:g} s in {seen} of {len(probes)} (slowest '
+                         f'{"never" if slowest is None else f"{slowest:.1f} s"}), a parameter '
+                         f'answer within {ANSWER_GOAL_S:g} s in {answered} of {len(probes)}')
     return '\n'.join(lines)
 
 
