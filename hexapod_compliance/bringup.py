@@ -199,9 +199,13 @@ def run_processes(scenario, log_directory, duration=None, overrides=()):
 
     ``overrides``: ROS arguments added to every node's (:func:`override_arguments`).
     """
-    processes = start_processes(scenario, log_directory, extra_arguments=overrides)
+    pace = PaceReport()          # first: a failure to start rclpy leaves no node behind
+    try:
+        processes = start_processes(scenario, log_directory, extra_arguments=overrides)
+    except BaseException:
+        pace.close()
+        raise
     print(f'scenario {scenario}: {len(processes)} nodes, logs in {log_directory}', flush=True)
-    pace = PaceReport()
     stopping = []
 
     def request_stop(signum, _frame):

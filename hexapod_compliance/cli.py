@@ -101,8 +101,9 @@ def run_bringup(arguments):
     """Bring the scenario's node graph up (processes, or composed) until Ctrl-C."""
     from hexapod_compliance import bringup
     try:
+        bringup.scenario_file(arguments.scenario)
         overrides = bringup.override_arguments(arguments.set)
-    except ValueError as error:
+    except (FileNotFoundError, ValueError) as error:
         print(f'hexapod-compliance bringup: {error}', file=sys.stderr)
         return 2
     if arguments.composed:

@@ -223,9 +223,14 @@ def test_the_bring_up_prints_when_the_machine_cannot_keep_the_simulators_pace(tm
     assert 'WARN' in warning and 'cannot keep up' in warning and 'target 500' in warning
 
 
-def test_a_bad_override_is_refused_before_any_node_starts(tmp_path):
-    bringup = start(tmp_path, '--set', 'sim_hardware:no_such_parameter=1')
+@pytest.mark.parametrize('arguments, reason', [
+    (('--set', 'sim_hardware:no_such_parameter=1'),
+     'no_such_parameter: not a parameter of sim_hardware'),
+    (('--scenario', 'rig_nowhere'), "no scenario 'rig_nowhere'; scenarios: [")])
+def test_a_bad_override_or_scenario_is_refused_before_any_node_starts(tmp_path, arguments,
+                                                                      reason):
+    bringup = start(tmp_path, *arguments)
     output, _ = bringup.communicate(timeout=60)
     assert bringup.returncode == 2
-    assert 'no_such_parameter: not a parameter of sim_hardware' in output
+    assert reason in output and 'Traceback' not in output
     assert not list(tmp_path.glob('*.log'))
