@@ -26,7 +26,8 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from hexapod_compliance.dds_environment import keep_dds_local, local_environment
-from hexapod_compliance.nodes.runner import PARENT_ENVIRONMENT, spin_until_stopped
+from hexapod_compliance.nodes.runner import (OwnParticipant, PARENT_ENVIRONMENT,
+                                             spin_until_stopped)
 from hexapod_compliance.overrides import parse_overrides, ros_arguments
 from hexapod_compliance.resources import resource_path
 
@@ -155,20 +156,13 @@ class PaceReport:
     STATUS = 'sim_hardware: simulation'
 
     def __init__(self):
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.signals import SignalHandlerOptions
-
         from hexapod_compliance.nodes import topics
         keep_dds_local()
-        self.context = Context()
-        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
-        self.node = rclpy.create_node('bringup', context=self.context)
-        self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diagnostics,
-                                      topics.STATE_QOS, raw=True)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        self.participant = OwnParticipant('bringup')
+        self.participant.node.create_subscription(
+            DiagnosticArray, topics.DIAGNOSTICS, self._on_diagnostics, topics.STATE_QOS,
+            raw=True)
+        self.spin, self.close = self.participant.spin, self.participant.close
         self.level = 0
 
     def _on_diagnostics(self, serialized):
@@ -180,17 +174,6 @@ class PaceReport:
                 self.level = status.level[0]
                 word = 'WARN' if self.level else 'OK'
                 print(f'{self.STATUS} {word}: {status.message}', flush=True)
-
-    def spin(self, seconds):
-        """Take what arrived, waiting up to ``seconds``."""
-        self.executor.spin_once(timeout_sec=seconds)
-
-    def close(self):
-        """Leave the graph (before the nodes stop, while their endpoints are still there)."""
-        import rclpy
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
 
 
 def run_processes(scenario, log_directory, duration=None, overrides=()):

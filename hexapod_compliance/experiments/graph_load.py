@@ -93,24 +93,19 @@ class Observer:
     """
 
     def __init__(self):
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.signals import SignalHandlerOptions
+        keep_dds_local()                   # before rclpy is imported
         from rosgraph_msgs.msg import Clock
 
         from hexapod_compliance.nodes import topics
         from hexapod_compliance.nodes.messages import stamp_seconds
-        keep_dds_local()
-        self.context = Context()
-        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
-        self.node = rclpy.create_node('graph_load_observer', context=self.context)
+        from hexapod_compliance.nodes.runner import OwnParticipant
+        self.participant = OwnParticipant('graph_load_observer')
+        self.context, self.node = self.participant.context, self.participant.node
+        self.executor, self.close = self.participant.executor, self.participant.close
         self.sim_time = None
         self.node.create_subscription(
             Clock, topics.CLOCK, lambda m: setattr(self, 'sim_time', stamp_seconds(m.clock)),
             topics.CLOCK_QOS)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
 
     def spin_for(self, seconds):
         """Spin for ``seconds``; return the wall time and the last simulated time (or None)."""
@@ -186,20 +181,15 @@ class Observer:
         then the time of a ``get_parameters`` answer from ``answering``; None when it took
         more than ten times the goal.
         """
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
         from rclpy.parameter_client import AsyncParameterClient
-        from rclpy.signals import SignalHandlerOptions
+
+        from hexapod_compliance.nodes.runner import OwnParticipant
         results = []
         for index in range(count):
-            context = Context()
-            rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
             start = time.monotonic()
-            probe = rclpy.create_node(f'discovery_probe_{index}', context=context,
-                                      start_parameter_services=False)
-            executor = SingleThreadedExecutor(context=context)
-            executor.add_node(probe)
+            participant = OwnParticipant(f'discovery_probe_{index}',
+                                         start_parameter_services=False)
+            probe, executor = participant.node, participant.executor
             try:
                 seen = _until(lambda: set(nodes) <= set(probe.get_node_names()), executor,
                               start, 10 * DISCOVERY_GOAL_S)
@@ -212,9 +202,7 @@ class Observer:
                     future.done, executor, asked, 10 * ANSWER_GOAL_S)
                 results.append((seen, answered))
             finally:
-                executor.shutdown()
-                probe.destroy_node()
-                rclpy.try_shutdown(context=context)
+                participant.close()
         return results
 
     def set_pace(self, factor):
@@ -230,13 +218,6 @@ class Observer:
             self.executor.spin_once(timeout_sec=0.05)
         if not future.done() or not future.result().results[0].successful:
             raise RuntimeError(f'sim_hardware did not take real_time_factor {factor}')
-
-    def close(self):
-        """Leave the graph."""
-        import rclpy
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
 
 
 def _until(condition, executor, start, timeout):

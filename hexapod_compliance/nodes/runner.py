@@ -171,6 +171,32 @@ def spin_until_stopped(node_classes, keep_going, grace=SHUTDOWN_GRACE_S, started
         REJOINS.setdefault(name, []).append(text)
 
 
+class OwnParticipant:
+    """
+    A node on a context of its own (its own DDS participant), spun when asked: a tool's view.
+
+    What the bring-up, the benchmarks and a CLI-like probe look at the graph with, beside
+    whatever else the process runs; :meth:`close` leaves the graph.
+    """
+
+    def __init__(self, name, **node_options):
+        self.context = Context()
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        self.node = rclpy.create_node(name, context=self.context, **node_options)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def spin(self, seconds):
+        """Take what arrived, waiting up to ``seconds``."""
+        self.executor.spin_once(timeout_sec=seconds)
+
+    def close(self):
+        """Release the executor and the node, then shut the context down."""
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
 def rejoin_reason(nodes):
     """Return ``(node name, reason)`` of the first node asking to rejoin the graph, or None."""
     for node in nodes:

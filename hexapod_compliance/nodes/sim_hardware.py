@@ -185,29 +185,25 @@ class SimHardwareNode(Node):
         simulated, factor = self.simulation.time, self.real_time_factor()
         windowed = self.pace.update(time.monotonic(), simulated, self.tunable['real_time_factor'])
         lagging = self.pace.lagging()
+        message = (f'{windowed:.2f} x real time over the last {self.pace.window_s:g} s, target '
+                   f'{self.pace.target:g}: the machine cannot keep up') if lagging else \
+            f'{factor:.2f} x real time'
         if lagging != self.was_lagging:
             self.was_lagging = lagging
             if lagging:
-                self.get_logger().warning(self._pace_message(lagging, windowed))
+                self.get_logger().warning(message)
             else:
-                self.get_logger().info(self._pace_message(lagging, factor))
+                self.get_logger().info(message)
         array = DiagnosticArray()
         array.header.stamp = time_message(self._clock_seconds())
         array.status.append(diagnostic_status(
-            1 if lagging else 0, f'{self.NAME}: simulation', self._pace_message(lagging, factor),
-            'simulator', {
+            1 if lagging else 0, f'{self.NAME}: simulation', message, 'simulator', {
                 'simulated_time_s': f'{simulated:.3f}', 'real_time_factor': f'{factor:.3f}',
                 'windowed_real_time_factor': f'{windowed:.3f}',
                 'window_s': f'{self.pace.window_s:g}',
                 'faults_injected': self.faults_injected, 'last_fault': self.last_fault,
                 'last_fault_at_s': f'{self.last_fault_at:.3f}'}))
         self.diagnostics_publisher.publish(array)
-
-    def _pace_message(self, lagging, factor):
-        if lagging:
-            return (f'{self.pace.factor():.2f} x real time over the last {self.pace.window_s:g} '
-                    f's, target {self.pace.target:g}: the machine cannot keep up')
-        return f'{factor:.2f} x real time'
 
     def _interrupt_bus(self, fault):
         """``bus:outage:SECONDS``: the socketcand server goes away for that long, then returns."""
