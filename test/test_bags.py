@@ -14,23 +14,27 @@ import subprocess
 import sys
 import textwrap
 
+from builtin_interfaces.msg import Time
 from conftest import fresh_ros_domain
-from geometry_msgs.msg import WrenchStamped
 from hexapod_compliance import bringup
 from hexapod_compliance.bags.replay import parse_remaps, ReplayTimeline
 from hexapod_compliance.bags.storage import BagError, BagWriter, salvage, TYPESTORE
 from hexapod_compliance.dds_environment import local_environment
 from hexapod_compliance.experiments import replay_timing
-from hexapod_compliance.nodes.messages import stamp_seconds
+from hexapod_compliance.nodes.messages import feet_wrench_message, stamp_seconds
 from hexapod_compliance.nodes.topics import CLOCK_QOS
+from hexapod_compliance.robot_messages import feet_wrenches
 from hexapod_compliance.sensing.foot_force import FootForceFilter
 import numpy as np
 import pytest
+from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import MultiDOFJointState
 
 pytestmark = pytest.mark.graph
 
 WRENCH = 'geometry_msgs/msg/WrenchStamped'
+FEET = 'sensor_msgs/msg/MultiDOFJointState'
 
 
 def wrench_bytes(stamp_ns, fz):
@@ -47,9 +51,16 @@ def wrench_bytes(stamp_ns, fz):
     return TYPESTORE.serialize_cdr(data, WRENCH)
 
 
-def header_seconds(data):
-    """Return the header stamp (s) of a serialized WrenchStamped."""
-    stamp = TYPESTORE.deserialize_cdr(data, WRENCH).header.stamp
+def feet_bytes(stamp_ns, fz):
+    """Return a serialized ``/feet/force/*`` message with the front foot's force ``fz``."""
+    stamp = Time(sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9)
+    return serialize_message(feet_wrench_message(stamp, {'front': ((0.0, 0.0, fz),
+                                                                   (0.0, 0.0, 0.0))}))
+
+
+def header_seconds(data, message_type=WRENCH):
+    """Return the header stamp (s) of a serialized message (WrenchStamped by default)."""
+    stamp = TYPESTORE.deserialize_cdr(data, message_type).header.stamp
     return stamp_seconds(stamp)
 
 
@@ -95,19 +106,19 @@ def test_a_killed_recording_is_salvaged_up_to_its_last_flush(tmp_path, storage, 
         from hexapod_compliance.bags.storage import BagWriter
         from test_bags import wrench_bytes
         writer = BagWriter({str(path)!r}, {storage!r}, max_file_duration_ns={split_s} * 10**9)
-        writer.add_topic('/front/force/raw', {WRENCH!r})
+        writer.add_topic('/tool/wrench', {WRENCH!r})
         for i in range(1000):
-            writer.write('/front/force/raw', i * 10**7, wrench_bytes(i * 10**7, i))
+            writer.write('/tool/wrench', i * 10**7, wrench_bytes(i * 10**7, i))
             if i == 599:
                 writer.flush()
         os._exit(0)                        # as abrupt as SIGKILL: nothing closes
     """)
     subprocess.run([sys.executable, '-c', code], check=True, cwd=Path(__file__).parent)
     assert (path / 'metadata.yaml').exists() == bool(split_s)    # lists the finished files
-    assert salvage(path) == {'/front/force/raw': kept}
-    assert read_with_rosbags(path) == {'/front/force/raw': kept}
+    assert salvage(path) == {'/tool/wrench': kept}
+    assert read_with_rosbags(path) == {'/tool/wrench': kept}
     if storage == 'mcap':
-        assert read_with_mcap(path) == {'/front/force/raw': kept}
+        assert read_with_mcap(path) == {'/tool/wrench': kept}
     information = bag_information(path)
     assert information['message_count'] == kept
     assert len(information['relative_file_paths']) == (5 if split_s else 1)
@@ -148,11 +159,11 @@ def test_a_recording_killed_in_the_middle_of_a_split_loses_nothing(tmp_path, sto
 
         setattr(owner, {step!r}, killed_after)
         writer = BagWriter({str(path)!r}, {storage!r})
-        writer.add_topic('/front/force/raw', {WRENCH!r})
+        writer.add_topic('/tool/wrench', {WRENCH!r})
         for i in range(300):
             if i == 200:
                 writer.split()
-            writer.write('/front/force/raw', i * 10**7, wrench_bytes(i * 10**7, i))
+            writer.write('/tool/wrench', i * 10**7, wrench_bytes(i * 10**7, i))
         writer.flush()
         armed = True
         writer.split()
@@ -160,10 +171,10 @@ def test_a_recording_killed_in_the_middle_of_a_split_loses_nothing(tmp_path, sto
     """)
     subprocess.run([sys.executable, '-c', code], check=True, cwd=Path(__file__).parent)
     listed = step == 'write_metadata'                  # both files listed: a valid bag already
-    assert salvage(path) == ({} if listed else {'/front/force/raw': 300})
-    assert read_with_rosbags(path) == {'/front/force/raw': 300}
+    assert salvage(path) == ({} if listed else {'/tool/wrench': 300})
+    assert read_with_rosbags(path) == {'/tool/wrench': 300}
     from hexapod_compliance.bags.replay import load_messages
-    _, messages = load_messages(path, ['/front/force/raw'])
+    _, messages = load_messages(path, ['/tool/wrench'])
     assert [header_seconds(data) for _, _, data in messages] == \
         pytest.approx([i * 0.01 for i in range(300)])   # each once, in order
     information = bag_information(path)
@@ -177,14 +188,14 @@ def test_a_recording_killed_in_the_middle_of_a_split_loses_nothing(tmp_path, sto
 @pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
 def test_a_bag_is_split_by_duration_into_files_that_read_as_one(tmp_path, storage):
     writer = BagWriter(tmp_path / 'split', storage, max_file_duration_ns=2 * 10**9)
-    writer.add_topic('/front/force/raw', WRENCH)
+    writer.add_topic('/tool/wrench', WRENCH)
     for i in range(500):                               # 5 s at 100 Hz
         if i == 250:
-            writer.add_topic('/rear/force/raw', WRENCH)  # a topic that appears later
+            writer.add_topic('/spare/wrench', WRENCH)  # a topic that appears later
         stamp = i * 10**7
-        writer.write('/front/force/raw', stamp, wrench_bytes(stamp, i))
+        writer.write('/tool/wrench', stamp, wrench_bytes(stamp, i))
         if i >= 250:
-            writer.write('/rear/force/raw', stamp, wrench_bytes(stamp, -i))
+            writer.write('/spare/wrench', stamp, wrench_bytes(stamp, -i))
     writer.close()
     information = bag_information(tmp_path / 'split')
     suffix = '.mcap' if storage == 'mcap' else '.db3'
@@ -192,12 +203,12 @@ def test_a_bag_is_split_by_duration_into_files_that_read_as_one(tmp_path, storag
     assert [f['message_count'] for f in information['files']] == [200, 350, 200]
     assert all(f['duration']['nanoseconds'] < 2 * 10**9 for f in information['files'])
     assert information['duration']['nanoseconds'] == 499 * 10**7
-    expected = {'/front/force/raw': 500, '/rear/force/raw': 250}
+    expected = {'/tool/wrench': 500, '/spare/wrench': 250}
     assert read_with_rosbags(tmp_path / 'split') == expected
     if storage == 'mcap':
         assert read_with_mcap(tmp_path / 'split') == expected
     from hexapod_compliance.bags.replay import load_messages
-    _, messages = load_messages(tmp_path / 'split', ['/front/force/raw'])
+    _, messages = load_messages(tmp_path / 'split', ['/tool/wrench'])
     assert [header_seconds(data) for _, _, data in messages] == \
         pytest.approx([i * 0.01 for i in range(500)])   # in order across the files
 
@@ -205,9 +216,9 @@ def test_a_bag_is_split_by_duration_into_files_that_read_as_one(tmp_path, storag
 def test_a_bag_is_split_by_size_at_its_flushes(tmp_path):
     limit = 20_000
     writer = BagWriter(tmp_path / 'split', max_file_bytes=limit)
-    writer.add_topic('/front/force/raw', WRENCH)
+    writer.add_topic('/tool/wrench', WRENCH)
     for i in range(2000):
-        writer.write('/front/force/raw', i * 10**7, wrench_bytes(i * 10**7, i))
+        writer.write('/tool/wrench', i * 10**7, wrench_bytes(i * 10**7, i))
         if i % 50 == 49:
             writer.flush()
     writer.close()
@@ -216,7 +227,7 @@ def test_a_bag_is_split_by_size_at_its_flushes(tmp_path):
              for name in information['relative_file_paths']]
     assert len(sizes) > 3
     assert all(limit <= size < 2 * limit for size in sizes[:-1]), sizes
-    assert read_with_mcap(tmp_path / 'split') == {'/front/force/raw': 2000}
+    assert read_with_mcap(tmp_path / 'split') == {'/tool/wrench': 2000}
 
 
 def test_bag_writer_refuses_what_it_cannot_do(tmp_path):
@@ -276,8 +287,8 @@ def test_recording_a_running_graph_and_salvaging_a_killed_one(tmp_path, ros):
     scenario = bringup.scenario_file('rig_sand')
     processes = bringup.start_processes('rig_sand', tmp_path / 'logs',
                                         ('sim_hardware', 'leg_driver', 'force_filter'))
-    topics = ['/joint_states', '/front/force/raw', '/rear/force/raw', '/front/force/filtered',
-              '/front/contact', '/clock', '/body/odom']
+    topics = ['/joint_states', '/feet/force/raw', '/feet/force/filtered', '/front/contact',
+              '/clock', '/body/odom']
     recorders = {}
     for name, split_s in (('closed', 0.0), ('killed', 1.5)):    # the killed one split in files
         recorders[name] = subprocess.Popen(
@@ -322,17 +333,18 @@ def test_recording_a_running_graph_and_salvaging_a_killed_one(tmp_path, ros):
     # stamps a sample when it arrives, on its ROS clock, which follows /clock: on a loaded
     # machine /clock comes in bursts and the stamps' span is off by up to ~7 % (seen both ways).
     from hexapod_compliance.bags.replay import load_messages
-    for leg in ('front', 'rear'):
-        _, messages = load_messages(tmp_path / 'closed', [f'/{leg}/force/raw'])
-        stamps = [header_seconds(data) for _, _, data in messages]
-        span = stamps[-1] - stamps[0]                   # as the driver stamped them
-        assert counts[f'/{leg}/force/raw'] == pytest.approx(100.0 * span + 1, rel=0.1)
+    _, messages = load_messages(tmp_path / 'closed', ['/feet/force/raw'])
+    stamps = [header_seconds(data, FEET) for _, _, data in messages]
+    span = stamps[-1] - stamps[0]                       # as the driver stamped them
+    assert counts['/feet/force/raw'] == pytest.approx(100.0 * span + 1, rel=0.1)
+    feet = [TYPESTORE.deserialize_cdr(data, FEET).joint_names for _, _, data in messages]
+    assert sum(sorted(names) == ['front_foot', 'rear_foot'] for names in feet) >= \
+        0.95 * len(feet), 'the feet of a cycle go out in one message'
     # The filter answers each raw sample with its stamp (a loaded machine may make the filter
     # or the recorder drop a few): told apart by the driver's stamps, not by receive times.
-    _, raw = load_messages(tmp_path / 'closed', ['/front/force/raw'])
-    _, filtered = load_messages(tmp_path / 'closed', ['/front/force/filtered'])
-    raw_stamps = [header_seconds(data) for _, _, data in raw]
-    filtered_stamps = [header_seconds(data) for _, _, data in filtered]
+    _, filtered = load_messages(tmp_path / 'closed', ['/feet/force/filtered'])
+    raw_stamps = stamps
+    filtered_stamps = [header_seconds(data, FEET) for _, _, data in filtered]
     # Within the stamps both topics were recorded for (the recorder subscribes to one topic
     # after the other: 0.28 s of filtered samples came before the first raw one once), before
     # the other recorder's SIGKILL: Fast DDS's shared memory can then stall a publisher to it
@@ -354,14 +366,13 @@ def test_recording_a_running_graph_and_salvaging_a_killed_one(tmp_path, ros):
     salvaged = salvage(tmp_path / 'killed')
     assert set(salvaged) == set(topics)
     assert read_with_mcap(tmp_path / 'killed') == read_with_rosbags(tmp_path / 'killed')
-    _, messages = load_messages(tmp_path / 'killed', ['/front/force/raw'])
+    _, messages = load_messages(tmp_path / 'killed', ['/feet/force/raw'])
     last = messages[-1][0] * 1e-9
     assert last >= killed_at - 0.5 - 0.05, 'more than 0.5 s lost to the kill'
     # Both recorders heard the same stream: up to 0.5 s before the kill, the same messages.
     # (the samples are told apart by the driver's stamps, both recorders' clocks differ).
-    _, closed = load_messages(tmp_path / 'closed', ['/front/force/raw'])
-    kept = {header_seconds(data) for _, _, data in messages}
-    heard = {header_seconds(data) for _, _, data in closed}
+    kept = {header_seconds(data, FEET) for _, _, data in messages}
+    heard = set(raw_stamps)
     older = {stamp for stamp in heard if min(kept) <= stamp <= killed_at - 0.5}
     # The loss bound holds on the recorder's own time; a recorder starved of CPU on this
     # shared machine may receive a sample a moment late, so a couple may fall behind the cut.
@@ -397,16 +408,17 @@ def test_a_replay_into_the_filter_reproduces_its_output(tmp_path, ros):
     rng = np.random.default_rng(5)
     samples = np.concatenate([np.zeros(30), 12.0 * np.ones(100)]) + rng.normal(0, 0.3, 130)
     writer = BagWriter(tmp_path / 'raw')
-    writer.add_topic('/front/force/raw', WRENCH)
+    writer.add_topic('/feet/force/raw', FEET)
     for index, value in enumerate(samples):
         stamp = 10**9 + index * 10**7
-        writer.write('/front/force/raw', stamp, wrench_bytes(stamp, value))
+        writer.write('/feet/force/raw', stamp, feet_bytes(stamp, value))
     writer.close()
     offline = FootForceFilter(2, 20.0, 100.0)
     expected = [offline.step([0, 0, v, 0, 0, 0])[0][2] for v in samples]
     received = []
-    filtered = node.create_subscription(WrenchStamped, '/front/force/filtered',
-                                        lambda m: received.append(m.wrench.force.z), 200)
+    filtered = node.create_subscription(
+        MultiDOFJointState, '/feet/force/filtered',
+        lambda m: received.append(feet_wrenches(m)['front'][2]), 200)
     force_filter = replay_timing.node_process('force_filter', tmp_path / 'filter.log',
                                               'robot:=rig', "legs:=['front']")
     player = None
@@ -415,7 +427,7 @@ def test_a_replay_into_the_filter_reproduces_its_output(tmp_path, ros):
         assert spin(60.0, lambda: filtered.get_publisher_count() >= 1), 'no force_filter'
         player = replay_timing.start_player(
             node, spin, tmp_path / 'player.log', f'bag:={tmp_path / "raw"}',
-            'publish_clock:=false', topics=['/front/force/raw'])
+            'publish_clock:=false', topics=['/feet/force/raw'])
         assert spin(30.0, lambda: len(received) >= len(samples)), f'{len(received)} filtered'
     finally:
         if player is not None:
@@ -457,21 +469,22 @@ def test_a_disk_that_fills_up_stops_the_recording_with_an_error_and_keeps_what_w
     """The recorder's files may not exceed 64 kB (RLIMIT_FSIZE): a full disk, for one process."""
     node, spin = ros
     from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import WrenchStamped
     from hexapod_compliance.nodes.messages import wrench_message
     statuses = []
     node.create_subscription(DiagnosticArray, '/diagnostics', lambda m: statuses.extend(
         s for s in m.status if s.name == 'bag_recorder'), 10)
-    publisher = node.create_publisher(WrenchStamped, '/front/force/raw', 100)
+    publisher = node.create_publisher(WrenchStamped, '/tool/wrench', 100)
     recorder = subprocess.Popen(
         [sys.executable, '-c', FILLED_DISK, '65536', '--ros-args', '-p',
-         f'output:={tmp_path / "full"}', '-p', "topics:=['/front/force/raw']"],
+         f'output:={tmp_path / "full"}', '-p', "topics:=['/tool/wrench']"],
         stdout=open(tmp_path / 'recorder.log', 'w'), stderr=subprocess.STDOUT,
         env=local_environment())
     try:
-        assert spin(60.0, lambda: node.count_subscribers('/front/force/raw') >= 1), 'no recorder'
+        assert spin(60.0, lambda: node.count_subscribers('/tool/wrench') >= 1), 'no recorder'
         sent = 0
         while not any(s.level == b'\x02' for s in statuses) and sent < 20000:
-            publisher.publish(wrench_message(node.get_clock().now().to_msg(), 'front_foot',
+            publisher.publish(wrench_message(node.get_clock().now().to_msg(), 'tool',
                                              (0.0, 0.0, float(sent)), (0.0, 0.0, 0.0)))
             sent += 1
             spin(0.001)
@@ -485,6 +498,6 @@ def test_a_disk_that_fills_up_stops_the_recording_with_an_error_and_keeps_what_w
         assert stop(recorder) == 0
     assert 'bag salvage' in (tmp_path / 'recorder.log').read_text()
     salvage(tmp_path / 'full')
-    kept = read_with_rosbags(tmp_path / 'full')['/front/force/raw']
+    kept = read_with_rosbags(tmp_path / 'full')['/tool/wrench']
     assert 0 < kept < sent
-    assert read_with_mcap(tmp_path / 'full') == {'/front/force/raw': kept}
+    assert read_with_mcap(tmp_path / 'full') == {'/tool/wrench': kept}

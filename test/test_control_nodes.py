@@ -5,15 +5,18 @@
 import math
 import time
 
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PointStamped, Twist, TwistStamped, WrenchStamped
+from geometry_msgs.msg import Twist, TwistStamped
 from hexapod_compliance.locomotion.body import hexapod_geometry, joint_names, rig_geometry
 from hexapod_compliance.nodes.body_accommodation import BodyAccommodationNode
 from hexapod_compliance.nodes.force_filter import ForceFilterNode
 from hexapod_compliance.nodes.gait_generator import GaitGeneratorNode
 from hexapod_compliance.nodes.impedance_controller import ImpedanceControllerNode
-from hexapod_compliance.nodes.messages import time_message, wrench_message
+from hexapod_compliance.nodes.messages import (
+    feet_reference_message, feet_wrench_message, impedance_state_message, time_message)
 from hexapod_compliance.nodes.topics import CLOCK_QOS, LATCHED_QOS
+from hexapod_compliance.robot_messages import feet_references, feet_wrenches
 from hexapod_compliance.sensing.foot_force import FootForceFilter
 from nav_msgs.msg import Odometry
 import numpy as np
@@ -24,7 +27,7 @@ from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from ros_graph import Graph, Probe
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import JointState, MultiDOFJointState
 from std_msgs.msg import Bool, Float64MultiArray
 
 pytestmark = pytest.mark.graph
@@ -37,22 +40,28 @@ def ros():
     rclpy.try_shutdown()
 
 
+def front_foot(stamp, sample):
+    """Return ``/feet/force/*`` with the front foot's wrench ``sample`` (fx fy fz mx my mz)."""
+    return feet_wrench_message(stamp, {'front': (sample[:3], sample[3:])})
+
+
 class FilterRig:
     def __init__(self):
         self.node = ForceFilterNode()
         self.probe = Probe()
         self.filtered = []
-        self.probe.node.create_subscription(WrenchStamped, '/front/force/filtered',
+        self.probe.node.create_subscription(MultiDOFJointState, '/feet/force/filtered',
                                             self.filtered.append, 100)
         self.probe.subscribe(Bool, '/front/contact')
         self.probe.subscribe(DiagnosticArray, '/diagnostics')
-        self.publisher = self.probe.node.create_publisher(WrenchStamped, '/front/force/raw', 100)
+        self.publisher = self.probe.node.create_publisher(MultiDOFJointState, '/feet/force/raw',
+                                                          100)
         self.graph = Graph(self.node, self.probe.node)
 
     def send(self, samples):
         for k, sample in enumerate(samples):
             stamp = rclpy.time.Time(seconds=100 + 0.01 * k).to_msg()
-            self.publisher.publish(wrench_message(stamp, 'front_foot', sample[:3], sample[3:]))
+            self.publisher.publish(front_foot(stamp, sample))
             self.graph.spin_for(0.004)
         self.graph.spin_until(lambda: len(self.filtered) >= len(samples) - 1, 2.0)
 
@@ -75,10 +84,9 @@ def test_force_filter_output_equals_the_sensing_chain_and_drops_bad_samples(filt
     filter_rig.send(samples)
     reference = FootForceFilter()
     expected = [reference.step(s)[0] for s in samples]
-    got = np.array([[m.wrench.force.x, m.wrench.force.y, m.wrench.force.z]
-                    for m in filter_rig.filtered])
+    got = np.array([feet_wrenches(m)['front'][:3] for m in filter_rig.filtered])
     np.testing.assert_allclose(got, np.array(expected)[:len(got), :3], atol=1e-9)
-    assert filter_rig.filtered[5].header.frame_id == 'front_foot'
+    assert filter_rig.filtered[5].joint_names == ['front_foot']
     assert filter_rig.filtered[5].header.stamp.sec == 100
     assert filter_rig.probe.latest['/front/contact'].data
     assert filter_rig.graph.spin_until(
@@ -96,14 +104,14 @@ def test_a_starved_filter_catches_up_on_every_sample_it_missed(filter_rig):
     samples = np.column_stack([np.zeros((40, 2)), 12.0 + np.arange(40) * 0.1, np.zeros((40, 3))])
     for k, sample in enumerate(samples):                 # the filter's node does not spin
         stamp = rclpy.time.Time(seconds=100 + 0.01 * k).to_msg()
-        filter_rig.publisher.publish(wrench_message(stamp, 'front_foot', sample[:3], sample[3:]))
+        filter_rig.publisher.publish(front_foot(stamp, sample))
     time.sleep(0.3)                                       # delivered into its queue meanwhile
     assert filter_rig.graph.spin_until(lambda: len(filter_rig.filtered) >= 40, 5.0), \
         f'{len(filter_rig.filtered)} of 40 samples filtered'
     reference = FootForceFilter()
     expected = np.array([reference.step(s)[0][2] for s in samples])
-    np.testing.assert_allclose([m.wrench.force.z for m in filter_rig.filtered], expected,
-                               atol=1e-9)
+    np.testing.assert_allclose([feet_wrenches(m)['front'][2] for m in filter_rig.filtered],
+                               expected, atol=1e-9)
 
 
 def test_a_sensor_that_never_sent_or_went_silent_is_reported(filter_rig):
@@ -123,7 +131,7 @@ def test_a_dropout_is_reported_as_soon_as_the_samples_return(slow_reports, filte
     filter_rig.send(np.tile([0.0, 0.0, 12.0, 0.0, 0.0, 0.0], (10, 1)))
     assert 'force_filter: front' not in filter_rig.probe.diagnostics()
     after_gap = rclpy.time.Time(seconds=100.5).to_msg()            # 0.41 s after the last
-    filter_rig.publisher.publish(wrench_message(after_gap, 'front_foot', [0, 0, 12], [0, 0, 0]))
+    filter_rig.publisher.publish(front_foot(after_gap, [0, 0, 12, 0, 0, 0]))
     assert filter_rig.graph.spin_until(lambda: 'samples missing: a gap of 0.410 s' in getattr(
         filter_rig.probe.diagnostics().get('force_filter: front'), 'message', ''), 2.0)
 
@@ -154,29 +162,22 @@ def test_a_reference_counts_as_old_as_its_stamp_says(sent_before_s):
     probe.subscribe(DiagnosticArray, '/diagnostics')
     node = probe.node
     joints = node.create_publisher(JointState, '/joint_states', 10)
-    force = node.create_publisher(WrenchStamped, '/front/force/filtered', 10)
+    force = node.create_publisher(MultiDOFJointState, '/feet/force/filtered', 10)
     contact = node.create_publisher(Bool, '/front/contact', 10)
     stance = node.create_publisher(Bool, '/front/stance', 10)
-    desired = node.create_publisher(WrenchStamped, '/front/force/reference', 10)
-    reference = node.create_publisher(PointStamped, '/front/foot/reference', 10)
+    reference = node.create_publisher(MultiDOFJointState, '/feet/reference', 10)
     foot = rig_geometry().nominal_foot('front')
     graph = Graph(controller, probe.node)
 
     def publish():
         now = node.get_clock().now()
         joints.publish(stance_joint_state(rig_geometry()))
-        force.publish(wrench_message(now.to_msg(), 'front_foot', (0.0, 0.0, 12.0),
-                                     (0.0, 0.0, 0.0)))
+        force.publish(front_foot(now.to_msg(), (0.0, 0.0, 12.0, 0.0, 0.0, 0.0)))
         contact.publish(Bool(data=True))
         stance.publish(Bool(data=True))
-        desired.publish(wrench_message(now.to_msg(), 'front_foot', (0.0, 0.0, 12.0),
-                                       (0.0, 0.0, 0.0)))
-        point = PointStamped()
-        if sent_before_s is not None:
-            point.header.stamp = (now - rclpy.duration.Duration(seconds=sent_before_s)).to_msg()
-        point.header.frame_id = 'base_link'
-        point.point.x, point.point.y, point.point.z = (float(v) for v in foot)
-        reference.publish(point)
+        sent = Time() if sent_before_s is None else \
+            (now - rclpy.duration.Duration(seconds=sent_before_s)).to_msg()
+        reference.publish(feet_reference_message(sent, {'front': (foot, (0.0, 0.0, 12.0))}))
 
     def front():
         return getattr(probe.diagnostics().get('impedance_controller: front'), 'message', '')
@@ -245,12 +246,12 @@ def test_body_accommodation_publishes_the_law_and_zero_without_fresh_force():
         Parameter('programmed_force', value=[0.0, 0.0, 10.0])])
     probe = Probe('accommodation_probe')
     probe.subscribe(TwistStamped, '/body/accommodation')
-    publisher = probe.node.create_publisher(WrenchStamped, '/front/force/filtered', 10)
+    publisher = probe.node.create_publisher(MultiDOFJointState, '/feet/force/filtered', 10)
     graph = Graph(node, probe.node)
     try:
         stamp = probe.node.get_clock().now().to_msg()
         graph.spin_until(lambda: False, 0.5, every=lambda: publisher.publish(
-            wrench_message(stamp, 'front_foot', (1.0, -2.0, 15.0), (0.0, 0.0, 0.0))))
+            front_foot(stamp, (1.0, -2.0, 15.0, 0.0, 0.0, 0.0))))
         twist = probe.latest['/body/accommodation'].twist.linear
         np.testing.assert_allclose([twist.x, twist.y, twist.z], [0.01, -0.02, 0.005])
         graph.spin_for(0.5)                                # the force goes stale
@@ -278,15 +279,14 @@ def test_gait_generator_learns_the_sinkage_from_joint_states_and_forces_and_plan
         Parameter('robot', value='hexapod'), Parameter('gait', value='stand'),
         Parameter('body_weight_n', value=48.3), Parameter('max_sinkage_m', value=0.06)])
     probe = Probe('gait_probe')
-    probe.subscribe(PointStamped, '/lf/foot/reference')
+    probe.subscribe(MultiDOFJointState, '/feet/reference')
     probe.subscribe(DiagnosticArray, '/diagnostics')
     graph = Graph(node, probe.node)
     odom = probe.node.create_publisher(Odometry, '/body/odom', 10)
     joints = probe.node.create_publisher(JointState, '/joint_states', 10)
     contacts = {leg: probe.node.create_publisher(Bool, f'/{leg}/contact', 10)
                 for leg in geometry.leg_names}
-    forces = {leg: probe.node.create_publisher(WrenchStamped, f'/{leg}/force/filtered', 10)
-              for leg in geometry.leg_names}
+    forces = probe.node.create_publisher(MultiDOFJointState, '/feet/force/filtered', 10)
     assert graph.spin_until(lambda: joints.get_subscription_count() > 0 and
                             odom.get_subscription_count() > 0, 5.0)
 
@@ -297,8 +297,8 @@ def test_gait_generator_learns_the_sinkage_from_joint_states_and_forces_and_plan
         odom.publish(message)
         for leg in geometry.leg_names:
             contacts[leg].publish(Bool(data=True))
-            forces[leg].publish(wrench_message(rclpy.time.Time().to_msg(), f'{leg}_foot',
-                                               (0.0, 0.0, load), (0.0, 0.0, 0.0)))
+        forces.publish(feet_wrench_message(Time(), {leg: ((0.0, 0.0, load), (0.0, 0.0, 0.0))
+                                                    for leg in geometry.leg_names}))
         joints.publish(stance_joint_state(geometry, sink))
     try:
         graph.spin_until(lambda: False, 0.5, every=lambda: publish(0.0, 0.0))   # touchdown
@@ -307,7 +307,7 @@ def test_gait_generator_learns_the_sinkage_from_joint_states_and_forces_and_plan
         graph.spin_until(lambda: False, 0.3, every=lambda: publish(0.01, 0.0))
         graph.spin_until(lambda: False, 1.0, every=lambda: publish(0.01, 4.0))
         assert node.gait.sinkage['lf'].stiffness == pytest.approx(400.0, rel=0.02)
-        planned = probe.latest['/lf/foot/reference'].point.z
+        planned = feet_references(probe.latest['/feet/reference'])['lf'][0][2]
         desired = node.gait.support.forces['lf'][2]
         assert planned == pytest.approx(geometry.nominal_foot('lf')[2] - desired / 400.0,
                                         abs=1e-3)
@@ -386,21 +386,18 @@ class GaitRig:
         self.probe = Probe('gait_probe')
         node = self.probe.node
         self.references = {leg: [] for leg in ('front', 'rear')}
-        for leg in self.references:
-            node.create_subscription(PointStamped, f'/{leg}/foot/reference',
-                                     self.references[leg].append, 100)
+        node.create_subscription(MultiDOFJointState, '/feet/reference', self._on_references, 100)
         self.probe.subscribe(DiagnosticArray, '/diagnostics')
         self.graph = Graph(self.node, node)
         self.odom = node.create_publisher(Odometry, '/body/odom', 10)
         self.contacts = {leg: node.create_publisher(Bool, f'/{leg}/contact', 10)
                          for leg in self.references}
-        self.states = {leg: node.create_publisher(Float64MultiArray, f'/{leg}/impedance/state',
-                                                  10) for leg in self.references}
+        self.states = node.create_publisher(Float64MultiArray, '/impedance/state', 10)
         self.stopped = node.create_publisher(Bool, '/emergency_stopped', LATCHED_QOS)
         self.joints = node.create_publisher(JointState, '/joint_states', 10)
         self.cmd_vel = node.create_publisher(Twist, '/cmd_vel', 10)
         assert self.graph.spin_until(
-            lambda: all(p.get_subscription_count() for p in self.states.values()) and
+            lambda: self.states.get_subscription_count() and
             self.odom.get_subscription_count() > 0 and
             self.joints.get_subscription_count() > 0, 5.0)
 
@@ -413,10 +410,14 @@ class GaitRig:
         self.joints.publish(stance_joint_state(rig_geometry()))
         for leg in self.references:
             self.contacts[leg].publish(Bool(data=leg in down))
-            if leg in following:
-                self.states[leg].publish(Float64MultiArray(data=[0.0] * 5))
+        if following:
+            self.states.publish(impedance_state_message({leg: [0.0] * 5 for leg in following}))
         if command is not None:
             self.cmd_vel.publish(command)
+
+    def _on_references(self, message):
+        for leg, (position, _) in feet_references(message).items():
+            self.references[leg].append(position)
 
     def run(self, seconds, **kwargs):
         """Spin for ``seconds``, publishing the inputs at 100 Hz."""
@@ -429,7 +430,7 @@ def test_the_gait_pauses_while_a_leg_does_not_follow_and_resumes_where_it_stoppe
     probe, graph, run = rig.probe, rig.graph, rig.run
 
     def front_x():
-        return rig.references['front'][-1].point.x
+        return rig.references['front'][-1][0]
 
     def status():
         return probe.diagnostics().get('gait_generator: pause')
@@ -451,7 +452,7 @@ def test_the_gait_pauses_while_a_leg_does_not_follow_and_resumes_where_it_stoppe
         count = len(rig.references['front'])
         run(0.3)                                        # it follows again
         assert len(rig.references['front']) > count
-        step = np.diff([r.point.x for r in rig.references['front'][count - 1:]])
+        step = np.diff([r[0] for r in rig.references['front'][count - 1:]])
         assert np.all(np.abs(step) < 0.001), 'the resume jumped'
         assert front_x() < held
         rig.stopped.publish(Bool(data=True))

@@ -34,6 +34,7 @@ CORE_MODULES = (
     'hexapod_compliance.locomotion.body',
     'hexapod_compliance.locomotion.gait',
     'hexapod_compliance.locomotion.kinematics',
+    'hexapod_compliance.robot_messages',
     'hexapod_compliance.sensing.contact',
     'hexapod_compliance.sensing.filters',
     'hexapod_compliance.sensing.guard',

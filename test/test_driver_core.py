@@ -256,3 +256,25 @@ def test_a_silent_board_delays_the_other_legs_joint_states_by_the_wait_only():
     assert not d.take_joint_cycle(0.015, 0.01)
     assert d.take_joint_cycle(0.020, 0.01)
     assert not d.take_joint_cycle(0.030, 0.01)          # and nothing more until new feedback
+
+
+def foot_sample(d, node, seq, now, fz):
+    """One board's foot sensor sample: force, then moment."""
+    d.handle_frame(protocol.FootForce(node, (0.5, -0.5, fz), seq).encode(), now)
+    d.handle_frame(protocol.FootMoment(node, (0.1, -0.1, 0.0), seq).encode(), now)
+
+
+def test_the_foot_forces_go_out_once_per_cycle_with_every_board_that_sent_one():
+    d = alive(driver())
+    foot_sample(d, 1, 0, 0.000, 10.0)
+    assert d.take_force_cycle(0.000, 0.01) == {}        # the rear board's is still to come
+    foot_sample(d, 2, 0, 0.001, 14.0)
+    cycle = d.take_force_cycle(0.001, 0.01)
+    assert sorted(cycle) == ['front', 'rear']
+    force, moment = cycle['rear']
+    np.testing.assert_allclose(force, [0.5, -0.5, 14.0], atol=0.01)
+    np.testing.assert_allclose(moment, [0.1, -0.1, 0.0], atol=0.001)
+    assert d.take_force_cycle(0.002, 0.01) == {}        # nothing new since
+    foot_sample(d, 1, 1, 0.010, 11.0)                   # the rear sensor fell silent
+    assert d.take_force_cycle(0.015, 0.01) == {}
+    assert sorted(d.take_force_cycle(0.020, 0.01)) == ['front']

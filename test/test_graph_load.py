@@ -12,30 +12,28 @@ import threading
 
 from builtin_interfaces.msg import Time
 from conftest import fresh_ros_domain
-from geometry_msgs.msg import WrenchStamped
 from hexapod_compliance.experiments import graph_load
-from hexapod_compliance.nodes.messages import wrench_message
+from hexapod_compliance.nodes.messages import feet_wrench_message
 import pytest
 from rclpy.serialization import serialize_message
+from sensor_msgs.msg import MultiDOFJointState
 
 pytestmark = pytest.mark.graph
 
 SENSOR = {'depth': 10, 'reliability': 1, 'durability': 2}
-SAMPLE = serialize_message(wrench_message(Time(sec=1), 'front_foot', (0.0, 0.0, 12.0),
-                                          (0.0, 0.0, 0.0))).hex()
+SAMPLE = serialize_message(feet_wrench_message(Time(sec=1), {
+    'front': ((0.0, 0.0, 12.0), (0.0, 0.0, 0.0))})).hex()
+FEET = 'sensor_msgs/msg/MultiDOFJointState'
 TRAFFIC = {
-    'driver': {'publish': [['/front/force/raw', 'geometry_msgs/msg/WrenchStamped', 100.0,
-                            SENSOR, SAMPLE],
+    'driver': {'publish': [['/feet/force/raw', FEET, 100.0, SENSOR, SAMPLE],
                            ['/joint_states', 'sensor_msgs/msg/JointState', 200.0, SENSOR, '']],
-               'subscribe': [['/front/joint_command', 'sensor_msgs/msg/JointState', SENSOR]]},
-    'filter': {'publish': [['/front/force/filtered', 'geometry_msgs/msg/WrenchStamped', 100.0,
-                            SENSOR, SAMPLE]],
-               'subscribe': [['/front/force/raw', 'geometry_msgs/msg/WrenchStamped', SENSOR],
+               'subscribe': [['/joint_command', 'sensor_msgs/msg/JointState', SENSOR]]},
+    'filter': {'publish': [['/feet/force/filtered', FEET, 100.0, SENSOR, SAMPLE]],
+               'subscribe': [['/feet/force/raw', FEET, SENSOR],
                              ['/joint_states', 'sensor_msgs/msg/JointState', SENSOR]]},
     'controller': {'publish': [],
-                   'subscribe': [['/front/force/filtered', 'geometry_msgs/msg/WrenchStamped',
-                                  SENSOR], ['/joint_states', 'sensor_msgs/msg/JointState',
-                                            SENSOR]]}}
+                   'subscribe': [['/feet/force/filtered', FEET, SENSOR],
+                                 ['/joint_states', 'sensor_msgs/msg/JointState', SENSOR]]}}
 
 
 def test_the_traffic_counts_each_message_once_published_and_once_per_reader():
@@ -62,7 +60,7 @@ def test_relays_publish_the_captured_traffic_which_reads_back_as_it_was(observer
     for relay in relays:
         executor.add_node(relay)
     heard = []
-    observer.node.create_subscription(WrenchStamped, '/front/force/filtered', heard.append,
+    observer.node.create_subscription(MultiDOFJointState, '/feet/force/filtered', heard.append,
                                       graph_load.qos_of(SENSOR))
     try:
         assert observer.wait_for_nodes(TRAFFIC, 10.0)
@@ -87,11 +85,11 @@ def test_relays_publish_the_captured_traffic_which_reads_back_as_it_was(observer
     assert {name: sorted(t[0] for t in traffic[name]['subscribe']) for name in TRAFFIC} == {
         name: sorted(t[0] for t in TRAFFIC[name]['subscribe']) for name in TRAFFIC}
     published = {t[0]: t for name in TRAFFIC for t in traffic[name]['publish']}
-    assert set(published) == {'/front/force/raw', '/joint_states', '/front/force/filtered'}
-    assert published['/front/force/raw'][1] == 'geometry_msgs/msg/WrenchStamped'
-    assert published['/front/force/raw'][3] == SENSOR
-    assert heard and heard[-1].wrench.force.z == 12.0 and heard[-1].header.frame_id == \
-        'front_foot'
+    assert set(published) == {'/feet/force/raw', '/joint_states', '/feet/force/filtered'}
+    assert published['/feet/force/raw'][1] == FEET
+    assert published['/feet/force/raw'][3] == SENSOR
+    assert heard and heard[-1].joint_names == ['front_foot'] and \
+        heard[-1].wrench[0].force.z == 12.0
     assert rclpy.ok(context=observer.context)
 
 
@@ -120,10 +118,10 @@ def test_the_rig_graph_and_its_floor_are_measured_and_stop_cleanly():
     assert result['nodes']['real_time_factor'] > 0.0
     assert set(result['floor']['exit_codes'].values()) == {0}
     rates = {t[0]: t[2] for node in result['traffic'].values() for t in node['publish']}
-    for topic in ('/front/force/raw', '/rear/joint_command', '/clock', '/joint_states'):
+    for topic in ('/feet/force/raw', '/joint_command', '/clock', '/joint_states'):
         assert rates[topic] > 0.0, topic
     assert len(result['discovery']) == 2
     for seen, answered in result['discovery']:
         assert seen is not None and seen > 0.0 and answered is not None and answered > 0.0
     controller = result['traffic']['impedance_controller']
-    assert '/front/force/filtered' in [t[0] for t in controller['subscribe']]
+    assert '/feet/force/filtered' in [t[0] for t in controller['subscribe']]

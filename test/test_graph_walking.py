@@ -13,9 +13,10 @@ import time
 
 from conftest import fresh_ros_domain
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import WrenchStamped
 from hexapod_compliance import bringup
-from hexapod_compliance.nodes.messages import stamp_seconds
+from hexapod_compliance.locomotion.body import joint_names
+from hexapod_compliance.nodes.messages import joint_positions, stamp_seconds
+from hexapod_compliance.robot_messages import feet_references, feet_wrenches
 from nav_msgs.msg import Odometry
 import numpy as np
 import pytest
@@ -23,11 +24,12 @@ import rclpy
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from ros_graph import Graph, Probe
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import JointState, MultiDOFJointState
 from std_msgs.msg import Bool
 
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
 LEGS = ('front', 'rear')
+FRONT_JOINTS = joint_names('front')
 STRIDE, CYCLE, HEIGHT = 0.15, 8.0, 0.2 + 0.015          # mount height above ground
 
 
@@ -39,14 +41,14 @@ class Recorder(Probe):
         self.series = {name: [] for name in ('odom', 'front', 'rear', 'command')}
         self.node.create_subscription(Odometry, '/body/odom', self._odom, 10)
         self.subscribe(DiagnosticArray, '/diagnostics')
+        self.subscribe(MultiDOFJointState, '/feet/reference')
         for leg in LEGS:
-            self.subscribe(WrenchStamped, f'/{leg}/force/reference')
             self.subscribe(Bool, f'/{leg}/stance')
-            self.node.create_subscription(WrenchStamped, f'/{leg}/force/filtered',
-                                          lambda m, leg=leg: self._force(leg, m), 10)
-        self.node.create_subscription(JointState, '/front/joint_command',
+        self.node.create_subscription(MultiDOFJointState, '/feet/force/filtered', self._forces,
+                                      10)
+        self.node.create_subscription(JointState, '/joint_command',
                                       lambda m: self.series['command'].append(
-                                          (time.monotonic(), np.array(m.position),
+                                          (time.monotonic(), joint_positions(m, FRONT_JOINTS),
                                            stamp_seconds(m.header.stamp))), 10)
 
     def _odom(self, message):
@@ -54,12 +56,15 @@ class Recorder(Probe):
         p = message.pose.pose.position
         self.series['odom'].append((stamp, p.x, p.z))
 
-    def _force(self, leg, message):
-        reference = self.latest.get(f'/{leg}/force/reference')
-        stance = self.latest.get(f'/{leg}/stance')
-        if reference is not None and stance is not None:
-            self.series[leg].append((time.monotonic(), message.wrench.force.z,
-                                     reference.wrench.force.z, stance.data))
+    def _forces(self, message):
+        references = self.latest.get('/feet/reference')
+        if references is None:
+            return
+        desired = {leg: force[2] for leg, (_, force) in feet_references(references).items()}
+        for leg, wrench in feet_wrenches(message).items():
+            stance = self.latest.get(f'/{leg}/stance')
+            if leg in desired and stance is not None:
+                self.series[leg].append((time.monotonic(), wrench[2], desired[leg], stance.data))
 
 
 @pytest.fixture(scope='module')

@@ -8,20 +8,20 @@ import os
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import WrenchStamped
 from hexapod_compliance.hardware.protocol import BoardState, Fault
 from hexapod_compliance.locomotion.kinematics import JOINT_LIMITS
 from hexapod_compliance.nodes import sim_hardware
 from hexapod_compliance.nodes.leg_driver import LegDriverNode
 from hexapod_compliance.nodes.sim_hardware import SimHardwareNode
 from hexapod_compliance.nodes.topics import LATCHED_QOS
+from hexapod_compliance.robot_messages import feet_wrenches
 import numpy as np
 import pytest
 import rclpy
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from ros_graph import Graph, joint_command, Probe
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import JointState, MultiDOFJointState
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool, Trigger
 
@@ -51,8 +51,7 @@ def build(driver_parameters=(), sim_parameters=(), sim_arguments=None):
                                                 *driver_parameters])
     probe = Probe()
     for message_type, topic in ((JointState, '/joint_states'),
-                                (WrenchStamped, '/front/force/raw'),
-                                (WrenchStamped, '/rear/force/raw'),
+                                (MultiDOFJointState, '/feet/force/raw'),
                                 (DiagnosticArray, '/diagnostics')):
         probe.subscribe(message_type, topic)
     return Graph(sim, driver, probe.node), sim, driver, probe
@@ -81,7 +80,7 @@ def front_joints(probe):
 
 
 def command_loop(graph, probe, target, seconds):
-    publisher = probe.node.create_publisher(JointState, '/front/joint_command', 1)
+    publisher = probe.node.create_publisher(JointState, '/joint_command', 1)
     graph.spin_until(lambda: False, seconds,
                      every=lambda: publisher.publish(joint_command('front', target)))
 
@@ -99,10 +98,10 @@ def test_a_joint_command_reaches_the_joints_and_comes_back_in_joint_states(rig):
 def test_double_support_on_hard_ground_each_foot_reads_half_the_body_weight(rig):
     graph, sim, driver, probe = rig
     graph.spin_for(1.0)
-    for leg in ('front', 'rear'):
-        wrench = probe.latest[f'/{leg}/force/raw']
-        assert wrench.header.frame_id == f'{leg}_foot'
-        assert wrench.wrench.force.z == pytest.approx(12.0, abs=0.6)
+    feet = probe.latest['/feet/force/raw']
+    assert sorted(feet.joint_names) == ['front_foot', 'rear_foot']
+    for leg, wrench in feet_wrenches(feet).items():
+        assert wrench[2] == pytest.approx(12.0, abs=0.6), leg
 
 
 def test_setpoints_are_clamped_to_the_joint_limits_and_the_clamp_reported(rig):
@@ -127,6 +126,34 @@ def test_a_nan_or_far_out_of_range_command_is_refused_and_nothing_moves(rig, joi
     assert graph.spin_until(
         lambda: int(probe.value(FRONT, 'refused_commands') or 0) > refused, 2.0)
     np.testing.assert_allclose(front_joints(probe), before, atol=math.radians(0.5))
+
+
+def test_one_command_sets_every_leg_it_names_and_a_leg_it_names_in_part_is_refused(rig):
+    """Both legs in one /joint_command; then the rear named by two joints of three."""
+    graph, sim, driver, probe = rig
+    start = np.array(probe.latest['/joint_states'].position)
+    target = start + np.radians([0.0, 3.0, -3.0] * 2)
+    both = JointState(name=[*joint_command('front', target[:3]).name,
+                            *joint_command('rear', target[3:]).name],
+                      position=[float(q) for q in target])
+    publisher = probe.node.create_publisher(JointState, '/joint_command', 1)
+    graph.spin_until(lambda: False, 1.5, every=lambda: publisher.publish(both))
+    np.testing.assert_allclose(probe.latest['/joint_states'].position, target,
+                               atol=math.radians(1.0))
+    refused = int(probe.value('leg_driver: rear board', 'refused_commands') or 0)
+    part = JointState(name=[*both.name[:5]], position=[*both.position[:5]])
+    part.position[0] += math.radians(2.0)
+    graph.spin_until(lambda: False, 0.8, every=lambda: publisher.publish(part))
+    rear = 'leg_driver: rear board'
+    assert graph.spin_until(
+        lambda: int(probe.value(rear, 'refused_commands') or 0) > refused, 2.0)
+    assert front_joints(probe)[0] == pytest.approx(target[0] + math.radians(2.0),
+                                                   abs=math.radians(1.0))
+    unnamed = JointState(position=[*both.position[:3]])       # 3 values for 6 joints
+    refused = int(probe.value(FRONT, 'refused_commands') or 0)
+    graph.spin_until(lambda: False, 0.3, every=lambda: publisher.publish(unnamed))
+    assert graph.spin_until(
+        lambda: int(probe.value(FRONT, 'refused_commands') or 0) > refused, 2.0)
 
 
 def test_watchdog_holds_the_boards_when_commands_stop(rig):
@@ -180,7 +207,7 @@ def test_heartbeat_loss_reports_the_board_and_stops_commanding_it():
     graph, sim, driver, probe = start(
         sim_parameters=[Parameter('heartbeat_stops', value=['front:1.5'])])
     try:
-        publisher = probe.node.create_publisher(JointState, '/front/joint_command', 1)
+        publisher = probe.node.create_publisher(JointState, '/joint_command', 1)
         target = front_joints(probe)
         # Past the stop (1.5 s) and the heartbeat timeout in simulated time: a loss seen before
         # is a heartbeat that came late on a loaded machine (seen in CI), then came back.
@@ -341,11 +368,11 @@ def test_under_sim_time_nothing_is_stamped_zero_before_the_first_clock():
             lambda: int(probe.value('leg_driver: clock', 'unstamped_samples') or 0) > 10, 10.0)
         status = probe.diagnostics()['leg_driver: clock']
         assert status.level == b'\x01' and 'no /clock yet' in status.message, status.message
-        assert '/front/force/raw' not in probe.counts
+        assert '/feet/force/raw' not in probe.counts
         clock = probe.node.create_publisher(Clock, CLOCK, CLOCK_QOS)
-        assert graph.spin_until(lambda: '/front/force/raw' in probe.counts, 10.0,
+        assert graph.spin_until(lambda: '/feet/force/raw' in probe.counts, 10.0,
                                 every=lambda: clock.publish(Clock(clock=Time(sec=100))))
-        assert stamp_seconds(probe.latest['/front/force/raw'].header.stamp) == 100.0
+        assert stamp_seconds(probe.latest['/feet/force/raw'].header.stamp) == 100.0
         assert graph.spin_until(lambda: probe.diagnostics()['leg_driver: clock'].message == 'ok',
                                 2.0, every=lambda: clock.publish(Clock(clock=Time(sec=100))))
     finally:

@@ -12,22 +12,22 @@ when the samples come back. No publisher at all is no reason to rejoin.
 import re
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import WrenchStamped
 from hexapod_compliance.bringup import stop_processes
 from hexapod_compliance.experiments import replay_timing
 from hexapod_compliance.nodes import topics
-from hexapod_compliance.nodes.messages import wrench_message
+from hexapod_compliance.nodes.messages import feet_wrench_message
 from hexapod_compliance.sensing.guard import SilentInputs
 from hypothesis import given, strategies as st
 import pytest
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from ros_graph import Graph, Probe
+from sensor_msgs.msg import MultiDOFJointState
 
 pytestmark = pytest.mark.graph
 
 AFTER_S = 20.0
-TOPIC = '/front/force/raw'
+TOPIC = '/feet/force/raw'
 
 
 def test_an_input_silent_for_long_from_a_present_publisher_is_reported_with_its_silence():
@@ -57,7 +57,7 @@ def test_a_filter_deaf_to_a_live_publisher_rejoins_keeps_its_parameters_and_filt
                                          'rejoin_after_s:=3.0')
     probe = Probe()
     probe.subscribe(DiagnosticArray, topics.DIAGNOSTICS)
-    probe.subscribe(WrenchStamped, '/front/force/filtered')
+    probe.subscribe(MultiDOFJointState, '/feet/force/filtered')
     graph = Graph(probe.node)
     links = 'force_filter: graph links'
 
@@ -72,31 +72,31 @@ def test_a_filter_deaf_to_a_live_publisher_rejoins_keeps_its_parameters_and_filt
         future = client.set_parameters([Parameter('cutoff_hz', value=15.0)])
         assert graph.spin_until(future.done, 5.0) and future.result().results[0].successful
 
-        publishers = [probe.node.create_publisher(WrenchStamped, f'/{leg}/force/raw',
-                                                  topics.SENSOR_QOS) for leg in ('front', 'rear')]
+        publisher = probe.node.create_publisher(MultiDOFJointState, topics.FORCE_RAW,
+                                                topics.SENSOR_QOS)
 
         def send():
             stamp = probe.node.get_clock().now().to_msg()
-            for publisher in publishers:
-                publisher.publish(wrench_message(stamp, 'foot', [0.0, 0.0, 10.0], [0.0] * 3))
+            publisher.publish(feet_wrench_message(stamp, {
+                leg: ([0.0, 0.0, 10.0], [0.0] * 3) for leg in ('front', 'rear')}))
 
         def filtered_count():
-            return probe.counts.get('/front/force/filtered', 0)
+            return probe.counts.get('/feet/force/filtered', 0)
         assert graph.spin_until(lambda: filtered_count() > 50, 10.0, every=send), \
             'no filtered force'
-        [before] = probe.node.get_publishers_info_by_topic('/front/force/filtered')
+        [before] = probe.node.get_publishers_info_by_topic('/feet/force/filtered')
 
         # The publishers stay, silent: the filter hears nothing for rejoin_after_s.
         assert graph.spin_until(lambda: status().message.startswith('rejoined'), 10.0), \
             status().message
         assert status().level == b'\x01', status().message
-        assert re.search(r'for nothing on /(front|rear)/force/raw for [34] s from the 1 publisher '
-                         'in the graph; not heard since: /front/force/raw, /rear/force/raw$',
+        assert re.search(r'for nothing on /feet/force/raw for [34] s from the 1 publisher '
+                         'in the graph; not heard since: /feet/force/raw$',
                          status().message), status().message
         assert {v.key: v.value for v in status().values}['rejoins'] == '1'
 
         def new_participant():
-            found = probe.node.get_publishers_info_by_topic('/front/force/filtered')
+            found = probe.node.get_publishers_info_by_topic('/feet/force/filtered')
             return len(found) == 1 and found[0].endpoint_gid != before.endpoint_gid
         assert graph.spin_until(new_participant, 10.0)
         future = client.get_parameters(['cutoff_hz', 'rejoin_after_s'])

@@ -65,7 +65,7 @@ def test_separate_processes_over_socketcand_and_a_bus_that_goes_away_and_returns
     probe.subscribe(JointState, '/joint_states')
     probe.subscribe(DiagnosticArray, '/diagnostics')
     graph = Graph(probe.node)
-    publisher = probe.node.create_publisher(JointState, '/front/joint_command', 1)
+    publisher = probe.node.create_publisher(JointState, '/joint_command', 1)
     try:
         # Enabled, or already holding for want of setpoints: powered either way.
         assert graph.spin_until(lambda: probe.value(FRONT, 'state') in POWERED, 60.0), \
@@ -104,12 +104,11 @@ def test_separate_processes_over_socketcand_and_a_bus_that_goes_away_and_returns
 
 READER = """
 import rclpy
-from geometry_msgs.msg import WrenchStamped
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import JointState, MultiDOFJointState
 rclpy.init()
 node = rclpy.create_node('vanishing_reader')
-for message_type, topic in ((JointState, '/joint_states'), (WrenchStamped, '/front/force/raw'),
-                            (WrenchStamped, '/rear/force/raw')):
+for message_type, topic in ((JointState, '/joint_states'),
+                            (MultiDOFJointState, '/feet/force/raw')):
     node.create_subscription(message_type, topic, lambda message: None, 10)
 print('subscribed', flush=True)
 rclpy.spin(node)

@@ -5,9 +5,9 @@ A recorded bag as a :class:`~hexapod_compliance.experiments.timeseries.Trace`, a
 
 Times are the bag's receive timestamps (the recorder's clock: simulated time when it ran with
 ``use_sim_time``), in seconds from the first message. A leg's samples are its
-``/<leg>/force/filtered`` messages; the other per-leg topics (raw force, desired force, stance,
-contact, estimator state) are taken as their latest value at each sample (zero-order hold,
-NaN before the first one). The body comes from ``/body/odom``, the joints from
+rows of ``/feet/force/filtered``; its other series (raw force, desired force, stance, contact,
+estimator state) are taken as their latest value at each sample (zero-order hold, NaN before
+the first one). The body comes from ``/body/odom``, the joints from
 ``/joint_states``; an insertion from ``/insertion/state`` (F_n, contact, F_p, phase), with the
 tool force of ``/tool/wrench`` held at each of its samples. Any bag with these topics can be
 judged, from simulation or the robot.
@@ -20,25 +20,49 @@ from hexapod_compliance.bags.storage import BagError, TYPESTORE
 from hexapod_compliance.experiments.metrics import evaluate
 from hexapod_compliance.experiments.timeseries import LEG_CHANNELS, Trace
 from hexapod_compliance.locomotion.body import HEXAPOD_LEGS, joint_names, RIG_LEGS, roll_pitch_yaw
+from hexapod_compliance.robot_messages import (
+    feet_references, feet_wrenches, FOOT_REFERENCES, FORCE_FILTERED, FORCE_RAW, impedance_rows,
+    IMPEDANCE_STATE)
 import numpy as np
 
 TOOL_WRENCH, INSERTION_STATE = '/tool/wrench', '/insertion/state'
 """The insertion's topics (``hexapod_compliance.nodes.topics``; this module runs without ROS)."""
-PER_LEG = {
-    'force/filtered': lambda m: {'force': m.wrench.force.z, 'transfer_force': m.wrench.force.x},
-    'force/raw': lambda m: {'raw_force': m.wrench.force.z},
-    'force/reference': lambda m: {'desired_force': m.wrench.force.z},
-    'stance': lambda m: {'stance': float(m.data)},
-    'contact': lambda m: {'contact': float(m.data)},
-    'impedance/state': lambda m: dict(zip(('k_e_hat', 'x_e_hat', 'xi'), m.data[:3])),
+FLAGS = {'stance': lambda m: {'stance': float(m.data)},
+         'contact': lambda m: {'contact': float(m.data)}}
+"""The per-leg topics ``/<leg>/<name>``: their fields in the trace."""
+WHOLE_ROBOT = {
+    FORCE_FILTERED: lambda m: {leg: {'force': w[2], 'transfer_force': w[0]}
+                               for leg, w in feet_wrenches(m).items()},
+    FORCE_RAW: lambda m: {leg: {'raw_force': w[2]} for leg, w in feet_wrenches(m).items()},
+    FOOT_REFERENCES: lambda m: {leg: {'desired_force': force[2]}
+                                for leg, (_, force) in feet_references(m).items()},
+    IMPEDANCE_STATE: lambda m: {leg: dict(zip(('k_e_hat', 'x_e_hat', 'xi'), row[:3]))
+                                for leg, row in impedance_rows(m).items()},
 }
+"""The whole-robot topics: ``{leg: {field: value}}`` of a message."""
 
 
-def _leg_and_channel(topic):
+def _leg_and_flag(topic):
     parts = topic.strip('/').split('/', 1)
-    if len(parts) == 2 and parts[0] in RIG_LEGS + HEXAPOD_LEGS and parts[1] in PER_LEG:
+    if len(parts) == 2 and parts[0] in RIG_LEGS + HEXAPOD_LEGS and parts[1] in FLAGS:
         return parts[0], parts[1]
     return None, None
+
+
+def _per_leg(topic, message):
+    """
+    Return ``[(leg, channel, fields)]`` of a per-leg or whole-robot message.
+
+    A malformed whole-robot message (names and values that do not pair up) gives none.
+    """
+    if topic in WHOLE_ROBOT:
+        try:
+            legs = WHOLE_ROBOT[topic](message)
+        except ValueError:
+            return []
+        return [(leg, topic, fields) for leg, fields in legs.items()]
+    leg, flag = _leg_and_flag(topic)
+    return [] if leg is None else [(leg, flag, FLAGS[flag](message))]
 
 
 def read_series(path):
@@ -57,17 +81,18 @@ def read_series(path):
     tool = {TOOL_WRENCH: [], INSERTION_STATE: []}
     with AnyReader([path], default_typestore=TYPESTORE) as reader:
         start = reader.start_time
-        wanted = [c for c in reader.connections if _leg_and_channel(c.topic)[0] or
-                  c.topic in ('/body/odom', '/joint_states') or c.topic in tool]
+        wanted = [c for c in reader.connections if _leg_and_flag(c.topic)[0] or
+                  c.topic in WHOLE_ROBOT or c.topic in ('/body/odom', '/joint_states') or
+                  c.topic in tool]
         for connection, timestamp, data in reader.messages(connections=wanted):
             message = reader.deserialize(data, connection.msgtype)
             seconds = (timestamp - start) * 1e-9
-            leg, channel = _leg_and_channel(connection.topic)
-            if leg is not None:
-                times, fields = legs.setdefault(leg, {}).setdefault(channel, ([], {}))
-                times.append(seconds)
-                for name, value in PER_LEG[channel](message).items():
-                    fields.setdefault(name, []).append(float(value))
+            if connection.topic in WHOLE_ROBOT or _leg_and_flag(connection.topic)[0]:
+                for leg, channel, values in _per_leg(connection.topic, message):
+                    times, fields = legs.setdefault(leg, {}).setdefault(channel, ([], {}))
+                    times.append(seconds)
+                    for name, value in values.items():
+                        fields.setdefault(name, []).append(float(value))
             elif connection.topic == '/body/odom':
                 pose = message.pose.pose
                 q = pose.orientation
@@ -97,15 +122,15 @@ def read_trace(path):
     """Return the bag at ``path`` as a Trace (see module docstring)."""
     _, legs, body, joints, tool = read_series(path)
     if not legs:
-        raise BagError(f'{path} has no /<leg>/force/filtered topics to judge')
+        raise BagError(f'{path} has no {FORCE_FILTERED} to judge')
     robot = 'rig' if set(legs) <= set(RIG_LEGS) else 'hexapod'
     leg_names = RIG_LEGS if robot == 'rig' else HEXAPOD_LEGS
     names = tuple(name for leg in leg_names for name in joint_names(leg))
     trace = Trace(robot, names, metadata={'bag': str(path), 'runner': 'bag'})
     for leg, channels in legs.items():
-        if 'force/filtered' not in channels:
+        if FORCE_FILTERED not in channels:
             continue
-        sample_times = np.asarray(channels['force/filtered'][0])
+        sample_times = np.asarray(channels[FORCE_FILTERED][0])
         columns = {}
         for channel, (times, fields) in channels.items():
             for name, values in fields.items():

@@ -20,6 +20,8 @@ from hexapod_compliance import bringup
 from hexapod_compliance.dds_environment import keep_dds_local
 from hexapod_compliance.experiments.scenarios import scenario as find_scenario
 from hexapod_compliance.resources import resource_path
+from hexapod_compliance.robot_messages import (
+    FOOT_REFERENCES, FORCE_FILTERED, FORCE_RAW, IMPEDANCE_STATE, JOINT_COMMAND)
 import yaml
 
 NODES = bringup.NODES + ('bag_recorder',)
@@ -30,9 +32,10 @@ gap over STEADY_GAP_S (half the accommodation's force timeout): the start-up's c
 processes on two cores once held the driver's tool force back 0.39 s just after the start, and
 the insertion aborted on a stale force."""
 RECORDED = ('/joint_states', '/body/odom', '/clock', '/diagnostics', '/tool/wrench',
-            '/body/accommodation', '/insertion/state', '/insertion/phase', '/cmd_vel')
-LEG_TOPICS = ('force/raw', 'force/filtered', 'force/reference', 'contact', 'stance',
-              'impedance/state', 'joint_command', 'foot/reference')
+            '/body/accommodation', '/insertion/state', '/insertion/phase', '/cmd_vel',
+            FORCE_RAW, FORCE_FILTERED, FOOT_REFERENCES, IMPEDANCE_STATE, JOINT_COMMAND)
+LEG_TOPICS = ('contact', 'stance')
+"""The per-leg topics recorded, ``/<leg>/<name>``; the whole-robot ones are in RECORDED."""
 
 
 def experiment_parameters(name, controller, bag_directory, path):

@@ -36,35 +36,27 @@ DRAIN_S = 0.2
 
 
 def _graph_inputs(node):
-    from geometry_msgs.msg import PointStamped, WrenchStamped
-    from sensor_msgs.msg import JointState
+    from sensor_msgs.msg import JointState, MultiDOFJointState
     from std_msgs.msg import Bool
 
     from hexapod_compliance.locomotion.body import joint_names, rig_geometry
     from hexapod_compliance.nodes import topics
-    from hexapod_compliance.nodes.messages import wrench_message
-    qos = topics.SENSOR_QOS
-    raw = node.create_publisher(WrenchStamped, topics.leg_topic(LEG, topics.FORCE_RAW), qos)
+    from hexapod_compliance.nodes.messages import feet_reference_message, feet_wrench_message
+    raw = node.create_publisher(MultiDOFJointState, topics.FORCE_RAW, topics.SENSOR_QOS)
     joints = node.create_publisher(JointState, topics.JOINT_STATES, topics.STATE_QOS)
-    reference = node.create_publisher(PointStamped, topics.leg_topic(LEG, topics.FOOT_REFERENCE),
+    reference = node.create_publisher(MultiDOFJointState, topics.FOOT_REFERENCES,
                                       topics.STATE_QOS)
-    force = node.create_publisher(WrenchStamped, topics.leg_topic(LEG, topics.FORCE_REFERENCE),
-                                  topics.STATE_QOS)
     stance = node.create_publisher(Bool, topics.leg_topic(LEG, topics.STANCE), topics.STATE_QOS)
-    foot = rig_geometry().leg(LEG)
-    point = foot.foot_in_body(JOINTS)
+    point = rig_geometry().leg(LEG).foot_in_body(JOINTS)
+    force = (0.0, 0.0, 12.0)
 
     def publish():
         stamp = node.get_clock().now().to_msg()
-        raw.publish(wrench_message(stamp, f'{LEG}_foot', (0.0, 0.0, 12.0), (0.0, 0.0, 0.0)))
+        raw.publish(feet_wrench_message(stamp, {LEG: (force, (0.0, 0.0, 0.0))}))
         state = JointState(name=list(joint_names(LEG)), position=list(JOINTS))
         state.header.stamp = stamp
         joints.publish(state)
-        target = PointStamped()
-        target.header.stamp = stamp
-        target.point.x, target.point.y, target.point.z = (float(v) for v in point)
-        reference.publish(target)
-        force.publish(wrench_message(stamp, f'{LEG}_foot', (0.0, 0.0, 12.0), (0.0, 0.0, 0.0)))
+        reference.publish(feet_reference_message(stamp, {LEG: (point, force)}))
         stance.publish(Bool(data=True))
     return publish
 
@@ -76,13 +68,13 @@ def relay_filter(_rate_hz, _trigger, **node_options):
     Rate and trigger are not its to use: every relay of :data:`RELAYS` takes both (and
     ``node_options`` for :class:`rclpy.node.Node`).
     """
-    from geometry_msgs.msg import WrenchStamped
     from rclpy.node import Node
+    from sensor_msgs.msg import MultiDOFJointState
     from std_msgs.msg import Bool
 
     from hexapod_compliance.nodes import topics
     node = Node('relay_filter', **node_options)
-    filtered = node.create_publisher(WrenchStamped, topics.leg_topic(LEG, topics.FORCE_FILTERED),
+    filtered = node.create_publisher(MultiDOFJointState, topics.FORCE_FILTERED,
                                      topics.SENSOR_QOS)
     contact = node.create_publisher(Bool, topics.leg_topic(LEG, topics.CONTACT),
                                     topics.SENSOR_QOS)
@@ -90,7 +82,7 @@ def relay_filter(_rate_hz, _trigger, **node_options):
     def on_raw(message):
         filtered.publish(message)
         contact.publish(Bool(data=True))
-    node.create_subscription(WrenchStamped, topics.leg_topic(LEG, topics.FORCE_RAW), on_raw,
+    node.create_subscription(MultiDOFJointState, topics.FORCE_RAW, on_raw,
                              topics.FILTER_INPUT_QOS)
     return node
 
@@ -103,29 +95,28 @@ def relay_controller(rate_hz, trigger, **node_options):
     answers (and an impedance state), on each filtered sample or, with ``trigger: timer``, on
     its tick at ``rate_hz``. ``node_options`` go to :class:`rclpy.node.Node`.
     """
-    from geometry_msgs.msg import PointStamped, WrenchStamped
     from rclpy.node import Node
-    from sensor_msgs.msg import JointState
+    from sensor_msgs.msg import JointState, MultiDOFJointState
     from std_msgs.msg import Bool, Float64MultiArray
 
+    from hexapod_compliance.control.force_tracking import STATE_LABELS
     from hexapod_compliance.locomotion.body import joint_names
     from hexapod_compliance.nodes import topics
+    from hexapod_compliance.nodes.messages import impedance_state_message
 
     def leg_topic(name):
         return topics.leg_topic(LEG, name)
     node = Node('relay_controller', **node_options)
     latest = {}
-    command = node.create_publisher(JointState, leg_topic(topics.JOINT_COMMAND),
-                                    topics.COMMAND_QOS)
-    state = node.create_publisher(Float64MultiArray, leg_topic(topics.IMPEDANCE_STATE),
-                                  topics.STATE_QOS)
+    command = node.create_publisher(JointState, topics.JOINT_COMMAND, topics.COMMAND_QOS)
+    state = node.create_publisher(Float64MultiArray, topics.IMPEDANCE_STATE, topics.STATE_QOS)
 
     def answer():
         if 'force' in latest:
             message = JointState(name=list(joint_names(LEG)), position=list(JOINTS))
             message.header.stamp = latest['force'].header.stamp
             command.publish(message)
-            state.publish(Float64MultiArray(data=[0.0] * 12))
+            state.publish(impedance_state_message({LEG: [0.0] * len(STATE_LABELS)}))
 
     def keep(name, answers=False):
         def store(message):
@@ -137,10 +128,9 @@ def relay_controller(rate_hz, trigger, **node_options):
             (JointState, 'joints', topics.JOINT_STATES, topics.STATE_QOS),
             (Bool, 'contact', leg_topic(topics.CONTACT), topics.SENSOR_QOS),
             (Bool, 'stance', leg_topic(topics.STANCE), topics.STATE_QOS),
-            (PointStamped, 'reference', leg_topic(topics.FOOT_REFERENCE), topics.STATE_QOS),
-            (WrenchStamped, 'desired', leg_topic(topics.FORCE_REFERENCE), topics.STATE_QOS)):
+            (MultiDOFJointState, 'reference', topics.FOOT_REFERENCES, topics.STATE_QOS)):
         node.create_subscription(message_type, topic, keep(name), qos)
-    node.create_subscription(WrenchStamped, leg_topic(topics.FORCE_FILTERED),
+    node.create_subscription(MultiDOFJointState, topics.FORCE_FILTERED,
                              keep('force', trigger == 'force'), topics.SENSOR_QOS)
     if trigger == 'timer':
         node.create_timer(1.0 / rate_hz, answer)
@@ -206,8 +196,7 @@ def measure(rate_hz, composed, trigger='timer', executor='events', seconds=3.0, 
         if sent > 0.0 and sent not in answered:      # a sample's first answer, not a repeat
             latencies.append(time.time() - sent)
             answered.add(sent)
-    probe.create_subscription(JointState, topics.leg_topic(LEG, topics.JOINT_COMMAND),
-                              on_command, topics.COMMAND_QOS)
+    probe.create_subscription(JointState, topics.JOINT_COMMAND, on_command, topics.COMMAND_QOS)
     spinner = make_executor(executor) if composed else SingleThreadedExecutor()
     spinner.add_node(probe)
     nodes, processes = [], []

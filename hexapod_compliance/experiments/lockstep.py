@@ -192,13 +192,10 @@ class LockstepExperiment:
         self._advance()
         now = self.simulation.time
         t = self.time
-        for leg in self.legs:
-            board = self.driver.boards[leg]
-            if board.new_force:
-                board.new_force = False
-                self.raw[leg] = np.r_[board.foot_force, board.foot_moment, 0.0]
-                filtered, contact, _ = self.filters[leg].step(self.raw[leg])
-                self.filtered[leg], self.contacts[leg] = filtered.copy(), contact
+        for leg, (force, moment) in self.driver.take_force_cycle(now, 0.0).items():
+            self.raw[leg] = np.r_[force, moment]
+            filtered, contact, _ = self.filters[leg].step(self.raw[leg])
+            self.filtered[leg], self.contacts[leg] = filtered.copy(), contact
         position, orientation, linear, angular = self.simulation.body_pose()
         forward = self.gait.parameters.nominal_speed if self.walking and self.gait.started \
             else 0.0

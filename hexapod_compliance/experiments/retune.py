@@ -22,13 +22,18 @@ import time
 from hexapod_compliance import bringup
 from hexapod_compliance.bags.storage import TYPESTORE
 from hexapod_compliance.dds_environment import keep_dds_local
-from hexapod_compliance.locomotion.body import HEXAPOD_LEGS, RIG_LEGS
+from hexapod_compliance.locomotion.body import HEXAPOD_LEGS, joint_names, RIG_LEGS
 from hexapod_compliance.overrides import parse_overrides
+from hexapod_compliance.robot_messages import (
+    feet_wrenches, FOOT_REFERENCES, FORCE_FILTERED, FORCE_RAW, impedance_rows, IMPEDANCE_STATE,
+    JOINT_COMMAND)
 import numpy as np
 import yaml
 
-INPUTS = ('force/raw', 'foot/reference', 'force/reference', 'stance')
-OUTPUTS = ('force/filtered', 'joint_command', 'impedance/state')
+INPUTS = (FORCE_RAW, FOOT_REFERENCES)
+LEG_INPUTS = ('stance',)
+"""The per-leg inputs replayed, ``/<leg>/<name>``."""
+OUTPUTS = (FORCE_FILTERED, JOINT_COMMAND, IMPEDANCE_STATE)
 NODES = ('force_filter', 'impedance_controller', 'bag_recorder', 'bag_player')
 DONE_TIMEOUT_S = 600.0
 
@@ -45,56 +50,68 @@ def parse_changes(entries):
     return parse_overrides(entries, _defaults(), 'impedance_controller')
 
 
-def _bag_legs(path):
+def _messages(path, topic):
+    """Yield the deserialized messages of one topic of a bag."""
     from rosbags.highlevel import AnyReader
-    with AnyReader([Path(path)]) as reader:
-        topics = {c.topic for c in reader.connections}
-    legs = [leg for leg in RIG_LEGS + HEXAPOD_LEGS if f'/{leg}/force/raw' in topics]
-    return topics, legs
-
-
-def _stamped(path, topic):
-    """``{header stamp ns: message}`` of a stamped topic of a bag."""
-    from rosbags.highlevel import AnyReader
-    result = {}
     with AnyReader([Path(path)], default_typestore=TYPESTORE) as reader:
         connections = [c for c in reader.connections if c.topic == topic]
         for connection, _, data in reader.messages(connections=connections):
-            message = reader.deserialize(data, connection.msgtype)
-            stamp = message.header.stamp
-            result[stamp.sec * 10**9 + stamp.nanosec] = message
-    return result
+            yield reader.deserialize(data, connection.msgtype)
 
 
-def _states(path, topic):
+def _bag_legs(path, samples=50):
+    """Return the bag's topics and the legs of its raw forces (in its first ``samples``)."""
     from rosbags.highlevel import AnyReader
-    with AnyReader([Path(path)], default_typestore=TYPESTORE) as reader:
-        connections = [c for c in reader.connections if c.topic == topic]
-        return np.array([list(reader.deserialize(data, c.msgtype).data[:3])
-                         for c, _, data in reader.messages(connections=connections)]
-                        or np.zeros((0, 3)))
+    with AnyReader([Path(path)]) as reader:
+        topics = {c.topic for c in reader.connections}
+    seen = set()
+    for count, message in enumerate(_messages(path, FORCE_RAW)):
+        seen.update(feet_wrenches(message))
+        if count >= samples:
+            break
+    return topics, [leg for leg in RIG_LEGS + HEXAPOD_LEGS if leg in seen]
+
+
+def _stamped(path, topic, values):
+    """``{header stamp ns: values(message)}`` of a stamped topic of a bag."""
+    return {message.header.stamp.sec * 10**9 + message.header.stamp.nanosec: values(message)
+            for message in _messages(path, topic)}
+
+
+def _leg_commands(message):
+    lookup = dict(zip(message.name, message.position))
+    return {leg: [lookup[name] for name in joint_names(leg)]
+            for leg in RIG_LEGS + HEXAPOD_LEGS if all(n in lookup for n in joint_names(leg))}
+
+
+def _leg_values(stamped, leg):
+    return {stamp: values[leg] for stamp, values in stamped.items() if leg in values}
+
+
+def _states(path, leg):
+    rows = [impedance_rows(message).get(leg) for message in _messages(path, IMPEDANCE_STATE)]
+    return np.array([row[:3] for row in rows if row is not None] or np.zeros((0, 3)))
 
 
 def compare_runs(original, retuned, legs):
     """Per leg: how the re-tuned answers differ from the original ones (a list of records)."""
     records = []
+    commands = [_stamped(path, JOINT_COMMAND, _leg_commands) for path in (original, retuned)]
+    forces = [_stamped(path, FORCE_FILTERED, feet_wrenches) for path in (original, retuned)]
     for leg in legs:
-        old = _stamped(original, f'/{leg}/joint_command')
-        new = _stamped(retuned, f'/{leg}/joint_command')
+        old, new = (_leg_values(stamped, leg) for stamped in commands)
         common = sorted(set(old) & set(new))
-        difference = np.array([np.subtract(new[s].position, old[s].position) for s in common])
-        old_force = _stamped(original, f'/{leg}/force/filtered')
-        new_force = _stamped(retuned, f'/{leg}/force/filtered')
+        difference = np.array([np.subtract(new[s], old[s]) for s in common])
+        old_force, new_force = (_leg_values(stamped, leg) for stamped in forces)
         shared = sorted(set(old_force) & set(new_force))
-        force = np.array([new_force[s].wrench.force.z - old_force[s].wrench.force.z
-                          for s in shared])
+        force = np.array([new_force[s][2] - old_force[s][2] for s in shared])
         record = {'leg': leg, 'commands_compared': len(common),
                   'command_rms_difference_rad': float(np.sqrt(np.mean(difference ** 2)))
                   if len(common) else math.nan,
                   'filtered_force_rms_difference_n': float(np.sqrt(np.mean(force ** 2)))
                   if len(shared) else math.nan}
         for label, path in (('original', original), ('retuned', retuned)):
-            states = _states(path, f'/{leg}/impedance/state')
+            states = _states(path, leg)
             for index, name in enumerate(('k_e_hat', 'x_e_hat', 'xi')):
                 record[f'{name}_mean_{label}'] = float(np.mean(states[:, index])) \
                     if len(states) else math.nan
@@ -155,9 +172,10 @@ def retune(bag, changes, out, log=print):
     bag, out = Path(bag), Path(out)
     topics, legs = _bag_legs(bag)
     if not legs:
-        raise ValueError(f'{bag} has no /<leg>/force/raw: nothing to replay')
+        raise ValueError(f'{bag} has no {FORCE_RAW}: nothing to replay')
     robot = 'rig' if set(legs) <= set(RIG_LEGS) else 'hexapod'
-    inputs = ['/joint_states'] + [f'/{leg}/{name}' for leg in legs for name in INPUTS]
+    inputs = ['/joint_states', *INPUTS] + [f'/{leg}/{name}' for leg in legs
+                                           for name in LEG_INPUTS]
     missing = sorted(set(inputs) - topics)
     if missing:
         raise ValueError(f'{bag} lacks the inputs {missing}')
@@ -169,7 +187,7 @@ def retune(bag, changes, out, log=print):
                                                                      {}))},
         'bag_recorder': {'ros__parameters': {
             'output': str(retuned.resolve()),
-            'topics': [f'/{leg}/{name}' for leg in legs for name in OUTPUTS]}},
+            'topics': list(OUTPUTS)}},
         'bag_player': {'ros__parameters': {'bag': str(bag.resolve()), 'topics': inputs,
                                            'publish_clock': True, 'start_paused': True,
                                            'use_sim_time': False}},
@@ -187,8 +205,7 @@ def retune(bag, changes, out, log=print):
     try:
         # Played once the filter and the recorder listen (the recorder subscribes to the
         # controller's commands when it has found them).
-        _wait_until_played(processes, logs, [f'/{leg}/force/raw' for leg in legs] +
-                           [f'/{leg}/joint_command' for leg in legs])
+        _wait_until_played(processes, logs, [FORCE_RAW, JOINT_COMMAND])
     finally:
         bringup.stop_processes(processes)
     return compare_runs(bag, retuned, legs)

@@ -5,10 +5,10 @@ The time series an experiment is judged on, whether it comes from a lockstep run
 
 Everything in it is what the node graph publishes (DESIGN section 3), so a recording of the
 real robot gives the same :class:`Trace` as a simulation: per leg the filtered and raw normal
-force (``/<leg>/force/filtered``, ``/<leg>/force/raw``), the desired force, stance and contact
-flags and the estimator state (``/<leg>/impedance/state``); the body pose (``/body/odom``); the
-joints (``/joint_states``: position, velocity, effort). Built by appending samples, read as
-numpy arrays.
+force (``/feet/force/filtered``, ``/feet/force/raw``), the desired force
+(``/feet/reference``), stance and contact flags and the estimator state
+(``/impedance/state``); the body pose (``/body/odom``); the joints (``/joint_states``:
+position, velocity, effort). Built by appending samples, read as numpy arrays.
 """
 
 from dataclasses import dataclass, field

@@ -48,10 +48,11 @@ class BoardView:
     refused_commands: int = 0
     sequences: dict = field(default_factory=dict)
     setpoint_seq: int = 0
-    new_force: bool = False
     new_feedback: float = None
     """When (s) this board's feedback (its currents, the last frame) came in since the joint
     states last went out; None: nothing new."""
+    new_force: float = None
+    """When (s) this board's foot force came in since the forces last went out; None: none."""
     last_command: float = None
 
     def has_feedback(self):
@@ -192,7 +193,8 @@ class LegDriver:
                 board.new_feedback = now
         elif function is Function.FOOT_FORCE:
             board.foot_force = np.array(message.values)
-            board.new_force = True
+            if board.new_force is None:
+                board.new_force = now
         elif function is Function.FOOT_MOMENT:
             board.foot_moment = np.array(message.values[:2])
         return message
@@ -206,15 +208,35 @@ class LegDriver:
         after the first new feedback of the cycle (a silent board must not stop the other
         legs' joint states). Nothing before every board has sent feedback once.
         """
+        if not all(b.has_feedback() for b in self.boards.values()):
+            return False
+        return bool(self._take_cycle('new_feedback', now, wait_s))
+
+    def take_force_cycle(self, now, wait_s):
+        """
+        Return ``{leg: (force, moment)}`` once per cycle of foot forces, else ``{}``.
+
+        Complete, as the joint states' (:meth:`take_joint_cycle`), when every board has sent a
+        new foot force, or ``wait_s`` after the first; it holds the boards that did. The
+        moment is ``(Mx, My, 0)``: the sensor measures no moment about the normal.
+        """
+        return {board.leg: (board.foot_force.copy(), np.r_[board.foot_moment, 0.0])
+                for board in self._take_cycle('new_force', now, wait_s)}
+
+    def _take_cycle(self, arrival, now, wait_s):
+        """
+        Return (and clear) the boards whose ``arrival`` is set, once their cycle is complete.
+
+        Complete as in :meth:`take_joint_cycle`; ``[]`` before.
+        """
         boards = list(self.boards.values())
-        pending = [b.new_feedback for b in boards if b.new_feedback is not None]
-        if not pending or not all(b.has_feedback() for b in boards):
-            return False
-        if len(pending) < len(boards) and now - min(pending) < wait_s:
-            return False
-        for board in boards:
-            board.new_feedback = None
-        return True
+        pending = [b for b in boards if getattr(b, arrival) is not None]
+        if not pending or (len(pending) < len(boards) and
+                           now - min(getattr(b, arrival) for b in pending) < wait_s):
+            return []
+        for board in pending:
+            setattr(board, arrival, None)
+        return pending
 
     def _adopt_emergency_stop(self, board, now):
         """

@@ -4,7 +4,7 @@
 ``body_accommodation``: body velocity from the force error (hexapod paper eq. 5 and 6).
 
 ``source: feet``: eq. 5, ``V_p = G_f (F - F_p)`` on the sum of every leg's
-``/<leg>/force/filtered`` (:class:`~hexapod_compliance.control.accommodation.Accommodation`).
+``/feet/force/filtered`` (:class:`~hexapod_compliance.control.accommodation.Accommodation`).
 
 ``source: tool``: the insertion of the body's tube
 (:class:`~hexapod_compliance.control.insertion.InsertionController`) on ``/tool/wrench``, with
@@ -28,15 +28,18 @@ from hexapod_compliance.control.insertion import (
 from hexapod_compliance.locomotion.body import geometry_for
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import (
-    diagnostic_status, diagnostics_timer, node_seconds, on_clock_jumping_back, wrench_array)
+    diagnostic_status, diagnostics_timer, node_seconds, on_clock_jumping_back, WholeRobotReader,
+    wrench_array)
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, LEGS_HELP, ParameterLog, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.rejoin import REJOIN_AFTER, RejoinWatch
 from hexapod_compliance.nodes.runner import run
+from hexapod_compliance.robot_messages import feet_wrenches
 from hexapod_compliance.sensing.guard import is_fresh
 from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.node import Node
+from sensor_msgs.msg import MultiDOFJointState
 from std_msgs.msg import Bool, Float64MultiArray, MultiArrayDimension, String
 from std_srvs.srv import Trigger
 
@@ -118,9 +121,9 @@ class BodyAccommodationNode(Node):
             self.create_subscription(Odometry, topics.BODY_ODOM, self._on_odom,
                                      topics.STATE_QOS)
         else:
-            for leg in legs:
-                self.rejoin.subscribe(WrenchStamped, topics.leg_topic(leg, topics.FORCE_FILTERED),
-                                      lambda m, leg=leg: self._store(leg, m), topics.SENSOR_QOS)
+            self.whole_robot = WholeRobotReader(self, legs)
+            self.rejoin.subscribe(MultiDOFJointState, topics.FORCE_FILTERED, self._on_feet,
+                                  topics.SENSOR_QOS)
         self.sources = ['tool'] if self.tool else legs
         self.publisher = self.create_publisher(TwistStamped, topics.BODY_ACCOMMODATION,
                                                topics.COMMAND_QOS)
@@ -157,9 +160,15 @@ class BodyAccommodationNode(Node):
             self.odom = (self.odom[0] + delta_s, self.odom[1])
 
     def _store(self, source, message):
-        force = wrench_array(message)[:3]
+        self._store_force(source, wrench_array(message)[:3])
+
+    def _store_force(self, source, force):
         if np.all(np.isfinite(force)):               # a bad reading counts as none
             self.forces[source] = (node_seconds(self), force)
+
+    def _on_feet(self, message):
+        for leg, wrench in self.whole_robot.read(feet_wrenches, message).items():
+            self._store_force(leg, wrench[:3])
 
     def _on_odom(self, message):
         pose = message.pose.pose
@@ -247,6 +256,8 @@ class BodyAccommodationNode(Node):
                 level, 'body_accommodation: insertion',
                 f'{phase.value}: {self.insertion.reason}', 'tool',
                 {'law': self.values['law'], 'normal_force_n': f'{normal_force:.2f}'}))
+        elif self.whole_robot.status() is not None:
+            array.status.append(self.whole_robot.status())
         array.status.append(self.parameter_log.status())
         array.status.append(self.rejoin.status())
         self.diagnostics_publisher.publish(array)

@@ -1,31 +1,33 @@
 # Copyright 2026 The hexapod_compliance authors
 # SPDX-License-Identifier: Apache-2.0
 """
-``force_filter``: ``/<leg>/force/raw`` -> ``/<leg>/force/filtered`` and ``/<leg>/contact``.
+``force_filter``: ``/feet/force/raw`` -> ``/feet/force/filtered`` and ``/<leg>/contact``.
 
 Each leg's samples go through :class:`~hexapod_compliance.sensing.foot_force.FootForceFilter`
-(guard, Butterworth low-pass, contact detector with hysteresis). The filtered wrench keeps the
-raw sample's header. NaN/inf or out-of-range samples are dropped and counted in
-``/diagnostics``; jumps above ``jump_threshold_n`` (spikes) and a frozen sensor (the same
-reading for ``frozen_after_s``) are reported there as WARN, a sensor silent for
-``silent_after_s`` (no raw sample at all) as ERROR. Filter order and cutoff can change while
+(guard, Butterworth low-pass, contact detector with hysteresis). A raw message gives one
+filtered message, with its header, holding the same legs (those this node serves). NaN/inf
+or out-of-range samples are dropped and counted in ``/diagnostics``; jumps above
+``jump_threshold_n`` (spikes) and a frozen sensor (the same reading for ``frozen_after_s``)
+are reported there as WARN, a sensor silent for ``silent_after_s`` (no raw sample at all) as
+ERROR. Filter order and cutoff can change while
 running.
 """
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import WrenchStamped
 from hexapod_compliance.locomotion.body import geometry_for
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import (
-    ChangeOrRepeat, diagnostic_status, diagnostics_timer, NewCounts, node_seconds,
-    on_clock_jumping_back, stamp_seconds, wrench_array, wrench_message)
+    ChangeOrRepeat, diagnostic_status, diagnostics_timer, feet_wrench_message,
+    NewCounts, node_seconds, on_clock_jumping_back, stamp_seconds, WholeRobotReader)
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, LEGS_HELP, ParameterLog, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.rejoin import REJOIN_AFTER, RejoinWatch
 from hexapod_compliance.nodes.runner import run
+from hexapod_compliance.robot_messages import feet_wrenches
 from hexapod_compliance.sensing.foot_force import FootForceFilter
 from hexapod_compliance.sensing.guard import is_fresh
 from rclpy.node import Node
+from sensor_msgs.msg import MultiDOFJointState
 from std_msgs.msg import Bool
 
 STRUCTURAL = [
@@ -85,16 +87,15 @@ class ForceFilterNode(Node):
         self.longest_gap = dict.fromkeys(self.legs, 0.0)       # since the last report
         self.rejoin = RejoinWatch(self)
         self.parameter_log = ParameterLog(self, validating_callback(TUNABLE, self._apply))
-        self.filtered_publishers, self.contact_publishers = {}, {}
+        self.whole_robot = WholeRobotReader(self, self.legs)
+        self.filtered_publisher = self.create_publisher(
+            MultiDOFJointState, topics.FORCE_FILTERED, topics.SENSOR_QOS)
+        self.contact_publishers = {
+            leg: self.create_publisher(Bool, topics.leg_topic(leg, topics.CONTACT),
+                                       topics.SENSOR_QOS) for leg in self.legs}
         self.contact_due = {leg: ChangeOrRepeat() for leg in self.legs}
-        for leg in self.legs:
-            self.filtered_publishers[leg] = self.create_publisher(
-                WrenchStamped, topics.leg_topic(leg, topics.FORCE_FILTERED), topics.SENSOR_QOS)
-            self.contact_publishers[leg] = self.create_publisher(
-                Bool, topics.leg_topic(leg, topics.CONTACT), topics.SENSOR_QOS)
-            self.rejoin.subscribe(WrenchStamped, topics.leg_topic(leg, topics.FORCE_RAW),
-                                  lambda message, leg=leg: self._on_raw(leg, message),
-                                  topics.FILTER_INPUT_QOS)
+        self.rejoin.subscribe(MultiDOFJointState, topics.FORCE_RAW, self._on_raw,
+                              topics.FILTER_INPUT_QOS)
         self.diagnostics_publisher = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                                            topics.STATE_QOS)
         diagnostics_timer(self, self._publish_diagnostics)
@@ -116,21 +117,27 @@ class ForceFilterNode(Node):
         self.last_arrival = {leg: None if seen is None else seen + delta_s
                              for leg, seen in self.last_arrival.items()}
 
-    def _on_raw(self, leg, message):
-        self.last_arrival[leg] = node_seconds(self)
-        stamp = stamp_seconds(message.header.stamp)
-        gap = 0.0 if self.last_stamp[leg] is None else stamp - self.last_stamp[leg]
-        self.longest_gap[leg] = max(self.longest_gap[leg], gap)
-        self.last_stamp[leg] = stamp
-        filtered, in_contact, accepted = self.filters[leg].step(wrench_array(message))
-        if not accepted and self.filters[leg].filtered is None:
-            return                                  # nothing good seen yet: nothing to hold
-        self.filtered_publishers[leg].publish(
-            wrench_message(message.header.stamp, message.header.frame_id, filtered[:3],
-                           filtered[3:]))
-        if self.contact_due[leg].due(bool(in_contact), stamp):
-            self.contact_publishers[leg].publish(Bool(data=bool(in_contact)))
-        if gap > self.values['max_sample_gap_s']:     # a dropout ended: reported now
+    def _on_raw(self, message):
+        """Filter each served leg of a raw message; publish the filtered wrenches together."""
+        samples = self.whole_robot.read(feet_wrenches, message)
+        now, stamp = node_seconds(self), stamp_seconds(message.header.stamp)
+        filtered_legs, dropout_ended = {}, False
+        for leg in samples:
+            self.last_arrival[leg] = now
+            gap = 0.0 if self.last_stamp[leg] is None else stamp - self.last_stamp[leg]
+            self.longest_gap[leg] = max(self.longest_gap[leg], gap)
+            self.last_stamp[leg] = stamp
+            dropout_ended |= gap > self.values['max_sample_gap_s']
+            filtered, in_contact, accepted = self.filters[leg].step(samples[leg])
+            if not accepted and self.filters[leg].filtered is None:
+                continue                            # nothing good seen yet: nothing to hold
+            filtered_legs[leg] = (filtered[:3], filtered[3:])
+            if self.contact_due[leg].due(bool(in_contact), stamp):
+                self.contact_publishers[leg].publish(Bool(data=bool(in_contact)))
+        if filtered_legs:
+            self.filtered_publisher.publish(
+                feet_wrench_message(message.header.stamp, filtered_legs))
+        if dropout_ended:                             # reported now, not in up to 0.25 s
             self._publish_diagnostics()
 
     def _leg_problems(self, leg, now, gap, jumps):
@@ -177,6 +184,8 @@ class ForceFilterNode(Node):
                     'jumps': guard.jumps, 'frozen': guard.frozen,
                     'longest_gap_s': f'{gap:.3f}',
                     'in_contact': self.filters[leg].contact.in_contact}))
+        if self.whole_robot.status() is not None:
+            array.status.append(self.whole_robot.status())
         array.status.append(self.parameter_log.status())
         array.status.append(self.rejoin.status())
         self.diagnostics_publisher.publish(array)

@@ -12,11 +12,12 @@ feet leave the legs' reach; ``/diagnostics`` has both, ``commanded_mps`` and the
 from the filtered foot forces; the body height, attitude and yaw (for the heading hold,
 ``heading_gain_per_s``) from ``/body/odom``; with ``tool_load`` the feet also take over the
 wrench the tool's sensor measures (``/tool/wrench``). Publishes, at
-``control_rate_hz``, ``/<leg>/foot/reference``, ``/<leg>/force/reference`` (the distributed
-force on the foot, base_link axes: the controllers track its z) and ``/<leg>/stance``, and every
+``control_rate_hz``, ``/feet/reference`` (every foot's reference position and the distributed
+force on it, base_link axes: the controllers track its z; one message for all legs) and
+``/<leg>/stance`` (on change), and every
 0.25 s on ``/diagnostics`` the support: polygon margin, whether the body's wrench could be
 balanced inside the friction cones, and the speed scale (WARN when slowed, waiting for landing
-feet, or unbalanced). While a leg does not follow (its ``/<leg>/impedance/state`` older than
+feet, or unbalanced). While a leg does not follow (its row of ``/impedance/state`` older than
 ``controller_timeout_s``: its controller holds or is gone) or ``/emergency_stopped`` is set,
 the gait pauses: the same references and forces go out and the gait does not advance, so the
 leg finds its reference where it left it (``gait_generator: pause``). The gait itself is
@@ -25,24 +26,25 @@ leg finds its reference where it left it (``gait_generator: pause``). The gait i
 """
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PointStamped, Twist, TwistStamped, WrenchStamped
+from geometry_msgs.msg import Twist, TwistStamped, WrenchStamped
 from hexapod_compliance.locomotion.body import (
     geometry_for, joint_names, roll_pitch_yaw, tool_wrench_on_body)
 from hexapod_compliance.locomotion.gait import (
     body_velocity, GAIT_FIELDS, GaitGenerator, GaitParameters, PHASE_OFFSETS)
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import (
-    ChangeOrRepeat, diagnostic_status, diagnostics_timer, joint_positions, NewCounts, node_seconds,
-    on_clock_jumping_back, wrench_array, wrench_message)
+    ChangeOrRepeat, diagnostic_status, diagnostics_timer, feet_reference_message, joint_positions,
+    NewCounts, node_seconds, on_clock_jumping_back, WholeRobotReader, wrench_array)
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, ParameterLog, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.rejoin import REJOIN_AFTER, RejoinWatch
 from hexapod_compliance.nodes.runner import run
+from hexapod_compliance.robot_messages import feet_wrenches, impedance_rows
 from hexapod_compliance.sensing.guard import is_fresh
 from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.node import Node
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import JointState, MultiDOFJointState
 from std_msgs.msg import Bool, Float64MultiArray
 
 _GAIT = GaitParameters()
@@ -170,27 +172,21 @@ class GaitGeneratorNode(Node):
         self.create_subscription(Bool, topics.EMERGENCY_STOPPED,
                                  lambda m: setattr(self, 'emergency_stopped', m.data),
                                  topics.LATCHED_QOS)
-        self.publishers_by_leg = {}
-        self.stance_due = {leg: ChangeOrRepeat() for leg in self.legs}
+        self.whole_robot = WholeRobotReader(self, self.legs)
+        self.rejoin.subscribe(Float64MultiArray, topics.IMPEDANCE_STATE, self._on_states,
+                              topics.STATE_QOS)
+        self.rejoin.subscribe(MultiDOFJointState, topics.FORCE_FILTERED, self._on_forces,
+                              topics.SENSOR_QOS)
         for leg in self.legs:
-            self.rejoin.subscribe(
-                Float64MultiArray, topics.leg_topic(leg, topics.IMPEDANCE_STATE),
-                lambda m, leg=leg: self.following.__setitem__(leg, self.now()),
-                topics.STATE_QOS)
             self.create_subscription(Bool, topics.leg_topic(leg, topics.CONTACT),
                                      lambda m, leg=leg: self.contacts.__setitem__(leg, m.data),
                                      topics.SENSOR_QOS)
-            self.rejoin.subscribe(
-                WrenchStamped, topics.leg_topic(leg, topics.FORCE_FILTERED),
-                lambda m, leg=leg: self._on_force(leg, m), topics.SENSOR_QOS)
-            self.publishers_by_leg[leg] = (
-                self.create_publisher(PointStamped, topics.leg_topic(leg, topics.FOOT_REFERENCE),
-                                      topics.STATE_QOS),
-                self.create_publisher(WrenchStamped,
-                                      topics.leg_topic(leg, topics.FORCE_REFERENCE),
-                                      topics.STATE_QOS),
-                self.create_publisher(Bool, topics.leg_topic(leg, topics.STANCE),
-                                      topics.STATE_QOS))
+        self.reference_publisher = self.create_publisher(
+            MultiDOFJointState, topics.FOOT_REFERENCES, topics.STATE_QOS)
+        self.stance_publishers = {
+            leg: self.create_publisher(Bool, topics.leg_topic(leg, topics.STANCE),
+                                       topics.STATE_QOS) for leg in self.legs}
+        self.stance_due = {leg: ChangeOrRepeat() for leg in self.legs}
         self.diagnostics_publisher = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                                            topics.STATE_QOS)
         self.create_timer(self.dt, self._plan)
@@ -222,11 +218,16 @@ class GaitGeneratorNode(Node):
         else:
             self.refused_velocities[source] += 1
 
-    def _on_force(self, leg, message):
-        force = message.wrench.force
-        if np.isfinite(force.x) and np.isfinite(force.z):
-            self.transfer_forces[leg] = force.x
-            self.normal_forces[leg] = force.z
+    def _on_states(self, message):
+        now = self.now()
+        for leg in self.whole_robot.read(impedance_rows, message):
+            self.following[leg] = now
+
+    def _on_forces(self, message):
+        for leg, wrench in self.whole_robot.read(feet_wrenches, message).items():
+            if np.isfinite(wrench[0]) and np.isfinite(wrench[2]):
+                self.transfer_forces[leg] = float(wrench[0])
+                self.normal_forces[leg] = float(wrench[2])
 
     def _on_tool(self, message):
         wrench = wrench_array(message)
@@ -292,6 +293,8 @@ class GaitGeneratorNode(Node):
                     'speed_scale': f'{self.gait.speed_scale:.2f}',
                     'height_offset_m': f'{self.gait.height_offset:.4f}',
                     'residual': ' '.join(f'{v:.2f}' for v in support.residual)}))
+        if self.whole_robot.status() is not None:
+            array.status.append(self.whole_robot.status())
         array.status.append(self.parameter_log.status())
         array.status.append(self.rejoin.status())
         self.diagnostics_publisher.publish(array)
@@ -385,20 +388,14 @@ class GaitGeneratorNode(Node):
         self._publish_plans(plans)
 
     def _publish_plans(self, plans):
-        """Publish each leg's reference and force every cycle, its stance on change."""
+        """Publish every leg's reference and force (one message), and its stance on change."""
         now = self.get_clock().now()
         stamp, seconds = now.to_msg(), now.nanoseconds * 1e-9
+        self.reference_publisher.publish(feet_reference_message(
+            stamp, {leg: (plan.reference, plan.ground_force) for leg, plan in plans.items()}))
         for leg, plan in plans.items():
-            reference_publisher, force_publisher, stance_publisher = self.publishers_by_leg[leg]
-            point = PointStamped()
-            point.header.stamp = stamp
-            point.header.frame_id = 'base_link'
-            point.point.x, point.point.y, point.point.z = (float(v) for v in plan.reference)
-            reference_publisher.publish(point)
-            force_publisher.publish(wrench_message(stamp, f'{leg}_foot', plan.ground_force,
-                                                   (0.0, 0.0, 0.0)))
             if self.stance_due[leg].due(bool(plan.stance), seconds):
-                stance_publisher.publish(Bool(data=bool(plan.stance)))
+                self.stance_publishers[leg].publish(Bool(data=bool(plan.stance)))
 
 
 def main(args=None):

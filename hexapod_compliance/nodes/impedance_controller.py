@@ -3,12 +3,13 @@
 """
 ``impedance_controller``: fuzzy-adaptive force tracking of each foot.
 
-Inputs per leg: ``/joint_states``, ``/<leg>/force/filtered``, ``/<leg>/contact``,
-``/<leg>/foot/reference`` (base_link), ``/<leg>/force/reference`` (desired F_r as force.z) and
+Inputs: ``/joint_states``, ``/feet/force/filtered``, ``/feet/reference`` (each foot's
+reference position, base_link, and desired force F_r as force.z), ``/<leg>/contact`` and
 ``/<leg>/stance``. The cycles run on a timer (``trigger: timer``) or, for the lowest latency,
-a leg's cycle on each of its filtered force samples (``trigger: force``). Output:
-``/<leg>/joint_command`` (stamped with the force sample it answers) and
-``/<leg>/impedance/state`` (``k_e_hat x_e_hat xi x_r f_error``). The control is
+on each filtered force message, for the legs it holds (``trigger: force``). Output, one
+message per cycle for every leg served: ``/joint_command`` (stamped with the force sample it
+answers) and ``/impedance/state`` (a row ``k_e_hat x_e_hat xi x_r f_error`` per leg that
+cycled). The control is
 :class:`~hexapod_compliance.control.leg_controller.LegController`. When a sensor input or a
 reference is older than its timeout (a reference from its stamp, when that is earlier than its
 arrival), the last command is held (sent again, never extrapolated) and the leg is reported in
@@ -20,25 +21,24 @@ reported so, not with its last cycle's word. Mode and gains change while running
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PointStamped, WrenchStamped
-from hexapod_compliance.control.force_tracking import (
-    ForceTrackingConfig, MODES, STATE_LABELS)
+from hexapod_compliance.control.force_tracking import ForceTrackingConfig, MODES
 from hexapod_compliance.control.fuzzy import XI_UPDATE_FORMS
 from hexapod_compliance.control.leg_controller import LegController
 from hexapod_compliance.locomotion.body import geometry_for, joint_names
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import (
-    diagnostic_status, diagnostics_timer, joint_command_message, joint_positions, node_seconds,
-    on_clock_jumping_back, stamp_seconds, wrench_array)
+    diagnostic_status, diagnostics_timer, impedance_state_message, joint_command_message,
+    joint_positions, node_seconds, on_clock_jumping_back, stamp_seconds, WholeRobotReader)
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, LEGS_HELP, ParameterLog, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.rejoin import REJOIN_AFTER, RejoinWatch
 from hexapod_compliance.nodes.runner import run
+from hexapod_compliance.robot_messages import feet_references, feet_wrenches
 from hexapod_compliance.sensing.guard import is_fresh
 import numpy as np
 from rclpy.node import Node
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Bool, Float64MultiArray, MultiArrayDimension
+from sensor_msgs.msg import JointState, MultiDOFJointState
+from std_msgs.msg import Bool, Float64MultiArray
 
 CYCLE_SILENCE_S = 2.0
 """Wall time (s) without a control timer tick after which the legs are reported not cycling.
@@ -127,40 +127,31 @@ class ImpedanceControllerNode(Node):
         self.inputs = {leg: LegInputs() for leg in self.legs}
         self.joints = dict.fromkeys(self.legs, None)
         self.joint_time = None
-        self.last_command = dict.fromkeys(self.legs, None)
+        self.last_command = dict.fromkeys(self.legs, None)   # (stamp, joint positions)
+        self.whole_robot = WholeRobotReader(self, self.legs)
         self.status = dict.fromkeys(self.legs, (0, 'waiting for inputs'))
         self.unreachable = dict.fromkeys(self.legs, 0)
         self.held = dict.fromkeys(self.legs, 0)
         self.hold_reported = dict.fromkeys(self.legs, None)
         self.ticked = time.monotonic()          # the control timer's last tick (wall time)
         self.rejoin.subscribe(JointState, topics.JOINT_STATES, self._on_joints, topics.STATE_QOS)
-        self.command_publishers, self.state_publishers = {}, {}
+        self.rejoin.subscribe(MultiDOFJointState, topics.FORCE_FILTERED, self._on_forces,
+                              topics.SENSOR_QOS)
+        self.rejoin.subscribe(MultiDOFJointState, topics.FOOT_REFERENCES, self._on_references,
+                              topics.STATE_QOS)
         for leg in self.legs:
-            def topic(name, leg=leg):
-                return topics.leg_topic(leg, name)
-            self.rejoin.subscribe(WrenchStamped, topic(topics.FORCE_FILTERED),
-                                  lambda m, leg=leg: self._on_force(leg, m), topics.SENSOR_QOS)
-            self.create_subscription(Bool, topic(topics.CONTACT),
+            self.create_subscription(Bool, topics.leg_topic(leg, topics.CONTACT),
                                      lambda m, leg=leg: self._store(leg, 'contact', m.data),
                                      topics.SENSOR_QOS)
-            self.create_subscription(Bool, topic(topics.STANCE),
+            self.create_subscription(Bool, topics.leg_topic(leg, topics.STANCE),
                                      lambda m, leg=leg: self._store(leg, 'stance', m.data),
                                      topics.STATE_QOS)
-            self.rejoin.subscribe(PointStamped, topic(topics.FOOT_REFERENCE),
-                                  lambda m, leg=leg: self._on_reference(leg, m), topics.STATE_QOS)
-            self.create_subscription(
-                WrenchStamped, topic(topics.FORCE_REFERENCE),
-                lambda m, leg=leg: self._store(leg, 'desired_force', m.wrench.force.z),
-                topics.STATE_QOS)
-            self.command_publishers[leg] = self.create_publisher(
-                JointState, topic(topics.JOINT_COMMAND), topics.COMMAND_QOS)
-            self.state_publishers[leg] = self.create_publisher(
-                Float64MultiArray, topic(topics.IMPEDANCE_STATE), topics.STATE_QOS)
+        self.command_publisher = self.create_publisher(JointState, topics.JOINT_COMMAND,
+                                                       topics.COMMAND_QOS)
+        self.state_publisher = self.create_publisher(Float64MultiArray, topics.IMPEDANCE_STATE,
+                                                     topics.STATE_QOS)
         self.diagnostics_publisher = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                                            topics.STATE_QOS)
-        self.state_message = Float64MultiArray()
-        self.state_message.layout.dim = [MultiArrayDimension(
-            label=' '.join(STATE_LABELS), size=len(STATE_LABELS), stride=len(STATE_LABELS))]
         self.trigger = settings['trigger']
         self.create_timer(self.dt, self._control if self.trigger == 'timer' else self._watch)
         diagnostics_timer(self, self._publish_diagnostics)
@@ -191,27 +182,30 @@ class ImpedanceControllerNode(Node):
         setattr(inputs, name, value)
         inputs.times[name] = self.now()
 
-    def _on_reference(self, leg, message):
+    def _on_references(self, message):
         """
-        Store a foot reference; its age counts from when it was sent, if that was earlier.
+        Store the feet's references; their age counts from when they were sent, if earlier.
 
-        Sent: its stamp (0: unstamped, its arrival). A controller that takes its queue in late
+        Sent: the stamp (0: unstamped, its arrival). A controller that takes its queue in late
         (starved on a loaded machine) would otherwise count a dead gait's last references
-        fresh from then (a killed ``gait_generator`` was seen only 1.0 s after, its timeout
-        0.5 s).
+        fresh from then.
         """
-        self._store(leg, 'reference', np.array([message.point.x, message.point.y,
-                                                message.point.z]))
         sent = stamp_seconds(message.header.stamp)
-        if sent > 0.0:
-            times = self.inputs[leg].times
-            times['reference'] = min(times['reference'], sent)
+        for leg, (position, force) in self.whole_robot.read(feet_references, message).items():
+            self._store(leg, 'reference', position)
+            self._store(leg, 'desired_force', float(force[2]))
+            if sent > 0.0:
+                times = self.inputs[leg].times
+                times['reference'] = min(times['reference'], sent)
 
-    def _on_force(self, leg, message):
-        self._store(leg, 'wrench', wrench_array(message))
-        self.inputs[leg].wrench_stamp = message.header.stamp
-        if self.trigger == 'force':
-            self._cycle(leg, self.now())
+    def _on_forces(self, message):
+        legs = []
+        for leg, wrench in self.whole_robot.read(feet_wrenches, message).items():
+            self._store(leg, 'wrench', wrench)
+            self.inputs[leg].wrench_stamp = message.header.stamp
+            legs.append(leg)
+        if self.trigger == 'force' and legs:
+            self._cycle(legs, self.now())
 
     def _on_joints(self, message):
         for leg in self.legs:
@@ -237,31 +231,54 @@ class ImpedanceControllerNode(Node):
     def _control(self):
         """Run every leg's cycle (``trigger: timer``)."""
         self.ticked = time.monotonic()
-        now = self.now()
-        for leg in self.legs:
-            self._cycle(leg, now)
+        self._cycle(self.legs, self.now())
 
     def _watch(self):
         """Hold and report the legs whose inputs went stale (``trigger: force``)."""
         self.ticked = time.monotonic()
         now = self.now()
-        for leg in self.legs:
-            if self._stale(leg, now) is not None:
-                self._cycle(leg, now)
+        stale = [leg for leg in self.legs if self._stale(leg, now) is not None]
+        if stale:
+            self._cycle(stale, now)
 
-    def _cycle(self, leg, now):
-        reason = self._stale(leg, now)
-        if reason is not None:
-            began = not self.status[leg][1].startswith('holding')
-            self.status[leg] = (1 if self.last_command[leg] is None else 2,
-                                f'holding: {reason}')
-            self.held[leg] += 1
-            self.hold_reported[leg] = self.hold_reported[leg] or self.status[leg]
+    def _cycle(self, legs, now):
+        """
+        Run the cycle of ``legs``; publish their commands and states, one message each.
+
+        A leg with stale inputs holds: its last command goes out again in the message.
+        """
+        commands, states, began_holding = {}, {}, False
+        for leg in legs:
+            reason = self._stale(leg, now)
+            if reason is None:
+                state = self._track(leg)
+                if state is not None:
+                    states[leg] = state
+            else:
+                began_holding |= self._hold(leg, reason)
             if self.last_command[leg] is not None:
-                self.command_publishers[leg].publish(self.last_command[leg])
-            if began:                              # reported now, not in up to 0.25 s
-                self._publish_diagnostics()
-            return
+                commands[leg] = self.last_command[leg]
+        if commands:
+            # Stamped with the newest force sample answered, so its latency can be measured.
+            stamp = max((stamp for stamp, _ in commands.values()), key=stamp_seconds)
+            self.command_publisher.publish(joint_command_message(
+                stamp, [name for leg in commands for name in joint_names(leg)],
+                [q for _, joints in commands.values() for q in joints]))
+        if states:
+            self.state_publisher.publish(impedance_state_message(states))
+        if began_holding:                          # reported now, not in up to 0.25 s
+            self._publish_diagnostics()
+
+    def _hold(self, leg, reason):
+        """Take ``leg`` into a hold for ``reason``; return True if it began now."""
+        began = not self.status[leg][1].startswith('holding')
+        self.status[leg] = (1 if self.last_command[leg] is None else 2, f'holding: {reason}')
+        self.held[leg] += 1
+        self.hold_reported[leg] = self.hold_reported[leg] or self.status[leg]
+        return began
+
+    def _track(self, leg):
+        """Run ``leg``'s control step; return its estimator state, or None if it failed."""
         inputs = self.inputs[leg]
         try:
             command = self.controllers[leg].update(
@@ -269,18 +286,14 @@ class ImpedanceControllerNode(Node):
                 inputs.reference, inputs.desired_force, self.dt)
         except ValueError as error:
             self.status[leg] = (2, f'holding: {error}')
-            return
+            return None
         if not command.reachable:
             self.unreachable[leg] += 1
         self.status[leg] = (0 if command.reachable else 1,
                             'tracking' if command.reachable else
                             f'foot target out of reach by {command.position_error:.4f} m')
-        # Stamped with the force sample it answers, so its latency can be measured.
-        message = joint_command_message(inputs.wrench_stamp, joint_names(leg), command.joints)
-        self.last_command[leg] = message
-        self.command_publishers[leg].publish(message)
-        self.state_message.data = [float(v) for v in self.controllers[leg].tracking.state()]
-        self.state_publishers[leg].publish(self.state_message)
+        self.last_command[leg] = (inputs.wrench_stamp, command.joints)
+        return self.controllers[leg].tracking.state()
 
     def _publish_diagnostics(self):
         array = DiagnosticArray()
@@ -297,6 +310,8 @@ class ImpedanceControllerNode(Node):
                 level, f'impedance_controller: {leg}', message, leg,
                 {'mode': self.values['mode'], 'unreachable_targets': self.unreachable[leg],
                  'held_cycles': self.held[leg]}))
+        if self.whole_robot.status() is not None:
+            array.status.append(self.whole_robot.status())
         array.status.append(self.parameter_log.status())
         array.status.append(self.rejoin.status())
         self.diagnostics_publisher.publish(array)

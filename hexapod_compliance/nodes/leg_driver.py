@@ -3,16 +3,17 @@
 """
 ``leg_driver``: the bridge between ROS topics and the leg boards on the CAN bus.
 
-Publishes ``/joint_states``, ``/<leg>/force/raw``, ``/tool/wrench`` and ``/diagnostics``;
-subscribes ``/<leg>/joint_command``; serves ``/leg_driver/enable`` and ``/emergency_stop``.
-The logic (frames, clamping, watchdogs) is :class:`~hexapod_compliance.hardware.driver.LegDriver`;
-this node owns the bus (reopened with backoff when it is lost) and the ROS interfaces. With
-``publish_on_arrival`` (default) a force sample is published as soon as its two frames have
-arrived, and the joint states of every leg once per cycle, when every board's feedback has
-arrived (or a watchdog period after the first, without a board that fell silent), from the bus
-thread: the control loop then waits for no timer between the board and the controller. The
-command watchdog runs twice: on the node's clock in the executor, and on wall time in a thread that
-makes no DDS call (:meth:`LegDriverNode._wall_watchdog_loop`), whichever acts first.
+Publishes ``/joint_states``, ``/feet/force/raw``, ``/tool/wrench`` and ``/diagnostics``;
+subscribes ``/joint_command`` (the legs of one message go out in one burst of setpoint
+frames); serves ``/leg_driver/enable`` and ``/emergency_stop``. The logic (frames, clamping,
+watchdogs) is :class:`~hexapod_compliance.hardware.driver.LegDriver`; this node owns the bus
+(reopened with backoff when it is lost) and the ROS interfaces. With ``publish_on_arrival``
+(default) the foot forces and the joint states of every leg go out once per cycle each, when
+every board's frames of the cycle have arrived (or a watchdog period after the first, without
+a board that fell silent), from the bus thread: the control loop then waits for no timer
+between the board and the controller. The command watchdog runs twice: on the node's clock in
+the executor, and on wall time in a thread that makes no DDS call
+(:meth:`LegDriverNode._wall_watchdog_loop`), whichever acts first.
 """
 
 import threading
@@ -29,8 +30,8 @@ from hexapod_compliance.hardware.protocol import Command, Frame
 from hexapod_compliance.locomotion.body import geometry_for, joint_names
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import (
-    diagnostic_status, diagnostics_timer, joint_positions, NewCounts, node_seconds,
-    wrench_message)
+    diagnostic_status, diagnostics_timer, feet_wrench_message, joint_positions, NewCounts,
+    node_seconds, wrench_message)
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, LEGS_HELP, ParameterLog, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.runner import run
@@ -38,7 +39,7 @@ from hexapod_compliance.sensing.guard import is_fresh
 from rclpy.clock import ClockChange, JumpThreshold
 from rclpy.duration import Duration
 from rclpy.node import Node
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import JointState, MultiDOFJointState
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool, Trigger
 
@@ -121,9 +122,8 @@ class LegDriverNode(Node):
         self.joint_names = [name for leg in self.legs for name in joint_names(leg)]
         self.joint_state_publisher = self.create_publisher(JointState, topics.JOINT_STATES,
                                                            topics.STATE_QOS)
-        self.force_publishers = {
-            leg: self.create_publisher(WrenchStamped, topics.leg_topic(leg, topics.FORCE_RAW),
-                                       topics.SENSOR_QOS) for leg in self.legs}
+        self.force_publisher = self.create_publisher(MultiDOFJointState, topics.FORCE_RAW,
+                                                     topics.SENSOR_QOS)
         self.tool_publisher = self.create_publisher(WrenchStamped, topics.TOOL_WRENCH,
                                                     topics.SENSOR_QOS)
         self.reported = {name: NewCounts() for name in (*self.legs, 'bus', 'clock')}
@@ -135,10 +135,8 @@ class LegDriverNode(Node):
             post_callback=self._on_clock_jump)
         self.diagnostics_publisher = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                                            topics.STATE_QOS)
-        for leg in self.legs:
-            self.create_subscription(JointState, topics.leg_topic(leg, topics.JOINT_COMMAND),
-                                     lambda message, leg=leg: self._on_command(leg, message),
-                                     topics.COMMAND_QOS)
+        self.create_subscription(JointState, topics.JOINT_COMMAND, self._on_command,
+                                 topics.COMMAND_QOS)
         self.create_service(SetBool, topics.ENABLE_SERVICE, self._on_enable)
         self.create_service(Trigger, topics.EMERGENCY_STOP_SERVICE, self._on_emergency_stop)
         self.emergency_publisher = self.create_publisher(Bool, topics.EMERGENCY_STOPPED,
@@ -246,23 +244,46 @@ class LegDriverNode(Node):
         return False
 
     # --- ROS interfaces ------------------------------------------------------------------
-    def _on_command(self, leg, message):
-        positions = self._positions_for(leg, message)
-        try:
-            with self.lock:
-                frame = self.driver.setpoint(leg, positions, self.now())
-        except ValueError as error:
-            self.get_logger().warning(f'refused joint command: {error}',
-                                      throttle_duration_sec=1.0)
-            return
-        self.last_command_wall = time.monotonic()
-        if frame is not None:
-            self._send([frame])
+    def _on_command(self, message):
+        """
+        Send the setpoints of every leg of the command whose three joints it names, together.
 
-    def _positions_for(self, leg, message):
-        if message.name:
-            return joint_positions(message, joint_names(leg))
-        return list(message.position)
+        Unnamed positions are taken for this driver's joints in order (``<leg>_root, _hip,
+        _knee`` of each of ``legs``). A leg's bad command is refused, the others are sent.
+        """
+        now, frames, commanded = self.now(), [], False
+        for leg, positions in self._commanded_legs(message).items():
+            try:
+                with self.lock:
+                    frame = self.driver.setpoint(leg, positions, now)
+            except ValueError as error:
+                self.get_logger().warning(f'refused joint command: {error}',
+                                          throttle_duration_sec=1.0)
+                continue
+            commanded = True
+            if frame is not None:
+                frames.append(frame)
+        if commanded:
+            self.last_command_wall = time.monotonic()
+        if frames:
+            self._send(frames)
+
+    def _commanded_legs(self, message):
+        """Return ``{leg: positions}`` of the legs this driver serves that ``message`` names."""
+        if not message.name:
+            values = list(message.position)
+            if len(values) != 3 * len(self.legs):
+                with self.lock:
+                    for leg in self.legs:               # a command for all of them, refused
+                        self.driver.boards[leg].refused_commands += 1
+                self.get_logger().warning(
+                    f'refused joint command: {len(values)} unnamed positions for the '
+                    f'{3 * len(self.legs)} joints of {self.legs}', throttle_duration_sec=1.0)
+                return {}
+            return {leg: values[3 * i:3 * i + 3] for i, leg in enumerate(self.legs)}
+        named = set(message.name)
+        return {leg: joint_positions(message, joint_names(leg)) for leg in self.legs
+                if named.intersection(joint_names(leg))}
 
     def _on_enable(self, request, response):
         now = self.now()
@@ -314,7 +335,7 @@ class LegDriverNode(Node):
             self._publish_diagnostics()
         self._publish_emergency_state()
         # On arrival, the tick only sends a cycle that a silent board left incomplete.
-        self._publish_measurements(True, not self.settings['publish_on_arrival'])
+        self._publish_measurements(True, True)
 
     def _publish_emergency_state(self):
         """
@@ -369,10 +390,11 @@ class LegDriverNode(Node):
             self.unstamped_samples += 1
             return
         stamp = now.to_msg()
-        state, wrenches, tool = None, [], None
+        state, wrenches, tool = None, {}, None
+        seconds = now.nanoseconds * 1e-9
         with self.lock:
             boards = [self.driver.boards[leg] for leg in self.legs]
-            if joints and self.driver.take_joint_cycle(now.nanoseconds * 1e-9, self.period):
+            if joints and self.driver.take_joint_cycle(seconds, self.period):
                 state = JointState()
                 state.header.stamp = stamp
                 state.name = self.joint_names
@@ -382,19 +404,14 @@ class LegDriverNode(Node):
                     state.velocity.extend(float(v) for v in board.velocities)
                     state.effort.extend(float(torque * i) for i in board.currents)
             if forces:
-                for board in boards:
-                    if board.new_force:
-                        board.new_force = False
-                        wrenches.append((board.leg, board.foot_force.copy(),
-                                         board.foot_moment.copy()))
+                wrenches = self.driver.take_force_cycle(seconds, self.period)
                 if self.driver.new_tool_wrench:
                     tool = self.driver.tool_wrench.copy()
                     self.driver.new_tool_wrench = False
         if state is not None:
             self.joint_state_publisher.publish(state)
-        for leg, force, moment in wrenches:
-            self.force_publishers[leg].publish(
-                wrench_message(stamp, f'{leg}_foot', force, [moment[0], moment[1], 0.0]))
+        if wrenches:
+            self.force_publisher.publish(feet_wrench_message(stamp, wrenches))
         if tool is not None:
             self.tool_publisher.publish(wrench_message(stamp, 'tool', tool[:3], tool[3:]))
 

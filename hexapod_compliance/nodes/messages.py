@@ -4,11 +4,14 @@
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-from geometry_msgs.msg import WrenchStamped
+from geometry_msgs.msg import Transform, Wrench, WrenchStamped
+from hexapod_compliance.control.force_tracking import STATE_LABELS
+from hexapod_compliance.robot_messages import foot_name
 import numpy as np
 from rclpy.clock import Clock, ClockType, JumpThreshold
 from rclpy.duration import Duration
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import JointState, MultiDOFJointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 DIAGNOSTICS_PERIOD_S = 0.25
 """Every node publishes /diagnostics this often, so that a fault shows within a second."""
@@ -60,6 +63,48 @@ def wrench_message(stamp, frame_id, force, torque):
         (float(v) for v in force)
     message.wrench.torque.x, message.wrench.torque.y, message.wrench.torque.z = \
         (float(v) for v in torque)
+    return message
+
+
+def _wrench(force, torque):
+    wrench = Wrench()
+    wrench.force.x, wrench.force.y, wrench.force.z = (float(v) for v in force)
+    wrench.torque.x, wrench.torque.y, wrench.torque.z = (float(v) for v in torque)
+    return wrench
+
+
+def feet_wrench_message(stamp, wrenches):
+    """Build a MultiDOFJointState of foot wrenches from ``{leg: (force, torque)}``."""
+    message = MultiDOFJointState()
+    message.header.stamp = stamp
+    message.joint_names = [foot_name(leg) for leg in wrenches]
+    message.wrench = [_wrench(force, torque) for force, torque in wrenches.values()]
+    return message
+
+
+def feet_reference_message(stamp, references):
+    """Build ``/feet/reference`` from ``{leg: (position m, force N)}`` (base_link)."""
+    message = MultiDOFJointState()
+    message.header.stamp = stamp
+    message.header.frame_id = 'base_link'
+    message.joint_names = [foot_name(leg) for leg in references]
+    for position, force in references.values():
+        transform = Transform()
+        transform.translation.x, transform.translation.y, transform.translation.z = \
+            (float(v) for v in position)
+        message.transforms.append(transform)
+        message.wrench.append(_wrench(force, (0.0, 0.0, 0.0)))
+    return message
+
+
+def impedance_state_message(rows):
+    """Build ``/impedance/state`` from ``{leg: state}`` (a row of STATE_LABELS per leg)."""
+    width = len(STATE_LABELS)
+    message = Float64MultiArray()
+    message.layout.dim = [
+        MultiArrayDimension(label=' '.join(rows), size=len(rows), stride=len(rows) * width),
+        MultiArrayDimension(label=' '.join(STATE_LABELS), size=width, stride=width)]
+    message.data = [float(v) for row in rows.values() for v in row]
     return message
 
 
@@ -119,6 +164,37 @@ class ChangeOrRepeat:
             return False
         self.value, self.sent_at = value, now
         return True
+
+
+class WholeRobotReader:
+    """
+    The served legs' values of whole-robot messages; a malformed one is refused and counted.
+
+    ``reader`` is one of :mod:`hexapod_compliance.robot_messages`' (``feet_wrenches``, ...):
+    a message whose names and values do not pair up loses nothing already held.
+    """
+
+    def __init__(self, node, legs):
+        self.node, self.legs = node, set(legs)
+        self.refused = 0
+
+    def read(self, reader, message):
+        """Return ``{leg: value}`` of the served legs in ``message``; ``{}`` if malformed."""
+        try:
+            values = reader(message)
+        except ValueError as error:
+            self.refused += 1
+            self.node.get_logger().warning(f'refused input: {error}', throttle_duration_sec=1.0)
+            return {}
+        return {leg: value for leg, value in values.items() if leg in self.legs}
+
+    def status(self):
+        """Return the WARN status of the refused messages, or None if there were none."""
+        if not self.refused:
+            return None
+        return diagnostic_status(1, f'{self.node.get_name()}: input', f'{self.refused} input '
+                                 'messages refused (names and values do not pair up)', '',
+                                 {'refused_messages': self.refused})
 
 
 class NewCounts:

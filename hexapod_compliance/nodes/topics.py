@@ -1,7 +1,8 @@
 # Copyright 2026 The hexapod_compliance authors
 # SPDX-License-Identifier: Apache-2.0
-"""Every topic and service name of the package, with its type and QoS (DESIGN section 3)."""
+"""Every topic and service name of the package, with its QoS (the contract: docs/design.md)."""
 
+from hexapod_compliance import robot_messages
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 SENSOR_QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
@@ -49,15 +50,18 @@ INSERTION_ABORT_SERVICE = '/insertion/abort'
 
 
 def leg_topic(leg, name):
-    """Return the per-leg topic ``/<leg>/<name>``, e.g. ``/front/force/raw``."""
+    """Return the per-leg topic ``/<leg>/<name>``, e.g. ``/front/contact``."""
     return f'/{leg}/{name}'
 
 
-JOINT_COMMAND = 'joint_command'
-FORCE_RAW = 'force/raw'
-FORCE_FILTERED = 'force/filtered'
 CONTACT = 'contact'
-FOOT_REFERENCE = 'foot/reference'
-FORCE_REFERENCE = 'force/reference'
 STANCE = 'stance'
-IMPEDANCE_STATE = 'impedance/state'
+"""The per-leg flags (std_msgs/Bool, ``/<leg>/contact`` and ``/<leg>/stance``): sent on change
+and every :data:`~hexapod_compliance.nodes.messages.STATE_REPEAT_S`."""
+
+# The whole-robot topics, one message per cycle (names and layouts in robot_messages).
+JOINT_COMMAND = robot_messages.JOINT_COMMAND
+FORCE_RAW = robot_messages.FORCE_RAW
+FORCE_FILTERED = robot_messages.FORCE_FILTERED
+FOOT_REFERENCES = robot_messages.FOOT_REFERENCES
+IMPEDANCE_STATE = robot_messages.IMPEDANCE_STATE

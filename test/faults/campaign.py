@@ -100,10 +100,13 @@ class DiagnosticsWatch:
         node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diagnostics, 100)
         node.create_subscription(Odometry, topics.BODY_ODOM, self._on_odom, 10)
         node.create_subscription(Clock, topics.CLOCK, self._on_clock, topics.CLOCK_QOS)
-        for leg in legs:
-            node.create_subscription(
-                JointState, topics.leg_topic(leg, topics.JOINT_COMMAND),
-                lambda m, leg=leg: self.commands[leg].append(time.monotonic()), 10)
+        node.create_subscription(JointState, topics.JOINT_COMMAND, self._on_command, 10)
+
+    def _on_command(self, message):
+        now = time.monotonic()
+        for leg, times in self.commands.items():
+            if f'{leg}_root' in message.name:
+                times.append(now)
 
     def _on_diagnostics(self, message):
         now = time.monotonic()

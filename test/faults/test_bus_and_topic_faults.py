@@ -15,16 +15,18 @@ import time
 import campaign
 from campaign import record, SOCKETCAND_PORT, walks_on
 import can
-from geometry_msgs.msg import PointStamped, Twist
+from geometry_msgs.msg import Twist
 from hexapod_compliance.hardware.bus import BusSettings, open_bus
 from hexapod_compliance.hardware.protocol import Function
 from hexapod_compliance.locomotion.kinematics import JOINT_LIMITS
 from hexapod_compliance.nodes import topics
-from hexapod_compliance.nodes.messages import time_message
+from hexapod_compliance.nodes.messages import feet_reference_message, time_message
+from hexapod_compliance.robot_messages import feet_references
 from hypothesis import given, HealthCheck, settings, strategies as st
 import numpy as np
 import pytest
 from ros_graph import joint_command
+from sensor_msgs.msg import MultiDOFJointState
 
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
 rig_fixture, nothing_broke_fixture = campaign.fixtures()
@@ -123,8 +125,7 @@ JUST_PAST = tuple(round(float(v), 4) for v in (
                                        (JUST_PAST, 'clamped')])
 def test_bad_joint_commands_never_leave_the_joint_limits(rig, bad, what):
     publisher = rig.node.create_publisher(type(joint_command('front', bad)),
-                                          topics.leg_topic('front', topics.JOINT_COMMAND),
-                                          topics.COMMAND_QOS)
+                                          topics.JOINT_COMMAND, topics.COMMAND_QOS)
     rig.spin_until(lambda: False, 1.0)              # let it be discovered
     injected = rig.now()
     for _ in range(20):
@@ -136,7 +137,7 @@ def test_bad_joint_commands_never_leave_the_joint_limits(rig, bad, what):
     rig.spin_until(lambda: False, 0.5)
     x = np.array([x for wall, _, x in rig.watch.odom if wall >= injected.wall])
     slid = np.max(np.maximum.accumulate(x) - x)
-    record('topic', f'20 joint commands {bad} on /front/joint_command', injected, seen,
+    record('topic', f'20 joint commands {bad} for front on /joint_command', injected, seen,
            f'{what}; no setpoint outside the limits on the bus; the body slid back '
            f'{slid * 1000:.0f} mm at most in the 0.7 s after', 'nothing')
     walks_on(rig)
@@ -184,26 +185,24 @@ def test_a_flood_of_wild_velocity_commands_is_limited_and_the_bad_ones_refused(r
 
 def test_stale_foot_references_make_the_controller_hold_and_not_follow_them(rig):
     """
-    References stamped 2 s ago, 5 cm ahead of the gait's, on ``/front/foot/reference``.
+    References for the front foot stamped 2 s ago, 5 cm ahead of the gait's, on /feet/reference.
 
     A lagging or replayed publisher sends such. The controller counts a reference's age from
     its stamp: it holds while they come, rather than drive the foot to them, and follows the
     gait's own again after.
     """
-    topic = topics.leg_topic('front', topics.FOOT_REFERENCE)
     gait_references = []
-    rig.node.create_subscription(PointStamped, topic, gait_references.append, topics.STATE_QOS)
-    publisher = rig.node.create_publisher(PointStamped, topic, topics.STATE_QOS)
+    rig.node.create_subscription(MultiDOFJointState, topics.FOOT_REFERENCES,
+                                 gait_references.append, topics.STATE_QOS)
+    publisher = rig.node.create_publisher(MultiDOFJointState, topics.FOOT_REFERENCES,
+                                          topics.STATE_QOS)
     rig.spin_until(lambda: False, 1.0)              # let it be discovered
     status = 'impedance_controller: front'
-    latest = gait_references[-1].point
+    position, force = feet_references(gait_references[-1])['front']
     injected = rig.now()
     for _ in range(50):                              # 1 s at 50 Hz
-        stale = PointStamped()
-        stale.header.stamp = time_message(rig.watch.clock - 2.0)
-        stale.header.frame_id = 'base_link'
-        stale.point.x, stale.point.y, stale.point.z = latest.x + 0.05, latest.y, latest.z
-        publisher.publish(stale)
+        publisher.publish(feet_reference_message(time_message(rig.watch.clock - 2.0),
+                                                 {'front': (position + [0.05, 0, 0], force)}))
         rig.graph.spin_for(0.02)
     ended = rig.now()
     rig.node.destroy_publisher(publisher)
@@ -211,7 +210,7 @@ def test_stale_foot_references_make_the_controller_hold_and_not_follow_them(rig)
                                lambda s: s.message == 'holding: no recent foot reference')
     back = rig.wait_for_status(ended.wall, status, lambda s: s.message == 'tracking')
     assert back is not None, rig.describe()
-    record('topic', '50 foot references stamped 2 s old, 5 cm off, on /front/foot/reference',
+    record('topic', '50 front foot references stamped 2 s old, 5 cm off, on /feet/reference',
            injected, seen, f'the controller held, not following them; tracking '
            f'{back.stamp - ended.sim:.2f} s after they stopped', 'nothing')
     walks_on(rig)

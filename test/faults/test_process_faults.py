@@ -156,11 +156,11 @@ def test_a_killed_node_is_reported_the_boards_hold_and_a_restart_resumes(rig, na
 def test_a_killed_recorder_loses_at_most_its_flush_period(rig, tmp_path):
     from hexapod_compliance.experiments.replay_timing import node_process
     bag = tmp_path / 'killed'
-    readers = rig.node.count_subscribers('/front/force/raw')
+    readers = rig.node.count_subscribers('/feet/force/raw')
     recorder = node_process('bag_recorder', tmp_path / 'recorder.log', 'use_sim_time:=true',
-                            f'output:={bag}', "topics:=['/front/force/raw', '/joint_states']")
+                            f'output:={bag}', "topics:=['/feet/force/raw', '/joint_states']")
     try:
-        assert rig.spin_until(lambda: rig.node.count_subscribers('/front/force/raw') > readers,
+        assert rig.spin_until(lambda: rig.node.count_subscribers('/feet/force/raw') > readers,
                               30.0), 'the recorder did not subscribe'
         rig.graph.spin_for(3.0)
         killed = rig.now()
@@ -171,11 +171,11 @@ def test_a_killed_recorder_loses_at_most_its_flush_period(rig, tmp_path):
                                lambda s: s.level == STALE)
     assert seen is not None, rig.describe()
     counts = salvage(bag)
-    _, messages = load_messages(bag, ['/front/force/raw'])
+    _, messages = load_messages(bag, ['/feet/force/raw'])
     lost = killed.sim - messages[-1][0] * 1e-9
-    assert counts['/front/force/raw'] > 50 and lost <= 0.5, (counts, lost)
+    assert counts['/feet/force/raw'] > 50 and lost <= 0.5, (counts, lost)
     record('process', 'bag_recorder SIGKILL', killed, seen,
-           f'bag salvage: {counts["/front/force/raw"]} force samples kept',
+           f'bag salvage: {counts["/feet/force/raw"]} force samples kept',
            f'the last {lost:.2f} s of the recording')
 
 
