@@ -21,6 +21,8 @@ import can
 LOG = logging.getLogger(__name__)
 LOOPBACK = '127.0.0.1'
 RAWMODE_SETTLE_S = 0.05
+MAX_FRAMES_PER_WRITE = 64
+"""Frames sent to the clients in one write at most (about 2.5 kB of text)."""
 
 
 def parse_send(text):
@@ -196,10 +198,23 @@ class SocketcandServer:
                         self.clients.remove(client)
 
     def _bus_to_clients(self):
+        """
+        Send the bus's frames to every client, all that are waiting in one write.
+
+        A step of the hexapod's simulation puts some 30 frames on the bus at once; one write a
+        frame cost this thread a system call and a turn of the GIL each, beside the physics.
+        """
         while self.running:
             message = self.bus.recv(timeout=0.05)
-            if message is not None:
-                self._broadcast(format_frame(message))
+            if message is None:
+                continue
+            frames = [format_frame(message)]
+            while len(frames) < MAX_FRAMES_PER_WRITE:
+                message = self.bus.recv(timeout=0.0)
+                if message is None:
+                    break
+                frames.append(format_frame(message))
+            self._broadcast(''.join(frames))
 
     def close(self):
         """Stop serving: close every client connection, the listener and the bus."""
