@@ -13,6 +13,7 @@ import signal
 import subprocess
 import sys
 import textwrap
+import time
 
 from builtin_interfaces.msg import Time
 from conftest import fresh_ros_domain
@@ -348,7 +349,7 @@ def test_recording_a_running_graph_and_salvaging_a_killed_one(tmp_path, ros):
     # Within the stamps both topics were recorded for (the recorder subscribes to one topic
     # after the other: 0.28 s of filtered samples came before the first raw one once), before
     # the other recorder's SIGKILL: Fast DDS's shared memory can then stall a publisher to it
-    # for a second or more (README, the fault campaign), the filter's input queue overflows.
+    # for a second or more (docs/faults.md), the filter's input queue overflows.
     first = max(raw_stamps[0], filtered_stamps[0])
     last = min(raw_stamps[-1], filtered_stamps[-1], killed_at)
     answered = [stamp for stamp in filtered_stamps if first <= stamp <= last]
@@ -381,6 +382,48 @@ def test_recording_a_running_graph_and_salvaging_a_killed_one(tmp_path, ros):
 
 
 @pytest.mark.slow
+def test_the_recorder_keeps_every_message_of_a_500_hz_topic_while_the_hexapod_graph_runs(
+        tmp_path, ros):
+    """Counted against the publisher's sequence numbers (std_msgs/UInt64 0, 1, 2, ...)."""
+    node, spin = ros
+    from hexapod_compliance.bags.replay import load_messages
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import UInt64
+    processes = bringup.start_processes('hexapod_flat', tmp_path / 'logs')
+    publisher = node.create_publisher(
+        UInt64, '/sequence', QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+    recorder = replay_timing.node_process('bag_recorder', tmp_path / 'recorder.log',
+                                          f'output:={tmp_path / "sequence"}',
+                                          "topics:=['/sequence']")
+    clock = []
+    node.create_subscription(Clock, '/clock', lambda m: clock.append(stamp_seconds(m.clock)),
+                             CLOCK_QOS)
+    sent, period, rates = 0, 1.0 / 500.0, []
+    try:
+        assert spin(60.0, lambda: publisher.get_subscription_count() >= 1), 'no recorder'
+        assert spin(60.0, lambda: len(clock) > 1 and clock[-1] > 3.0), 'the hexapod did not run'
+        start = time.monotonic()
+        due = start
+        while time.monotonic() < start + 10.0:
+            if time.monotonic() >= due:
+                publisher.publish(UInt64(data=sent))
+                sent += 1
+                due += period
+            spin(max(0.0, min(period, due - time.monotonic())))
+        rates.append(sent / (time.monotonic() - start))
+        spin(1.0)                                         # the last ones reach the recorder
+    finally:
+        recorder_code = stop(recorder)
+        bringup.stop_processes(processes)
+    assert recorder_code == 0
+    assert rates[0] == pytest.approx(500.0, rel=0.05), rates
+    _, messages = load_messages(tmp_path / 'sequence', ['/sequence'])
+    numbers = [TYPESTORE.deserialize_cdr(data, 'std_msgs/msg/UInt64').data
+               for _, _, data in messages]
+    assert numbers == list(range(sent)), f'{sent - len(numbers)} of {sent} lost'
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize('rate', [1.0, 2.0])
 def test_replay_reproduces_the_timing(tmp_path, ros, rate, record_property):
     node, spin = ros
@@ -393,9 +436,9 @@ def test_replay_reproduces_the_timing(tmp_path, ros, rate, record_property):
         record_property(f'player_late_{key}_ms', value)
     record_property('receiver_gap_error_p99_ms', float(1000 * np.percentile(error, 99)))
     # Goal: 1 ms p99. `hexapod-compliance bench` prints the player's own lateness and the
-    # receiver's gap error side by side (README); on this shared 2-core machine under test
-    # load the receiver's p99 has been 0.6-8 ms. The asserts catch a player that misses its
-    # deadlines or drifts, not the machine's load.
+    # receiver's gap error side by side (docs/design.md, Bags); on this shared 2-core machine
+    # under test load the receiver's p99 has been 0.6-8 ms. The asserts catch a player that
+    # misses its deadlines or drifts, not the machine's load.
     assert late['p50'] < 1.0, late
     assert np.median(error) < 3e-3
     assert np.mean(figures['arrival_gaps_s']) == pytest.approx(np.mean(gaps[1:]) / rate,
