@@ -382,7 +382,7 @@ def write_report(directory, scenarios, duration_scale=1.0, seed=0, progress=Fals
     if study:
         lines += ['## Readings of the paper (walking on sand)', '',
                   'Each line changes one reading of the paper against the defaults; the '
-                  'defaults are the best found (see README, Known limits).', '',
+                  'defaults are the best found (docs/results.md).', '',
                   format_table(study, first=('reading', 'controller')), '']
     if bag_records:
         lines += ['## Recorded bags (measured from the topics)', '',

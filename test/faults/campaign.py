@@ -8,7 +8,7 @@ bringup`` does), waits until the rig walks, and watches it three ways: every ``/
 status with its arrival time (:class:`DiagnosticsWatch`), every frame on the CAN bus through a
 socketcand client of the simulator's server (:class:`~hexapod_compliance.hardware.monitor.
 BusMonitor`: setpoints outside the joint limits), and the node processes (which are alive).
-Each fault test adds a row to :data:`ROWS`; :func:`write_table` writes them as the README's
+Each fault test adds a row to :data:`ROWS`; :func:`write_table` writes them as docs/faults.md's
 table. A test module makes its fixtures from :func:`running_rig` and :func:`check_nothing_broke`
 (:func:`fixtures`).
 """

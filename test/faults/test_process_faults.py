@@ -56,8 +56,8 @@ def seen_down(rig, name, killed):
     Return ``diagnostics_monitor``'s report that ``name`` stopped reporting, or None.
 
     Where the node that misses a killed one was held up itself: Fast DDS's shared memory can
-    stall a publisher to a killed process for a second or more (README), a likely cause of the
-    controller's report of a killed driver coming 1.37 s after the kill, once.
+    stall a publisher to a killed process for a second or more (docs/faults.md), a likely cause of
+    the controller's report of a killed driver coming 1.37 s after the kill, once.
     """
     return rig.wait_for_any(killed, [(f'diagnostics_monitor: {name}',
                                       lambda s: 'down?' in s.message)], 5.0)
