@@ -54,23 +54,20 @@ def time_message(seconds):
     return Time(sec=int(sec), nanosec=int(nanosec))
 
 
-def wrench_message(stamp, frame_id, force, torque):
-    """Build a WrenchStamped from a force and a torque (3-vectors)."""
-    message = WrenchStamped()
-    message.header.stamp = stamp
-    message.header.frame_id = frame_id
-    message.wrench.force.x, message.wrench.force.y, message.wrench.force.z = \
-        (float(v) for v in force)
-    message.wrench.torque.x, message.wrench.torque.y, message.wrench.torque.z = \
-        (float(v) for v in torque)
-    return message
-
-
 def _wrench(force, torque):
     wrench = Wrench()
     wrench.force.x, wrench.force.y, wrench.force.z = (float(v) for v in force)
     wrench.torque.x, wrench.torque.y, wrench.torque.z = (float(v) for v in torque)
     return wrench
+
+
+def wrench_message(stamp, frame_id, force, torque):
+    """Build a WrenchStamped from a force and a torque (3-vectors)."""
+    message = WrenchStamped()
+    message.header.stamp = stamp
+    message.header.frame_id = frame_id
+    message.wrench = _wrench(force, torque)
+    return message
 
 
 def feet_wrench_message(stamp, wrenches):
