@@ -212,6 +212,20 @@ def run_report(arguments):
     return 0
 
 
+def run_reference(arguments):
+    """Write docs/nodes.md from the nodes' declarations; with --check, say if it is stale."""
+    from hexapod_compliance.nodes import reference
+    if arguments.check:
+        reason = reference.check(arguments.out)
+        print(reason or f'{arguments.out} is up to date')
+        return 1 if reason else 0
+    text = reference.generate()
+    with open(arguments.out, 'w') as file:
+        file.write(text)
+    print(f'{arguments.out} written')
+    return 0
+
+
 def build_parser():
     """Build the argument parser, one sub-command per job."""
     parser = argparse.ArgumentParser(
@@ -294,6 +308,12 @@ def build_parser():
     reporting.add_argument('--no-readings', action='store_true',
                            help='leave out the study of the readings of the paper')
     reporting.set_defaults(handler=run_report)
+    nodes_reference = commands.add_parser(
+        'reference', help="write docs/nodes.md from the nodes' own declarations")
+    nodes_reference.add_argument('--out', default='docs/nodes.md', help='the file to write')
+    nodes_reference.add_argument('--check', action='store_true',
+                                 help='write nothing; exit 1 if the file is stale')
+    nodes_reference.set_defaults(handler=run_reference)
     return parser
 
 

@@ -175,6 +175,7 @@ from hexapod_compliance.nodes.runner import run
 
 class HungNode(Node):
     NAME = 'hung_node'
+    PARAMETERS = []
 
     def __init__(self, **kwargs):
         super().__init__(self.NAME, **kwargs)
@@ -189,7 +190,7 @@ class HungNode(Node):
         libc.pthread_mutex_lock(mutex)
 
 
-run(HungNode, [])
+run(HungNode)
 """
 
 

@@ -6,6 +6,7 @@ import math
 
 from hexapod_compliance.hardware.motor import JointServo, MotorParameters, RPM
 from hypothesis import given, strategies as st
+import numpy as np
 import pytest
 
 
@@ -42,6 +43,18 @@ def test_servo_pulls_towards_the_target_and_unpowered_only_damps():
     servo = JointServo()
     assert servo.step(1.0, 0.9, 0.0).torque > 0.0
     assert servo.step(1.0, 1.1, 0.0).torque < 0.0
-    free = servo.unpowered(2.0)
-    assert free.torque < 0.0 and free.power == 0.0
+    free = servo.step(1.0, 0.0, 2.0, powered=False)
+    assert free.torque < 0.0 and free.power == 0.0 and free.current == 0.0
     assert math.isfinite(free.torque)
+
+
+@given(st.lists(st.tuples(st.floats(-3, 3), st.floats(-3, 3), st.floats(-20, 20), st.booleans()),
+                min_size=1, max_size=18))
+def test_one_call_for_all_joints_equals_a_call_per_joint(joints):
+    servo = JointServo()
+    target, position, velocity, powered = (np.array(column) for column in zip(*joints))
+    together = servo.step(target, position, velocity, powered)
+    for i, (t, q, w, on) in enumerate(joints):
+        alone = servo.step(t, q, w, on)
+        for name in ('torque', 'voltage', 'current', 'power'):
+            assert getattr(together, name)[i] == pytest.approx(float(getattr(alone, name)))

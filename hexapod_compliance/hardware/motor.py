@@ -83,39 +83,41 @@ class MotorParameters:
 class MotorOutput:
     """One servo step's result: joint torque (N m), voltage (V), current (A), power (W)."""
 
-    torque: float
-    voltage: float
-    current: float
-    power: float
+    torque: np.ndarray
+    voltage: np.ndarray
+    current: np.ndarray
+    power: np.ndarray
 
 
 class JointServo:
     """
-    The board's position servo for one joint driving the motor model.
+    The board's position servo law driving the motor model, for any number of joints at once.
 
     ``V = clip(k_p (q_ref - q) - k_d omega, +-V_supply)``, current from the armature equation,
-    clipped to the current limit; returns the joint torque and the electrical quantities.
+    clipped to the current limit; returns the joint torque and the electrical quantities. An
+    unpowered joint (bridge open) has ``V = i = 0``: only the rotor's damping acts.
     """
 
     def __init__(self, parameters=None, position_gain=800.0, velocity_gain=5.0):
         self.parameters = MotorParameters() if parameters is None else parameters
         self.position_gain = float(position_gain)
         self.velocity_gain = float(velocity_gain)
+        self._back_emf = self.parameters.back_emf_constant
 
-    def step(self, target, position, velocity):
-        """Return the :class:`MotorOutput` for joint ``position`` (rad), ``velocity`` (rad/s)."""
+    def step(self, target, position, velocity, powered=True):
+        """
+        Return the :class:`MotorOutput` for joint ``position`` (rad), ``velocity`` (rad/s).
+
+        Scalars or arrays (elementwise; ``powered`` may be a per-joint mask): one call for all
+        joints of a robot costs about what one joint's costs.
+        """
         p = self.parameters
-        command = self.position_gain * (target - position) - self.velocity_gain * velocity
-        voltage = min(p.supply_voltage, max(-p.supply_voltage, command))
         motor_speed = p.gear_ratio * velocity
-        current = (voltage - p.back_emf_constant * motor_speed) / p.armature_resistance
-        current = min(p.current_limit, max(-p.current_limit, current))
+        command = self.position_gain * (target - position) - self.velocity_gain * velocity
+        voltage = np.where(powered, np.clip(command, -p.supply_voltage, p.supply_voltage), 0.0)
+        current = np.where(powered, np.clip((voltage - self._back_emf * motor_speed)
+                                            / p.armature_resistance,
+                                            -p.current_limit, p.current_limit), 0.0)
         torque = p.efficiency * p.gear_ratio * (
             p.torque_constant * current - p.rotor_damping * motor_speed)
-        return MotorOutput(torque, voltage, current, float(p.electrical_power(current, velocity)))
-
-    def unpowered(self, velocity):
-        """Return the output of a disabled board: bridge open, only the rotor's damping acts."""
-        p = self.parameters
-        torque = -p.efficiency * p.gear_ratio * p.rotor_damping * p.gear_ratio * velocity
-        return MotorOutput(torque, 0.0, 0.0, 0.0)
+        return MotorOutput(torque, voltage, current, p.electrical_power(current, velocity))

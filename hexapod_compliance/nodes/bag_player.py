@@ -81,6 +81,8 @@ class BagPlayerNode(Node):
     """The ``bag_player`` node (see module docstring)."""
 
     NAME = 'bag_player'
+    PARAMETERS = SETTINGS
+    """What ``--help`` and docs/nodes.md list."""
 
     def __init__(self, **kwargs):
         super().__init__(self.NAME, **kwargs)
@@ -202,7 +204,7 @@ class BagPlayerNode(Node):
 
 def main(args=None):
     """Run the ``bag_player`` node."""
-    run(BagPlayerNode, SETTINGS, args)
+    run(BagPlayerNode, args)
 
 
 if __name__ == '__main__':

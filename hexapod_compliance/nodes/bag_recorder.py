@@ -91,6 +91,8 @@ class BagRecorderNode(Node):
     """The ``bag_recorder`` node (see module docstring)."""
 
     NAME = 'bag_recorder'
+    PARAMETERS = SETTINGS
+    """What ``--help`` and docs/nodes.md list."""
     SHUTDOWN_GRACE_S = 60.0
     """Closing a long recording writes its index and metadata: not cut short (runner)."""
 
@@ -206,7 +208,7 @@ class BagRecorderNode(Node):
 
 def main(args=None):
     """Run the ``bag_recorder`` node."""
-    run(BagRecorderNode, SETTINGS, args)
+    run(BagRecorderNode, args)
 
 
 if __name__ == '__main__':

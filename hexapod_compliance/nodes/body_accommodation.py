@@ -100,6 +100,8 @@ class BodyAccommodationNode(Node):
     """The ``body_accommodation`` node (see module docstring)."""
 
     NAME = 'body_accommodation'
+    PARAMETERS = STRUCTURAL + [LEGS_HELP] + TUNABLE + [REJOIN_AFTER]
+    """What ``--help`` and docs/nodes.md list."""
 
     def __init__(self, **kwargs):
         super().__init__(self.NAME, **kwargs)
@@ -265,7 +267,7 @@ class BodyAccommodationNode(Node):
 
 def main(args=None):
     """Run the ``body_accommodation`` node."""
-    run(BodyAccommodationNode, STRUCTURAL + [LEGS_HELP] + TUNABLE + [REJOIN_AFTER], args)
+    run(BodyAccommodationNode, args)
 
 
 if __name__ == '__main__':

@@ -39,6 +39,8 @@ class DiagnosticsMonitorNode(Node):
     """The ``diagnostics_monitor`` node (see module docstring)."""
 
     NAME = 'diagnostics_monitor'
+    PARAMETERS = TUNABLE
+    """What ``--help`` and docs/nodes.md list."""
 
     def __init__(self, **kwargs):
         super().__init__(self.NAME, **kwargs)
@@ -84,7 +86,7 @@ class DiagnosticsMonitorNode(Node):
 
 def main(args=None):
     """Run the ``diagnostics_monitor`` node."""
-    run(DiagnosticsMonitorNode, TUNABLE, args)
+    run(DiagnosticsMonitorNode, args)
 
 
 if __name__ == '__main__':

@@ -68,6 +68,8 @@ class ForceFilterNode(Node):
     """The ``force_filter`` node (see module docstring)."""
 
     NAME = 'force_filter'
+    PARAMETERS = STRUCTURAL + [LEGS_HELP] + TUNABLE + [REJOIN_AFTER]
+    """What ``--help`` and docs/nodes.md list."""
 
     def __init__(self, **kwargs):
         super().__init__(self.NAME, **kwargs)
@@ -193,7 +195,7 @@ class ForceFilterNode(Node):
 
 def main(args=None):
     """Run the ``force_filter`` node."""
-    run(ForceFilterNode, STRUCTURAL + [LEGS_HELP] + TUNABLE + [REJOIN_AFTER], args)
+    run(ForceFilterNode, args)
 
 
 if __name__ == '__main__':

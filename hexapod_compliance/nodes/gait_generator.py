@@ -36,7 +36,7 @@ from hexapod_compliance.nodes.messages import (
     ChangeOrRepeat, diagnostic_status, diagnostics_timer, feet_reference_message, joint_positions,
     NewCounts, node_seconds, on_clock_jumping_back, WholeRobotReader, wrench_array)
 from hexapod_compliance.nodes.parameters import (
-    declare, declare_legs, ParameterLog, ParameterSpec, validating_callback)
+    declare, declare_legs, LEGS_HELP, ParameterLog, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.rejoin import REJOIN_AFTER, RejoinWatch
 from hexapod_compliance.nodes.runner import run
 from hexapod_compliance.robot_messages import feet_wrenches, impedance_rows
@@ -126,6 +126,8 @@ class GaitGeneratorNode(Node):
     """The ``gait_generator`` node (see module docstring)."""
 
     NAME = 'gait_generator'
+    PARAMETERS = STRUCTURAL + [LEGS_HELP] + TUNABLE + [REJOIN_AFTER]
+    """What ``--help`` and docs/nodes.md list."""
 
     def __init__(self, **kwargs):
         super().__init__(self.NAME, **kwargs)
@@ -400,7 +402,7 @@ class GaitGeneratorNode(Node):
 
 def main(args=None):
     """Run the ``gait_generator`` node."""
-    run(GaitGeneratorNode, STRUCTURAL + TUNABLE + [REJOIN_AFTER], args)
+    run(GaitGeneratorNode, args)
 
 
 if __name__ == '__main__':

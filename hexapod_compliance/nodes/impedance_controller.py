@@ -112,6 +112,8 @@ class ImpedanceControllerNode(Node):
     """The ``impedance_controller`` node (see module docstring)."""
 
     NAME = 'impedance_controller'
+    PARAMETERS = STRUCTURAL + [LEGS_HELP] + TUNABLE + [REJOIN_AFTER]
+    """What ``--help`` and docs/nodes.md list."""
 
     def __init__(self, **kwargs):
         super().__init__(self.NAME, **kwargs)
@@ -319,7 +321,7 @@ class ImpedanceControllerNode(Node):
 
 def main(args=None):
     """Run the ``impedance_controller`` node."""
-    run(ImpedanceControllerNode, STRUCTURAL + [LEGS_HELP] + TUNABLE + [REJOIN_AFTER], args)
+    run(ImpedanceControllerNode, args)
 
 
 if __name__ == '__main__':

@@ -102,6 +102,8 @@ class InsertionTeleopNode(Node):
     """The ``insertion_teleop`` node (see module docstring)."""
 
     NAME = 'insertion_teleop'
+    PARAMETERS = SPECS
+    """What ``--help`` and docs/nodes.md list."""
 
     def __init__(self, keyboard=None, **kwargs):
         super().__init__(self.NAME, **kwargs)
@@ -196,7 +198,7 @@ class InsertionTeleopNode(Node):
 
 def main(args=None):
     """Run the ``insertion_teleop`` node."""
-    run(InsertionTeleopNode, SPECS, args)
+    run(InsertionTeleopNode, args)
 
 
 if __name__ == '__main__':

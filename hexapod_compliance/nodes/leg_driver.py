@@ -88,6 +88,8 @@ class LegDriverNode(Node):
     """The ``leg_driver`` node (see module docstring)."""
 
     NAME = 'leg_driver'
+    PARAMETERS = STRUCTURAL + [LEGS_HELP] + TUNABLE
+    """What ``--help`` and docs/nodes.md list."""
 
     def __init__(self, **kwargs):
         super().__init__(self.NAME, **kwargs)
@@ -504,7 +506,7 @@ class LegDriverNode(Node):
 
 def main(args=None):
     """Run the ``leg_driver`` node."""
-    run(LegDriverNode, STRUCTURAL + [LEGS_HELP] + TUNABLE, args)
+    run(LegDriverNode, args)
 
 
 if __name__ == '__main__':

@@ -40,7 +40,7 @@ class RejoinWatch:
         self.requested = None
         self.not_heard_since_rejoin = set()
         node.add_post_set_parameters_callback(self._after_set)
-        node.create_timer(CHECK_PERIOD_S, self._check,
+        node.create_timer(CHECK_PERIOD_S, self._check_silent_inputs,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def subscribe(self, message_type, topic, callback, qos):
@@ -61,7 +61,7 @@ class RejoinWatch:
             if parameter.name == REJOIN_AFTER.name:
                 self.inputs.after_s = parameter.value
 
-    def _check(self):
+    def _check_silent_inputs(self):
         if self.requested is not None:
             return
         silent = self.inputs.silent(time.monotonic(), node_seconds(self.node),

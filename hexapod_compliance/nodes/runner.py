@@ -238,9 +238,9 @@ def tear_down(nodes, executor, context):
     context.try_shutdown()
 
 
-def run(node_class, specs, args=None):
+def run(node_class, args=None):
     """
-    Parse ``--help``, start rclpy, spin ``node_class()`` until SIGINT, SIGTERM or ``finished``.
+    Parse ``--help`` (``node_class.PARAMETERS``), start rclpy, spin ``node_class()`` until stopped.
 
     A node may end its run by setting its ``finished`` attribute (a teleop's quit key).
 
@@ -252,7 +252,8 @@ def run(node_class, specs, args=None):
     argv = list(sys.argv if args is None else args)
     parser = argparse.ArgumentParser(
         prog=node_class.NAME, description=sys.modules[node_class.__module__].__doc__,
-        epilog=parameter_help(specs), formatter_class=argparse.RawDescriptionHelpFormatter)
+        epilog=parameter_help(node_class.PARAMETERS),
+        formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.parse_args(remove_ros_args(argv)[1:])
     faulthandler.register(signal.SIGUSR1, all_threads=True)    # kill -USR1: where it hangs
     die_with_parent()

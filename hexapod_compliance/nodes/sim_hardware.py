@@ -102,6 +102,8 @@ class SimHardwareNode(Node):
     """The ``sim_hardware`` node (see module docstring)."""
 
     NAME = 'sim_hardware'
+    PARAMETERS = STRUCTURAL + TUNABLE
+    """What ``--help`` and docs/nodes.md list."""
 
     def __init__(self, **kwargs):
         super().__init__(self.NAME, **kwargs)
@@ -273,7 +275,7 @@ class SimHardwareNode(Node):
 
 def main(args=None):
     """Run the ``sim_hardware`` node."""
-    run(SimHardwareNode, STRUCTURAL + TUNABLE, args)
+    run(SimHardwareNode, args)
 
 
 if __name__ == '__main__':

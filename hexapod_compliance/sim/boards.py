@@ -104,19 +104,22 @@ class SimulatedBoard:
         Joint limits (rad); setpoints are clamped into them and the fault bit set.
     feedback_rate_hz, force_rate_hz, heartbeat_rate_hz : float
         Rates of the frames the board sends.
+    servo : JointServo or None
+        The servo law of its three joints (a default :class:`JointServo` if None).
 
     """
 
     def __init__(self, node, limits, feedback_rate_hz=100.0, force_rate_hz=100.0,
-                 heartbeat_rate_hz=10.0, disturbances=None, seed=0):
+                 heartbeat_rate_hz=10.0, disturbances=None, seed=0, servo=None):
         self.node = int(node)
         self.limits = np.asarray(limits, dtype=float)
-        self.servos = [JointServo() for _ in range(3)]
+        self.servo = JointServo() if servo is None else servo
         self.periods = {'feedback': 1.0 / feedback_rate_hz, 'force': 1.0 / force_rate_hz,
                         'heartbeat': 1.0 / heartbeat_rate_hz}
         self.disturbances = Disturbances() if disturbances is None else disturbances
         self.rng = np.random.default_rng(seed)
         self.energy_j = 0.0
+        self.currents = [0.0] * 3
         self.rejected_frames = 0
         self._resets_done = 0
         self._frozen = None                    # (interval, reading) of a stuck sensor
@@ -177,8 +180,12 @@ class SimulatedBoard:
             if command is Command.ENABLE:   # a new stream of setpoints: a restarted driver's
                 self.last_setpoint_seq = None        # counter starts from zero
 
-    def torques(self, positions, velocities, now, dt):
-        """Compute the joint torques, N m, and integrate the electrical energy."""
+    def servo_target(self, positions, now):
+        """
+        Apply a due reset and the setpoint timeout; return the servo's target (rad).
+
+        None when the bridge is open (disabled, emergency stop, or no target yet).
+        """
         due = sorted(self.disturbances.resets)[self._resets_done:]
         if due and now >= due[0]:
             self._resets_done += 1
@@ -189,14 +196,21 @@ class SimulatedBoard:
             self.state = BoardState.HOLDING
             self.target = np.asarray(positions, dtype=float).copy()
             self.faults |= Fault.SETPOINT_TIMEOUT
-        powered = self.state in (BoardState.ENABLED, BoardState.HOLDING) and \
-            self.target is not None
-        outputs = [servo.step(t, q, w) if powered else servo.unpowered(w)
-                   for servo, t, q, w in zip(self.servos, self.target if powered else
-                                             positions, positions, velocities)]
-        self.energy_j += dt * sum(out.power for out in outputs)
-        self.currents = [out.current for out in outputs]
-        return [out.torque for out in outputs]
+        powered = self.state in (BoardState.ENABLED, BoardState.HOLDING)
+        return self.target if powered and self.target is not None else None
+
+    def account(self, currents, power, dt):
+        """Keep a servo step's currents (A, three joints); integrate its total power (W)."""
+        self.energy_j += dt * power
+        self.currents = list(currents)
+
+    def torques(self, positions, velocities, now, dt):
+        """Compute the joint torques, N m, and integrate the electrical energy."""
+        target = self.servo_target(positions, now)
+        output = self.servo.step(positions if target is None else target, np.asarray(positions),
+                                 np.asarray(velocities), target is not None)
+        self.account(output.current.tolist(), float(np.sum(output.power)), dt)
+        return output.torque.tolist()
 
     def frames_due(self, now, positions, velocities, foot_wrench):
         """Return the frames this board sends at ``now``: feedback, force, heartbeat."""
@@ -208,8 +222,7 @@ class SimulatedBoard:
                 protocol.JointPositions(self.node, tuple(positions), seq, int(self.state)),
                 protocol.JointVelocities(self.node, tuple(np.clip(velocities, -32.0, 32.0)),
                                          seq),
-                protocol.MotorCurrents(self.node, tuple(getattr(self, 'currents', (0.0,) * 3)),
-                                       seq)]
+                protocol.MotorCurrents(self.node, tuple(self.currents), seq)]
         encoded = [message.encode() for message in frames]
         if now >= self.next_due['force']:
             self.next_due['force'] += self.periods['force']

@@ -21,6 +21,7 @@ import math
 
 import can
 from hexapod_compliance.hardware import protocol
+from hexapod_compliance.hardware.motor import JointServo
 from hexapod_compliance.hardware.protocol import BoardState
 from hexapod_compliance.locomotion.body import (
     FOOT_RADIUS, geometry_for, joint_names, TOOL_AXIS, TOOL_ORIGIN, TUBE_LENGTH, TUBE_RADIUS)
@@ -117,8 +118,10 @@ class HardwareSimulation:
         self._terrain_drawn = False
         options = dict(board_options or {})
         disturbances = dict(disturbances or {})
+        self.servo = JointServo()
+        """The boards' servo law, stepped for all joints of the robot in one call."""
         self.boards = {leg: SimulatedBoard(node, self.geometry.leg(leg).kinematics.limits,
-                                           disturbances=disturbances.get(leg),
+                                           disturbances=disturbances.get(leg), servo=self.servo,
                                            seed=1000 * int(seed) + node,
                                            **options)
                        for node, leg in enumerate(self.geometry.leg_names, start=1)}
@@ -256,12 +259,8 @@ class HardwareSimulation:
             self._hold_on_stand()
         states = self.joint_states()
         self._receive_frames(states)
-        torques = []
-        for leg in self.geometry.leg_names:
-            positions, velocities = states[leg]
-            torques += self.boards[leg].torques(positions, velocities, self.time, self.dt)
         self._call(pybullet.setJointMotorControlArray, self.body, self._all_leg_joints,
-                   pybullet.TORQUE_CONTROL, forces=torques)
+                   pybullet.TORQUE_CONTROL, forces=self._servo_torques(states))
         feet = self._call(pybullet.getLinkStates, self.body, self._foot_link_list,
                           computeLinkVelocity=1)
         position, orientation, linear, angular = self.body_pose()
@@ -283,6 +282,23 @@ class HardwareSimulation:
         self._call(pybullet.stepSimulation)
         self.time += self.dt
         self._send_due_frames(states)
+
+    def _servo_torques(self, states):
+        """Return every joint's torque (N m): one servo step for all boards' joints."""
+        legs = self.geometry.leg_names
+        positions = np.concatenate([states[leg][0] for leg in legs])
+        velocities = np.concatenate([states[leg][1] for leg in legs])
+        targets = positions.copy()
+        powered = np.zeros(positions.size, dtype=bool)
+        for i, leg in enumerate(legs):
+            target = self.boards[leg].servo_target(states[leg][0], self.time)
+            if target is not None:
+                targets[3 * i:3 * i + 3], powered[3 * i:3 * i + 3] = target, True
+        output = self.servo.step(targets, positions, velocities, powered)
+        for leg, currents, power in zip(legs, output.current.reshape(-1, 3).tolist(),
+                                        output.power.reshape(-1, 3).sum(axis=1).tolist()):
+            self.boards[leg].account(currents, power, self.dt)
+        return output.torque.tolist()
 
     def _send_due_frames(self, states):
         frames = []

@@ -179,32 +179,38 @@ class FootContact:
 
     def force(self, position, velocity):
         """Compute the ground's force on a foot at ``position``: N, world frame."""
-        side_x, side_z = self.terrain.side_force(position[0], position[2], self.radius)
-        penetration = self.radius - (position[2] - self.terrain.surface_height(position[0]))
+        x, y, z = (float(v) for v in position)
+        side_x, side_z = self.terrain.side_force(x, z, self.radius)
+        penetration = self.radius - (z - self.terrain.surface_height(x))
         self.penetration = penetration
-        horizontal = np.array(position[:2], dtype=float)
-        if self.footprint is None or (
-                penetration <= 0.0 and np.linalg.norm(horizontal - self.footprint) > self.radius):
-            self._new_footprint(horizontal)
+        if self.footprint is None or (penetration <= 0.0 and math.hypot(
+                x - self.footprint[0], y - self.footprint[1]) > self.radius):
+            self._new_footprint((x, y))
         normal = self.soil.reaction(penetration, -velocity[2]) if penetration > 0.0 else 0.0
         if normal <= 0.0:
             self.anchor = None
             return np.array([side_x, 0.0, side_z])
         if self.anchor is None:
-            self.anchor = horizontal.copy()
-        tangential = -self.tangential_stiffness * (horizontal - self.anchor) \
-            - self.tangential_damping * np.asarray(velocity[:2], dtype=float)
+            self.anchor = (x, y)
+        # Python floats, not numpy: two-vectors a thousand times a second per foot.
+        tangential_x = -self.tangential_stiffness * (x - self.anchor[0]) \
+            - self.tangential_damping * float(velocity[0])
+        tangential_y = -self.tangential_stiffness * (y - self.anchor[1]) \
+            - self.tangential_damping * float(velocity[1])
         limit = FRICTION[self.kind] * normal
-        magnitude = float(np.linalg.norm(tangential))
+        magnitude = math.hypot(tangential_x, tangential_y)
         if magnitude > limit:
-            tangential *= limit / magnitude
-            new_anchor = horizontal + tangential / self.tangential_stiffness
-            self.slip += float(np.linalg.norm(new_anchor - self.anchor))
+            tangential_x, tangential_y = (tangential_x * limit / magnitude,
+                                          tangential_y * limit / magnitude)
+            new_anchor = (x + tangential_x / self.tangential_stiffness,
+                          y + tangential_y / self.tangential_stiffness)
+            self.slip += math.hypot(new_anchor[0] - self.anchor[0],
+                                    new_anchor[1] - self.anchor[1])
             self.anchor = new_anchor
-        return np.array([tangential[0] + side_x, tangential[1], normal + side_z])
+        return np.array([tangential_x + side_x, tangential_y, normal + side_z])
 
     def _new_footprint(self, horizontal):
-        self.footprint = horizontal.copy()
+        self.footprint = horizontal
         self.kind = self.terrain.kind_at(horizontal[0])
         self.soil = SOIL_KINDS[self.kind]()
         self.anchor = None
