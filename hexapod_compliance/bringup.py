@@ -26,8 +26,7 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from hexapod_compliance.dds_environment import keep_dds_local, local_environment
-from hexapod_compliance.nodes.runner import (OwnParticipant, PARENT_ENVIRONMENT,
-                                             spin_until_stopped)
+from hexapod_compliance.nodes.runner import OwnParticipant, PARENT_ENVIRONMENT, spin_until_stopped
 from hexapod_compliance.overrides import parse_overrides, ros_arguments
 from hexapod_compliance.resources import resource_path
 
@@ -156,11 +155,12 @@ class PaceReport:
     STATUS = 'sim_hardware: simulation'
 
     def __init__(self):
+        from hexapod_compliance import names
         from hexapod_compliance.nodes import topics
         keep_dds_local()
         self.participant = OwnParticipant('bringup')
         self.participant.node.create_subscription(
-            DiagnosticArray, topics.DIAGNOSTICS, self._on_diagnostics, topics.STATE_QOS,
+            DiagnosticArray, names.DIAGNOSTICS, self._on_diagnostics, topics.STATE_QOS,
             raw=True)
         self.spin, self.close = self.participant.spin, self.participant.close
         self.level = 0

@@ -1,7 +1,7 @@
 # Copyright 2026 The hexapod_compliance authors
 # SPDX-License-Identifier: Apache-2.0
 """
-The whole-robot topics: their names, and their messages read into per-leg values.
+The whole-robot topics' messages (names: :mod:`hexapod_compliance.names`) read into per-leg values.
 
 Each carries every leg a node serves in one message per cycle (a robot of six legs sent six
 messages per topic per cycle, and the graph's cost was per message). The readers take any
@@ -11,22 +11,6 @@ are read without ROS.
 
 import numpy as np
 
-JOINT_COMMAND = '/joint_command'
-"""sensor_msgs/JointState: joint position commands (rad) of the legs a controller serves, one
-message per control cycle, stamped with the force sample they answer."""
-FORCE_RAW = '/feet/force/raw'
-FORCE_FILTERED = '/feet/force/filtered'
-"""sensor_msgs/MultiDOFJointState: one wrench per foot (``joint_names`` ``<leg>_foot``, each in
-its foot's frame, +z the ground pushing up), one message per sensor cycle holding every leg
-with a new sample."""
-FOOT_REFERENCES = '/feet/reference'
-"""sensor_msgs/MultiDOFJointState, frame base_link: per foot ``<leg>_foot`` its reference
-position (``transforms[i].translation``, m) and the desired force on it (``wrench[i].force``,
-N; the controllers track its z), one message per gait cycle for every leg."""
-IMPEDANCE_STATE = '/impedance/state'
-"""std_msgs/Float64MultiArray, one message per control cycle: a row per leg that cycled
-(``layout.dim[0].label``: their names, space-separated), a column per
-:data:`~hexapod_compliance.control.force_tracking.STATE_LABELS` (``layout.dim[1]``)."""
 FOOT_SUFFIX = '_foot'
 
 

@@ -169,8 +169,8 @@ def test_a_node_process_spins_on_the_executor_its_environment_names(monkeypatch,
 
 HUNG_NODE = """
 import ctypes
-from rclpy.node import Node
 from hexapod_compliance.nodes.runner import run
+from rclpy.node import Node
 
 
 class HungNode(Node):

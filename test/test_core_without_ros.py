@@ -5,48 +5,18 @@
 import subprocess
 import sys
 
-CORE_MODULES = (
-    'hexapod_compliance.bags.reader',
-    'hexapod_compliance.bags.replay',
-    'hexapod_compliance.bags.storage',
-    'hexapod_compliance.control.accommodation',
-    'hexapod_compliance.control.active_compliance',
-    'hexapod_compliance.control.adaptive',
-    'hexapod_compliance.control.contact_stiffness',
-    'hexapod_compliance.control.force_tracking',
-    'hexapod_compliance.control.force_distribution',
-    'hexapod_compliance.control.fuzzy',
-    'hexapod_compliance.control.impedance',
-    'hexapod_compliance.control.insertion',
-    'hexapod_compliance.control.leg_controller',
+from layers import modules, ROS_FREE, unit_of
+
+ROS_FREE_EXPERIMENTS = (
     'hexapod_compliance.experiments.lockstep',
-    'hexapod_compliance.experiments.metrics',
     'hexapod_compliance.experiments.plots',
-    'hexapod_compliance.experiments.replay_timing',
     'hexapod_compliance.experiments.report',
     'hexapod_compliance.experiments.scenarios',
-    'hexapod_compliance.experiments.timeseries',
-    'hexapod_compliance.hardware.bus',
-    'hexapod_compliance.hardware.driver',
-    'hexapod_compliance.hardware.monitor',
-    'hexapod_compliance.hardware.motor',
-    'hexapod_compliance.hardware.protocol',
-    'hexapod_compliance.locomotion.body',
-    'hexapod_compliance.locomotion.gait',
-    'hexapod_compliance.locomotion.kinematics',
-    'hexapod_compliance.robot_messages',
-    'hexapod_compliance.sensing.contact',
-    'hexapod_compliance.sensing.filters',
-    'hexapod_compliance.sensing.guard',
-    'hexapod_compliance.sim.boards',
-    'hexapod_compliance.sim.funnel',
-    'hexapod_compliance.sim.models',
-    'hexapod_compliance.sim.point_foot',
-    'hexapod_compliance.sim.simulation',
-    'hexapod_compliance.sim.socketcand_server',
-    'hexapod_compliance.sim.soil',
-    'hexapod_compliance.sim.terrain',
 )
+"""The experiments that run without a graph (the others start rclpy inside their functions)."""
+CORE_MODULES = tuple(sorted(module for module in modules() if unit_of(module) in ROS_FREE)) + \
+    ROS_FREE_EXPERIMENTS
+"""Every module of the ROS-free layers (test/layers.py), found, not listed."""
 
 PROBE = f"""
 import sys
@@ -68,3 +38,9 @@ def test_core_imports_and_runs_without_rclpy():
                             timeout=120)
     assert result.returncode == 0, result.stderr
     assert result.stdout.startswith('ok')
+
+
+def test_the_core_is_found_not_listed():
+    assert 'hexapod_compliance.frames' in CORE_MODULES
+    assert 'hexapod_compliance.sim.terrain' in CORE_MODULES
+    assert len(CORE_MODULES) > 45 and not any('.nodes.' in module for module in CORE_MODULES)

@@ -3,9 +3,9 @@
 """The silence watch, and diagnostics_monitor on a real rclpy graph reporting a silent node."""
 
 from diagnostic_msgs.msg import DiagnosticArray
+from hexapod_compliance.freshness import SilenceWatch
 from hexapod_compliance.nodes.diagnostics_monitor import DiagnosticsMonitorNode, reporter
 from hexapod_compliance.nodes.messages import diagnostic_status
-from hexapod_compliance.sensing.guard import SilenceWatch
 import pytest
 import rclpy
 from rclpy.parameter import Parameter

@@ -4,11 +4,11 @@
 
 import math
 
+from hexapod_compliance.freshness import is_fresh
 from hexapod_compliance.hardware import protocol
 from hexapod_compliance.hardware.driver import LegDriver
 from hexapod_compliance.hardware.protocol import BoardState, Command, Frame
 from hexapod_compliance.locomotion.kinematics import JOINT_LIMITS
-from hexapod_compliance.sensing.guard import is_fresh
 from hypothesis import given, strategies as st
 import numpy as np
 import pytest

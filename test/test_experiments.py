@@ -12,13 +12,14 @@ import json
 import math
 
 from hexapod_compliance import cli
+from hexapod_compliance.analysis import metrics
+from hexapod_compliance.analysis.timeseries import Trace
 from hexapod_compliance.control.force_distribution import inside_cone
-from hexapod_compliance.experiments import metrics, plots
+from hexapod_compliance.experiments import plots
 from hexapod_compliance.experiments.lockstep import LockstepExperiment
 from hexapod_compliance.experiments.report import (
     obstacle_study, obstacle_summary, run_experiment, run_many, write_report)
 from hexapod_compliance.experiments.scenarios import scenario, SCENARIOS
-from hexapod_compliance.experiments.timeseries import Trace
 import numpy as np
 import pytest
 

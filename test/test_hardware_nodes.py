@@ -358,7 +358,8 @@ def test_under_sim_time_nothing_is_stamped_zero_before_the_first_clock():
     """A ``use_sim_time`` node reads time 0 until /clock comes: its samples wait, reported."""
     from builtin_interfaces.msg import Time
     from hexapod_compliance.nodes.messages import stamp_seconds
-    from hexapod_compliance.nodes.topics import CLOCK, CLOCK_QOS
+    from hexapod_compliance.names import CLOCK
+    from hexapod_compliance.nodes.topics import CLOCK_QOS
     from rosgraph_msgs.msg import Clock
     graph, sim, driver, probe = build(
         [Parameter('use_sim_time', value=True)],

@@ -6,12 +6,12 @@ from dataclasses import replace
 import os
 
 import can
+from hexapod_compliance.analysis.metrics import insertion_measures
+from hexapod_compliance.analysis.timeseries import Series, TOOL_CHANNELS
 from hexapod_compliance.control.insertion import Phase
 from hexapod_compliance.experiments.lockstep import LockstepExperiment
-from hexapod_compliance.experiments.metrics import insertion_measures
 from hexapod_compliance.experiments.report import run_many, write_plots
 from hexapod_compliance.experiments.scenarios import scenario
-from hexapod_compliance.experiments.timeseries import Series, TOOL_CHANNELS
 from hexapod_compliance.hardware.driver import LegDriver
 from hexapod_compliance.hardware.protocol import Frame
 from hexapod_compliance.locomotion.body import hexapod_geometry

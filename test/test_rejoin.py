@@ -3,7 +3,7 @@
 """
 A node deaf to a publisher still in the graph rejoins it on a new DDS participant.
 
-The rule (:class:`~hexapod_compliance.sensing.guard.SilentInputs`) without ROS, then a
+The rule (:class:`~hexapod_compliance.freshness.SilentInputs`) without ROS, then a
 ``force_filter`` process whose raw samples stop while their publisher stays: it rejoins once,
 keeps the parameters it was given at run time, says so in ``/diagnostics`` and filters again
 when the samples come back. No publisher at all is no reason to rejoin.
@@ -12,11 +12,12 @@ when the samples come back. No publisher at all is no reason to rejoin.
 import re
 
 from diagnostic_msgs.msg import DiagnosticArray
+from hexapod_compliance import names
 from hexapod_compliance.bringup import stop_processes
 from hexapod_compliance.experiments import replay_timing
+from hexapod_compliance.freshness import SilentInputs
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import feet_wrench_message
-from hexapod_compliance.sensing.guard import SilentInputs
 from hypothesis import given, strategies as st
 import pytest
 from rclpy.parameter import Parameter
@@ -56,7 +57,7 @@ def test_a_filter_deaf_to_a_live_publisher_rejoins_keeps_its_parameters_and_filt
     process = replay_timing.node_process('force_filter', tmp_path / 'force_filter.log',
                                          'rejoin_after_s:=3.0')
     probe = Probe()
-    probe.subscribe(DiagnosticArray, topics.DIAGNOSTICS)
+    probe.subscribe(DiagnosticArray, names.DIAGNOSTICS)
     probe.subscribe(MultiDOFJointState, '/feet/force/filtered')
     graph = Graph(probe.node)
     links = 'force_filter: graph links'
@@ -72,7 +73,7 @@ def test_a_filter_deaf_to_a_live_publisher_rejoins_keeps_its_parameters_and_filt
         future = client.set_parameters([Parameter('cutoff_hz', value=15.0)])
         assert graph.spin_until(future.done, 5.0) and future.result().results[0].successful
 
-        publisher = probe.node.create_publisher(MultiDOFJointState, topics.FORCE_RAW,
+        publisher = probe.node.create_publisher(MultiDOFJointState, names.FORCE_RAW,
                                                 topics.SENSOR_QOS)
 
         def send():

@@ -1,7 +1,7 @@
 # Copyright 2026 The hexapod_compliance authors
 # SPDX-License-Identifier: Apache-2.0
 """
-A recorded bag as a :class:`~hexapod_compliance.experiments.timeseries.Trace`, and its measures.
+A recorded bag as a :class:`~hexapod_compliance.analysis.timeseries.Trace`, and its measures.
 
 Times are the bag's receive timestamps (the recorder's clock: simulated time when it ran with
 ``use_sim_time``), in seconds from the first message. A leg's samples are its
@@ -16,17 +16,17 @@ judged, from simulation or the robot.
 import math
 from pathlib import Path
 
+from hexapod_compliance.analysis.metrics import evaluate
+from hexapod_compliance.analysis.timeseries import LEG_CHANNELS, Trace
 from hexapod_compliance.bags.storage import BagError, TYPESTORE
-from hexapod_compliance.experiments.metrics import evaluate
-from hexapod_compliance.experiments.timeseries import LEG_CHANNELS, Trace
-from hexapod_compliance.locomotion.body import HEXAPOD_LEGS, joint_names, RIG_LEGS, roll_pitch_yaw
-from hexapod_compliance.robot_messages import (
-    feet_references, feet_wrenches, FOOT_REFERENCES, FORCE_FILTERED, FORCE_RAW, impedance_rows,
-    IMPEDANCE_STATE)
+from hexapod_compliance.frames import roll_pitch_yaw
+from hexapod_compliance.locomotion.body import HEXAPOD_LEGS, joint_names, RIG_LEGS
+from hexapod_compliance.names import (
+    BODY_ODOM, FOOT_REFERENCES, FORCE_FILTERED, FORCE_RAW, IMPEDANCE_STATE, INSERTION_STATE,
+    JOINT_STATES, TOOL_WRENCH)
+from hexapod_compliance.robot_messages import feet_references, feet_wrenches, impedance_rows
 import numpy as np
 
-TOOL_WRENCH, INSERTION_STATE = '/tool/wrench', '/insertion/state'
-"""The insertion's topics (``hexapod_compliance.nodes.topics``; this module runs without ROS)."""
 FLAGS = {'stance': lambda m: {'stance': float(m.data)},
          'contact': lambda m: {'contact': float(m.data)}}
 """The per-leg topics ``/<leg>/<name>``: their fields in the trace."""
@@ -82,7 +82,7 @@ def read_series(path):
     with AnyReader([path], default_typestore=TYPESTORE) as reader:
         start = reader.start_time
         wanted = [c for c in reader.connections if _leg_and_flag(c.topic)[0] or
-                  c.topic in WHOLE_ROBOT or c.topic in ('/body/odom', '/joint_states') or
+                  c.topic in WHOLE_ROBOT or c.topic in (BODY_ODOM, JOINT_STATES) or
                   c.topic in tool]
         for connection, timestamp, data in reader.messages(connections=wanted):
             message = reader.deserialize(data, connection.msgtype)
@@ -93,7 +93,7 @@ def read_series(path):
                     times.append(seconds)
                     for name, value in values.items():
                         fields.setdefault(name, []).append(float(value))
-            elif connection.topic == '/body/odom':
+            elif connection.topic == BODY_ODOM:
                 pose = message.pose.pose
                 q = pose.orientation
                 body.append((seconds, (pose.position.x, pose.position.y, pose.position.z,

@@ -38,7 +38,7 @@ import enum
 import math
 
 from hexapod_compliance.control.accommodation import Accommodation, limit_speed
-from hexapod_compliance.locomotion.body import roll_pitch_yaw, rotation_matrix, TOOL_AXIS
+from hexapod_compliance.frames import roll_pitch_yaw, rotation_matrix, TOOL_AXIS
 import numpy as np
 
 LAWS = ('normal_tangent', 'linear')

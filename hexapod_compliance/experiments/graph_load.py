@@ -29,13 +29,14 @@ import threading
 import time
 
 from hexapod_compliance.dds_environment import keep_dds_local, local_environment
+from hexapod_compliance.names import DIAGNOSTICS
 
 GRAPH_LOAD_RUNS = (('rig_sand', 'processes', 20), ('hexapod_flat', 'processes', 20),
                    ('insertion', 'processes', 0), ('hexapod_flat', 'composed', 0))
 """What ``make bench`` measures: ``(scenario, mode, new participants probed)``."""
 SKIPPED_TOPICS = ('/rosout', '/parameter_events')
 """rclpy's own topics, which every node (a relay too) has anyway."""
-WALL_TIME_TOPICS = ('/diagnostics',)
+WALL_TIME_TOPICS = (DIAGNOSTICS,)
 """Published on wall time (``messages.diagnostics_timer``), not on the simulated clock."""
 DISCOVERY_GOAL_S = 3.0
 """A new participant (what ``ros2 node list`` starts) should see every node this soon."""
@@ -96,6 +97,7 @@ class Observer:
         keep_dds_local()                   # before rclpy is imported
         from rosgraph_msgs.msg import Clock
 
+        from hexapod_compliance import names
         from hexapod_compliance.nodes import topics
         from hexapod_compliance.nodes.messages import stamp_seconds
         from hexapod_compliance.nodes.runner import OwnParticipant
@@ -104,7 +106,7 @@ class Observer:
         self.executor, self.close = self.participant.executor, self.participant.close
         self.sim_time = None
         self.node.create_subscription(
-            Clock, topics.CLOCK, lambda m: setattr(self, 'sim_time', stamp_seconds(m.clock)),
+            Clock, names.CLOCK, lambda m: setattr(self, 'sim_time', stamp_seconds(m.clock)),
             topics.CLOCK_QOS)
 
     def spin_for(self, seconds):

@@ -19,9 +19,11 @@ import time
 from hexapod_compliance import bringup
 from hexapod_compliance.dds_environment import keep_dds_local
 from hexapod_compliance.experiments.scenarios import scenario as find_scenario
+from hexapod_compliance.names import (
+    BODY_ACCOMMODATION, BODY_ODOM, CLOCK, CMD_VEL, CONTACT, DIAGNOSTICS, FOOT_REFERENCES,
+    FORCE_FILTERED, FORCE_RAW, IMPEDANCE_STATE, INSERTION_PHASE, INSERTION_STATE, JOINT_COMMAND,
+    JOINT_STATES, leg_topic, STANCE, TOOL_WRENCH)
 from hexapod_compliance.resources import resource_path
-from hexapod_compliance.robot_messages import (
-    FOOT_REFERENCES, FORCE_FILTERED, FORCE_RAW, IMPEDANCE_STATE, JOINT_COMMAND)
 import yaml
 
 NODES = bringup.NODES + ('bag_recorder',)
@@ -31,10 +33,10 @@ STEADY_S, STEADY_GAP_S = 1.0, 0.1
 gap over STEADY_GAP_S (half the accommodation's force timeout): the start-up's churn of nine
 processes on two cores once held the driver's tool force back 0.39 s just after the start, and
 the insertion aborted on a stale force."""
-RECORDED = ('/joint_states', '/body/odom', '/clock', '/diagnostics', '/tool/wrench',
-            '/body/accommodation', '/insertion/state', '/insertion/phase', '/cmd_vel',
-            FORCE_RAW, FORCE_FILTERED, FOOT_REFERENCES, IMPEDANCE_STATE, JOINT_COMMAND)
-LEG_TOPICS = ('contact', 'stance')
+RECORDED = (JOINT_STATES, BODY_ODOM, CLOCK, DIAGNOSTICS, TOOL_WRENCH, BODY_ACCOMMODATION,
+            INSERTION_STATE, INSERTION_PHASE, CMD_VEL, FORCE_RAW, FORCE_FILTERED, FOOT_REFERENCES,
+            IMPEDANCE_STATE, JOINT_COMMAND)
+LEG_TOPICS = (CONTACT, STANCE)
 """The per-leg topics recorded, ``/<leg>/<name>``; the whole-robot ones are in RECORDED."""
 
 
@@ -54,7 +56,7 @@ def experiment_parameters(name, controller, bag_directory, path):
     legs = geometry_for(scenario.robot).leg_names
     document['bag_recorder'] = {'ros__parameters': {
         'output': str(bag_directory), 'storage': 'mcap',
-        'topics': list(RECORDED) + [f'/{leg}/{topic}' for leg in legs for topic in LEG_TOPICS]}}
+        'topics': list(RECORDED) + [leg_topic(leg, name) for leg in legs for name in LEG_TOPICS]}}
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     with open(path, 'w', encoding='utf-8') as stream:
         yaml.safe_dump(document, stream, sort_keys=False)
@@ -73,6 +75,7 @@ class ClockWatcher:
         from rosgraph_msgs.msg import Clock
         from std_srvs.srv import Trigger
 
+        from hexapod_compliance import names
         from hexapod_compliance.nodes import topics
         from hexapod_compliance.nodes.messages import stamp_seconds
         self.rclpy = rclpy
@@ -80,17 +83,17 @@ class ClockWatcher:
         self.node = rclpy.create_node('experiment_clock')
         self.seconds = None
         self.node.create_subscription(
-            Clock, topics.CLOCK, lambda m: setattr(self, 'seconds', stamp_seconds(m.clock)),
+            Clock, names.CLOCK, lambda m: setattr(self, 'seconds', stamp_seconds(m.clock)),
             topics.CLOCK_QOS)
         self.recorded = set()
         self.tool_stamp, self.tool_steady_since = None, None
         self.node.create_subscription(
-            WrenchStamped, topics.TOOL_WRENCH,
+            WrenchStamped, names.TOOL_WRENCH,
             lambda m: self._on_tool(stamp_seconds(m.header.stamp)), topics.SENSOR_QOS)
-        self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diagnostics,
+        self.node.create_subscription(DiagnosticArray, names.DIAGNOSTICS, self._on_diagnostics,
                                       topics.STATE_QOS)
         self.trigger = Trigger
-        self.start_insertion = self.node.create_client(Trigger, topics.INSERTION_START_SERVICE)
+        self.start_insertion = self.node.create_client(Trigger, names.INSERTION_START_SERVICE)
         self.insertion_answer = None
         self.insertion_refusals = []
         self.executor = SingleThreadedExecutor()
@@ -149,7 +152,7 @@ def run_graph_experiment(name, controller, duration_s=None, bag_directory=None, 
     recorder has written the insertion's state and the tool force, and the tool force comes
     steadily (``STEADY_S``).
     """
-    from hexapod_compliance.bags.reader import bag_records, INSERTION_STATE, TOOL_WRENCH
+    from hexapod_compliance.bags.reader import bag_records
     scenario = find_scenario(name)
     duration = scenario.duration_s if duration_s is None else float(duration_s)
     stamp = time.strftime('%Y%m%d-%H%M%S')

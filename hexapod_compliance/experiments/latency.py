@@ -40,13 +40,14 @@ def _graph_inputs(node):
     from std_msgs.msg import Bool
 
     from hexapod_compliance.locomotion.body import joint_names, rig_geometry
+    from hexapod_compliance import names
     from hexapod_compliance.nodes import topics
     from hexapod_compliance.nodes.messages import feet_reference_message, feet_wrench_message
-    raw = node.create_publisher(MultiDOFJointState, topics.FORCE_RAW, topics.SENSOR_QOS)
-    joints = node.create_publisher(JointState, topics.JOINT_STATES, topics.STATE_QOS)
-    reference = node.create_publisher(MultiDOFJointState, topics.FOOT_REFERENCES,
+    raw = node.create_publisher(MultiDOFJointState, names.FORCE_RAW, topics.SENSOR_QOS)
+    joints = node.create_publisher(JointState, names.JOINT_STATES, topics.STATE_QOS)
+    reference = node.create_publisher(MultiDOFJointState, names.FOOT_REFERENCES,
                                       topics.STATE_QOS)
-    stance = node.create_publisher(Bool, topics.leg_topic(LEG, topics.STANCE), topics.STATE_QOS)
+    stance = node.create_publisher(Bool, names.leg_topic(LEG, names.STANCE), topics.STATE_QOS)
     point = rig_geometry().leg(LEG).foot_in_body(JOINTS)
     force = (0.0, 0.0, 12.0)
 
@@ -72,17 +73,18 @@ def relay_filter(_rate_hz, _trigger, **node_options):
     from sensor_msgs.msg import MultiDOFJointState
     from std_msgs.msg import Bool
 
+    from hexapod_compliance import names
     from hexapod_compliance.nodes import topics
     node = Node('relay_filter', **node_options)
-    filtered = node.create_publisher(MultiDOFJointState, topics.FORCE_FILTERED,
+    filtered = node.create_publisher(MultiDOFJointState, names.FORCE_FILTERED,
                                      topics.SENSOR_QOS)
-    contact = node.create_publisher(Bool, topics.leg_topic(LEG, topics.CONTACT),
+    contact = node.create_publisher(Bool, names.leg_topic(LEG, names.CONTACT),
                                     topics.SENSOR_QOS)
 
     def on_raw(message):
         filtered.publish(message)
         contact.publish(Bool(data=True))
-    node.create_subscription(MultiDOFJointState, topics.FORCE_RAW, on_raw,
+    node.create_subscription(MultiDOFJointState, names.FORCE_RAW, on_raw,
                              topics.FILTER_INPUT_QOS)
     return node
 
@@ -101,15 +103,16 @@ def relay_controller(rate_hz, trigger, **node_options):
 
     from hexapod_compliance.control.force_tracking import STATE_LABELS
     from hexapod_compliance.locomotion.body import joint_names
+    from hexapod_compliance import names
     from hexapod_compliance.nodes import topics
     from hexapod_compliance.nodes.messages import impedance_state_message
 
     def leg_topic(name):
-        return topics.leg_topic(LEG, name)
+        return names.leg_topic(LEG, name)
     node = Node('relay_controller', **node_options)
     latest = {}
-    command = node.create_publisher(JointState, topics.JOINT_COMMAND, topics.COMMAND_QOS)
-    state = node.create_publisher(Float64MultiArray, topics.IMPEDANCE_STATE, topics.STATE_QOS)
+    command = node.create_publisher(JointState, names.JOINT_COMMAND, topics.COMMAND_QOS)
+    state = node.create_publisher(Float64MultiArray, names.IMPEDANCE_STATE, topics.STATE_QOS)
 
     def answer():
         if 'force' in latest:
@@ -125,12 +128,12 @@ def relay_controller(rate_hz, trigger, **node_options):
                 answer()
         return store
     for message_type, name, topic, qos in (
-            (JointState, 'joints', topics.JOINT_STATES, topics.STATE_QOS),
-            (Bool, 'contact', leg_topic(topics.CONTACT), topics.SENSOR_QOS),
-            (Bool, 'stance', leg_topic(topics.STANCE), topics.STATE_QOS),
-            (MultiDOFJointState, 'reference', topics.FOOT_REFERENCES, topics.STATE_QOS)):
+            (JointState, 'joints', names.JOINT_STATES, topics.STATE_QOS),
+            (Bool, 'contact', leg_topic(names.CONTACT), topics.SENSOR_QOS),
+            (Bool, 'stance', leg_topic(names.STANCE), topics.STATE_QOS),
+            (MultiDOFJointState, 'reference', names.FOOT_REFERENCES, topics.STATE_QOS)):
         node.create_subscription(message_type, topic, keep(name), qos)
-    node.create_subscription(MultiDOFJointState, topics.FORCE_FILTERED,
+    node.create_subscription(MultiDOFJointState, names.FORCE_FILTERED,
                              keep('force', trigger == 'force'), topics.SENSOR_QOS)
     if trigger == 'timer':
         node.create_timer(1.0 / rate_hz, answer)
@@ -185,6 +188,7 @@ def measure(rate_hz, composed, trigger='timer', executor='events', seconds=3.0, 
     from sensor_msgs.msg import JointState
 
     from hexapod_compliance.bringup import stop_processes
+    from hexapod_compliance import names
     from hexapod_compliance.nodes import topics
     from hexapod_compliance.nodes.messages import stamp_seconds
     from hexapod_compliance.nodes.runner import EXECUTOR_ENVIRONMENT, make_executor
@@ -196,7 +200,7 @@ def measure(rate_hz, composed, trigger='timer', executor='events', seconds=3.0, 
         if sent > 0.0 and sent not in answered:      # a sample's first answer, not a repeat
             latencies.append(time.time() - sent)
             answered.add(sent)
-    probe.create_subscription(JointState, topics.JOINT_COMMAND, on_command, topics.COMMAND_QOS)
+    probe.create_subscription(JointState, names.JOINT_COMMAND, on_command, topics.COMMAND_QOS)
     spinner = make_executor(executor) if composed else SingleThreadedExecutor()
     spinner.add_node(probe)
     nodes, processes = [], []

@@ -21,16 +21,16 @@ import os
 import sys
 
 import can
+from hexapod_compliance.analysis.timeseries import Trace
 from hexapod_compliance.control.force_tracking import ForceTrackingConfig
 from hexapod_compliance.control.insertion import (
     axial_position, InsertionController, InsertionParameters, Phase)
 from hexapod_compliance.control.leg_controller import LegController
-from hexapod_compliance.experiments.timeseries import Trace
+from hexapod_compliance.frames import roll_pitch_yaw, tool_wrench_on_body
 from hexapod_compliance.hardware.driver import LegDriver
 from hexapod_compliance.hardware.motor import MotorParameters
 from hexapod_compliance.hardware.protocol import BoardState, Command, Frame
-from hexapod_compliance.locomotion.body import (
-    geometry_for, joint_names, roll_pitch_yaw, tool_wrench_on_body, TUBE_RADIUS)
+from hexapod_compliance.locomotion.body import geometry_for, joint_names, TUBE_RADIUS
 from hexapod_compliance.locomotion.gait import GaitGenerator, GaitParameters
 from hexapod_compliance.sensing.foot_force import FootForceFilter
 from hexapod_compliance.sim.boards import parse_disturbances, TOOL_NODE

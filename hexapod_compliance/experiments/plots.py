@@ -11,9 +11,9 @@ hexapod, roll and pitch, every leg's force and every stance foot's height (its s
 the insertion, the hexapod paper's Fig. 8 (tool forces and body displacements, per law).
 """
 
+from hexapod_compliance.analysis.metrics import foot_world_positions, joint_power_w
 from hexapod_compliance.control.fuzzy import CENTRES, FuzzyTuner, gaussian, LABELS
 from hexapod_compliance.control.insertion import Phase
-from hexapod_compliance.experiments.metrics import foot_world_positions, joint_power_w
 from hexapod_compliance.locomotion.body import FOOT_RADIUS
 import matplotlib
 import numpy as np

@@ -21,6 +21,7 @@ import sys
 import time
 
 from hexapod_compliance.dds_environment import keep_dds_local, local_environment
+from hexapod_compliance.names import BAG_PLAYER_PAUSE_SERVICE, DIAGNOSTICS
 import numpy as np
 
 TOPIC = '/replay/points'
@@ -86,9 +87,9 @@ def start_player(node, spin, log, *parameters, topics=()):
             if status.name == 'bag_player':
                 matched.update({v.key.removeprefix('subscribers '): int(v.value)
                                 for v in status.values if v.key.startswith('subscribers ')})
-    listener = node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 10)
+    listener = node.create_subscription(DiagnosticArray, DIAGNOSTICS, on_diagnostics, 10)
     player = node_process('bag_player', log, *parameters, 'start_paused:=true')
-    client = node.create_client(SetBool, '/bag_player/pause')
+    client = node.create_client(SetBool, BAG_PLAYER_PAUSE_SERVICE)
     try:
         if not spin(30.0, client.service_is_ready):
             raise RuntimeError('no bag_player came up')
@@ -124,7 +125,7 @@ def measure_replay(node, spin, directory, gaps, rate):
         for status in message.status:
             if status.name == 'bag_player':
                 player_status.update({v.key: v.value for v in status.values})
-    node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 10)
+    node.create_subscription(DiagnosticArray, DIAGNOSTICS, on_diagnostics, 10)
     player = start_player(node, spin, directory / 'player.log',
                           f'bag:={directory / "points"}', f'rate:={rate}',
                           'publish_clock:=false', topics=[TOPIC])

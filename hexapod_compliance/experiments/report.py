@@ -18,9 +18,9 @@ import multiprocessing
 import os
 from pathlib import Path
 
+from hexapod_compliance.analysis.metrics import evaluate
 from hexapod_compliance.experiments import plots
 from hexapod_compliance.experiments.lockstep import LockstepExperiment
-from hexapod_compliance.experiments.metrics import evaluate
 from hexapod_compliance.experiments.scenarios import scenario as find_scenario
 from hexapod_compliance.sim.terrain import parse_obstacles
 import numpy as np
@@ -59,7 +59,7 @@ def run_experiment(name, controller, duration_s=None, seed=0, progress=False, ov
     Run scenario ``name`` under ``controller`` in lockstep.
 
     Returns ``(record, trace, frame)``: the JSON record (``scenario``, ``controller``, the run's
-    settings and every measure), the :class:`~hexapod_compliance.experiments.timeseries.Trace`,
+    settings and every measure), the :class:`~hexapod_compliance.analysis.timeseries.Trace`,
     and a rendered picture of the end of the run (None unless ``keep_frame``). ``nodes``
     ``{node: {parameter: value}}`` replaces parameters of the scenario's file.
     """

@@ -23,10 +23,11 @@ from hexapod_compliance import bringup
 from hexapod_compliance.bags.storage import TYPESTORE
 from hexapod_compliance.dds_environment import keep_dds_local
 from hexapod_compliance.locomotion.body import HEXAPOD_LEGS, joint_names, RIG_LEGS
+from hexapod_compliance.names import (
+    BAG_PLAYER_PAUSE_SERVICE, FOOT_REFERENCES, FORCE_FILTERED, FORCE_RAW, IMPEDANCE_STATE,
+    JOINT_COMMAND, JOINT_STATES, leg_topic)
 from hexapod_compliance.overrides import parse_overrides
-from hexapod_compliance.robot_messages import (
-    feet_wrenches, FOOT_REFERENCES, FORCE_FILTERED, FORCE_RAW, impedance_rows, IMPEDANCE_STATE,
-    JOINT_COMMAND)
+from hexapod_compliance.robot_messages import feet_wrenches, impedance_rows
 import numpy as np
 import yaml
 
@@ -125,6 +126,7 @@ def _wait_until_played(processes, logs, watched):
     from rclpy.executors import SingleThreadedExecutor
     from std_srvs.srv import SetBool
     from diagnostic_msgs.msg import DiagnosticArray
+    from hexapod_compliance import names
     from hexapod_compliance.nodes import topics
     rclpy.init(args=[])
     node = rclpy.create_node('retune_watch')
@@ -132,7 +134,7 @@ def _wait_until_played(processes, logs, watched):
     executor.add_node(node)
     state = {}
     node.create_subscription(
-        DiagnosticArray, topics.DIAGNOSTICS,
+        DiagnosticArray, names.DIAGNOSTICS,
         lambda m: state.update({s.name: s.message for s in m.status}), topics.STATE_QOS)
 
     def spin_until(condition, timeout):
@@ -146,14 +148,14 @@ def _wait_until_played(processes, logs, watched):
                 return True
         return False
     try:
-        client = node.create_client(SetBool, '/bag_player/pause')
+        client = node.create_client(SetBool, BAG_PLAYER_PAUSE_SERVICE)
 
         def ready():
             return client.service_is_ready() and \
-                node.count_subscribers('/joint_states') >= 1 and \
+                node.count_subscribers(JOINT_STATES) >= 1 and \
                 all(node.count_subscribers(topic) >= 1 for topic in watched)
         if not spin_until(ready, 60.0):
-            counts = {t: node.count_subscribers(t) for t in ['/joint_states', *watched]}
+            counts = {t: node.count_subscribers(t) for t in [JOINT_STATES, *watched]}
             raise RuntimeError(f'the replay graph did not come up ({counts}, pause service '
                                f'{client.service_is_ready()}); see {logs}')
         spin_until(lambda: False, 1.0)                # let the recorder find the topics
@@ -174,8 +176,8 @@ def retune(bag, changes, out, log=print):
     if not legs:
         raise ValueError(f'{bag} has no {FORCE_RAW}: nothing to replay')
     robot = 'rig' if set(legs) <= set(RIG_LEGS) else 'hexapod'
-    inputs = ['/joint_states', *INPUTS] + [f'/{leg}/{name}' for leg in legs
-                                           for name in LEG_INPUTS]
+    inputs = [JOINT_STATES, *INPUTS] + [leg_topic(leg, name) for leg in legs
+                                        for name in LEG_INPUTS]
     missing = sorted(set(inputs) - topics)
     if missing:
         raise ValueError(f'{bag} lacks the inputs {missing}')

@@ -16,9 +16,9 @@ from collections import Counter, deque
 from dataclasses import dataclass, field
 import math
 
+from hexapod_compliance.freshness import is_fresh
 from hexapod_compliance.hardware import protocol
 from hexapod_compliance.hardware.protocol import BoardState, Command, Function
-from hexapod_compliance.sensing.guard import is_fresh
 import numpy as np
 
 TIMEOUT_ACTIONS = ('hold', 'disable')

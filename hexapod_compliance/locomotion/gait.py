@@ -67,7 +67,7 @@ from hexapod_compliance.control.accommodation import limit_speed
 from hexapod_compliance.control.active_compliance import SinkageEstimator
 from hexapod_compliance.control.force_distribution import (
     ForceDistribution, LEAST_WEIGHT, support_margin)
-from hexapod_compliance.locomotion.body import level_rotation
+from hexapod_compliance.frames import level_rotation
 import numpy as np
 
 PHASE_OFFSETS = {

@@ -22,11 +22,12 @@ import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+from hexapod_compliance import names
 from hexapod_compliance.bags.replay import load_messages, parse_remaps, ReplayTimeline
 from hexapod_compliance.bags.storage import BagError
 from hexapod_compliance.nodes import topics
-from hexapod_compliance.nodes.bag_recorder import message_class
-from hexapod_compliance.nodes.messages import diagnostic_status, diagnostics_timer, time_message
+from hexapod_compliance.nodes.messages import (
+    diagnostic_status, diagnostics_timer, message_class, time_message)
 from hexapod_compliance.nodes.parameters import declare, ParameterLog, ParameterSpec
 from hexapod_compliance.nodes.runner import run
 import numpy as np
@@ -99,9 +100,9 @@ class BagPlayerNode(Node):
             name: self.create_publisher(message_class(topic.msgtype), remaps.get(name, name),
                                         publisher_qos(topic.qos_profiles))
             for name, topic in self.bag_topics.items()}
-        self.clock_publisher = self.create_publisher(Clock, topics.CLOCK, topics.CLOCK_QOS) \
+        self.clock_publisher = self.create_publisher(Clock, names.CLOCK, topics.CLOCK_QOS) \
             if s['publish_clock'] else None
-        self.diagnostics_publisher = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
+        self.diagnostics_publisher = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS,
                                                            topics.STATE_QOS)
         first = self.messages[0][0] * 1e-9 if self.messages else 0.0
         self.timeline = ReplayTimeline(first, s['rate'])

@@ -19,13 +19,13 @@ ERROR in ``/diagnostics`` and the log; the node stays up and the graph is not af
 """
 
 from datetime import datetime
-import importlib
 import re
 
 from diagnostic_msgs.msg import DiagnosticArray
+from hexapod_compliance import names
 from hexapod_compliance.bags.storage import BagError, BagWriter, known_type, STORAGES
 from hexapod_compliance.nodes import topics
-from hexapod_compliance.nodes.messages import diagnostic_status, diagnostics_timer
+from hexapod_compliance.nodes.messages import diagnostic_status, diagnostics_timer, message_class
 from hexapod_compliance.nodes.parameters import declare, ParameterLog, ParameterSpec
 from hexapod_compliance.nodes.runner import run
 from rclpy.clock import Clock, ClockType
@@ -52,12 +52,6 @@ SETTINGS = [
     ParameterSpec('discovery_period_s', 0.5, 'Look for new topics this often, s', 0.05, 60.0,
                   read_only=True),
 ]
-
-
-def message_class(msgtype):
-    """Import the rclpy message class of ``pkg/msg/Name``."""
-    package, kind, name = msgtype.split('/')
-    return getattr(importlib.import_module(f'{package}.{kind}'), name)
 
 
 def _seconds(duration):
@@ -115,7 +109,7 @@ class BagRecorderNode(Node):
             self.get_logger().info(f'recording into {self.path} ({s["storage"]})')
         except BagError as error:
             self._fail(str(error))
-        self.diagnostics_publisher = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
+        self.diagnostics_publisher = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS,
                                                            topics.STATE_QOS)
         # On the wall clock: discovery and flushing must go on when simulated time stands
         # still (a paused replay, a simulator not started yet).

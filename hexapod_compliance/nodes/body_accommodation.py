@@ -22,9 +22,11 @@ Publishes ``/body/accommodation`` at ``rate_hz``, zero when the force is older t
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped, WrenchStamped
+from hexapod_compliance import names
 from hexapod_compliance.control.accommodation import Accommodation
 from hexapod_compliance.control.insertion import (
     axial_position, InsertionController, InsertionParameters, LAWS, Phase)
+from hexapod_compliance.freshness import is_fresh
 from hexapod_compliance.locomotion.body import geometry_for
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import (
@@ -35,7 +37,6 @@ from hexapod_compliance.nodes.parameters import (
 from hexapod_compliance.nodes.rejoin import REJOIN_AFTER, RejoinWatch
 from hexapod_compliance.nodes.runner import run
 from hexapod_compliance.robot_messages import feet_wrenches
-from hexapod_compliance.sensing.guard import is_fresh
 from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.node import Node
@@ -118,30 +119,30 @@ class BodyAccommodationNode(Node):
         self.forces = {}
         self.odom = None
         if self.tool:
-            self.rejoin.subscribe(WrenchStamped, topics.TOOL_WRENCH,
+            self.rejoin.subscribe(WrenchStamped, names.TOOL_WRENCH,
                                   lambda m: self._store('tool', m), topics.SENSOR_QOS)
-            self.create_subscription(Odometry, topics.BODY_ODOM, self._on_odom,
+            self.create_subscription(Odometry, names.BODY_ODOM, self._on_odom,
                                      topics.STATE_QOS)
         else:
             self.whole_robot = WholeRobotReader(self, legs)
-            self.rejoin.subscribe(MultiDOFJointState, topics.FORCE_FILTERED, self._on_feet,
+            self.rejoin.subscribe(MultiDOFJointState, names.FORCE_FILTERED, self._on_feet,
                                   topics.SENSOR_QOS)
         self.sources = ['tool'] if self.tool else legs
-        self.publisher = self.create_publisher(TwistStamped, topics.BODY_ACCOMMODATION,
+        self.publisher = self.create_publisher(TwistStamped, names.BODY_ACCOMMODATION,
                                                topics.COMMAND_QOS)
-        self.phase_publisher = self.create_publisher(String, topics.INSERTION_PHASE,
+        self.phase_publisher = self.create_publisher(String, names.INSERTION_PHASE,
                                                      topics.STATE_QOS)
-        self.state_publisher = self.create_publisher(Float64MultiArray, topics.INSERTION_STATE,
+        self.state_publisher = self.create_publisher(Float64MultiArray, names.INSERTION_STATE,
                                                      topics.STATE_QOS)
-        labels = topics.INSERTION_STATE_LABELS
+        labels = names.INSERTION_STATE_LABELS
         self.state_message = Float64MultiArray()
         self.state_message.layout.dim = [MultiArrayDimension(
             label=' '.join(labels), size=len(labels), stride=len(labels))]
-        self.diagnostics_publisher = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
+        self.diagnostics_publisher = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS,
                                                            topics.STATE_QOS)
-        self.create_service(Trigger, topics.INSERTION_START_SERVICE, self._on_start)
-        self.create_service(Trigger, topics.INSERTION_ABORT_SERVICE, self._on_abort)
-        self.create_subscription(Bool, topics.EMERGENCY_STOPPED, self._on_emergency_stop,
+        self.create_service(Trigger, names.INSERTION_START_SERVICE, self._on_start)
+        self.create_service(Trigger, names.INSERTION_ABORT_SERVICE, self._on_abort)
+        self.create_subscription(Bool, names.EMERGENCY_STOPPED, self._on_emergency_stop,
                                  topics.LATCHED_QOS)
         self.status = None
         self.create_timer(self.dt, self._publish)

@@ -14,12 +14,13 @@ diagnostic aggregator's stale items show). Wall (steady) time throughout, as the
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from hexapod_compliance import names
+from hexapod_compliance.freshness import SilenceWatch
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import diagnostic_status, diagnostics_timer
 from hexapod_compliance.nodes.parameters import (
     declare, ParameterLog, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.runner import run
-from hexapod_compliance.sensing.guard import SilenceWatch
 from rclpy.node import Node
 
 STALE = DiagnosticStatus.STALE[0]
@@ -48,9 +49,9 @@ class DiagnosticsMonitorNode(Node):
         self.watch = SilenceWatch(self.values['stale_after_s'])
         self.stale = set()
         self.parameter_log = ParameterLog(self, validating_callback(TUNABLE, self._apply))
-        self.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diagnostics,
+        self.create_subscription(DiagnosticArray, names.DIAGNOSTICS, self._on_diagnostics,
                                  topics.STATE_QOS)
-        self.diagnostics_publisher = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
+        self.diagnostics_publisher = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS,
                                                            topics.STATE_QOS)
         diagnostics_timer(self, self._publish_diagnostics)
 

@@ -14,18 +14,19 @@ running.
 """
 
 from diagnostic_msgs.msg import DiagnosticArray
+from hexapod_compliance import names
+from hexapod_compliance.freshness import is_fresh
 from hexapod_compliance.locomotion.body import geometry_for
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import (
-    ChangeOrRepeat, diagnostic_status, diagnostics_timer, feet_wrench_message,
-    NewCounts, node_seconds, on_clock_jumping_back, stamp_seconds, WholeRobotReader)
+    ChangeOrRepeat, diagnostic_status, diagnostics_timer, feet_wrench_message, NewCounts,
+    node_seconds, on_clock_jumping_back, stamp_seconds, WholeRobotReader)
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, LEGS_HELP, ParameterLog, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.rejoin import REJOIN_AFTER, RejoinWatch
 from hexapod_compliance.nodes.runner import run
 from hexapod_compliance.robot_messages import feet_wrenches
 from hexapod_compliance.sensing.foot_force import FootForceFilter
-from hexapod_compliance.sensing.guard import is_fresh
 from rclpy.node import Node
 from sensor_msgs.msg import MultiDOFJointState
 from std_msgs.msg import Bool
@@ -91,14 +92,14 @@ class ForceFilterNode(Node):
         self.parameter_log = ParameterLog(self, validating_callback(TUNABLE, self._apply))
         self.whole_robot = WholeRobotReader(self, self.legs)
         self.filtered_publisher = self.create_publisher(
-            MultiDOFJointState, topics.FORCE_FILTERED, topics.SENSOR_QOS)
+            MultiDOFJointState, names.FORCE_FILTERED, topics.SENSOR_QOS)
         self.contact_publishers = {
-            leg: self.create_publisher(Bool, topics.leg_topic(leg, topics.CONTACT),
+            leg: self.create_publisher(Bool, names.leg_topic(leg, names.CONTACT),
                                        topics.SENSOR_QOS) for leg in self.legs}
         self.contact_due = {leg: ChangeOrRepeat() for leg in self.legs}
-        self.rejoin.subscribe(MultiDOFJointState, topics.FORCE_RAW, self._on_raw,
+        self.rejoin.subscribe(MultiDOFJointState, names.FORCE_RAW, self._on_raw,
                               topics.FILTER_INPUT_QOS)
-        self.diagnostics_publisher = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
+        self.diagnostics_publisher = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS,
                                                            topics.STATE_QOS)
         diagnostics_timer(self, self._publish_diagnostics)
         self.jump_handle = on_clock_jumping_back(self, self._shift_arrivals)

@@ -27,8 +27,10 @@ leg finds its reference where it left it (``gait_generator: pause``). The gait i
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist, TwistStamped, WrenchStamped
-from hexapod_compliance.locomotion.body import (
-    geometry_for, joint_names, roll_pitch_yaw, tool_wrench_on_body)
+from hexapod_compliance import names
+from hexapod_compliance.frames import roll_pitch_yaw, tool_wrench_on_body
+from hexapod_compliance.freshness import is_fresh
+from hexapod_compliance.locomotion.body import geometry_for, joint_names
 from hexapod_compliance.locomotion.gait import (
     body_velocity, GAIT_FIELDS, GaitGenerator, GaitParameters, PHASE_OFFSETS)
 from hexapod_compliance.nodes import topics
@@ -40,7 +42,6 @@ from hexapod_compliance.nodes.parameters import (
 from hexapod_compliance.nodes.rejoin import REJOIN_AFTER, RejoinWatch
 from hexapod_compliance.nodes.runner import run
 from hexapod_compliance.robot_messages import feet_wrenches, impedance_rows
-from hexapod_compliance.sensing.guard import is_fresh
 from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.node import Node
@@ -152,18 +153,18 @@ class GaitGeneratorNode(Node):
         self.height = None
         self.attitude = (0.0, 0.0, 0.0, 0.0)
         self.yaw = None
-        self.create_subscription(Twist, topics.CMD_VEL,
+        self.create_subscription(Twist, names.CMD_VEL,
                                  lambda m: self._store_velocity('cmd_vel', m),
                                  topics.COMMAND_QOS)
-        self.create_subscription(TwistStamped, topics.BODY_ACCOMMODATION,
+        self.create_subscription(TwistStamped, names.BODY_ACCOMMODATION,
                                  lambda m: self._store_velocity('accommodation', m.twist),
                                  topics.COMMAND_QOS)
-        self.create_subscription(Odometry, topics.BODY_ODOM, self._on_odom, topics.STATE_QOS)
+        self.create_subscription(Odometry, names.BODY_ODOM, self._on_odom, topics.STATE_QOS)
         self.tool_wrench = None
         if settings['tool_load']:
-            self.create_subscription(WrenchStamped, topics.TOOL_WRENCH, self._on_tool,
+            self.create_subscription(WrenchStamped, names.TOOL_WRENCH, self._on_tool,
                                      topics.SENSOR_QOS)
-        self.rejoin.subscribe(JointState, topics.JOINT_STATES, self._on_joints, topics.SENSOR_QOS)
+        self.rejoin.subscribe(JointState, names.JOINT_STATES, self._on_joints, topics.SENSOR_QOS)
         self.following = {}
         self.emergency_stopped = False
         self.pause = None
@@ -171,25 +172,25 @@ class GaitGeneratorNode(Node):
         self.paused_cycles = 0
         self.reported_pauses = NewCounts()
         self.plans = None
-        self.create_subscription(Bool, topics.EMERGENCY_STOPPED,
+        self.create_subscription(Bool, names.EMERGENCY_STOPPED,
                                  lambda m: setattr(self, 'emergency_stopped', m.data),
                                  topics.LATCHED_QOS)
         self.whole_robot = WholeRobotReader(self, self.legs)
-        self.rejoin.subscribe(Float64MultiArray, topics.IMPEDANCE_STATE, self._on_states,
+        self.rejoin.subscribe(Float64MultiArray, names.IMPEDANCE_STATE, self._on_states,
                               topics.STATE_QOS)
-        self.rejoin.subscribe(MultiDOFJointState, topics.FORCE_FILTERED, self._on_forces,
+        self.rejoin.subscribe(MultiDOFJointState, names.FORCE_FILTERED, self._on_forces,
                               topics.SENSOR_QOS)
         for leg in self.legs:
-            self.create_subscription(Bool, topics.leg_topic(leg, topics.CONTACT),
+            self.create_subscription(Bool, names.leg_topic(leg, names.CONTACT),
                                      lambda m, leg=leg: self.contacts.__setitem__(leg, m.data),
                                      topics.SENSOR_QOS)
         self.reference_publisher = self.create_publisher(
-            MultiDOFJointState, topics.FOOT_REFERENCES, topics.STATE_QOS)
+            MultiDOFJointState, names.FOOT_REFERENCES, topics.STATE_QOS)
         self.stance_publishers = {
-            leg: self.create_publisher(Bool, topics.leg_topic(leg, topics.STANCE),
+            leg: self.create_publisher(Bool, names.leg_topic(leg, names.STANCE),
                                        topics.STATE_QOS) for leg in self.legs}
         self.stance_due = {leg: ChangeOrRepeat() for leg in self.legs}
-        self.diagnostics_publisher = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
+        self.diagnostics_publisher = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS,
                                                            topics.STATE_QOS)
         self.create_timer(self.dt, self._plan)
         diagnostics_timer(self, self._publish_diagnostics)

@@ -21,9 +21,11 @@ reported so, not with its last cycle's word. Mode and gains change while running
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+from hexapod_compliance import names
 from hexapod_compliance.control.force_tracking import ForceTrackingConfig, MODES
 from hexapod_compliance.control.fuzzy import XI_UPDATE_FORMS
 from hexapod_compliance.control.leg_controller import LegController
+from hexapod_compliance.freshness import is_fresh
 from hexapod_compliance.locomotion.body import geometry_for, joint_names
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import (
@@ -34,7 +36,6 @@ from hexapod_compliance.nodes.parameters import (
 from hexapod_compliance.nodes.rejoin import REJOIN_AFTER, RejoinWatch
 from hexapod_compliance.nodes.runner import run
 from hexapod_compliance.robot_messages import feet_references, feet_wrenches
-from hexapod_compliance.sensing.guard import is_fresh
 import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState, MultiDOFJointState
@@ -136,23 +137,23 @@ class ImpedanceControllerNode(Node):
         self.held = dict.fromkeys(self.legs, 0)
         self.hold_reported = dict.fromkeys(self.legs, None)
         self.ticked = time.monotonic()          # the control timer's last tick (wall time)
-        self.rejoin.subscribe(JointState, topics.JOINT_STATES, self._on_joints, topics.STATE_QOS)
-        self.rejoin.subscribe(MultiDOFJointState, topics.FORCE_FILTERED, self._on_forces,
+        self.rejoin.subscribe(JointState, names.JOINT_STATES, self._on_joints, topics.STATE_QOS)
+        self.rejoin.subscribe(MultiDOFJointState, names.FORCE_FILTERED, self._on_forces,
                               topics.SENSOR_QOS)
-        self.rejoin.subscribe(MultiDOFJointState, topics.FOOT_REFERENCES, self._on_references,
+        self.rejoin.subscribe(MultiDOFJointState, names.FOOT_REFERENCES, self._on_references,
                               topics.STATE_QOS)
         for leg in self.legs:
-            self.create_subscription(Bool, topics.leg_topic(leg, topics.CONTACT),
+            self.create_subscription(Bool, names.leg_topic(leg, names.CONTACT),
                                      lambda m, leg=leg: self._store(leg, 'contact', m.data),
                                      topics.SENSOR_QOS)
-            self.create_subscription(Bool, topics.leg_topic(leg, topics.STANCE),
+            self.create_subscription(Bool, names.leg_topic(leg, names.STANCE),
                                      lambda m, leg=leg: self._store(leg, 'stance', m.data),
                                      topics.STATE_QOS)
-        self.command_publisher = self.create_publisher(JointState, topics.JOINT_COMMAND,
+        self.command_publisher = self.create_publisher(JointState, names.JOINT_COMMAND,
                                                        topics.COMMAND_QOS)
-        self.state_publisher = self.create_publisher(Float64MultiArray, topics.IMPEDANCE_STATE,
+        self.state_publisher = self.create_publisher(Float64MultiArray, names.IMPEDANCE_STATE,
                                                      topics.STATE_QOS)
-        self.diagnostics_publisher = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
+        self.diagnostics_publisher = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS,
                                                            topics.STATE_QOS)
         self.trigger = settings['trigger']
         self.create_timer(self.dt, self._control if self.trigger == 'timer' else self._watch)

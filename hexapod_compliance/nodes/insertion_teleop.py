@@ -20,6 +20,7 @@ import termios
 import tty
 
 from geometry_msgs.msg import Twist
+from hexapod_compliance import names
 from hexapod_compliance.control.insertion import LAWS
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.parameters import declare, ParameterSpec, validating_callback
@@ -111,9 +112,9 @@ class InsertionTeleopNode(Node):
         self.add_on_set_parameters_callback(validating_callback(SPECS, self.values.update))
         self.keyboard = (Keyboard() if keyboard is None else keyboard).__enter__()
         self.bindings = {key: (action, argument) for key, action, argument, _ in KEY_BINDINGS}
-        self.publisher = self.create_publisher(Twist, topics.CMD_VEL, topics.COMMAND_QOS)
-        self.start_client = self.create_client(Trigger, topics.INSERTION_START_SERVICE)
-        self.abort_client = self.create_client(Trigger, topics.INSERTION_ABORT_SERVICE)
+        self.publisher = self.create_publisher(Twist, names.CMD_VEL, topics.COMMAND_QOS)
+        self.start_client = self.create_client(Trigger, names.INSERTION_START_SERVICE)
+        self.abort_client = self.create_client(Trigger, names.INSERTION_ABORT_SERVICE)
         self.parameter_client = self.create_client(
             SetParameters, f'/{self.values["accommodation_node"]}/set_parameters')
         self.law = LAWS[0]

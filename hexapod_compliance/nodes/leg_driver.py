@@ -22,6 +22,8 @@ import time
 import can
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
+from hexapod_compliance import names
+from hexapod_compliance.freshness import is_fresh
 from hexapod_compliance.hardware import protocol
 from hexapod_compliance.hardware.bus import bus_load, BusSettings, INTERFACES, open_bus
 from hexapod_compliance.hardware.driver import LegDriver, TIMEOUT_ACTIONS
@@ -35,7 +37,6 @@ from hexapod_compliance.nodes.messages import (
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, LEGS_HELP, ParameterLog, ParameterSpec, validating_callback)
 from hexapod_compliance.nodes.runner import run
-from hexapod_compliance.sensing.guard import is_fresh
 from rclpy.clock import ClockChange, JumpThreshold
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -122,11 +123,11 @@ class LegDriverNode(Node):
         self.last_command_wall = None             # time.monotonic() of the last joint command
         self.timeouts_reported = 0
         self.joint_names = [name for leg in self.legs for name in joint_names(leg)]
-        self.joint_state_publisher = self.create_publisher(JointState, topics.JOINT_STATES,
+        self.joint_state_publisher = self.create_publisher(JointState, names.JOINT_STATES,
                                                            topics.STATE_QOS)
-        self.force_publisher = self.create_publisher(MultiDOFJointState, topics.FORCE_RAW,
+        self.force_publisher = self.create_publisher(MultiDOFJointState, names.FORCE_RAW,
                                                      topics.SENSOR_QOS)
-        self.tool_publisher = self.create_publisher(WrenchStamped, topics.TOOL_WRENCH,
+        self.tool_publisher = self.create_publisher(WrenchStamped, names.TOOL_WRENCH,
                                                     topics.SENSOR_QOS)
         self.reported = {name: NewCounts() for name in (*self.legs, 'bus', 'clock')}
         self.clock_jumps, self.last_clock_jump_s = 0, 0.0
@@ -135,13 +136,13 @@ class LegDriverNode(Node):
             JumpThreshold(min_forward=Duration(seconds=CLOCK_JUMP_S),
                           min_backward=Duration(nanoseconds=-1)),
             post_callback=self._on_clock_jump)
-        self.diagnostics_publisher = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
+        self.diagnostics_publisher = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS,
                                                            topics.STATE_QOS)
-        self.create_subscription(JointState, topics.JOINT_COMMAND, self._on_command,
+        self.create_subscription(JointState, names.JOINT_COMMAND, self._on_command,
                                  topics.COMMAND_QOS)
-        self.create_service(SetBool, topics.ENABLE_SERVICE, self._on_enable)
-        self.create_service(Trigger, topics.EMERGENCY_STOP_SERVICE, self._on_emergency_stop)
-        self.emergency_publisher = self.create_publisher(Bool, topics.EMERGENCY_STOPPED,
+        self.create_service(SetBool, names.ENABLE_SERVICE, self._on_enable)
+        self.create_service(Trigger, names.EMERGENCY_STOP_SERVICE, self._on_emergency_stop)
+        self.emergency_publisher = self.create_publisher(Bool, names.EMERGENCY_STOPPED,
                                                          topics.LATCHED_QOS)
         self.emergency_published = None
         self._publish_emergency_state()

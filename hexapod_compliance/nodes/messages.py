@@ -2,6 +2,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """Conversions between the package's ROS messages and numpy arrays (one place for each)."""
 
+import importlib
+
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Transform, Wrench, WrenchStamped
@@ -15,6 +17,12 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 DIAGNOSTICS_PERIOD_S = 0.25
 """Every node publishes /diagnostics this often, so that a fault shows within a second."""
+
+
+def message_class(msgtype):
+    """Import the rclpy message class of ``pkg/msg/Name``."""
+    package, kind, name = msgtype.split('/')
+    return getattr(importlib.import_module(f'{package}.{kind}'), name)
 
 
 def node_seconds(node):

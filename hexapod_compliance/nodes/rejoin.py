@@ -5,7 +5,7 @@ A node that hears nothing from a publisher still in the graph rejoins it on a ne
 
 A node makes its steady inputs (sensor streams, the states it follows) with
 :meth:`RejoinWatch.subscribe`. Once a second of wall time the watch asks
-:class:`~hexapod_compliance.sensing.guard.SilentInputs` which of them were silent for
+:class:`~hexapod_compliance.freshness.SilentInputs` which of them were silent for
 ``rejoin_after_s`` while their publishers stayed in the graph and the node's clock ran on (a
 deaf DDS link: see that class); one such input sets :attr:`RejoinWatch.requested`, and
 :func:`~hexapod_compliance.nodes.runner.spin_until_stopped` then rebuilds the process's nodes
@@ -16,9 +16,9 @@ ports that no publisher holds a broken state of. The rejoins show in ``<node>: g
 
 import time
 
+from hexapod_compliance.freshness import SilentInputs
 from hexapod_compliance.nodes.messages import diagnostic_status, node_seconds
 from hexapod_compliance.nodes.parameters import declare, ParameterSpec
-from hexapod_compliance.sensing.guard import SilentInputs
 from rclpy.clock import Clock, ClockType
 
 REJOIN_AFTER = ParameterSpec(

@@ -26,6 +26,7 @@ import time
 
 import can
 from diagnostic_msgs.msg import DiagnosticArray
+from hexapod_compliance import names
 from hexapod_compliance.locomotion.body import geometry_for
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import diagnostic_status, diagnostics_timer, time_message
@@ -131,9 +132,9 @@ class SimHardwareNode(Node):
             disturbances=parse_disturbances(s, legs), gui=s['gui'], obstacles=s['obstacles'],
             funnel_offset=s['funnel_offset_m'] if s['funnel'] else None,
             body_height=s['stand_height_m'] or None)
-        self.clock_publisher = self.create_publisher(Clock, topics.CLOCK, topics.CLOCK_QOS)
-        self.odom_publisher = self.create_publisher(Odometry, topics.BODY_ODOM, topics.STATE_QOS)
-        self.diagnostics_publisher = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
+        self.clock_publisher = self.create_publisher(Clock, names.CLOCK, topics.CLOCK_QOS)
+        self.odom_publisher = self.create_publisher(Odometry, names.BODY_ODOM, topics.STATE_QOS)
+        self.diagnostics_publisher = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS,
                                                            topics.STATE_QOS)
         self.faults_injected, self.last_fault, self.last_fault_at = 0, '', math.nan
         self.last_measure = (time.monotonic(), self.simulation.time)

@@ -18,9 +18,10 @@ from pathlib import Path
 import sys
 from xml.sax.saxutils import quoteattr
 
+from hexapod_compliance.frames import TOOL_ORIGIN
 from hexapod_compliance.hardware.motor import MotorParameters
 from hexapod_compliance.locomotion.body import (
-    FOOT_RADIUS, hexapod_geometry, rig_geometry, TOOL_ORIGIN, TUBE_LENGTH, TUBE_RADIUS)
+    FOOT_RADIUS, hexapod_geometry, rig_geometry, TUBE_LENGTH, TUBE_RADIUS)
 from hexapod_compliance.locomotion.kinematics import JOINT_LIMITS, L2, L3
 
 LINK_MASSES = {'coxa': 0.05, 'thigh': 0.15, 'shank': 0.1, 'foot': 0.02}

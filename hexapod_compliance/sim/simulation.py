@@ -20,11 +20,12 @@ that starts later finds the robot as it was placed.
 import math
 
 import can
+from hexapod_compliance.frames import TOOL_AXIS, TOOL_ORIGIN
 from hexapod_compliance.hardware import protocol
 from hexapod_compliance.hardware.motor import JointServo
 from hexapod_compliance.hardware.protocol import BoardState
 from hexapod_compliance.locomotion.body import (
-    FOOT_RADIUS, geometry_for, joint_names, TOOL_AXIS, TOOL_ORIGIN, TUBE_LENGTH, TUBE_RADIUS)
+    FOOT_RADIUS, geometry_for, joint_names, TUBE_LENGTH, TUBE_RADIUS)
 from hexapod_compliance.resources import resource_path
 from hexapod_compliance.sim.boards import SimulatedBoard, SimulatedToolSensor
 from hexapod_compliance.sim.funnel import Funnel

@@ -23,7 +23,7 @@ import time
 
 from conftest import fresh_ros_domain
 from diagnostic_msgs.msg import DiagnosticArray
-from hexapod_compliance import bringup
+from hexapod_compliance import bringup, names
 from hexapod_compliance.hardware.bus import BusSettings, open_bus
 from hexapod_compliance.hardware.monitor import BusMonitor, start_watching
 from hexapod_compliance.locomotion.body import geometry_for
@@ -97,10 +97,10 @@ class DiagnosticsWatch:
         self.clock_taken = -math.inf        # and when it was taken (time.monotonic())
         self.odom = []                      # (monotonic, simulated time, x)
         self.commands = {leg: [] for leg in legs}
-        node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, self._on_diagnostics, 100)
-        node.create_subscription(Odometry, topics.BODY_ODOM, self._on_odom, 10)
-        node.create_subscription(Clock, topics.CLOCK, self._on_clock, topics.CLOCK_QOS)
-        node.create_subscription(JointState, topics.JOINT_COMMAND, self._on_command, 10)
+        node.create_subscription(DiagnosticArray, names.DIAGNOSTICS, self._on_diagnostics, 100)
+        node.create_subscription(Odometry, names.BODY_ODOM, self._on_odom, 10)
+        node.create_subscription(Clock, names.CLOCK, self._on_clock, topics.CLOCK_QOS)
+        node.create_subscription(JointState, names.JOINT_COMMAND, self._on_command, 10)
 
     def _on_command(self, message):
         now = time.monotonic()

@@ -16,6 +16,7 @@ import campaign
 from campaign import record, SOCKETCAND_PORT, walks_on
 import can
 from geometry_msgs.msg import Twist
+from hexapod_compliance import names
 from hexapod_compliance.hardware.bus import BusSettings, open_bus
 from hexapod_compliance.hardware.protocol import Function
 from hexapod_compliance.locomotion.kinematics import JOINT_LIMITS
@@ -125,7 +126,7 @@ JUST_PAST = tuple(round(float(v), 4) for v in (
                                        (JUST_PAST, 'clamped')])
 def test_bad_joint_commands_never_leave_the_joint_limits(rig, bad, what):
     publisher = rig.node.create_publisher(type(joint_command('front', bad)),
-                                          topics.JOINT_COMMAND, topics.COMMAND_QOS)
+                                          names.JOINT_COMMAND, topics.COMMAND_QOS)
     rig.spin_until(lambda: False, 1.0)              # let it be discovered
     injected = rig.now()
     for _ in range(20):
@@ -144,7 +145,7 @@ def test_bad_joint_commands_never_leave_the_joint_limits(rig, bad, what):
 
 
 def test_a_flood_of_wild_velocity_commands_is_limited_and_the_bad_ones_refused(rig):
-    publisher = rig.node.create_publisher(Twist, topics.CMD_VEL, topics.COMMAND_QOS)
+    publisher = rig.node.create_publisher(Twist, names.CMD_VEL, topics.COMMAND_QOS)
     rig.spin_until(lambda: False, 1.0)
     rng = np.random.default_rng(11)
     status = 'gait_generator: commands'
@@ -192,9 +193,9 @@ def test_stale_foot_references_make_the_controller_hold_and_not_follow_them(rig)
     gait's own again after.
     """
     gait_references = []
-    rig.node.create_subscription(MultiDOFJointState, topics.FOOT_REFERENCES,
+    rig.node.create_subscription(MultiDOFJointState, names.FOOT_REFERENCES,
                                  gait_references.append, topics.STATE_QOS)
-    publisher = rig.node.create_publisher(MultiDOFJointState, topics.FOOT_REFERENCES,
+    publisher = rig.node.create_publisher(MultiDOFJointState, names.FOOT_REFERENCES,
                                           topics.STATE_QOS)
     rig.spin_until(lambda: False, 1.0)              # let it be discovered
     status = 'impedance_controller: front'

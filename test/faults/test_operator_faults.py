@@ -12,8 +12,8 @@ stays aborted until the operator starts a new one.
 """
 
 from campaign import check_stopped, record, report_path, ROWS, RunningGraph, write_table
+from hexapod_compliance import names
 from hexapod_compliance.hardware.protocol import BoardState
-from hexapod_compliance.nodes import topics
 import pytest
 from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
@@ -36,14 +36,14 @@ def test_an_emergency_stop_during_an_insertion_stops_the_boards_and_ends_the_ins
     phases = []
     try:
         rig.start()
-        rig.node.create_subscription(String, topics.INSERTION_PHASE,
+        rig.node.create_subscription(String, names.INSERTION_PHASE,
                                      lambda m: phases.append(m.data), 10)
-        answer = call(rig, Trigger, topics.INSERTION_START_SERVICE, Trigger.Request())
+        answer = call(rig, Trigger, names.INSERTION_START_SERVICE, Trigger.Request())
         assert answer.success, answer.message
         assert rig.spin_until(lambda: phases and phases[-1] == 'following', 120.0), \
             f'{phases[-1:]}: {rig.describe()}'
         stopped = rig.now()
-        assert call(rig, Trigger, topics.EMERGENCY_STOP_SERVICE, Trigger.Request()).success
+        assert call(rig, Trigger, names.EMERGENCY_STOP_SERVICE, Trigger.Request()).success
         seen = rig.wait_for_status(stopped, f'leg_driver: {rig.legs[0]} board',
                                    lambda s: 'EMERGENCY_STOP' in s.message)
         ended = rig.wait_for_status(stopped, INSERTION,
@@ -57,7 +57,7 @@ def test_an_emergency_stop_during_an_insertion_stops_the_boards_and_ends_the_ins
             assert rig.monitor.setpoints_between(node, stopped.wall + 0.2, stopped.wall + 2.0) \
                 == 0, f'setpoints to board {node} after the emergency stop'
         enabled = rig.now()
-        assert call(rig, SetBool, topics.ENABLE_SERVICE, SetBool.Request(data=True)).success
+        assert call(rig, SetBool, names.ENABLE_SERVICE, SetBool.Request(data=True)).success
         back = rig.wait_for_status(enabled, f'leg_driver: {rig.legs[0]} board',
                                    lambda s: s.message == 'ENABLED', 30.0)
         assert back is not None, rig.describe()

@@ -15,6 +15,7 @@ import time
 import campaign
 from campaign import NODE_OF_LEG, record, walks_on
 from geometry_msgs.msg import Twist
+from hexapod_compliance import names
 from hexapod_compliance.bags.replay import load_messages
 from hexapod_compliance.bags.storage import salvage
 from hexapod_compliance.hardware.protocol import BoardState, Command
@@ -207,7 +208,7 @@ def test_a_teleop_killed_mid_command_is_followed_by_a_zero_command(rig):
                 'cmd_vel' in report.values['fresh']
 
         listener = rig.node.create_subscription(
-            Twist, topics.CMD_VEL, lambda m: sent.append((time.monotonic(), m.linear.x)),
+            Twist, names.CMD_VEL, lambda m: sent.append((time.monotonic(), m.linear.x)),
             topics.COMMAND_QOS)
         assert rig.graph.spin_until(obeyed, 30.0, every=hold_w, period=0.1), \
             f'{terminal.screen}; {len(sent)} commands sent; {rig.describe()}'

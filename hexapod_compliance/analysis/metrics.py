@@ -4,7 +4,7 @@
 The measures of DESIGN section 6, computed from time series (numpy only).
 
 The same functions judge a lockstep run and a recorded bag (both give a
-:class:`~hexapod_compliance.experiments.timeseries.Trace`), so the names are the contract:
+:class:`~hexapod_compliance.analysis.timeseries.Trace`), so the names are the contract:
 ``rise_time_s``, ``overshoot_pct``, ``steady_state_error_pct``, ``force_rms_error_n``,
 ``body_height_fluctuation_mm``, ``attitude_fluctuation_deg``, ``energy_j``, ``slip_m``.
 
@@ -39,8 +39,9 @@ A static run with a load step at ``step_time`` is judged on that step instead (r
 import math
 
 from hexapod_compliance.control.insertion import Phase
+from hexapod_compliance.frames import rotation_matrix
 from hexapod_compliance.hardware.motor import MotorParameters
-from hexapod_compliance.locomotion.body import geometry_for, joint_names, rotation_matrix
+from hexapod_compliance.locomotion.body import geometry_for, joint_names
 import numpy as np
 
 STEADY_S = 0.5
