@@ -94,11 +94,25 @@ def test_malformed_frames_are_rejected_with_a_reason(frame, reason):
 
 
 @given(st.binary(max_size=8), st.integers(0, 0x7FF))
-def test_random_frames_decode_or_fail_cleanly(data, identifier):
+def test_random_frames_decode_or_fail_cleanly_and_what_decodes_encodes_back(data, identifier):
+    frame = Frame(identifier, data)
     try:
-        protocol.decode(Frame(identifier, data))
+        message = protocol.decode(frame)
     except FrameError:
-        pass
+        return
+    assert message.encode() == frame          # nothing in a frame is ignored or reinterpreted
+
+
+@given(st.sampled_from(list(protocol.Function)), st.integers(0, protocol.MAX_NODE),
+       st.binary(min_size=0, max_size=8))
+def test_any_payload_of_a_known_function_decodes_to_what_encodes_it_or_is_refused(
+        function, node, data):
+    frame = Frame(protocol.frame_id(function, node), data)
+    try:
+        message = protocol.decode(frame)
+    except FrameError:
+        return
+    assert message.encode() == frame
 
 
 def test_sequence_counter_flags_repeats_and_stale_frames():

@@ -57,7 +57,7 @@ MODES = ('open_loop', 'adaptive', 'fuzzy_adaptive', 'active_compliance')
 PRESSING_STIFFNESS = ('observed', 'fixed')
 REFERENCE_FORMS = ('setpoint', 'trajectory')
 STATE_LABELS = ('k_e_hat', 'x_e_hat', 'xi', 'x_r', 'f_error')
-"""Layout of :meth:`ForceTrackingController.state` and of ``/<leg>/impedance/state``."""
+"""Layout of :meth:`ForceTrackingController.state` and of a row of ``/impedance/state``."""
 TOUCHDOWN_MEMORY_S = 0.2
 """A contact seen this long (s) before the gait's stance flag arrives is the stance's touchdown.
 

@@ -82,10 +82,9 @@ PHASE_STEPS = 400
 """Phases tried when the gait starts (:meth:`GaitGenerator._start_phase`): 0.02 s of 8 s."""
 CONTACT_GRACE_S = 0.2
 """Before the start, a foot's contact lost for no longer than this does not restart the wait
-for every foot to stand: a foot that searches down and lands bounces once or twice, off the
-ground for 35-80 ms each time in the node graph (traced after restarts of a gait killed
-mid-swing); every bounce restarted the wait, 14 times in 3 s once, and the gait never started.
-A robot on its stand or lifted stays off the ground for far longer."""
+for every foot to stand: a foot that lands bounces off the ground for 35-80 ms once or twice
+(in the node graph), and a wait restarted by each bounce may never end. A robot on its stand
+or lifted stays off the ground for far longer."""
 REACH_PROBE_M = 0.005
 """A waiting stance foot without contact that cannot reach this far below where it is stands at
 its leg's reach (:meth:`GaitGenerator._drop_to_reach`)."""

@@ -113,8 +113,8 @@ TUNABLE = [
                   'radian of yaw error from /body/odom, 1/s (0: off)', 0.0, 10.0),
     ParameterSpec('velocity_timeout_s', 0.5, 'Velocity commands older than this are dropped',
                   0.01, 10.0),
-    ParameterSpec('controller_timeout_s', 0.1, 'A leg whose /<leg>/impedance/state is older '
-                  'than this (its controller holds or is gone) is not following: the gait '
+    ParameterSpec('controller_timeout_s', 0.1, 'A leg whose last row on /impedance/state is '
+                  'older than this (its controller holds or is gone) is not following: the gait '
                   'pauses, every reference and force held, until it follows again, s',
                   0.01, 10.0),
     ParameterSpec('max_speed_mps', 0.1, 'Largest body speed, m/s (the gait also keeps it to '

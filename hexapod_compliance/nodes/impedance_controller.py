@@ -44,8 +44,8 @@ from std_msgs.msg import Bool, Float64MultiArray
 CYCLE_SILENCE_S = 2.0
 """Wall time (s) without a control timer tick after which the legs are reported not cycling.
 
-A CI run's controller stood for over 10 s after a killed peer, its simulated clock still, and
-went on saying "tracking"."""
+A controller whose clock stands still (its simulator killed) runs no cycle: its status must say
+so, not the last "tracking"."""
 
 STRUCTURAL = [
     ParameterSpec('robot', 'rig', 'Robot whose legs are controlled', choices=('rig', 'hexapod'),

@@ -360,10 +360,10 @@ class LegDriverNode(Node):
 
         The node's own (:meth:`_publish`) runs in the executor on the node's clock. A DDS write
         that stalls there holds it up: Fast DDS's shared memory blocks a publisher for a second
-        or more after a subscriber is SIGKILLed (docs/faults.md); with the controller killed,
-        the HOLD once came 0.82 s of the boards' time after the last setpoint. This one acts
-        when no joint command came for ``command_timeout_s`` of wall time, unless the first
-        acted (:meth:`LegDriver.time_out`, once per stop); it is reported at the next check.
+        or more after a subscriber is SIGKILLed (docs/faults.md), and the HOLD would come late.
+        This one acts when no joint command came for ``command_timeout_s`` of wall time, unless
+        the first acted (:meth:`LegDriver.time_out`, once per stop); it is reported at the next
+        check.
         """
         period = 1.0 / self.settings['publish_rate_hz']
         while self.running:

@@ -12,8 +12,8 @@ FILTER_INPUT_QOS = QoSProfile(depth=50, history=HistoryPolicy.KEEP_LAST,
                               reliability=ReliabilityPolicy.RELIABLE)
 """Reliable, keep last 50 (0.5 s at 100 Hz): the raw force samples into ``force_filter``, which
 wants every one (the Butterworth state assumes uniform sampling): a filter starved for a while
-catches up instead of dropping them (keeping the last 10, a bag recorded on this loaded 2-core
-machine held 292 filtered samples against 331 raw ones)."""
+catches up instead of dropping them (keeping the last 10 dropped about one in eight on a loaded
+2-core machine)."""
 COMMAND_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                          reliability=ReliabilityPolicy.RELIABLE)
 """Reliable, keep last 1: a stale command is worth nothing."""
