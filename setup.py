@@ -38,6 +38,7 @@ setup(
             'bag_recorder = hexapod_compliance.nodes.bag_recorder:main',
             'bag_player = hexapod_compliance.nodes.bag_player:main',
             'insertion_teleop = hexapod_compliance.nodes.insertion_teleop:main',
+            'container = hexapod_compliance.nodes.container:main',
         ],
     },
 )

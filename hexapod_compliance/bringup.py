@@ -1,20 +1,23 @@
 # Copyright 2026 The hexapod_compliance authors
 # SPDX-License-Identifier: Apache-2.0
 """
-Bring up the node graph of a scenario: separate processes (what a launch file does) or composed.
+Bring up the node graph of a scenario: in processes (what a launch file does) or composed.
 
 ``hexapod-compliance bringup --scenario rig_sand`` starts ``sim_hardware``, ``leg_driver``,
-``force_filter``, ``impedance_controller``, ``gait_generator`` and ``body_accommodation``, each
-with ``--params-file config/<scenario>.yaml`` and loopback-only DDS discovery, writes each
-process's output to a log file, and on Ctrl-C (SIGINT) or SIGTERM stops the nodes one at a
-time, the last started first, killing what does not stop in time (:func:`stop_processes`).
-Each node runs in a process group of its own, so a terminal's Ctrl-C reaches the bring-up
-alone. Each child also gets SIGTERM if the bring-up itself dies (Linux ``PR_SET_PDEATHSIG``,
-set by the node itself at start-up: see :data:`PARENT_ENVIRONMENT`), so no node is left
-orphaned. ``--composed`` runs all nodes in one process on a single-threaded executor, over an
-in-process CAN bus. ``--set [NODE:]NAME=VALUE`` overrides a parameter of the scenario's file (a
-bare NAME: every node). The bring-up prints the simulator's pace whenever it changes: a machine
-that cannot keep real time is never silent (:class:`PaceReport`).
+``force_filter``, ``impedance_controller``, ``gait_generator``, ``body_accommodation`` and
+``diagnostics_monitor`` with ``--params-file config/<scenario>.yaml`` and loopback-only DDS
+discovery: by default in two container processes, ``hardware`` (the simulator and the driver,
+over an in-process CAN bus) and ``control`` (the rest); ``--layout nodes`` gives each node a
+process of its own, ``--layout composed`` runs them all in the bring-up's own process
+(:data:`LAYOUTS`). Each process's output goes to a log file; on Ctrl-C (SIGINT) or SIGTERM the
+processes are stopped one at a time, the last started first, and what does not stop in time is
+killed (:func:`stop_processes`). Each process runs in a process group of its own, so a
+terminal's Ctrl-C reaches the bring-up alone; each also gets SIGTERM if the bring-up itself dies
+(Linux ``PR_SET_PDEATHSIG``, set by the process itself at start-up: see
+:data:`PARENT_ENVIRONMENT`), so none is left orphaned. ``--set [NODE:]NAME=VALUE`` overrides a
+parameter of the scenario's file (a bare NAME: every node). The bring-up prints the simulator's
+pace whenever it changes: a machine that cannot keep real time is never silent
+(:class:`PaceReport`).
 """
 
 import os
@@ -26,12 +29,27 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from hexapod_compliance.dds_environment import keep_dds_local, local_environment
-from hexapod_compliance.nodes.runner import OwnParticipant, PARENT_ENVIRONMENT, spin_until_stopped
+from hexapod_compliance.nodes.runner import (
+    node_class, OwnParticipant, PARENT_ENVIRONMENT, spin_until_stopped)
 from hexapod_compliance.overrides import parse_overrides, ros_arguments
 from hexapod_compliance.resources import resource_path
 
 NODES = ('sim_hardware', 'leg_driver', 'force_filter', 'impedance_controller',
          'gait_generator', 'body_accommodation', 'diagnostics_monitor')
+HARDWARE = ('sim_hardware', 'leg_driver')
+"""The nodes on the boards' bus: in one process they share an in-process CAN bus."""
+LAYOUTS = {
+    'nodes': {node: (node,) for node in NODES},
+    'grouped': {'hardware': HARDWARE, 'control': tuple(n for n in NODES if n not in HARDWARE)},
+}
+"""The bring-up's processes, ``{process: its nodes}``: one per node (what a launch file of one
+executable per node starts), or two containers (``hexapod_compliance.nodes.container``), the
+default: on two cores the only layout that keeps real time (docs/decisions.md). ``composed``
+(:func:`run_composed`) is all of them in the bring-up's own process."""
+DEFAULT_LAYOUT = 'grouped'
+IN_PROCESS_BUS = ('-p', 'sim_hardware:can_interface:=virtual',
+                  '-p', 'leg_driver:can_interface:=virtual')
+"""ROS arguments for the simulator and the driver in one process: a virtual bus, no socket."""
 STOP_TIMEOUT_S = 10.0
 STACK_DUMP_S = 1.0
 """How long a node that did not stop is given to print its stacks before it is killed."""
@@ -50,24 +68,32 @@ def scenario_file(scenario):
 
 
 def start_processes(scenario, log_directory, nodes=NODES, extra_arguments=(),
-                    parameter_file=None, extra_environment=None):
+                    parameter_file=None, extra_environment=None, groups=None):
     """
-    Start every node of ``scenario`` as a process; return ``{node: Popen}``.
+    Start the nodes of ``scenario`` as processes; return ``{process: Popen}``.
 
-    ``parameter_file`` replaces the scenario's ``config/<scenario>.yaml``;
-    ``extra_environment`` is added to every node's environment.
+    ``groups`` (``{process: its nodes}``, e.g. ``LAYOUTS['grouped']``) puts several nodes in
+    one container process; by default each of ``nodes`` is a process of its own, named after
+    it. ``parameter_file`` replaces the scenario's ``config/<scenario>.yaml``;
+    ``extra_environment`` is added to every process's environment. A process's output goes to
+    ``<process>.log`` in ``log_directory``.
     """
     parameters = parameter_file or scenario_file(scenario)
     log_directory = Path(log_directory)
     log_directory.mkdir(parents=True, exist_ok=True)
     processes = {}
-    for node in nodes:
-        log = open(log_directory / f'{node}.log', 'w', encoding='utf-8')
-        command = [sys.executable, '-m', f'hexapod_compliance.nodes.{node}', '--ros-args',
-                   '--params-file', str(parameters), *extra_arguments]
+    for name, members in (groups or {node: (node,) for node in nodes}).items():
+        log = open(log_directory / f'{name}.log', 'w', encoding='utf-8')
+        if len(members) == 1:
+            program = ['-m', f'hexapod_compliance.nodes.{members[0]}']
+        else:
+            program = ['-m', 'hexapod_compliance.nodes.container', *members]
+        bus = IN_PROCESS_BUS if set(HARDWARE) <= set(members) else ()
+        command = [sys.executable, *program, '--ros-args', '--params-file', str(parameters),
+                   *bus, *extra_arguments]
         environment = local_environment(**{**(extra_environment or {}),
                                            PARENT_ENVIRONMENT: str(os.getpid())})
-        processes[node] = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT,
+        processes[name] = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT,
                                            env=environment, process_group=0)
         log.close()
     return processes
@@ -105,21 +131,11 @@ def graph_defaults():
     """
     Return ``{node: {parameter: default}}`` of the graph's nodes (what ``--set`` types by).
 
-    Every :class:`~hexapod_compliance.nodes.parameters.ParameterSpec` of a node's module, and
-    rclpy's own ``use_sim_time``.
+    Every parameter of a node class's ``PARAMETERS``, and rclpy's own ``use_sim_time``.
     """
-    import importlib
-
-    from hexapod_compliance.nodes.parameters import ParameterSpec
-    defaults = {}
-    for name in NODES:
-        specs = {'use_sim_time': False}
-        for value in vars(importlib.import_module(f'hexapod_compliance.nodes.{name}')).values():
-            for spec in value if isinstance(value, list) else [value]:
-                if isinstance(spec, ParameterSpec):
-                    specs[spec.name] = spec.default
-        defaults[name] = specs
-    return defaults
+    return {name: {'use_sim_time': False,
+                   **{spec.name: spec.default for spec in node_class(name).PARAMETERS}}
+            for name in NODES}
 
 
 def override_arguments(entries):
@@ -176,19 +192,22 @@ class PaceReport:
                 print(f'{self.STATUS} {word}: {status.message}', flush=True)
 
 
-def run_processes(scenario, log_directory, duration=None, overrides=()):
+def run_processes(scenario, log_directory, duration=None, overrides=(), layout=DEFAULT_LAYOUT):
     """
-    Run the graph as processes until Ctrl-C, SIGTERM, ``duration`` s, or a node dies.
+    Run the graph as processes until Ctrl-C, SIGTERM, ``duration`` s, or a process dies.
 
-    ``overrides``: ROS arguments added to every node's (:func:`override_arguments`).
+    ``layout`` names the processes (:data:`LAYOUTS`); ``overrides``: ROS arguments added to
+    every process's (:func:`override_arguments`).
     """
     pace = PaceReport()          # first: a failure to start rclpy leaves no node behind
     try:
-        processes = start_processes(scenario, log_directory, extra_arguments=overrides)
+        processes = start_processes(scenario, log_directory, extra_arguments=overrides,
+                                    groups=LAYOUTS[layout])
     except BaseException:
         pace.close()
         raise
-    print(f'scenario {scenario}: {len(processes)} nodes, logs in {log_directory}', flush=True)
+    print(f'scenario {scenario}: {len(NODES)} nodes in {len(processes)} processes '
+          f'({layout}: {", ".join(processes)}), logs in {log_directory}', flush=True)
     stopping = []
 
     def request_stop(signum, _frame):
@@ -199,7 +218,7 @@ def run_processes(scenario, log_directory, duration=None, overrides=()):
         while not stopping:
             dead = [name for name, p in processes.items() if p.poll() is not None]
             if dead:
-                print(f'node(s) stopped: {", ".join(dead)}; stopping the graph', flush=True)
+                print(f'process(es) stopped: {", ".join(dead)}; stopping the graph', flush=True)
                 break
             if duration is not None and time.monotonic() - started >= duration:
                 break
@@ -221,21 +240,13 @@ def run_composed(scenario, duration=None, overrides=()):
     simulator logs its own pace warnings here.
     """
     keep_dds_local()
-    import importlib
-
     import rclpy
     # One participant for every node, so no node rejoins the graph on a new one (the
     # simulation would start again with it): rejoin_after_s 0.
     arguments = ['bringup', '--ros-args', '--params-file', str(scenario_file(scenario)),
-                 '-p', 'sim_hardware:can_interface:=virtual',
-                 '-p', 'leg_driver:can_interface:=virtual', '-p', 'rejoin_after_s:=0.0',
-                 *overrides]
+                 *IN_PROCESS_BUS, '-p', 'rejoin_after_s:=0.0', *overrides]
     rclpy.init(args=arguments)
-    node_classes = []
-    for name in NODES:
-        module = importlib.import_module(f'hexapod_compliance.nodes.{name}')
-        node_classes.append(next(v for v in vars(module).values()
-                                 if isinstance(v, type) and getattr(v, 'NAME', None) == name))
+    node_classes = [node_class(name) for name in NODES]
     end = None if duration is None else time.monotonic() + duration
     spin_until_stopped(
         node_classes, lambda _: end is None or time.monotonic() < end,

@@ -86,9 +86,8 @@ def run_bench(_arguments):
     from hexapod_compliance.experiments.graph_load import (format_graph_load, GRAPH_LOAD_RUNS,
                                                            measure_graph)
     print(format_graph_load({
-        (scenario, mode): measure_graph(scenario, composed=mode == 'composed',
-                                        discovery_probes=probes)
-        for scenario, mode, probes in GRAPH_LOAD_RUNS}))
+        (scenario, layout): measure_graph(scenario, layout, discovery_probes=probes)
+        for scenario, layout, probes in GRAPH_LOAD_RUNS}))
     import tempfile
 
     from hexapod_compliance.experiments.replay_timing import bench_replay, format_replay
@@ -98,7 +97,7 @@ def run_bench(_arguments):
 
 
 def run_bringup(arguments):
-    """Bring the scenario's node graph up (processes, or composed) until Ctrl-C."""
+    """Bring the scenario's node graph up (in processes, or composed) until Ctrl-C."""
     from hexapod_compliance import bringup
     try:
         bringup.scenario_file(arguments.scenario)
@@ -106,11 +105,11 @@ def run_bringup(arguments):
     except (FileNotFoundError, ValueError) as error:
         print(f'hexapod-compliance bringup: {error}', file=sys.stderr)
         return 2
-    if arguments.composed:
+    if arguments.layout == 'composed':
         return bringup.run_composed(arguments.scenario, arguments.duration, overrides)
     log_directory = arguments.log_dir or f'log/bringup-{arguments.scenario}-{int(time.time())}'
     return bringup.run_processes(arguments.scenario, log_directory, arguments.duration,
-                                 overrides)
+                                 overrides, arguments.layout)
 
 
 def _print_record(record):
@@ -256,8 +255,10 @@ def build_parser():
     bench.set_defaults(handler=run_bench)
     up = commands.add_parser('bringup', help='start the node graph of a scenario')
     up.add_argument('--scenario', default='rig_sand', help='config/<scenario>.yaml')
-    up.add_argument('--composed', action='store_true',
-                    help='all nodes in one process on one executor')
+    from hexapod_compliance.bringup import DEFAULT_LAYOUT, LAYOUTS
+    up.add_argument('--layout', choices=(*LAYOUTS, 'composed'), default=DEFAULT_LAYOUT,
+                    help='grouped: a hardware and a control process (the default); nodes: a '
+                    'process per node; composed: every node in this one process')
     up.add_argument('--duration', type=float, help='stop after this many seconds')
     up.add_argument('--log-dir', help='where each node writes its output')
     up.add_argument('--set', action='append', default=[], metavar='[NODE:]NAME=VALUE',

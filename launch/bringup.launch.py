@@ -4,34 +4,46 @@
 Start the node graph of a scenario on a ROS 2 install (what ``hexapod-compliance bringup`` does).
 
     ros2 launch hexapod_compliance bringup.launch.py scenario:=rig_sand
-    ros2 launch hexapod_compliance bringup.launch.py scenario:=rig_sand simulate:=false
+    ros2 launch hexapod_compliance bringup.launch.py scenario:=rig_sand layout:=nodes
+    ros2 launch hexapod_compliance bringup.launch.py scenario:=hardware_rig simulate:=false
 
-With ``simulate:=false`` no ``sim_hardware`` is started: ``leg_driver`` talks to the real
-boards (use a parameter file with ``can_interface: socketcan``, e.g. ``hardware_rig``).
+``layout:=grouped`` (the default) runs two ``container`` processes, the hardware (the simulator
+and the driver, over an in-process CAN bus) and the control nodes; ``layout:=nodes`` a process
+per node (``hexapod_compliance.bringup.LAYOUTS``). With ``simulate:=false`` no ``sim_hardware``
+is started: ``leg_driver`` talks to the real boards (use a parameter file with
+``can_interface: socketcan``, e.g. ``hardware_rig``).
 """
 
 import os
 
 from ament_index_python.packages import get_package_share_directory
+from hexapod_compliance.bringup import HARDWARE, LAYOUTS
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
-from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-NODES = ('leg_driver', 'force_filter', 'impedance_controller', 'gait_generator',
-         'body_accommodation', 'diagnostics_monitor')
+PACKAGE = 'hexapod_compliance'
 
 
 def _nodes(context):
     scenario = LaunchConfiguration('scenario').perform(context)
-    parameters = os.path.join(get_package_share_directory('hexapod_compliance'), 'config',
-                              f'{scenario}.yaml')
-    actions = [Node(package='hexapod_compliance', executable='sim_hardware',
-                    name='sim_hardware', parameters=[parameters], output='screen',
-                    condition=IfCondition(LaunchConfiguration('simulate')))]
-    actions += [Node(package='hexapod_compliance', executable=name, name=name,
-                     parameters=[parameters], output='screen') for name in NODES]
+    simulate = LaunchConfiguration('simulate').perform(context).lower() == 'true'
+    layout = LaunchConfiguration('layout').perform(context)
+    if layout not in LAYOUTS:
+        raise ValueError(f'layout:={layout}: expected one of {", ".join(LAYOUTS)}')
+    parameters = os.path.join(get_package_share_directory(PACKAGE), 'config', f'{scenario}.yaml')
+    actions = []
+    for members in LAYOUTS[layout].values():
+        members = [name for name in members if simulate or name != 'sim_hardware']
+        if len(members) == 1:
+            actions.append(Node(package=PACKAGE, executable=members[0], name=members[0],
+                                parameters=[parameters], output='screen'))
+        elif members:
+            # The simulator and the driver in one process share an in-process bus.
+            bus = [{'can_interface': 'virtual'}] if set(HARDWARE) <= set(members) else []
+            actions.append(Node(package=PACKAGE, executable='container', arguments=members,
+                                parameters=[parameters, *bus], output='screen'))
     return actions
 
 
@@ -42,5 +54,8 @@ def generate_launch_description():
                               description='config/<scenario>.yaml'),
         DeclareLaunchArgument('simulate', default_value='true',
                               description='start the PyBullet stand-in sim_hardware'),
+        DeclareLaunchArgument('layout', default_value='grouped',
+                              description='grouped (a hardware and a control process) or '
+                              'nodes (a process per node)'),
         OpaqueFunction(function=_nodes),
     ])

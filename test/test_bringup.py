@@ -11,7 +11,7 @@ import sys
 import time
 
 from conftest import fresh_ros_domain
-from hexapod_compliance.bringup import NODES, stop_processes
+from hexapod_compliance.bringup import LAYOUTS, NODES, stop_processes
 from hexapod_compliance.nodes.runner import EXECUTOR_ENVIRONMENT, process_executor
 import pytest
 import rclpy
@@ -83,21 +83,25 @@ def wait_for_children(process, count, timeout=30.0):
     raise AssertionError(f'only {children_of(process.pid)} started')
 
 
-def test_ctrl_c_stops_every_node_cleanly(tmp_path):
+@pytest.mark.parametrize('layout', ['grouped', 'nodes'])
+def test_ctrl_c_stops_every_process_cleanly(tmp_path, layout):
     fresh_ros_domain()                                 # the bring-up's nodes are its own
-    bringup = start(tmp_path)
-    children = wait_for_children(bringup, len(NODES))
+    processes = LAYOUTS[layout]
+    bringup = start(tmp_path, '--layout', layout)
+    children = wait_for_children(bringup, len(processes))
     assert wait_until_in_the_graph(NODES), 'the graph did not come up'
     time.sleep(1.0)                                    # and let it run
     os.killpg(bringup.pid, signal.SIGINT)              # a terminal's Ctrl-C: the whole group
     output, _ = bringup.communicate(timeout=60)
     assert bringup.returncode == 0, output
-    assert 'stopped: ' + ', '.join(f'{node} (0)' for node in NODES) in output
+    assert f'{len(NODES)} nodes in {len(processes)} processes ({layout}:' in output
+    assert 'stopped: ' + ', '.join(f'{name} (0)' for name in processes) in output
     assert f'logs in {tmp_path}' in output
     assert not [pid for pid in children if alive(pid)]
-    for node in NODES:
-        assert (tmp_path / f'{node}.log').exists()
-    assert 'CAN bus open' in (tmp_path / 'leg_driver.log').read_text()
+    for name in processes:
+        assert (tmp_path / f'{name}.log').exists()
+    driver_log = 'hardware' if layout == 'grouped' else 'leg_driver'
+    assert 'CAN bus open' in (tmp_path / f'{driver_log}.log').read_text()
 
 
 STOPPING_PROCESS = """
@@ -131,7 +135,7 @@ def test_processes_are_stopped_one_at_a_time_the_last_started_first(tmp_path):
 
 
 def test_nodes_do_not_outlive_a_killed_bring_up(tmp_path):
-    bringup = start(tmp_path)
+    bringup = start(tmp_path, '--layout', 'nodes')
     children = wait_for_children(bringup, len(NODES))
     bringup.kill()                                     # SIGKILL: no chance to clean up
     bringup.wait()
@@ -142,7 +146,7 @@ def test_nodes_do_not_outlive_a_killed_bring_up(tmp_path):
 
 
 def test_composed_graph_runs_in_one_process_and_stops(tmp_path):
-    composed = start(tmp_path, '--composed', '--duration', '6')
+    composed = start(tmp_path, '--layout', 'composed', '--duration', '6')
     output, _ = composed.communicate(timeout=60)
     assert composed.returncode == 0, output
     assert f'{len(NODES)} nodes composed in one process' in output

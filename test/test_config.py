@@ -2,6 +2,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """Every parameter file names real nodes and parameters, with values the nodes accept."""
 
+import sys
+
+from hexapod_compliance.bringup import HARDWARE, NODES
 from hexapod_compliance.control.force_tracking import ForceTrackingConfig
 from hexapod_compliance.nodes import (
     body_accommodation, force_filter, gait_generator, impedance_controller, leg_driver,
@@ -43,12 +46,50 @@ def test_force_tracking_file_builds_a_valid_controller_config():
     ForceTrackingConfig.from_mapping(document['impedance_controller']['ros__parameters'])
 
 
-def test_launch_file_is_valid_python_naming_real_executables():
-    import ast
+LAUNCH_STUBS = {
+    'ament_index_python': {}, 'launch.actions': {}, 'launch.substitutions': {},
+    'ament_index_python.packages': {'get_package_share_directory': lambda package: '/share'},
+    'launch': {'LaunchDescription': list},
+    'launch_ros': {}, 'launch_ros.actions': {'Node': lambda **action: action},
+}
+
+
+def launched(monkeypatch, **arguments):
+    """Return the actions ``bringup.launch.py`` makes for ``arguments`` (launch stubbed out)."""
+    import importlib.util
+    import types
+    for name, attributes in LAUNCH_STUBS.items():
+        monkeypatch.setitem(sys.modules, name, types.SimpleNamespace(**attributes))
+    configuration = {'scenario': 'rig_sand', 'simulate': 'true', 'layout': 'grouped',
+                     **arguments}
+    stubs = sys.modules
+    stubs['launch.actions'].DeclareLaunchArgument = lambda *a, **k: None
+    stubs['launch.actions'].OpaqueFunction = lambda function: function
+    stubs['launch.substitutions'].LaunchConfiguration = lambda name: types.SimpleNamespace(
+        perform=lambda context: configuration[name])
+    spec = importlib.util.spec_from_file_location(
+        'bringup_launch', resource_path('launch/bringup.launch.py'))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module._nodes(None)
+
+
+def test_the_launch_file_starts_the_bring_ups_processes_with_real_executables(monkeypatch):
     import re
-    source = resource_path('launch/bringup.launch.py').read_text()
-    ast.parse(source)
     setup = (resource_path('package.xml').parent / 'setup.py').read_text()
     scripts = set(re.findall(r"'(\w+) = hexapod_compliance", setup))
-    names = set(re.findall(r"'(\w+)'", source.split('NODES = ')[1].split(')')[0]))
-    assert names | {'sim_hardware'} <= scripts
+    hardware, control = launched(monkeypatch)
+    assert (hardware['executable'], hardware['arguments']) == ('container', list(HARDWARE))
+    assert hardware['parameters'][1] == {'can_interface': 'virtual'}
+    assert control['arguments'] == [n for n in NODES if n not in HARDWARE]
+    assert hardware['parameters'][0] == '/share/config/rig_sand.yaml'
+    per_node = launched(monkeypatch, layout='nodes')
+    assert [action['executable'] for action in per_node] == list(NODES)
+    assert all(action['name'] == action['executable'] for action in per_node)
+    assert {action['executable'] for action in per_node} <= scripts and 'container' in scripts
+    robot = launched(monkeypatch, simulate='false', scenario='hardware_rig')
+    assert robot[0] == {'package': 'hexapod_compliance', 'executable': 'leg_driver',
+                        'name': 'leg_driver', 'output': 'screen',
+                        'parameters': ['/share/config/hardware_rig.yaml']}
+    with pytest.raises(ValueError, match='layout:=one'):
+        launched(monkeypatch, layout='one')

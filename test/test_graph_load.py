@@ -110,11 +110,10 @@ def test_the_rows_put_the_nodes_beside_their_floor():
 @pytest.mark.slow
 def test_the_rig_graph_and_its_floor_are_measured_and_stop_cleanly():
     fresh_ros_domain()
-    result = graph_load.measure_graph('rig_sand', seconds=1.0, settle_s=1.0, capture_s=2.0,
-                                      discovery_probes=2)
+    result = graph_load.measure_graph('rig_sand', 'grouped', seconds=1.0, settle_s=1.0,
+                                      capture_s=2.0, discovery_probes=2)
     assert set(result['nodes']['cores']) == set(result['floor']['cores']) == {
-        'sim_hardware', 'leg_driver', 'force_filter', 'impedance_controller', 'gait_generator',
-        'body_accommodation', 'diagnostics_monitor'}
+        'hardware', 'control'}
     assert result['nodes']['real_time_factor'] > 0.0
     assert set(result['floor']['exit_codes'].values()) == {0}
     rates = {t[0]: t[2] for node in result['traffic'].values() for t in node['publish']}

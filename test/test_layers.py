@@ -39,7 +39,7 @@ def test_the_core_imports_no_ros_at_any_level():
 def test_a_node_module_imports_no_other_node():
     nodes = {entry.value.split(':')[0] for entry in metadata.entry_points(group='console_scripts')
              if entry.value.startswith('hexapod_compliance.nodes.')}
-    assert len(nodes) == 10
+    assert len(nodes) == 11                       # the ten nodes and the container
     wrong = [f'{module} imports {name}' for module in nodes
              for _, name in imports(modules()[module]) if name in nodes - {module}]
     assert not wrong, '\n'.join(wrong)

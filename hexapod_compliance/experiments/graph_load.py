@@ -31,9 +31,12 @@ import time
 from hexapod_compliance.dds_environment import keep_dds_local, local_environment
 from hexapod_compliance.names import DIAGNOSTICS
 
-GRAPH_LOAD_RUNS = (('rig_sand', 'processes', 20), ('hexapod_flat', 'processes', 20),
-                   ('insertion', 'processes', 0), ('hexapod_flat', 'composed', 0))
-"""What ``make bench`` measures: ``(scenario, mode, new participants probed)``."""
+GRAPH_LOAD_RUNS = (('rig_sand', 'grouped', 20), ('hexapod_flat', 'grouped', 20),
+                   ('insertion', 'grouped', 0), ('rig_sand', 'nodes', 0),
+                   ('hexapod_flat', 'nodes', 0), ('insertion', 'nodes', 0),
+                   ('hexapod_flat', 'composed', 0))
+"""What ``make bench`` measures: ``(scenario, layout, new participants probed)``; the layouts
+are the bring-up's (``bringup.LAYOUTS``, and ``composed``)."""
 SKIPPED_TOPICS = ('/rosout', '/parameter_events')
 """rclpy's own topics, which every node (a relay too) has anyway."""
 WALL_TIME_TOPICS = (DIAGNOSTICS,)
@@ -287,7 +290,7 @@ def _start(command, log, environment):
                                 env=local_environment(**environment), process_group=0)
 
 
-def measure_graph(scenario, composed=False, executor=None, seconds=15.0, settle_s=8.0,
+def measure_graph(scenario, layout='grouped', executor=None, seconds=15.0, settle_s=8.0,
                   floor=True, extra_environment=None, capture_s=CAPTURE_S,
                   discovery_probes=0):
     """
@@ -297,11 +300,12 @@ def measure_graph(scenario, composed=False, executor=None, seconds=15.0, settle_
     ``{'cores': {process: cores}, 'idle': share, 'real_time_factor': x}`` over ``seconds``
     after ``settle_s``, the traffic counted over ``capture_s``; after the load, with the graph
     at full pace, ``discovery_probes`` new participants (:meth:`Observer.probe_discovery`).
-    ``executor`` names what the processes spin on (``runner.EXECUTORS``; None:
-    ``runner.DEFAULT_EXECUTOR``), composed or not. ``extra_environment`` goes to every
-    process of the graph (another source tree's ``PYTHONPATH``, say).
+    ``layout``: the bring-up's (``bringup.LAYOUTS``) or ``composed``; the floor has the same
+    processes. ``executor`` names what the processes spin on (``runner.EXECUTORS``; None:
+    ``runner.DEFAULT_EXECUTOR``). ``extra_environment`` goes to every process of the graph
+    (another source tree's ``PYTHONPATH``, say).
     """
-    from hexapod_compliance.bringup import (NODES, override_arguments, start_processes,
+    from hexapod_compliance.bringup import (LAYOUTS, NODES, override_arguments, start_processes,
                                             stop_processes)
     from hexapod_compliance.nodes.runner import EXECUTOR_ENVIRONMENT
     environment = {**(extra_environment or {}),
@@ -311,13 +315,16 @@ def measure_graph(scenario, composed=False, executor=None, seconds=15.0, settle_
     observer = Observer()
     try:
         with tempfile.TemporaryDirectory(prefix='graph-load-') as logs:
-            if composed:
+            if layout == 'composed':
                 processes = {'composed': _start(
-                    [sys.executable, '-m', 'hexapod_compliance.cli', 'bringup', '--composed',
-                     '--scenario', scenario], Path(logs) / 'composed.log', environment)}
+                    [sys.executable, '-m', 'hexapod_compliance.cli', 'bringup', '--layout',
+                     'composed', '--scenario', scenario], Path(logs) / 'composed.log',
+                    environment)}
+                groups = {'composed': NODES}
             else:
+                groups = LAYOUTS[layout]
                 processes = start_processes(
-                    scenario, logs, extra_environment=environment,
+                    scenario, logs, extra_environment=environment, groups=groups,
                     extra_arguments=override_arguments([f'socketcand_port={port}']))
             try:
                 _wait_for_graph(observer, NODES, processes, logs)
@@ -331,7 +338,7 @@ def measure_graph(scenario, composed=False, executor=None, seconds=15.0, settle_
                 stop_processes(processes)
             relays = None
             if floor:
-                relays = _measure_floor(observer, traffic, composed, environment, logs,
+                relays = _measure_floor(observer, traffic, groups, environment, logs,
                                         seconds, settle_s)
     finally:
         observer.close()
@@ -352,17 +359,16 @@ def _wait_for_graph(observer, names, processes, logs, timeout=60.0):
     raise RuntimeError(f'the graph did not come up in {timeout:g} s')
 
 
-def _measure_floor(observer, traffic, composed, environment, logs, seconds, settle_s):
+def _measure_floor(observer, traffic, groups, environment, logs, seconds, settle_s):
     from hexapod_compliance.bringup import stop_processes
     logs = Path(logs) / 'floor'
     logs.mkdir()
     spec = logs / 'traffic.json'
     spec.write_text(json.dumps(traffic), encoding='utf-8')
-    groups = [list(traffic)] if composed else [[name] for name in traffic]
     processes = {}
-    for group in groups:
-        label = 'composed' if composed else group[0]
-        processes[label] = _start([sys.executable, '-m', __name__, str(spec), *group],
+    for label, group in groups.items():
+        members = [name for name in group if name in traffic]
+        processes[label] = _start([sys.executable, '-m', __name__, str(spec), *members],
                                   logs / f'{label}.log', environment)
     try:
         _wait_for_graph(observer, list(traffic), processes, logs)
@@ -388,14 +394,14 @@ def traffic_rates(traffic):
 
 def format_graph_load(results):
     """
-    Format :func:`measure_graph` results (``{(scenario, mode): result}``) side by side.
+    Format :func:`measure_graph` results (``{(scenario, layout): result}``) side by side.
 
     One row per run: the real-time factor, the cores of all processes and the idle share, for
     the nodes and for their floor; then each process's cores, node beside relay.
     """
     lines = [f'graph load on {os.cpu_count()} cores: the nodes beside the floor (relay nodes '
              'with the same topics, rates and QoS that compute nothing):',
-             f'  {"scenario":<14}{"mode":<11}{"msgs/s":>8}{"deliveries/s":>14}'
+             f'  {"scenario":<14}{"layout":<11}{"msgs/s":>8}{"deliveries/s":>14}'
              f'{"real-time":>10}{"cores":>8}{"idle":>7}{"floor cores":>13}{"floor idle":>12}']
     for (scenario, mode), result in results.items():
         nodes, relays = result['nodes'], result['floor']

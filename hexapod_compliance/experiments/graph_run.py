@@ -26,13 +26,14 @@ from hexapod_compliance.names import (
 from hexapod_compliance.resources import resource_path
 import yaml
 
-NODES = bringup.NODES + ('bag_recorder',)
+PROCESSES = {**bringup.LAYOUTS[bringup.DEFAULT_LAYOUT], 'bag_recorder': ('bag_recorder',)}
+"""The bring-up's processes, and the recorder in one of its own."""
 STARTUP_TIMEOUT_S = 60.0
 STEADY_S, STEADY_GAP_S = 1.0, 0.1
 """An insertion starts once the tool force has come for STEADY_S of simulated time without a
-gap over STEADY_GAP_S (half the accommodation's force timeout): the start-up's churn of nine
-processes on two cores once held the driver's tool force back 0.39 s just after the start, and
-the insertion aborted on a stale force."""
+gap over STEADY_GAP_S (half the accommodation's force timeout): while the graph's processes
+start on two cores the tool force can pause for longer than the force timeout, and an insertion
+started then aborts on a stale force."""
 RECORDED = (JOINT_STATES, BODY_ODOM, CLOCK, DIAGNOSTICS, TOOL_WRENCH, BODY_ACCOMMODATION,
             INSERTION_STATE, INSERTION_PHASE, CMD_VEL, FORCE_RAW, FORCE_FILTERED, FOOT_REFERENCES,
             IMPEDANCE_STATE, JOINT_COMMAND)
@@ -160,8 +161,9 @@ def run_graph_experiment(name, controller, duration_s=None, bag_directory=None, 
     logs = Path('log') / f'experiment-{name}-{controller}-{stamp}'
     parameters = experiment_parameters(name, controller, bag.resolve(),
                                        logs / 'parameters.yaml')
-    processes = bringup.start_processes(name, logs, NODES, parameter_file=parameters)
-    log(f'{name} / {controller}: {len(processes)} processes, logs in {logs}, bag {bag}')
+    processes = bringup.start_processes(name, logs, parameter_file=parameters, groups=PROCESSES)
+    log(f'{name} / {controller}: {len(processes)} processes ({", ".join(processes)}), logs in '
+        f'{logs}, bag {bag}')
     watcher = ClockWatcher()
     try:
         started = time.monotonic()
@@ -170,7 +172,7 @@ def run_graph_experiment(name, controller, duration_s=None, bag_directory=None, 
             watcher.spin(0.2)
             dead = [n for n, p in processes.items() if p.poll() is not None]
             if dead:
-                raise RuntimeError(f'node(s) {dead} stopped; see {logs}')
+                raise RuntimeError(f'process(es) {dead} stopped; see {logs}')
             if watcher.seconds is None:
                 if time.monotonic() - started > STARTUP_TIMEOUT_S:
                     raise RuntimeError(f'no /clock after {STARTUP_TIMEOUT_S} s; see {logs}')

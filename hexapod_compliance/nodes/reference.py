@@ -48,19 +48,12 @@ the rates its parameters give. The contract (what each topic carries, frames, un
 
 def node_classes():
     """Return ``[(executable, node class)]`` of the package's console scripts that are nodes."""
-    found = []
-    for entry in metadata.entry_points(group='console_scripts'):
-        module_name = entry.value.split(':')[0]
-        if not module_name.startswith('hexapod_compliance.nodes.'):
-            continue
-        module = importlib.import_module(module_name)
-        classes = [value for value in vars(module).values()
-                   if isinstance(value, type) and getattr(value, 'NAME', None) == entry.name
-                   and hasattr(value, 'PARAMETERS')]
-        if len(classes) != 1:
-            raise RuntimeError(f'{module_name}: no single node class named {entry.name}')
-        found.append((entry.name, classes[0]))
-    return sorted(found)
+    from hexapod_compliance.nodes.container import NAME as CONTAINER
+    from hexapod_compliance.nodes.runner import node_class
+    return sorted((entry.name, node_class(entry.name))
+                  for entry in metadata.entry_points(group='console_scripts')
+                  if entry.value.startswith('hexapod_compliance.nodes.')
+                  and entry.name != CONTAINER)
 
 
 def _qos(profile):

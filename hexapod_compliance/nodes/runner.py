@@ -5,6 +5,7 @@
 import argparse
 import ctypes
 import faulthandler
+import importlib
 import math
 import os
 import signal
@@ -62,8 +63,8 @@ class HangWatchdog:
     """
     Exit a process whose spin loop stopped coming round (see :data:`HANG_EXIT_S`).
 
-    Seen: a node whose thread sat in a DDS write that did not return, holding the GIL; the
-    process then runs no Python at all, its signal handlers included. faulthandler's timer
+    A thread stuck in a C call that keeps the GIL (a DDS write that does not return) leaves
+    the process running no Python at all, its signal handlers included. faulthandler's timer
     runs in a thread of its own that needs no GIL: it prints the stacks and calls ``_exit(1)``
     (the boards hold on their own timeout; a supervisor may start the node again).
     """
@@ -230,24 +231,33 @@ def tear_down(nodes, executor, context):
         executor.remove_node(node)
     executor.shutdown()
     # Released here, under the watchdog and while its nodes exist: an EventsExecutor left to the
-    # frame's teardown released its nodes' entities after rclpy's shutdown and hung there (once
-    # in CI, unwatched, until the bring-up killed it).
+    # frame's teardown releases its nodes' entities after rclpy's shutdown, and can hang there.
     del executor
     for node in reversed(nodes):
         node.destroy_node()
     context.try_shutdown()
 
 
+def node_class(executable):
+    """Return the node class of the package's node ``executable`` (its module's ``NAME``)."""
+    try:
+        module = importlib.import_module(f'hexapod_compliance.nodes.{executable}')
+    except ModuleNotFoundError:
+        raise ValueError(f'{executable!r} is not a node of hexapod_compliance') from None
+    classes = [value for value in vars(module).values()
+               if isinstance(value, type) and getattr(value, 'NAME', None) == executable]
+    if len(classes) != 1:
+        raise ValueError(f'{executable!r} is not a node of hexapod_compliance')
+    return classes[0]
+
+
 def run(node_class, args=None):
     """
     Parse ``--help`` (``node_class.PARAMETERS``), start rclpy, spin ``node_class()`` until stopped.
 
-    A node may end its run by setting its ``finished`` attribute (a teleop's quit key).
-
-    The signals only set a flag: the spin loop then ends and :func:`spin_until_stopped` takes
-    the node down. SIGUSR1 prints every thread's Python stack to stderr (a node that hangs
-    says where); the shutdown has SHUTDOWN_GRACE_S, or the node class's own
-    ``SHUTDOWN_GRACE_S``.
+    A node may end its run by setting its ``finished`` attribute (a teleop's quit key); the
+    shutdown has SHUTDOWN_GRACE_S, or the node class's own ``SHUTDOWN_GRACE_S``
+    (:func:`run_until_signalled`).
     """
     argv = list(sys.argv if args is None else args)
     parser = argparse.ArgumentParser(
@@ -255,17 +265,29 @@ def run(node_class, args=None):
         epilog=parameter_help(node_class.PARAMETERS),
         formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.parse_args(remove_ros_args(argv)[1:])
+    run_until_signalled([node_class], argv)
+
+
+def run_until_signalled(node_classes, argv):
+    """
+    Start rclpy with ``argv``; spin ``node_classes``' nodes on one executor until stopped.
+
+    The signals (SIGINT, SIGTERM) only set a flag: the spin loop then ends and
+    :func:`spin_until_stopped` takes the nodes down, or a node sets its ``finished``. SIGUSR1
+    prints every thread's Python stack to stderr (a process that hangs says where); the
+    shutdown has the longest ``SHUTDOWN_GRACE_S`` of the classes (default SHUTDOWN_GRACE_S).
+    """
     faulthandler.register(signal.SIGUSR1, all_threads=True)    # kill -USR1: where it hangs
     die_with_parent()
     stop = threading.Event()
     previous = {s: signal.signal(s, lambda *_: stop.set())
                 for s in (signal.SIGINT, signal.SIGTERM)}
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    grace = max(getattr(c, 'SHUTDOWN_GRACE_S', SHUTDOWN_GRACE_S) for c in node_classes)
     try:
         spin_until_stopped(
-            [node_class], lambda nodes: not stop.is_set() and
-            not getattr(nodes[0], 'finished', False),
-            getattr(node_class, 'SHUTDOWN_GRACE_S', SHUTDOWN_GRACE_S), args=argv)
+            node_classes, lambda nodes: not stop.is_set() and
+            not any(getattr(node, 'finished', False) for node in nodes), grace, args=argv)
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)
