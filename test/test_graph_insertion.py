@@ -21,9 +21,9 @@ pytestmark = [pytest.mark.graph, pytest.mark.slow]
 def test_the_graph_inserts_the_tube_when_asked_and_the_bag_shows_it(tmp_path):
     fresh_ros_domain()
     bag = tmp_path / 'insertion'
-    # The default layout's insertion came to 'done' at 28.9-29.8 s of simulated time in three
-    # runs (approach from 1.9-4.1 s, once the tool force came steadily): 40 s leaves it room.
-    record = run_graph_experiment('insertion', 'normal_tangent', 40.0, bag, log=lambda _: None)
+    # From its start (2-3.5 s in, once the tool force has come steadily) the graph's insertion
+    # took about 21.5-22.5 s to 'done' in 2026-12-20's runs: 30 s leaves it room.
+    record = run_graph_experiment('insertion', 'normal_tangent', 30.0, bag, log=lambda _: None)
     trace = read_trace(bag)
     by_index = {phase.index: phase.value for phase in Phase}
     phases = [by_index[int(i)] for i in np.rint(trace.tool['phase'])]

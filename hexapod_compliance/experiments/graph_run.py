@@ -26,8 +26,10 @@ from hexapod_compliance.names import (
 from hexapod_compliance.resources import resource_path
 import yaml
 
-PROCESSES = {**bringup.LAYOUTS[bringup.DEFAULT_LAYOUT], 'bag_recorder': ('bag_recorder',)}
-"""The bring-up's processes, and the recorder in one of its own."""
+PROCESSES = {**bringup.LAYOUTS['nodes'], 'bag_recorder': ('bag_recorder',)}
+"""A process per node, and the recorder in one of its own. Not the bring-up's default (two
+processes): through it the graph's insertion aborted in 2 of 4 runs of the suite, on contact
+lost while the control process fell behind (docs/decisions.md)."""
 STARTUP_TIMEOUT_S = 60.0
 STEADY_S, STEADY_GAP_S = 1.0, 0.1
 """An insertion starts once the tool force has come for STEADY_S of simulated time without a
