@@ -169,7 +169,7 @@ def board_frames(board, seconds, wrench=lambda now: (0.0, 0.0, 12.0, 0.0, 0.0)):
     forces, heartbeats, refused = {}, [], []
     for k in range(round(seconds * 1000)):
         now = k * 0.001
-        board.torques(q, np.zeros(3), now, 0.001)
+        board.servo_target(q, now)                   # its resets and setpoint timeout
         for frame in board.frames_due(now, q, np.zeros(3), np.array(wrench(now))):
             try:
                 message = protocol.decode(frame)

@@ -29,7 +29,7 @@ import threading
 import time
 
 from hexapod_compliance.dds_environment import keep_dds_local, local_environment
-from hexapod_compliance.names import DIAGNOSTICS
+from hexapod_compliance.names import CLOCK, DIAGNOSTICS
 
 GRAPH_LOAD_RUNS = (('rig_sand', 'grouped', 20), ('hexapod_flat', 'grouped', 20),
                    ('insertion', 'grouped', 0), ('rig_sand', 'nodes', 0),
@@ -100,7 +100,6 @@ class Observer:
         keep_dds_local()                   # before rclpy is imported
         from rosgraph_msgs.msg import Clock
 
-        from hexapod_compliance import names
         from hexapod_compliance.nodes import topics
         from hexapod_compliance.nodes.messages import stamp_seconds
         from hexapod_compliance.nodes.runner import OwnParticipant
@@ -109,7 +108,7 @@ class Observer:
         self.executor, self.close = self.participant.executor, self.participant.close
         self.sim_time = None
         self.node.create_subscription(
-            Clock, names.CLOCK, lambda m: setattr(self, 'sim_time', stamp_seconds(m.clock)),
+            Clock, CLOCK, lambda m: setattr(self, 'sim_time', stamp_seconds(m.clock)),
             topics.CLOCK_QOS)
 
     def spin_for(self, seconds):
@@ -290,7 +289,7 @@ def _start(command, log, environment):
                                 env=local_environment(**environment), process_group=0)
 
 
-def measure_graph(scenario, layout='grouped', executor=None, seconds=15.0, settle_s=8.0,
+def measure_graph(scenario, layout=None, executor=None, seconds=15.0, settle_s=8.0,
                   floor=True, extra_environment=None, capture_s=CAPTURE_S,
                   discovery_probes=0):
     """
@@ -300,13 +299,13 @@ def measure_graph(scenario, layout='grouped', executor=None, seconds=15.0, settl
     ``{'cores': {process: cores}, 'idle': share, 'real_time_factor': x}`` over ``seconds``
     after ``settle_s``, the traffic counted over ``capture_s``; after the load, with the graph
     at full pace, ``discovery_probes`` new participants (:meth:`Observer.probe_discovery`).
-    ``layout``: the bring-up's (``bringup.LAYOUTS``) or ``composed``; the floor has the same
-    processes. ``executor`` names what the processes spin on (``runner.EXECUTORS``; None:
-    ``runner.DEFAULT_EXECUTOR``). ``extra_environment`` goes to every process of the graph
-    (another source tree's ``PYTHONPATH``, say).
+    ``layout``: the bring-up's (``bringup.LAYOUTS``; None: its default) or ``composed``; the
+    floor has the same processes. ``executor`` names what the processes spin on
+    (``runner.EXECUTORS``; None: ``runner.DEFAULT_EXECUTOR``). ``extra_environment`` goes to
+    every process of the graph (another source tree's ``PYTHONPATH``, say).
     """
-    from hexapod_compliance.bringup import (LAYOUTS, NODES, override_arguments, start_processes,
-                                            stop_processes)
+    from hexapod_compliance.bringup import (DEFAULT_LAYOUT, LAYOUTS, NODES, override_arguments,
+                                            start_processes, stop_processes)
     from hexapod_compliance.nodes.runner import EXECUTOR_ENVIRONMENT
     environment = {**(extra_environment or {}),
                    **({EXECUTOR_ENVIRONMENT: executor} if executor else {})}
@@ -322,7 +321,7 @@ def measure_graph(scenario, layout='grouped', executor=None, seconds=15.0, settl
                     environment)}
                 groups = {'composed': NODES}
             else:
-                groups = LAYOUTS[layout]
+                groups = LAYOUTS[layout or DEFAULT_LAYOUT]
                 processes = start_processes(
                     scenario, logs, extra_environment=environment, groups=groups,
                     extra_arguments=override_arguments([f'socketcand_port={port}']))

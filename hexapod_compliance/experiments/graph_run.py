@@ -21,8 +21,8 @@ from hexapod_compliance.dds_environment import keep_dds_local
 from hexapod_compliance.experiments.scenarios import scenario as find_scenario
 from hexapod_compliance.names import (
     BODY_ACCOMMODATION, BODY_ODOM, CLOCK, CMD_VEL, CONTACT, DIAGNOSTICS, FOOT_REFERENCES,
-    FORCE_FILTERED, FORCE_RAW, IMPEDANCE_STATE, INSERTION_PHASE, INSERTION_STATE, JOINT_COMMAND,
-    JOINT_STATES, leg_topic, STANCE, TOOL_WRENCH)
+    FORCE_FILTERED, FORCE_RAW, IMPEDANCE_STATE, INSERTION_PHASE, INSERTION_START_SERVICE,
+    INSERTION_STATE, JOINT_COMMAND, JOINT_STATES, leg_topic, STANCE, TOOL_WRENCH)
 from hexapod_compliance.resources import resource_path
 import yaml
 
@@ -78,7 +78,6 @@ class ClockWatcher:
         from rosgraph_msgs.msg import Clock
         from std_srvs.srv import Trigger
 
-        from hexapod_compliance import names
         from hexapod_compliance.nodes import topics
         from hexapod_compliance.nodes.messages import stamp_seconds
         self.rclpy = rclpy
@@ -86,17 +85,17 @@ class ClockWatcher:
         self.node = rclpy.create_node('experiment_clock')
         self.seconds = None
         self.node.create_subscription(
-            Clock, names.CLOCK, lambda m: setattr(self, 'seconds', stamp_seconds(m.clock)),
+            Clock, CLOCK, lambda m: setattr(self, 'seconds', stamp_seconds(m.clock)),
             topics.CLOCK_QOS)
         self.recorded = set()
         self.tool_stamp, self.tool_steady_since = None, None
         self.node.create_subscription(
-            WrenchStamped, names.TOOL_WRENCH,
+            WrenchStamped, TOOL_WRENCH,
             lambda m: self._on_tool(stamp_seconds(m.header.stamp)), topics.SENSOR_QOS)
-        self.node.create_subscription(DiagnosticArray, names.DIAGNOSTICS, self._on_diagnostics,
+        self.node.create_subscription(DiagnosticArray, DIAGNOSTICS, self._on_diagnostics,
                                       topics.STATE_QOS)
         self.trigger = Trigger
-        self.start_insertion = self.node.create_client(Trigger, names.INSERTION_START_SERVICE)
+        self.start_insertion = self.node.create_client(Trigger, INSERTION_START_SERVICE)
         self.insertion_answer = None
         self.insertion_refusals = []
         self.executor = SingleThreadedExecutor()

@@ -24,8 +24,8 @@ from hexapod_compliance.bags.storage import TYPESTORE
 from hexapod_compliance.dds_environment import keep_dds_local
 from hexapod_compliance.locomotion.body import HEXAPOD_LEGS, joint_names, RIG_LEGS
 from hexapod_compliance.names import (
-    BAG_PLAYER_PAUSE_SERVICE, FOOT_REFERENCES, FORCE_FILTERED, FORCE_RAW, IMPEDANCE_STATE,
-    JOINT_COMMAND, JOINT_STATES, leg_topic)
+    BAG_PLAYER_PAUSE_SERVICE, DIAGNOSTICS, FOOT_REFERENCES, FORCE_FILTERED, FORCE_RAW,
+    IMPEDANCE_STATE, JOINT_COMMAND, JOINT_STATES, leg_topic)
 from hexapod_compliance.overrides import parse_overrides
 from hexapod_compliance.robot_messages import feet_wrenches, impedance_rows
 import numpy as np
@@ -126,7 +126,6 @@ def _wait_until_played(processes, logs, watched):
     from rclpy.executors import SingleThreadedExecutor
     from std_srvs.srv import SetBool
     from diagnostic_msgs.msg import DiagnosticArray
-    from hexapod_compliance import names
     from hexapod_compliance.nodes import topics
     rclpy.init(args=[])
     node = rclpy.create_node('retune_watch')
@@ -134,7 +133,7 @@ def _wait_until_played(processes, logs, watched):
     executor.add_node(node)
     state = {}
     node.create_subscription(
-        DiagnosticArray, names.DIAGNOSTICS,
+        DiagnosticArray, DIAGNOSTICS,
         lambda m: state.update({s.name: s.message for s in m.status}), topics.STATE_QOS)
 
     def spin_until(condition, timeout):

@@ -102,7 +102,6 @@ class JointServo:
         self.parameters = MotorParameters() if parameters is None else parameters
         self.position_gain = float(position_gain)
         self.velocity_gain = float(velocity_gain)
-        self._back_emf = self.parameters.back_emf_constant
 
     def step(self, target, position, velocity, powered=True):
         """
@@ -115,7 +114,7 @@ class JointServo:
         motor_speed = p.gear_ratio * velocity
         command = self.position_gain * (target - position) - self.velocity_gain * velocity
         voltage = np.where(powered, np.clip(command, -p.supply_voltage, p.supply_voltage), 0.0)
-        current = np.where(powered, np.clip((voltage - self._back_emf * motor_speed)
+        current = np.where(powered, np.clip((voltage - p.back_emf_constant * motor_speed)
                                             / p.armature_resistance,
                                             -p.current_limit, p.current_limit), 0.0)
         torque = p.efficiency * p.gear_ratio * (

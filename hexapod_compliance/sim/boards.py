@@ -3,8 +3,10 @@
 """
 Simulated LPC2368-style leg boards: they answer on the CAN bus as the real boards do.
 
-A board owns one leg's three joint servos (:class:`~hexapod_compliance.hardware.motor.JointServo`)
-and its foot force sensor. It obeys the commands of the protocol, follows position setpoints,
+A board owns one leg's three joints and its foot force sensor: it gives its servos their target
+(:meth:`SimulatedBoard.servo_target`; the simulation steps the servo law,
+:class:`~hexapod_compliance.hardware.motor.JointServo`, for every board's joints at once) and
+keeps their currents and energy. It obeys the commands of the protocol, follows position setpoints,
 and sends feedback, force and heartbeat frames at their rates. Disturbances for experiments and
 fault tests are scheduled on it: force spikes, sensor dropouts, a stopped heartbeat, a reset.
 No I/O here: the simulation hands frames in and takes frames out.
@@ -14,7 +16,6 @@ from dataclasses import dataclass, field
 import math
 
 from hexapod_compliance.hardware import protocol
-from hexapod_compliance.hardware.motor import JointServo
 from hexapod_compliance.hardware.protocol import BoardState, Command, Fault
 import numpy as np
 
@@ -104,16 +105,13 @@ class SimulatedBoard:
         Joint limits (rad); setpoints are clamped into them and the fault bit set.
     feedback_rate_hz, force_rate_hz, heartbeat_rate_hz : float
         Rates of the frames the board sends.
-    servo : JointServo or None
-        The servo law of its three joints (a default :class:`JointServo` if None).
 
     """
 
     def __init__(self, node, limits, feedback_rate_hz=100.0, force_rate_hz=100.0,
-                 heartbeat_rate_hz=10.0, disturbances=None, seed=0, servo=None):
+                 heartbeat_rate_hz=10.0, disturbances=None, seed=0):
         self.node = int(node)
         self.limits = np.asarray(limits, dtype=float)
-        self.servo = JointServo() if servo is None else servo
         self.periods = {'feedback': 1.0 / feedback_rate_hz, 'force': 1.0 / force_rate_hz,
                         'heartbeat': 1.0 / heartbeat_rate_hz}
         self.disturbances = Disturbances() if disturbances is None else disturbances
@@ -203,14 +201,6 @@ class SimulatedBoard:
         """Keep a servo step's currents (A, three joints); integrate its total power (W)."""
         self.energy_j += dt * power
         self.currents = list(currents)
-
-    def torques(self, positions, velocities, now, dt):
-        """Compute the joint torques, N m, and integrate the electrical energy."""
-        target = self.servo_target(positions, now)
-        output = self.servo.step(positions if target is None else target, np.asarray(positions),
-                                 np.asarray(velocities), target is not None)
-        self.account(output.current.tolist(), float(np.sum(output.power)), dt)
-        return output.torque.tolist()
 
     def frames_due(self, now, positions, velocities, foot_wrench):
         """Return the frames this board sends at ``now``: feedback, force, heartbeat."""

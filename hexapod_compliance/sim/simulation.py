@@ -7,7 +7,7 @@ THIS IS A SIMULATOR. It answers on the bus like the real boards; never connect i
 with real boards on it.
 
 Each physics step (1 kHz by default): frames waiting on the bus are decoded and handed to the
-boards; each board's servos turn its joint setpoints into torques through the motor model;
+boards; the servo law turns every board's joint targets into torques through the motor model;
 each foot gets the force of the ground under it (:mod:`hexapod_compliance.sim.terrain`, applied
 with ``applyExternalForce``: foot-ground collision is not used, so soil can sink plastically);
 PyBullet steps; the boards send the frames that are due.
@@ -122,7 +122,7 @@ class HardwareSimulation:
         self.servo = JointServo()
         """The boards' servo law, stepped for all joints of the robot in one call."""
         self.boards = {leg: SimulatedBoard(node, self.geometry.leg(leg).kinematics.limits,
-                                           disturbances=disturbances.get(leg), servo=self.servo,
+                                           disturbances=disturbances.get(leg),
                                            seed=1000 * int(seed) + node,
                                            **options)
                        for node, leg in enumerate(self.geometry.leg_names, start=1)}
