@@ -13,7 +13,7 @@ from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parent.parent / 'hexapod_compliance'
 LAYERS = (
-    ('frames', 'names', 'freshness', 'robot_messages', 'resources', 'dds_environment',
+    ('bounds', 'frames', 'names', 'freshness', 'robot_messages', 'resources', 'dds_environment',
      'overrides'),
     ('control', 'sensing', 'hardware'),
     ('locomotion',),

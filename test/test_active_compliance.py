@@ -7,7 +7,7 @@ import math
 from hexapod_compliance.control.active_compliance import compliance_reference, SinkageEstimator
 from hexapod_compliance.control.force_tracking import ForceTrackingConfig, ForceTrackingController
 from hexapod_compliance.locomotion.body import hexapod_geometry
-from hexapod_compliance.locomotion.gait import GaitGenerator, GaitParameters
+from hexapod_compliance.locomotion.gait import GaitGenerator, GaitInputs, GaitParameters
 from hexapod_compliance.sim.point_foot import simulate_point_foot
 from hexapod_compliance.sim.soil import ElasticSoil
 from hypothesis import given, settings, strategies as st
@@ -109,8 +109,9 @@ def test_the_gait_learns_the_sinkage_lowers_the_stance_feet_and_lifts_the_swing_
                  for leg in geometry.leg_names}       # touchdown, then the planned loads
         feet = {leg: geometry.nominal_foot(leg) - np.array([0.0, 0.0, loads[leg] / stiffness])
                 for leg in geometry.leg_names}
-        plans = gait.update(0.01, np.zeros(3), 0.0, dict.fromkeys(geometry.leg_names, True), {},
-                            height, 0.0, walking=False, feet=feet, normal_forces=loads)
+        plans = gait.update(0.01, GaitInputs(
+            np.zeros(3), 0.0, dict.fromkeys(geometry.leg_names, True), {}, height, 0.0,
+            walking=False, feet=feet, normal_forces=loads))
     for leg, plan in plans.items():
         assert gait.sinkage[leg].stiffness == pytest.approx(stiffness, rel=1e-3)
         assert plan.reference[2] == pytest.approx(

@@ -6,17 +6,13 @@ import sys
 
 from hexapod_compliance.bringup import HARDWARE, NODES
 from hexapod_compliance.control.force_tracking import ForceTrackingConfig
-from hexapod_compliance.nodes import (
-    body_accommodation, force_filter, gait_generator, impedance_controller, leg_driver,
-    sim_hardware)
+from hexapod_compliance.nodes.runner import node_class
 from hexapod_compliance.resources import resource_path
 import pytest
 import yaml
 
-MODULES = (body_accommodation, force_filter, gait_generator, impedance_controller, leg_driver,
-           sim_hardware)
-SPECS = {module.__name__.rsplit('.', 1)[1]: module.STRUCTURAL + module.TUNABLE
-         for module in MODULES}
+SPECS = {node: node_class(node).PARAMETERS for node in NODES}
+"""Every node of the graph: what its ``--help`` and docs/nodes.md list."""
 COMMON = {'use_sim_time', 'legs'}
 FILES = sorted(p.name for p in resource_path('config').glob('*.yaml')
                if p.name != 'force_tracking.yaml')

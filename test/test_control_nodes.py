@@ -361,7 +361,7 @@ def test_a_velocity_command_keeps_its_age_when_the_clock_jumps_back():
     def commanded_at(seconds):
         clock.publish(Clock(clock=time_message(seconds)))
         assert graph.spin_until(lambda: abs(node.now() - seconds) < 1e-6, 2.0), node.now()
-        return node.body_velocity(node.now())[0][0]
+        return node.cycle.body_velocity(node.now())[0][0]
 
     try:
         assert graph.spin_until(lambda: cmd_vel.get_subscription_count() > 0, 5.0)
@@ -369,7 +369,7 @@ def test_a_velocity_command_keeps_its_age_when_the_clock_jumps_back():
         command = Twist()
         command.linear.x = -0.02
         cmd_vel.publish(command)
-        assert graph.spin_until(lambda: node.body_velocity(node.now())[0][0] < 0.0, 2.0)
+        assert graph.spin_until(lambda: node.cycle.body_velocity(node.now())[0][0] < 0.0, 2.0)
         assert commanded_at(100.3) == pytest.approx(-0.02)
         assert commanded_at(95.3) == pytest.approx(-0.02)       # back 5 s: still 0.3 s old
         assert commanded_at(95.8) == 0.0                        # 0.8 s old: stale

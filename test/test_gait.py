@@ -6,7 +6,8 @@ import math
 
 from hexapod_compliance.locomotion.body import hexapod_geometry, rig_geometry
 from hexapod_compliance.locomotion.gait import (
-    body_velocity, GaitGenerator, GaitParameters, PHASE_OFFSETS)
+    GaitGenerator, GaitInputs, GaitParameters, PHASE_OFFSETS)
+from hexapod_compliance.locomotion.gait_cycle import body_velocity
 import numpy as np
 import pytest
 
@@ -24,7 +25,7 @@ def walk(gait, seconds, ground=-0.2, velocity=None, transfer_forces=None, height
             [gait.parameters.nominal_speed if gait.started else 0.0, 0.0, 0.0]
         contacts = {leg: state.reference[2] <= ground + 1e-9
                     for leg, state in gait.legs.items()}
-        plans = gait.update(DT, v, 0.0, contacts, transfer_forces or {}, height, 0.0)
+        plans = gait.update(DT, GaitInputs(v, 0.0, contacts, transfer_forces or {}, height, 0.0))
         log.append(plans)
         if supports is not None:
             supports.append(gait.support)
@@ -150,11 +151,11 @@ def test_a_stance_begins_where_the_foot_touched_down(measured):
     feet = {'front': foot, 'rear': gait.legs['rear'].reference.copy()} if measured else None
     velocity = np.array([gait.parameters.nominal_speed, 0.0, 0.0])
     contacts = {'front': True, 'rear': True}
-    gait.update(DT, velocity, 0.0, contacts, {}, HEIGHT, 0.0, feet=feet)
+    gait.update(DT, GaitInputs(velocity, 0.0, contacts, {}, HEIGHT, 0.0, feet=feet))
     assert front.stance
     landed = np.r_[(foot if measured else swing_reference)[:2], swing_reference[2]]
     np.testing.assert_allclose(front.reference, landed, atol=1e-12)
-    gait.update(DT, velocity, 0.0, contacts, {}, HEIGHT, 0.0, feet=feet)
+    gait.update(DT, GaitInputs(velocity, 0.0, contacts, {}, HEIGHT, 0.0, feet=feet))
     np.testing.assert_allclose(front.reference, landed - velocity * DT, atol=1e-12)
 
 
@@ -242,7 +243,8 @@ def test_a_restarted_gait_goes_on_from_where_the_feet_stand(stopped_after_s):
     feet = {leg: state.reference.copy() for leg, state in earlier.legs.items()}
     restarted = GaitGenerator(rig_geometry())
     contacts = dict.fromkeys(feet, True)
-    log = [restarted.update(DT, [0.0, 0.0, 0.0], 0.0, contacts, {}, HEIGHT, 0.0, feet=feet)]
+    log = [restarted.update(DT, GaitInputs([0.0, 0.0, 0.0], 0.0, contacts, {}, HEIGHT, 0.0,
+                                           feet=feet))]
     for leg in feet:
         np.testing.assert_allclose(log[0][leg].reference[:2], feet[leg][:2], atol=1e-12)
     while not restarted.started:                          # stands for a load ramp, then goes
@@ -297,12 +299,14 @@ def test_a_foot_that_bounces_while_the_gait_waits_does_not_hold_the_start_for_ev
     gait = GaitGenerator(rig_geometry())
     for k in range(int(round(0.6 / DT))):
         bouncing = k % 15 >= 7                           # 80 ms off in every 150 ms
-        gait.update(DT, np.zeros(3), 0.0, {'front': not bouncing, 'rear': True}, {}, HEIGHT, 0.0)
+        gait.update(DT, GaitInputs(np.zeros(3), 0.0, {'front': not bouncing, 'rear': True}, {},
+                                   HEIGHT, 0.0))
     assert gait.started and gait.stand_interruptions == 0
     gait = GaitGenerator(rig_geometry())
     for k in range(int(round(1.0 / DT))):
         lifted = k % 50 >= 20                            # 300 ms off: off the ground
-        gait.update(DT, np.zeros(3), 0.0, {'front': not lifted, 'rear': True}, {}, HEIGHT, 0.0)
+        gait.update(DT, GaitInputs(np.zeros(3), 0.0, {'front': not lifted, 'rear': True}, {},
+                                   HEIGHT, 0.0))
     assert not gait.started and gait.stand_interruptions == 2
 
 
@@ -319,8 +323,8 @@ def test_a_steady_tilt_is_levelled_by_the_attitude_integral_within_its_limit():
     def right_minus_left(gait, seconds):
         contacts = dict.fromkeys(gait.legs, True)
         for _ in range(int(round(seconds / DT))):
-            plans = gait.update(DT, np.zeros(3), 0.0, contacts, {}, HEIGHT, 0.0,
-                                walking=False, attitude=(math.radians(1.0), 0.0, 0.0, 0.0))
+            plans = gait.update(DT, GaitInputs(np.zeros(3), 0.0, contacts, {}, HEIGHT, 0.0,
+                                walking=False, attitude=(math.radians(1.0), 0.0, 0.0, 0.0)))
         return sum(plans[leg].desired_force for leg in ('rf', 'rm', 'rr')) - \
             sum(plans[leg].desired_force for leg in ('lf', 'lm', 'lr'))
     # Without the integral the tilted feet alone shift some load to the right (the centre of
@@ -386,7 +390,7 @@ def test_a_lift_off_waits_while_the_feet_to_carry_the_body_are_not_down():
         lifted |= {leg for leg, state in gait.legs.items() if not state.stance}
         contacts = {leg: leg in first or (leg not in lifted) for leg in gait.legs}
         v = [gait.parameters.nominal_speed if gait.started else 0.0, 0.0, 0.0]
-        plans = gait.update(DT, v, 0.0, contacts, {}, HEIGHT, 0.0)
+        plans = gait.update(DT, GaitInputs(v, 0.0, contacts, {}, HEIGHT, 0.0))
     assert gait.started and set(second) <= lifted       # the second tripod stepped ...
     assert not lifted & set(first)                       # ... the first never left the ground
     assert gait.waiting and gait.support.balanced        # it waits, carrying the body ...
@@ -419,7 +423,7 @@ def test_a_waiting_gait_comes_down_to_a_foot_that_cannot_reach_the_ground_and_wa
                     for leg, state in gait.legs.items()}
         v = [parameters.nominal_speed if gait.started else 0.0, 0.0, 0.0]
         phase = gait.phase
-        gait.update(DT, v, 0.0, contacts, {}, HEIGHT, 0.0)
+        gait.update(DT, GaitInputs(v, 0.0, contacts, {}, HEIGHT, 0.0))
         waited += gait.waiting
         offsets.append(gait.height_offset)
         swings += in_stance and not gait.legs['rf'].stance
@@ -437,8 +441,8 @@ def stand_still(gait, seconds, **kwargs):
     contacts = dict.fromkeys(gait.legs, True)
     plans = None
     for _ in range(int(round(seconds / DT))):
-        plans = gait.update(DT, kwargs.pop('velocity', [0.0, 0.0, 0.0]), 0.0, contacts, {},
-                            HEIGHT, 0.0, **kwargs)
+        plans = gait.update(DT, GaitInputs(kwargs.pop('velocity', [0.0, 0.0, 0.0]), 0.0,
+                                           contacts, {}, HEIGHT, 0.0, **kwargs))
     return plans
 
 
@@ -447,12 +451,12 @@ def test_a_vertical_velocity_raises_the_height_target_within_its_bound():
                                                             max_height_offset_m=0.03))
     contacts = dict.fromkeys(gait.legs, True)
     for _ in range(100):                                   # 1 s up at 2 cm/s
-        plans = gait.update(DT, [0.0, 0.0, 0.02], 0.0, contacts, {}, HEIGHT, 0.0)
+        plans = gait.update(DT, GaitInputs([0.0, 0.0, 0.02], 0.0, contacts, {}, HEIGHT, 0.0))
     assert gait.height_offset == pytest.approx(0.02)
     total = sum(plan.desired_force for plan in plans.values())
     assert total == pytest.approx(48.0 + gait.parameters.height_gain_n_per_m * 0.02, abs=0.2)
     for _ in range(100):                                   # 1 s more: stops at 3 cm
-        gait.update(DT, [0.0, 0.0, 0.02], 0.0, contacts, {}, HEIGHT, 0.0)
+        gait.update(DT, GaitInputs([0.0, 0.0, 0.02], 0.0, contacts, {}, HEIGHT, 0.0))
     assert gait.height_offset == pytest.approx(0.03)
     with pytest.raises(ValueError, match='max_height_offset_m'):
         gait.configure(max_height_offset_m=0.5)
@@ -505,8 +509,8 @@ def test_a_gait_started_with_a_foot_in_the_air_lowers_it_to_the_ground_then_walk
     log = []
     for _ in range(int(10.0 / DT)):
         contacts = {'front': front.reference[2] <= ground + 1e-9, 'rear': True}
-        log.append(gait.update(DT, [0.0, 0.0, 0.0], 0.0, contacts, {}, HEIGHT, 0.0,
-                               feet=feet))
+        log.append(gait.update(DT, GaitInputs([0.0, 0.0, 0.0], 0.0, contacts, {}, HEIGHT, 0.0,
+                               feet=feet)))
         if gait.started:
             break
     assert not log[0]['front'].stance and log[0]['front'].searching
@@ -516,9 +520,9 @@ def test_a_gait_started_with_a_foot_in_the_air_lowers_it_to_the_ground_then_walk
     assert np.all(np.diff(heights) <= 1e-12) and heights[-1] <= ground + 1e-9
     # A robot on its stand holds the nominal stance, feet in the air but not raised: unchanged.
     on_stand = GaitGenerator(rig_geometry())
-    plans = on_stand.update(DT, [0.0, 0.0, 0.0], 0.0, dict.fromkeys(feet, False), {}, HEIGHT,
-                            0.0, feet={name: leg.neutral.copy()
-                                       for name, leg in on_stand.legs.items()})
+    plans = on_stand.update(DT, GaitInputs(
+        [0.0, 0.0, 0.0], 0.0, dict.fromkeys(feet, False), {}, HEIGHT, 0.0,
+        feet={name: leg.neutral.copy() for name, leg in on_stand.legs.items()}))
     assert all(plan.stance and not plan.searching for plan in plans.values())
 
 
@@ -528,7 +532,7 @@ def test_the_rig_on_its_rails_takes_no_sideways_motion_and_no_turn():
     start = {leg: state.reference.copy() for leg, state in gait.legs.items()}
     contacts = dict.fromkeys(gait.legs, True)
     for _ in range(100):
-        gait.update(DT, [0.02, 0.1, 0.01], 0.5, contacts, {}, HEIGHT, 0.0, yaw=0.3)
+        gait.update(DT, GaitInputs([0.02, 0.1, 0.01], 0.5, contacts, {}, HEIGHT, 0.0, yaw=0.3))
     for leg, state in gait.legs.items():
         np.testing.assert_allclose(state.reference, start[leg] - [0.02, 0.0, 0.01], atol=1e-9)
 
@@ -572,7 +576,7 @@ def test_a_waiting_gait_comes_down_to_a_stance_foot_hanging_at_its_reach(above_r
             contacts['rf'] = hanging_since - gait.height_offset >= 0.002 - 1e-9
             feet['rf'] = _reach_below(gait, 'rf', rf.reference) + [0.0, 0.0, above_reach_m]
         v = [parameters.nominal_speed if gait.started else 0.0, 0.0, 0.0]
-        gait.update(DT, v, 0.0, contacts, {}, HEIGHT, 0.0, feet=feet)
+        gait.update(DT, GaitInputs(v, 0.0, contacts, {}, HEIGHT, 0.0, feet=feet))
         out_of_reach |= set(gait.out_of_reach)
         waited += gait.waiting
     assert hanging_since is not None and waited > 0

@@ -143,7 +143,8 @@ def test_a_non_finite_force_is_refused_and_changes_nothing(bad):
 
 @pytest.mark.parametrize('changes, message', [
     ({'law': 'spiral'}, 'law'), ({'max_force_n': 0.5}, 'max_force_n'),
-    ({'normal_force_n': 50.0}, 'below max_force_n'), ({'contour_speed_mps': -0.1}, 'non-neg'),
+    ({'normal_force_n': 50.0}, 'below max_force_n'),
+    ({'contour_speed_mps': -0.1}, r'contour_speed_mps must lie in \[0, 0.1\]'),
     ({'gains': (0.1, -0.1, 0.0)}, 'gains')])
 def test_invalid_parameters_are_refused_and_the_old_ones_stay(changes, message):
     controller = InsertionController()

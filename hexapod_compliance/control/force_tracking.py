@@ -45,6 +45,7 @@ therefore start at or above the stiffest ground the foot will meet
 from dataclasses import dataclass, fields, replace
 import math
 
+from hexapod_compliance.bounds import bounded, check_bounds
 from hexapod_compliance.control.active_compliance import compliance_reference
 from hexapod_compliance.control.adaptive import GroundEstimator
 from hexapod_compliance.control.contact_stiffness import PRESSING, SecantStiffness, UNLOADING
@@ -83,15 +84,15 @@ class ForceTrackingConfig:
     """
 
     mode: str = 'fuzzy_adaptive'
-    m_d: float = 1.0
-    b_d: float = 150.0
-    k_d: float = 200.0
-    beta: float = 1.0
-    xi0: float = 80.0
-    xi_min: float = 10.0
-    xi_max: float = 400.0
+    m_d: float = bounded(1.0, 0.001, 100.0)
+    b_d: float = bounded(150.0, 0.001, 100000.0)
+    k_d: float = bounded(200.0, 0.001, 1000000.0)
+    beta: float = bounded(1.0, 1e-06, 1000.0)
+    xi0: float = bounded(80.0, 0.001, 100000.0)
+    xi_min: float = bounded(10.0, 0.001, 100000.0)
+    xi_max: float = bounded(400.0, 0.001, 100000.0)
     xi_update: str = 'incremental'
-    k_e0: float = 1.0e4
+    k_e0: float = bounded(1.0e4, 1.0, 100000000.0)
     contact_stiffness: float = 2.0e5
     pressing_stiffness: str = 'observed'
     stiffness_margin: float = 4.0
@@ -100,15 +101,15 @@ class ForceTrackingConfig:
     pressing_travel_m: float = 1.0e-4
     reference_form: str = 'setpoint'
     search_speed_mps: float = 0.02
-    compliance_m_per_n: float = 2.0e-4
-    compliance_time_s: float = 0.08
-    k_e_min: float = 50.0
-    k_e_max: float = 1.0e7
-    x_e_min: float = -0.1
-    x_e_max: float = 0.5
-    gamma_dev_f: float = 50.0
-    gamma_inc_f: float = 0.4
-    gamma_delta_xi: float = 5.0
+    compliance_m_per_n: float = bounded(2.0e-4, 1e-06, 0.1)
+    compliance_time_s: float = bounded(0.08, 0.001, 5.0)
+    k_e_min: float = bounded(50.0, 1.0, 100000000.0)
+    k_e_max: float = bounded(1.0e7, 1.0, 1000000000.0)
+    x_e_min: float = bounded(-0.1, -1.0, 1.0)
+    x_e_max: float = bounded(0.5, -1.0, 1.0)
+    gamma_dev_f: float = bounded(50.0, 0.001, 10000.0)
+    gamma_inc_f: float = bounded(0.4, 0.0001, 1000.0)
+    gamma_delta_xi: float = bounded(5.0, 0.0001, 10000.0)
 
     def validated(self):
         """Return self, or raise :class:`ValueError` saying which field is invalid and why."""
@@ -122,14 +123,9 @@ class ForceTrackingConfig:
                              f'{self.reference_form!r}')
         if self.xi_update not in XI_UPDATE_FORMS:
             raise ValueError(f'xi_update must be one of {XI_UPDATE_FORMS}, got {self.xi_update!r}')
-        for field in fields(self):
-            value = getattr(self, field.name)
-            if isinstance(value, float) and not math.isfinite(value):
-                raise ValueError(f'{field.name} must be finite, got {value}')
-        for name in ('m_d', 'b_d', 'k_d', 'beta', 'xi_min', 'k_e_min', 'contact_stiffness',
-                     'stiffness_margin', 'pressing_stiffness_min', 'pressing_window_s',
-                     'pressing_travel_m', 'search_speed_mps', 'gamma_dev_f', 'gamma_inc_f',
-                     'gamma_delta_xi', 'compliance_m_per_n', 'compliance_time_s'):
+        check_bounds(self)
+        for name in ('contact_stiffness', 'stiffness_margin', 'pressing_stiffness_min',
+                     'pressing_window_s', 'pressing_travel_m', 'search_speed_mps'):
             if getattr(self, name) <= 0.0:
                 raise ValueError(f'{name} must be positive, got {getattr(self, name)}')
         if not self.xi_min <= self.xi0 <= self.xi_max:

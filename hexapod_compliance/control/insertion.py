@@ -37,6 +37,7 @@ from dataclasses import dataclass, fields, replace
 import enum
 import math
 
+from hexapod_compliance.bounds import bounded, check_bounds
 from hexapod_compliance.control.accommodation import Accommodation, limit_speed
 from hexapod_compliance.frames import roll_pitch_yaw, rotation_matrix, TOOL_AXIS
 import numpy as np
@@ -77,50 +78,41 @@ class InsertionParameters:
     """Constants of the insertion, SI units."""
 
     law: str = 'normal_tangent'
-    normal_force_n: float = 5.0
-    normal_gain_mps_per_n: float = 0.004
-    contour_speed_mps: float = 0.015
+    normal_force_n: float = bounded(5.0, 0.0, 50.0)
+    normal_gain_mps_per_n: float = bounded(0.004, 0.0, 0.05)
+    contour_speed_mps: float = bounded(0.015, 0.0, 0.1)
     gains: tuple = (0.0, 0.0, 0.0)
     programmed_force: tuple = (0.0, 0.0, 0.0)
-    contact_force_n: float = 1.0
-    entry_axial_ratio: float = 0.3
-    entry_dwell_s: float = 0.25
-    entry_gain_mps_per_n: float = 0.002
-    insert_speed_mps: float = 0.015
-    insertion_depth_m: float = 0.03
-    max_force_n: float = 40.0
-    contact_timeout_s: float = 0.5
-    max_travel_m: float = 0.2
-    backoff_distance_m: float = 0.03
-    backoff_speed_mps: float = 0.02
-    max_speed_mps: float = 0.03
-    friction_coefficient: float = 0.0
+    contact_force_n: float = bounded(1.0, 0.1, 50.0)
+    entry_axial_ratio: float = bounded(0.3, 0.0, 0.95)
+    entry_dwell_s: float = bounded(0.25, 0.0, 5.0)
+    entry_gain_mps_per_n: float = bounded(0.002, 0.0, 0.05)
+    insert_speed_mps: float = bounded(0.015, 0.0, 0.1)
+    insertion_depth_m: float = bounded(0.03, 0.0, 0.3)
+    max_force_n: float = bounded(40.0, 1.0, 300.0)
+    contact_timeout_s: float = bounded(0.5, 0.01, 10.0)
+    max_travel_m: float = bounded(0.2, 0.01, 2.0)
+    backoff_distance_m: float = bounded(0.03, 0.0, 0.3)
+    backoff_speed_mps: float = bounded(0.02, 0.001, 0.1)
+    max_speed_mps: float = bounded(0.03, 0.001, 0.2)
+    friction_coefficient: float = bounded(0.0, 0.0, 0.95)
 
     def validated(self):
-        """Return self, or raise :class:`ValueError` saying what is wrong."""
+        """
+        Return self, or raise :class:`ValueError` saying what is wrong.
+
+        Each number within its bounds (stated on the field, also the node's parameter range),
+        the forces in order: contact < normal < abort.
+        """
         if self.law not in LAWS:
             raise ValueError(f'law must be one of {LAWS}, got {self.law!r}')
-        for item in fields(self):
-            value = getattr(self, item.name)
-            if item.name in ('law', 'gains', 'programmed_force'):
-                continue
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f'{item.name} must be finite and non-negative, got {value}')
-        for name in ('contact_force_n', 'max_force_n', 'contact_timeout_s', 'max_travel_m',
-                     'backoff_speed_mps', 'max_speed_mps'):
-            if not getattr(self, name) > 0.0:
-                raise ValueError(f'{name} must be positive, got {getattr(self, name)}')
+        check_bounds(self)
         if self.max_force_n <= self.contact_force_n:
             raise ValueError(f'max_force_n ({self.max_force_n}) must exceed contact_force_n '
                              f'({self.contact_force_n})')
         if self.normal_force_n >= self.max_force_n:
             raise ValueError(f'normal_force_n ({self.normal_force_n}) must stay below '
                              f'max_force_n ({self.max_force_n})')
-        if not self.friction_coefficient < 1.0:
-            raise ValueError(f'friction_coefficient must lie below 1, got '
-                             f'{self.friction_coefficient}')
-        if not self.entry_axial_ratio < 1.0:
-            raise ValueError(f'entry_axial_ratio must lie below 1, got {self.entry_axial_ratio}')
         Accommodation(self.gains, self.programmed_force, self.max_speed_mps)
         return self
 

@@ -5,14 +5,16 @@ Lockstep experiments: the simulation and the graph's core classes stepped togeth
 
 The same pieces as the node graph, in one thread: the PyBullet stand-in with its boards on a
 python-can ``virtual`` bus, the driver logic on the other end of that bus
-(:class:`~hexapod_compliance.hardware.driver.LegDriver`: protocol, clamping, watchdog), one
+(:class:`~hexapod_compliance.hardware.driver.LegDriver`: protocol, clamping, watchdog, through
+the node's :class:`~hexapod_compliance.hardware.bus_link.BusLink`), one
 :class:`~hexapod_compliance.sensing.foot_force.FootForceFilter` and one
-:class:`~hexapod_compliance.control.leg_controller.LegController` per leg, and the
-:class:`~hexapod_compliance.locomotion.gait.GaitGenerator`, all configured from the scenario's
-parameter file. Every control period the physics advances ``physics_rate / control_rate``
-steps, the frames on the bus are decoded, the new force samples filtered, the gait planned and
-each leg's command sent as a setpoint frame. Deterministic for a seed (the sensor noise), and
-as fast as the machine allows.
+:class:`~hexapod_compliance.control.leg_cycle.LegCycle` (the controller with its hold rule) per
+leg, and the :class:`~hexapod_compliance.locomotion.gait.GaitGenerator` with its command sum,
+limits and pause (:class:`~hexapod_compliance.locomotion.gait_cycle.GaitCycle`), all configured
+from the scenario's parameter file. Every control period the physics advances
+``physics_rate / control_rate`` steps, the frames on the bus are decoded, the new force samples
+filtered, the gait planned and each leg's command sent as a setpoint frame. Deterministic for a
+seed (the sensor noise), and as fast as the machine allows.
 """
 
 import itertools
@@ -26,12 +28,18 @@ from hexapod_compliance.control.force_tracking import ForceTrackingConfig
 from hexapod_compliance.control.insertion import (
     axial_position, InsertionController, InsertionParameters, Phase)
 from hexapod_compliance.control.leg_controller import LegController
+from hexapod_compliance.control.leg_cycle import LegCycle, REFERENCE_TIMEOUT_S, SENSOR_TIMEOUT_S
 from hexapod_compliance.frames import roll_pitch_yaw, tool_wrench_on_body
+from hexapod_compliance.hardware.bus import BusSettings
+from hexapod_compliance.hardware.bus_link import BusLink
 from hexapod_compliance.hardware.driver import LegDriver
 from hexapod_compliance.hardware.motor import MotorParameters
-from hexapod_compliance.hardware.protocol import BoardState, Command, Frame
+from hexapod_compliance.hardware.protocol import BoardState, Command
 from hexapod_compliance.locomotion.body import geometry_for, joint_names, TUBE_RADIUS
-from hexapod_compliance.locomotion.gait import GaitGenerator, GaitParameters
+from hexapod_compliance.locomotion.gait import GaitGenerator, GaitInputs, GaitParameters
+from hexapod_compliance.locomotion.gait_cycle import (
+    CONTROLLER_TIMEOUT_S, GaitCycle, MAX_SPEED_MPS, MAX_YAW_RATE, VELOCITY_SOURCES,
+    VELOCITY_TIMEOUT_S, VelocityCommands)
 from hexapod_compliance.sensing.foot_force import FootForceFilter
 from hexapod_compliance.sim.boards import parse_disturbances, TOOL_NODE
 from hexapod_compliance.sim.simulation import HardwareSimulation
@@ -91,7 +99,6 @@ class LockstepExperiment:
         self.dt = self.steps_per_cycle / physics_rate_hz
         channel = f'lockstep-{os.getpid()}-{next(_channels)}'
         self.board_bus = can.Bus(interface='virtual', channel=channel)
-        self.driver_bus = can.Bus(interface='virtual', channel=channel)
         self.simulation = HardwareSimulation(
             self.robot, sim_values.get('terrain', 'hard'), self.board_bus, physics_rate_hz,
             board_options={name: float(sim_values[name]) for name in BOARD_RATES
@@ -100,6 +107,8 @@ class LockstepExperiment:
             obstacles=sim_values.get('obstacles', ''),
             funnel_offset=sim_values['funnel_offset_m'] if sim_values.get('funnel') else None,
             body_height=float(sim_values.get('stand_height_m', 0.0)) or None)
+        self.link = BusLink(BusSettings('virtual', channel), clock=lambda: self.simulation.time)
+        self.link.ensure_open()
         self.driver = LegDriver({leg: (index + 1, self.geometry.leg(leg).kinematics.limits)
                                  for index, leg in enumerate(self.legs)},
                                 tool_node=None if self.insertion is None else TOOL_NODE)
@@ -109,14 +118,22 @@ class LockstepExperiment:
             float(filter_values.get('contact_threshold_n', 0.5)),
             float(filter_values.get('contact_hysteresis_n', 0.2))) for leg in self.legs}
         config = ForceTrackingConfig.from_mapping(control_values)
-        self.controllers = {leg: LegController(self.geometry.leg(leg), config)
-                            for leg in self.legs}
+        self.cycles = {leg: LegCycle(
+            LegController(self.geometry.leg(leg), config),
+            float(control_values.get('sensor_timeout_s', SENSOR_TIMEOUT_S)),
+            float(control_values.get('reference_timeout_s', REFERENCE_TIMEOUT_S)))
+            for leg in self.legs}
         self.gait = GaitGenerator(self.geometry, GaitParameters.from_mapping(gait_values))
-        self.walking = bool(gait_values.get('walking', False))
+        self.gait_cycle = GaitCycle(
+            self.gait, bool(gait_values.get('walking', False)),
+            VelocityCommands(VELOCITY_SOURCES, float(gait_values.get('velocity_timeout_s',
+                                                                     VELOCITY_TIMEOUT_S))),
+            float(gait_values.get('max_speed_mps', MAX_SPEED_MPS)),
+            float(gait_values.get('max_yaw_rate', MAX_YAW_RATE)),
+            float(gait_values.get('controller_timeout_s', CONTROLLER_TIMEOUT_S)))
         self.command = np.zeros(4)
         """The operator's ``(vx, vy, vz, yaw rate)`` (m/s, rad/s, base_link), as ``/cmd_vel``:
-        added to the nominal speed and kept by the gait to a stride per stance
-        (``gait_generator``'s ``max_speed_mps`` is not applied here)."""
+        summed with the others and limited as ``gait_generator`` does (:class:`GaitCycle`)."""
         self.tool_load = bool(gait_values.get('tool_load', False)) and self.insertion is not None
         self.filtered = {leg: np.zeros(6) for leg in self.legs}
         self.raw = {leg: np.zeros(6) for leg in self.legs}
@@ -134,7 +151,7 @@ class LockstepExperiment:
         """Release PyBullet and the buses."""
         self.simulation.close()
         self.board_bus.shutdown()
-        self.driver_bus.shutdown()
+        self.link.close()
 
     def __enter__(self):
         return self
@@ -147,17 +164,9 @@ class LockstepExperiment:
         """Seconds since the robot left its stand (negative before)."""
         return self.simulation.time - (self.start_time if self.start_time is not None else 0.0)
 
-    def _send(self, frame):
-        if frame is not None:
-            self.driver_bus.send(can.Message(arbitration_id=frame.arbitration_id,
-                                             data=frame.data, is_extended_id=False))
-
     def _receive(self, now):
-        while True:
-            message = self.driver_bus.recv(timeout=0.0)
-            if message is None:
-                return
-            self.driver.handle_frame(Frame(message.arbitration_id, bytes(message.data)), now)
+        while (frame := self.link.receive(0.0)) is not None:
+            self.driver.handle_frame(frame, now)
 
     def _advance(self):
         for _ in range(self.steps_per_cycle):
@@ -170,7 +179,7 @@ class LockstepExperiment:
             if self.simulation.time > STARTUP_TIMEOUT_S:
                 raise RuntimeError('the simulated boards sent no heartbeat')
             self._advance()
-        self._send(self.driver.command(Command.ENABLE, self.simulation.time))
+        self.link.send([self.driver.command(Command.ENABLE, self.simulation.time)])
         while self.simulation.on_stand:
             self._advance()
         self.start_time = self.simulation.time
@@ -197,39 +206,42 @@ class LockstepExperiment:
             filtered, contact, _ = self.filters[leg].step(self.raw[leg])
             self.filtered[leg], self.contacts[leg] = filtered.copy(), contact
         position, orientation, linear, angular = self.simulation.body_pose()
-        forward = self.gait.parameters.nominal_speed if self.walking and self.gait.started \
-            else 0.0
-        velocity = np.array([forward, 0.0, 0.0]) + self.command[:3]
-        yaw_rate = float(self.command[3])
+        commands = self.gait_cycle.commands
+        commands.offer('cmd_vel', self.command, now)
         if self.insertion is not None:
-            velocity = velocity + self._insert(t, position, orientation)
+            commands.offer('accommodation', (*self._insert(t, position, orientation), 0.0), now)
+        self.gait_cycle.emergency_stopped = self.driver.emergency_stopped
         outgoing = []
         roll, pitch, yaw = roll_pitch_yaw(orientation)
-        plans = self.gait.update(self.dt, velocity, yaw_rate, self.contacts,
-                                 {leg: float(self.filtered[leg][0]) for leg in self.legs},
-                                 float(position[2]), float(linear[2]),
-                                 walking=self.walking or bool(np.any(velocity) or yaw_rate),
-                                 attitude=(roll, pitch, angular[0], angular[1]),
-                                 feet={leg: self.geometry.leg(leg).foot_in_body(
-                                     self.driver.boards[leg].positions) for leg in self.legs},
-                                 normal_forces={leg: float(self.filtered[leg][2])
-                                                for leg in self.legs}, yaw=yaw,
-                                 external_wrench=tool_wrench_on_body(self.driver.tool_wrench)
-                                 if self.tool_load else None)
-        for leg, plan in plans.items():
-            board = self.driver.boards[leg]
+        plans = self.gait_cycle.step(now, self.dt, GaitInputs(
+            contacts=dict(self.contacts),
+            transfer_forces={leg: float(self.filtered[leg][0]) for leg in self.legs},
+            height=float(position[2]), height_rate=float(linear[2]),
+            attitude=(roll, pitch, angular[0], angular[1]),
+            feet={leg: self.geometry.leg(leg).foot_in_body(self.driver.boards[leg].positions)
+                  for leg in self.legs},
+            normal_forces={leg: float(self.filtered[leg][2]) for leg in self.legs}, yaw=yaw,
+            external_wrench=tool_wrench_on_body(self.driver.tool_wrench)
+            if self.tool_load else None))
+        for leg, plan in (plans or {}).items():       # None: paused before a first plan
             desired = self._commanded_force(leg, plan.desired_force, t)
-            command = self.controllers[leg].update(board.positions, self.filtered[leg],
-                                                   self.contacts[leg], plan.stance,
-                                                   plan.reference, desired, self.dt)
-            outgoing.append(self.driver.setpoint(leg, command.joints, now))
-            state = self.controllers[leg].tracking.state()
+            cycle = self.cycles[leg]
+            for name, value in (('joints', self.driver.boards[leg].positions),
+                                ('wrench', self.filtered[leg]), ('contact', self.contacts[leg]),
+                                ('stance', plan.stance), ('reference', plan.reference),
+                                ('desired_force', desired)):
+                cycle.store(name, value, now)
+            if cycle.step(now, self.dt)[0] is not None:
+                self.gait_cycle.followed(leg, now)
+            if cycle.last_command is not None:
+                outgoing.append(self.driver.setpoint(leg, cycle.last_command[1], now))
+            state = cycle.controller.tracking.state()
             self.trace.leg(leg).append(t, (
                 self.filtered[leg][2], self.raw[leg][2], desired, plan.stance,
                 self.contacts[leg], state[0], state[1], state[2], self.filtered[leg][0]))
         self.pending.append(outgoing)
-        for frame in self.pending.pop(0) + self.driver.watchdog(now):
-            self._send(frame)
+        self.link.send([frame for frame in self.pending.pop(0) + self.driver.watchdog(now)
+                        if frame is not None])
         self.trace.body.append(t, (*position, roll, pitch, yaw))
         row = []
         for leg in self.legs:

@@ -60,9 +60,10 @@ than ``clearance`` (the foot climbs out of what the soil gave under its load). `
 is 0 by default (hard ground needs none); the soft-soil scenario files turn it on.
 """
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 import math
 
+from hexapod_compliance.bounds import bounded, check_bounds
 from hexapod_compliance.control.accommodation import limit_speed
 from hexapod_compliance.control.active_compliance import SinkageEstimator
 from hexapod_compliance.control.force_distribution import (
@@ -98,32 +99,32 @@ class GaitParameters:
     """Gait timing and geometry, SI units (rig paper: 0.15 m, 0.2 m, 0.75, 8 s)."""
 
     gait: str = 'rig'
-    cycle_s: float = 8.0
-    duty_factor: float = 0.75
-    stride_m: float = 0.15
-    body_height_m: float = 0.2
-    clearance_m: float = 0.03
-    swing_lift_fraction: float = 0.0
-    load_ramp_s: float = 0.5
-    search_depth_m: float = 0.03
-    search_speed_mps: float = 0.02
-    obstacle_force_n: float = 8.0
-    obstacle_lift_speed_mps: float = 0.1
-    body_weight_n: float = 24.0
-    height_gain_n_per_m: float = 200.0
-    height_damping_n_s_per_m: float = 40.0
-    touchdown_force_n: float = 2.0
-    attitude_gain_nm_per_rad: float = 30.0
-    attitude_damping_nm_s_per_rad: float = 3.0
-    attitude_integral_nm_per_rad_s: float = 0.0
-    attitude_integral_limit_nm: float = 3.0
-    friction_coefficient: float = 0.5
-    max_leg_force_n: float = 60.0
-    support_margin_m: float = 0.02
-    sinkage_forgetting: float = 0.95
-    max_sinkage_m: float = 0.0
-    max_height_offset_m: float = 0.03
-    heading_gain_per_s: float = 0.0
+    cycle_s: float = bounded(8.0, 0.5, 60.0)
+    duty_factor: float = bounded(0.75, 0.5, 0.95)
+    stride_m: float = bounded(0.15, 0.01, 0.3)
+    body_height_m: float = bounded(0.2, 0.12, 0.24)
+    clearance_m: float = bounded(0.03, 0.0, 0.08)
+    swing_lift_fraction: float = bounded(0.0, 0.0, 0.4)
+    load_ramp_s: float = bounded(0.5, 0.01, 5.0)
+    search_depth_m: float = bounded(0.03, 0.0, 0.1)
+    search_speed_mps: float = bounded(0.02, 0.001, 0.2)
+    obstacle_force_n: float = bounded(8.0, 0.5, 200.0)
+    obstacle_lift_speed_mps: float = bounded(0.1, 0.001, 1.0)
+    body_weight_n: float = bounded(24.0, 1.0, 2000.0)
+    height_gain_n_per_m: float = bounded(200.0, 0.0, 100000.0)
+    height_damping_n_s_per_m: float = bounded(40.0, 0.0, 10000.0)
+    touchdown_force_n: float = bounded(2.0, 0.0, 50.0)
+    attitude_gain_nm_per_rad: float = bounded(30.0, 0.0, 1000.0)
+    attitude_damping_nm_s_per_rad: float = bounded(3.0, 0.0, 100.0)
+    attitude_integral_nm_per_rad_s: float = bounded(0.0, 0.0, 1000.0)
+    attitude_integral_limit_nm: float = bounded(3.0, 0.01, 100.0)
+    friction_coefficient: float = bounded(0.5, 0.05, 2.0)
+    max_leg_force_n: float = bounded(60.0, 1.0, 1000.0)
+    support_margin_m: float = bounded(0.02, 0.0, 0.2)
+    sinkage_forgetting: float = bounded(0.95, 0.5, 1.0)
+    max_sinkage_m: float = bounded(0.0, 0.0, 0.1)
+    max_height_offset_m: float = bounded(0.03, 0.0, 0.1)
+    heading_gain_per_s: float = bounded(0.0, 0.0, 10.0)
 
     @classmethod
     def from_mapping(cls, values):
@@ -131,32 +132,18 @@ class GaitParameters:
         return cls(**{k: v for k, v in values.items() if k in GAIT_FIELDS})
 
     def validated(self, legs):
-        """Return self, or raise :class:`ValueError` saying what is wrong."""
+        """
+        Return self, or raise :class:`ValueError` saying what is wrong.
+
+        Each field within its bounds (stated on the field, also the node's parameter range),
+        the gait one for ``legs``, two load ramps within a stance.
+        """
         if self.gait not in PHASE_OFFSETS:
             raise ValueError(f'gait must be one of {sorted(PHASE_OFFSETS)}, got {self.gait!r}')
         offsets = PHASE_OFFSETS[self.gait]
         if offsets and set(offsets) != set(legs):
             raise ValueError(f'gait {self.gait} is for legs {sorted(offsets)}, not {legs}')
-        if not 0.0 < self.sinkage_forgetting <= 1.0:
-            raise ValueError(f'sinkage_forgetting must lie in (0, 1], got '
-                             f'{self.sinkage_forgetting}')
-        if not 0.0 <= self.heading_gain_per_s <= 10.0:
-            raise ValueError(f'heading_gain_per_s must lie in [0, 10], got '
-                             f'{self.heading_gain_per_s}')
-        if not 0.0 <= self.max_height_offset_m <= 0.1:
-            raise ValueError(f'max_height_offset_m must lie in [0, 0.1], got '
-                             f'{self.max_height_offset_m}')
-        if not 0.0 <= self.max_sinkage_m <= 0.1:
-            raise ValueError(f'max_sinkage_m must lie in [0, 0.1], got {self.max_sinkage_m}')
-        if not 0.0 <= self.swing_lift_fraction <= 0.4:
-            raise ValueError(f'swing_lift_fraction must lie in [0, 0.4], got '
-                             f'{self.swing_lift_fraction}')
-        if not 0.5 <= self.duty_factor < 1.0:
-            raise ValueError(f'duty_factor must lie in [0.5, 1), got {self.duty_factor}')
-        for name in ('cycle_s', 'stride_m', 'body_height_m', 'load_ramp_s', 'body_weight_n',
-                     'friction_coefficient', 'max_leg_force_n', 'attitude_integral_limit_nm'):
-            if not getattr(self, name) > 0.0:
-                raise ValueError(f'{name} must be positive, got {getattr(self, name)}')
+        check_bounds(self)
         stance_s = self.duty_factor * self.cycle_s
         if 2.0 * self.load_ramp_s > stance_s:
             raise ValueError(f'load_ramp_s = {self.load_ramp_s} s does not fit twice in the '
@@ -174,8 +161,8 @@ class GaitParameters:
         Fastest body speed (m/s) whose support feet travel at most a stride in a stance.
 
         ``stride / (duty_factor cycle)``. Faster, the landing point (half a stance's travel
-        ahead) and the end of a stance leave the legs' reach: at the rig's former limit of
-        0.1 m/s the landing point was 0.3 m ahead, and a /cmd_vel flood flung the body 17 cm.
+        ahead) and the end of a stance leave the legs' reach, and the feet are strained out of
+        it: the body lurches.
         """
         return self.stride_m / (self.duty_factor * self.cycle_s)
 
@@ -196,6 +183,34 @@ class LegPlan:
     blocked: bool = False
     ground_force: np.ndarray = None
     """The distributed force on the foot (N, base_link axes); ``desired_force`` is its z."""
+
+
+@dataclass(frozen=True)
+class GaitInputs:
+    """
+    What one gait cycle is given: the commanded motion and the sensed body and feet.
+
+    ``velocity`` (m/s, base_link) and ``yaw_rate`` (rad/s) are the commanded body motion;
+    ``walking``: step (else stand); ``contacts`` and ``transfer_forces`` (N, force along the
+    body's x on each foot) come from the force sensors; ``height`` and ``height_rate`` are the
+    body's (m, m/s); ``attitude`` its ``(roll, pitch, roll rate, pitch rate)`` (rad, rad/s);
+    ``feet`` the measured foot positions (m, base_link) and ``normal_forces`` (N) their loads,
+    ``yaw`` the measured heading (rad); ``external_wrench`` ``(force, moment)`` (N, N m,
+    base_link, about the body's origin) a measured load on the body, such as the tube's.
+    """
+
+    velocity: tuple = (0.0, 0.0, 0.0)
+    yaw_rate: float = 0.0
+    contacts: dict = field(default_factory=dict)
+    transfer_forces: dict = field(default_factory=dict)
+    height: float = 0.2
+    height_rate: float = 0.0
+    walking: bool = True
+    attitude: tuple = (0.0, 0.0, 0.0, 0.0)
+    feet: dict = None
+    normal_forces: dict = None
+    yaw: float = None
+    external_wrench: tuple = None
 
 
 class _LegState:
@@ -428,31 +443,26 @@ class GaitGenerator:
         """Return the leg's phase in [0, 1): in stance while below the duty factor."""
         return (self.phase - self.legs[name].offset) % 1.0
 
-    def update(self, dt, velocity, yaw_rate, contacts, transfer_forces, height, height_rate,
-               walking=True, attitude=(0.0, 0.0, 0.0, 0.0), feet=None, normal_forces=None,
-               yaw=None, external_wrench=None):
+    def update(self, dt, inputs):
         """
-        Advance by ``dt`` (s) and return ``{leg: LegPlan}``.
+        Advance by ``dt`` (s) on ``inputs`` (:class:`GaitInputs`); return ``{leg: LegPlan}``.
 
-        ``velocity`` (m/s, base_link) and ``yaw_rate`` (rad/s) are the commanded body motion
-        (a body on rails, the rig, takes only their x and z: it can neither move sideways nor
-        turn, and a foot moved so would be strained out of reach), the horizontal velocity kept
-        to ``max_speed`` (a stride per stance: faster, the feet leave the legs' reach, its
-        direction kept); ``contacts`` and
-        ``transfer_forces`` (N, force along the body's x on each foot) come from the force
-        sensors; ``height`` and ``height_rate`` are the body's (m, m/s);
-        ``attitude`` its ``(roll, pitch, roll rate, pitch rate)`` (rad, rad/s). With the
-        measured foot positions ``feet`` (m, base_link) and ``normal_forces`` (N) the soil's
+        A body on rails (the rig) takes only the velocity's x and z: it can neither move
+        sideways nor turn, and a foot moved so would be strained out of reach. The horizontal
+        velocity is kept to ``max_speed`` (a stride per stance: faster, the feet leave the legs'
+        reach), its direction kept. With the measured ``feet`` and ``normal_forces`` the soil's
         sinkage is learnt, and the stance feet are planned that much lower; before walking
-        starts their horizontal positions become the references (:meth:`adopt_feet`). With
-        the measured ``yaw`` (rad) the heading is held: ``yaw rate + k_psi (heading - yaw)``,
+        starts the feet's horizontal positions become the references (:meth:`adopt_feet`).
+        With the measured ``yaw`` the heading is held: ``yaw rate + k_psi (heading - yaw)``,
         the heading turning at the commanded yaw rate (a body that external forces or slip
-        turn comes back).
-        ``external_wrench`` ``(force, moment)`` (N, N m, base_link, about the body's origin) is a
-        measured load on the body, such as the tube's: the feet's forces take it over as well.
+        turn comes back). The feet's forces take over the ``external_wrench`` as well.
         """
         p = self.parameters
-        v = np.array(velocity, dtype=float)
+        contacts, transfer_forces, feet = inputs.contacts, inputs.transfer_forces, inputs.feet
+        height, height_rate, attitude = inputs.height, inputs.height_rate, inputs.attitude
+        normal_forces, yaw, yaw_rate = inputs.normal_forces, inputs.yaw, inputs.yaw_rate
+        walking = inputs.walking
+        v = np.array(inputs.velocity, dtype=float)
         if self.geometry.on_rails:                 # the rig: no sideways motion, no turning
             v[1], yaw_rate, yaw = 0.0, 0.0, None
         v[:2] = limit_speed(v[:2], p.max_speed)    # a stride per stance at most
@@ -520,7 +530,7 @@ class GaitGenerator:
         if feet is not None and normal_forces is not None:
             self._learn_sinkage(feet, normal_forces, contacts, height, to_level)
         return self._plan_loads(dt, height, height_rate, stepping, attitude, to_level,
-                                contacts, external_wrench)
+                                contacts, inputs.external_wrench)
 
     def _learn_sinkage(self, feet, normal_forces, contacts, height, to_level):
         """Fit each stance foot's world height drop since its touchdown against its load."""
@@ -593,11 +603,10 @@ class GaitGenerator:
         Begin the stance where the foot is: the measured ``foot``'s horizontal position.
 
         The foot may have landed short of its swing reference: early on raised ground, or
-        behind a landing point that a velocity step moved at once by ``dV duty cycle / 2`` (13 cm
-        on the rig for a step from -0.025 to +0.019 m/s at the swing's end). A stance reference
-        left there drags the foot to it over the ground, and the body back by as much: 46 mm in
-        0.25 s on the rig after a /cmd_vel flood. The height stays the reference's (the force
-        loop sets it). Without a measured foot, the swing reference.
+        behind a landing point that a velocity step moved at once by ``dV duty cycle / 2``. A
+        stance reference left there would drag the foot to it over the ground, and the body
+        back by as much. The height stays the reference's (the force loop sets it). Without a
+        measured foot, the swing reference.
         """
         if foot is not None and np.all(np.isfinite(foot)):
             leg.reference[:2] = np.asarray(foot, dtype=float)[:2]
@@ -667,19 +676,3 @@ class GaitGenerator:
             plans[name] = LegPlan(reference, float(in_body[2]), leg.stance,
                                   weights[name], leg.searching, leg.blocked, in_body)
         return plans
-
-
-def body_velocity(commands, max_speed, max_yaw_rate, forward_speed=0.0):
-    """
-    Sum velocity commands into the body's ``(linear velocity, yaw rate)``, within the limits.
-
-    ``commands`` are ``(vx, vy, vz, yaw rate)`` in base_link (m/s, rad/s), e.g. the operator's
-    and the accommodation's; ``forward_speed`` adds along x (the gait's nominal speed). The
-    linear part is scaled down to ``max_speed`` (its direction kept), the yaw rate clipped.
-    """
-    total = np.zeros(4)
-    for command in commands:
-        total += np.asarray(command, dtype=float)
-    total[0] += forward_speed
-    return limit_speed(total[:3], max_speed), float(np.clip(total[3], -max_yaw_rate,
-                                                            max_yaw_rate))

@@ -33,7 +33,7 @@ from hexapod_compliance.nodes.messages import (
     diagnostic_status, diagnostics_timer, node_seconds, on_clock_jumping_back, WholeRobotReader,
     wrench_array)
 from hexapod_compliance.nodes.parameters import (
-    declare, declare_legs, LEGS_HELP, ParameterLog, ParameterSpec, validating_callback)
+    declare, declare_legs, LEGS_HELP, ParameterLog, ParameterSpec)
 from hexapod_compliance.nodes.rejoin import REJOIN_AFTER, RejoinWatch
 from hexapod_compliance.nodes.runner import run
 from hexapod_compliance.robot_messages import feet_wrenches
@@ -55,43 +55,38 @@ TUNABLE = [
     ParameterSpec('gains', [0.0, 0.0, 0.0], 'Diagonal of G_f along x, y, z of eq. 5, (m/s)/N'),
     ParameterSpec('programmed_force', [0.0, 0.0, 0.0], 'Programmed force F_p of eq. 5 along x, '
                   'y, z, N'),
-    ParameterSpec('max_speed_mps', _INSERTION.max_speed_mps, 'Limit of the accommodation '
-                  'speed, m/s', 0.0, 0.2),
+    ParameterSpec.of(InsertionParameters, 'max_speed_mps', 'Limit of the accommodation speed, '
+                     'm/s'),
     ParameterSpec('force_timeout_s', 0.2, 'Force older than this: zero velocity (an insertion '
                   'aborts)', 0.01, 10.0),
     ParameterSpec('law', _INSERTION.law, 'Insertion law: normal_tangent (eq. 6) or linear '
                   '(eq. 5)', choices=LAWS),
-    ParameterSpec('normal_force_n', _INSERTION.normal_force_n, 'Programmed normal force F_p of '
-                  'eq. 6, N', 0.0, 50.0),
-    ParameterSpec('normal_gain_mps_per_n', _INSERTION.normal_gain_mps_per_n, 'lambda of eq. 6, '
-                  '(m/s)/N', 0.0, 0.05),
-    ParameterSpec('contour_speed_mps', _INSERTION.contour_speed_mps, 'V_tau of eq. 6, m/s', 0.0,
-                  0.1),
-    ParameterSpec('friction_coefficient', _INSERTION.friction_coefficient, 'Tube-funnel '
-                  'friction estimate: n of eq. 6 is f turned back by atan(mu) (0: n = f/|f|)',
-                  0.0, 0.95),
-    ParameterSpec('contact_force_n', _INSERTION.contact_force_n, 'Tool force that counts as '
-                  'contact, N', 0.1, 50.0),
-    ParameterSpec('entry_axial_ratio', _INSERTION.entry_axial_ratio, 'In the bore when the '
-                  "force's axial part stays below this fraction of it", 0.0, 0.95),
-    ParameterSpec('entry_dwell_s', _INSERTION.entry_dwell_s, 'How long such contacts must add '
-                  'up to, s', 0.0, 5.0),
-    ParameterSpec('entry_gain_mps_per_n', _INSERTION.entry_gain_mps_per_n, 'Centring gain in the '
-                  'bore (eq. 5 across the axis), (m/s)/N', 0.0, 0.05),
-    ParameterSpec('insert_speed_mps', _INSERTION.insert_speed_mps, 'Speed along the axis in '
-                  'the bore, m/s', 0.0, 0.1),
-    ParameterSpec('insertion_depth_m', _INSERTION.insertion_depth_m, 'Travel in the bore that '
-                  'completes the insertion, m', 0.0, 0.3),
-    ParameterSpec('max_force_n', _INSERTION.max_force_n, 'Tool force that aborts, N', 1.0,
-                  300.0),
-    ParameterSpec('contact_timeout_s', _INSERTION.contact_timeout_s, 'Contact lost on the funnel '
-                  'for longer than this aborts, s', 0.01, 10.0),
-    ParameterSpec('max_travel_m', _INSERTION.max_travel_m, 'Travel without entering the bore '
-                  'that aborts, m', 0.01, 2.0),
-    ParameterSpec('backoff_distance_m', _INSERTION.backoff_distance_m, 'How far an abort backs '
-                  'off along the axis, m', 0.0, 0.3),
-    ParameterSpec('backoff_speed_mps', _INSERTION.backoff_speed_mps, 'Speed of the back-off, m/s',
-                  0.001, 0.1),
+    ParameterSpec.of(InsertionParameters, 'normal_force_n', 'Programmed normal force F_p of eq. '
+                     '6, N'),
+    ParameterSpec.of(InsertionParameters, 'normal_gain_mps_per_n', 'lambda of eq. 6, (m/s)/N'),
+    ParameterSpec.of(InsertionParameters, 'contour_speed_mps', 'V_tau of eq. 6, m/s'),
+    ParameterSpec.of(InsertionParameters, 'friction_coefficient', 'Tube-funnel friction '
+                     'estimate: n of eq. 6 is f turned back by atan(mu) (0: n = f/|f|)'),
+    ParameterSpec.of(InsertionParameters, 'contact_force_n', 'Tool force that counts as '
+                     'contact, N'),
+    ParameterSpec.of(InsertionParameters, 'entry_axial_ratio', "In the bore when the force's "
+                     'axial part stays below this fraction of it'),
+    ParameterSpec.of(InsertionParameters, 'entry_dwell_s', 'How long such contacts must add up '
+                     'to, s'),
+    ParameterSpec.of(InsertionParameters, 'entry_gain_mps_per_n', 'Centring gain in the bore '
+                     '(eq. 5 across the axis), (m/s)/N'),
+    ParameterSpec.of(InsertionParameters, 'insert_speed_mps', 'Speed along the axis in the '
+                     'bore, m/s'),
+    ParameterSpec.of(InsertionParameters, 'insertion_depth_m', 'Travel in the bore that '
+                     'completes the insertion, m'),
+    ParameterSpec.of(InsertionParameters, 'max_force_n', 'Tool force that aborts, N'),
+    ParameterSpec.of(InsertionParameters, 'contact_timeout_s', 'Contact lost on the funnel for '
+                     'longer than this aborts, s'),
+    ParameterSpec.of(InsertionParameters, 'max_travel_m', 'Travel without entering the bore '
+                     'that aborts, m'),
+    ParameterSpec.of(InsertionParameters, 'backoff_distance_m', 'How far an abort backs off '
+                     'along the axis, m'),
+    ParameterSpec.of(InsertionParameters, 'backoff_speed_mps', 'Speed of the back-off, m/s'),
 ]
 ODOM_TIMEOUT_S = 0.5
 """A body pose older than this is not used: the travel is counted from the commands."""
@@ -113,7 +108,7 @@ class BodyAccommodationNode(Node):
                                  self.values['max_speed_mps'])
         self.insertion = InsertionController(InsertionParameters.from_mapping(self.values))
         self.rejoin = RejoinWatch(self)
-        self.parameter_log = ParameterLog(self, validating_callback(TUNABLE, self._apply))
+        self.parameter_log = ParameterLog(self, TUNABLE, self._check, self._apply)
         self.dt = 1.0 / settings['rate_hz']
         self.tool = settings['source'] == 'tool'
         self.forces = {}
@@ -149,11 +144,17 @@ class BodyAccommodationNode(Node):
         diagnostics_timer(self, self._publish_diagnostics)
         self.jump_handle = on_clock_jumping_back(self, self._shift_arrivals)
 
+    def _check(self, changes):
+        """Raise ValueError when the changes make no valid accommodation or insertion."""
+        merged = {**self.values, **changes}
+        Accommodation(merged['gains'], merged['programmed_force'], merged['max_speed_mps'])
+        InsertionParameters.from_mapping(merged).validated()
+
     def _apply(self, changes):
         merged = {**self.values, **changes}
-        law = Accommodation(merged['gains'], merged['programmed_force'], merged['max_speed_mps'])
+        self.law = Accommodation(merged['gains'], merged['programmed_force'],
+                                 merged['max_speed_mps'])
         self.insertion.configure(**InsertionParameters.from_mapping(merged).__dict__)
-        self.law = law
         self.values = merged
 
     def _shift_arrivals(self, delta_s):

@@ -18,8 +18,7 @@ from hexapod_compliance import names
 from hexapod_compliance.freshness import SilenceWatch
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import diagnostic_status, diagnostics_timer
-from hexapod_compliance.nodes.parameters import (
-    declare, ParameterLog, ParameterSpec, validating_callback)
+from hexapod_compliance.nodes.parameters import declare, ParameterLog, ParameterSpec
 from hexapod_compliance.nodes.runner import run
 from rclpy.node import Node
 
@@ -48,7 +47,7 @@ class DiagnosticsMonitorNode(Node):
         self.values = declare(self, TUNABLE)
         self.watch = SilenceWatch(self.values['stale_after_s'])
         self.stale = set()
-        self.parameter_log = ParameterLog(self, validating_callback(TUNABLE, self._apply))
+        self.parameter_log = ParameterLog(self, TUNABLE, apply=self._apply)
         self.create_subscription(DiagnosticArray, names.DIAGNOSTICS, self._on_diagnostics,
                                  topics.STATE_QOS)
         self.diagnostics_publisher = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS,

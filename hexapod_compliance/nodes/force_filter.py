@@ -22,7 +22,7 @@ from hexapod_compliance.nodes.messages import (
     ChangeOrRepeat, diagnostic_status, diagnostics_timer, feet_wrench_message, NewCounts,
     node_seconds, on_clock_jumping_back, stamp_seconds, WholeRobotReader)
 from hexapod_compliance.nodes.parameters import (
-    declare, declare_legs, LEGS_HELP, ParameterLog, ParameterSpec, validating_callback)
+    declare, declare_legs, LEGS_HELP, ParameterLog, ParameterSpec)
 from hexapod_compliance.nodes.rejoin import REJOIN_AFTER, RejoinWatch
 from hexapod_compliance.nodes.runner import run
 from hexapod_compliance.robot_messages import feet_wrenches
@@ -89,7 +89,7 @@ class ForceFilterNode(Node):
         self.last_arrival = dict.fromkeys(self.legs)    # node time of the last raw sample
         self.longest_gap = dict.fromkeys(self.legs, 0.0)       # since the last report
         self.rejoin = RejoinWatch(self)
-        self.parameter_log = ParameterLog(self, validating_callback(TUNABLE, self._apply))
+        self.parameter_log = ParameterLog(self, TUNABLE, self._check, self._apply)
         self.whole_robot = WholeRobotReader(self, self.legs)
         self.filtered_publisher = self.create_publisher(
             MultiDOFJointState, names.FORCE_FILTERED, topics.SENSOR_QOS)
@@ -104,11 +104,15 @@ class ForceFilterNode(Node):
         diagnostics_timer(self, self._publish_diagnostics)
         self.jump_handle = on_clock_jumping_back(self, self._shift_arrivals)
 
+    def _check(self, changes):
+        """Raise ValueError when the changes make no valid filter chain."""
+        merged = {**self.values, **changes}
+        chain = FootForceFilter(merged['order'], merged['cutoff_hz'], merged['sample_rate_hz'],
+                                merged['contact_threshold_n'], merged['contact_hysteresis_n'])
+        chain.guard.configure_checks(merged['jump_threshold_n'], frozen_samples(merged))
+
     def _apply(self, changes):
         merged = {**self.values, **changes}
-        # Build one chain from the new values first: a bad set raises before anything changes.
-        FootForceFilter(merged['order'], merged['cutoff_hz'], merged['sample_rate_hz'],
-                        merged['contact_threshold_n'], merged['contact_hysteresis_n'])
         for chain in self.filters.values():
             chain.configure_filter(merged['order'], merged['cutoff_hz'], merged['sample_rate_hz'])
             chain.contact.configure(merged['contact_threshold_n'],

@@ -20,10 +20,14 @@ balanced inside the friction cones, and the speed scale (WARN when slowed, waiti
 feet, or unbalanced). While a leg does not follow (its row of ``/impedance/state`` older than
 ``controller_timeout_s``: its controller holds or is gone) or ``/emergency_stopped`` is set,
 the gait pauses: the same references and forces go out and the gait does not advance, so the
-leg finds its reference where it left it (``gait_generator: pause``). The gait itself is
-:class:`~hexapod_compliance.locomotion.gait.GaitGenerator`; the feet (forward kinematics of
-``/joint_states``) and the filtered normal forces feed its load-sinkage fit.
+leg finds its reference where it left it (``gait_generator: pause``). The command sum, the
+limits and the pause are :class:`~hexapod_compliance.locomotion.gait_cycle.GaitCycle`, as in the
+lockstep run; the gait itself is :class:`~hexapod_compliance.locomotion.gait.GaitGenerator`; the
+feet (forward kinematics of ``/joint_states``) and the filtered normal forces feed its
+load-sinkage fit.
 """
+
+from dataclasses import replace
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist, TwistStamped, WrenchStamped
@@ -32,13 +36,16 @@ from hexapod_compliance.frames import roll_pitch_yaw, tool_wrench_on_body
 from hexapod_compliance.freshness import is_fresh
 from hexapod_compliance.locomotion.body import geometry_for, joint_names
 from hexapod_compliance.locomotion.gait import (
-    body_velocity, GAIT_FIELDS, GaitGenerator, GaitParameters, PHASE_OFFSETS)
+    GAIT_FIELDS, GaitGenerator, GaitInputs, GaitParameters, PHASE_OFFSETS)
+from hexapod_compliance.locomotion.gait_cycle import (
+    CONTROLLER_TIMEOUT_S, GaitCycle, MAX_SPEED_MPS, MAX_YAW_RATE, VELOCITY_SOURCES,
+    VELOCITY_TIMEOUT_S, VelocityCommands)
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import (
     ChangeOrRepeat, diagnostic_status, diagnostics_timer, feet_reference_message, joint_positions,
     NewCounts, node_seconds, on_clock_jumping_back, WholeRobotReader, wrench_array)
 from hexapod_compliance.nodes.parameters import (
-    declare, declare_legs, LEGS_HELP, ParameterLog, ParameterSpec, validating_callback)
+    declare, declare_legs, LEGS_HELP, ParameterLog, ParameterSpec)
 from hexapod_compliance.nodes.rejoin import REJOIN_AFTER, RejoinWatch
 from hexapod_compliance.nodes.runner import run
 from hexapod_compliance.robot_messages import feet_wrenches, impedance_rows
@@ -61,65 +68,56 @@ TUNABLE = [
                   choices=tuple(sorted(PHASE_OFFSETS))),
     ParameterSpec('walking', False, 'Step with the nominal forward speed (otherwise stand or '
                   'follow /cmd_vel)'),
-    ParameterSpec('cycle_s', _GAIT.cycle_s, 'Gait cycle time, s', 0.5, 60.0),
-    ParameterSpec('duty_factor', _GAIT.duty_factor, 'Fraction of the cycle in stance', 0.5,
-                  0.95),
-    ParameterSpec('stride_m', _GAIT.stride_m, 'Stride length, m', 0.0, 0.3),
-    ParameterSpec('body_height_m', _GAIT.body_height_m, 'Mount-to-foot distance in stance, m',
-                  0.12, 0.24),
-    ParameterSpec('clearance_m', _GAIT.clearance_m, 'Swing foot clearance, m', 0.0, 0.08),
-    ParameterSpec('swing_lift_fraction', _GAIT.swing_lift_fraction, 'Fraction of the swing at '
-                  'each end spent rising or landing without moving on', 0.0, 0.4),
-    ParameterSpec('load_ramp_s', _GAIT.load_ramp_s, 'Load ramp at touchdown and lift-off, s',
-                  0.01, 5.0),
-    ParameterSpec('touchdown_force_n', _GAIT.touchdown_force_n, 'Least desired force of a foot '
-                  'during its touchdown ramp, N', 0.0, 50.0),
-    ParameterSpec('search_depth_m', _GAIT.search_depth_m, 'How far a foot searches below the '
-                  'planned ground, m', 0.0, 0.1),
-    ParameterSpec('search_speed_mps', _GAIT.search_speed_mps, 'Downward search speed, m/s',
-                  0.001, 0.2),
-    ParameterSpec('obstacle_force_n', _GAIT.obstacle_force_n, 'Force against the swing that '
-                  'stops the foot, N', 0.5, 200.0),
-    ParameterSpec('obstacle_lift_speed_mps', _GAIT.obstacle_lift_speed_mps, 'Speed at which a '
-                  'stopped swing foot rises over the obstacle, m/s', 0.001, 1.0),
-    ParameterSpec('body_weight_n', _GAIT.body_weight_n, 'Body weight the stance legs carry, N',
-                  1.0, 2000.0),
-    ParameterSpec('height_gain_n_per_m', _GAIT.height_gain_n_per_m, 'Body height gain, N/m',
-                  0.0, 1e5),
-    ParameterSpec('height_damping_n_s_per_m', _GAIT.height_damping_n_s_per_m,
-                  'Body height damping, N s/m', 0.0, 1e4),
-    ParameterSpec('attitude_gain_nm_per_rad', _GAIT.attitude_gain_nm_per_rad, 'Body attitude '
-                  'gain of the force distribution, N m/rad', 0.0, 1e3),
-    ParameterSpec('attitude_damping_nm_s_per_rad', _GAIT.attitude_damping_nm_s_per_rad,
-                  'Body attitude damping, N m s/rad', 0.0, 1e2),
-    ParameterSpec('attitude_integral_nm_per_rad_s', _GAIT.attitude_integral_nm_per_rad_s,
-                  'Body attitude integral gain, N m/(rad s)', 0.0, 1e3),
-    ParameterSpec('attitude_integral_limit_nm', _GAIT.attitude_integral_limit_nm,
-                  'Largest moment of the attitude integral, N m', 0.01, 100.0),
-    ParameterSpec('friction_coefficient', _GAIT.friction_coefficient, 'Friction cone of the '
-                  "force distribution (below the ground's)", 0.05, 2.0),
-    ParameterSpec('max_leg_force_n', _GAIT.max_leg_force_n, 'Largest normal force asked of a '
-                  'leg, N', 1.0, 1000.0),
-    ParameterSpec('support_margin_m', _GAIT.support_margin_m, 'Support polygon margin below '
-                  'which the gait slows down, m', 0.0, 0.2),
-    ParameterSpec('sinkage_forgetting', _GAIT.sinkage_forgetting, 'Per-cycle forgetting of the '
-                  'load-sinkage fit', 0.5, 1.0),
-    ParameterSpec('max_sinkage_m', _GAIT.max_sinkage_m, 'Largest sinkage compensated, m (0: '
-                  'none)', 0.0, 0.1),
-    ParameterSpec('max_height_offset_m', _GAIT.max_height_offset_m, 'How far vertical velocity '
-                  'commands (and the gait, down to a foot out of reach) may raise or lower the '
-                  'body from body_height_m, m', 0.0, 0.1),
-    ParameterSpec('heading_gain_per_s', _GAIT.heading_gain_per_s, 'Heading hold: yaw rate per '
-                  'radian of yaw error from /body/odom, 1/s (0: off)', 0.0, 10.0),
-    ParameterSpec('velocity_timeout_s', 0.5, 'Velocity commands older than this are dropped',
-                  0.01, 10.0),
-    ParameterSpec('controller_timeout_s', 0.1, 'A leg whose last row on /impedance/state is '
-                  'older than this (its controller holds or is gone) is not following: the gait '
-                  'pauses, every reference and force held, until it follows again, s',
-                  0.01, 10.0),
-    ParameterSpec('max_speed_mps', 0.1, 'Largest body speed, m/s (the gait also keeps it to '
-                  'stride_m / (duty_factor cycle_s), a stride per stance)', 0.0, 1.0),
-    ParameterSpec('max_yaw_rate', 0.3, 'Largest body yaw rate, rad/s', 0.0, 3.0),
+    ParameterSpec.of(GaitParameters, 'cycle_s', 'Gait cycle time, s'),
+    ParameterSpec.of(GaitParameters, 'duty_factor', 'Fraction of the cycle in stance'),
+    ParameterSpec.of(GaitParameters, 'stride_m', 'Stride length, m'),
+    ParameterSpec.of(GaitParameters, 'body_height_m', 'Mount-to-foot distance in stance, m'),
+    ParameterSpec.of(GaitParameters, 'clearance_m', 'Swing foot clearance, m'),
+    ParameterSpec.of(GaitParameters, 'swing_lift_fraction', 'Fraction of the swing at each end '
+                     'spent rising or landing without moving on'),
+    ParameterSpec.of(GaitParameters, 'load_ramp_s', 'Load ramp at touchdown and lift-off, s'),
+    ParameterSpec.of(GaitParameters, 'touchdown_force_n', 'Least desired force of a foot during '
+                     'its touchdown ramp, N'),
+    ParameterSpec.of(GaitParameters, 'search_depth_m', 'How far a foot searches below the '
+                     'planned ground, m'),
+    ParameterSpec.of(GaitParameters, 'search_speed_mps', 'Downward search speed, m/s'),
+    ParameterSpec.of(GaitParameters, 'obstacle_force_n', 'Force against the swing that stops '
+                     'the foot, N'),
+    ParameterSpec.of(GaitParameters, 'obstacle_lift_speed_mps', 'Speed at which a stopped swing '
+                     'foot rises over the obstacle, m/s'),
+    ParameterSpec.of(GaitParameters, 'body_weight_n', 'Body weight the stance legs carry, N'),
+    ParameterSpec.of(GaitParameters, 'height_gain_n_per_m', 'Body height gain, N/m'),
+    ParameterSpec.of(GaitParameters, 'height_damping_n_s_per_m', 'Body height damping, N s/m'),
+    ParameterSpec.of(GaitParameters, 'attitude_gain_nm_per_rad', 'Body attitude gain of the '
+                     'force distribution, N m/rad'),
+    ParameterSpec.of(GaitParameters, 'attitude_damping_nm_s_per_rad', 'Body attitude damping, N '
+                     'm s/rad'),
+    ParameterSpec.of(GaitParameters, 'attitude_integral_nm_per_rad_s', 'Body attitude integral '
+                     'gain, N m/(rad s)'),
+    ParameterSpec.of(GaitParameters, 'attitude_integral_limit_nm', 'Largest moment of the '
+                     'attitude integral, N m'),
+    ParameterSpec.of(GaitParameters, 'friction_coefficient', 'Friction cone of the force '
+                     "distribution (below the ground's)"),
+    ParameterSpec.of(GaitParameters, 'max_leg_force_n', 'Largest normal force asked of a leg, N'),
+    ParameterSpec.of(GaitParameters, 'support_margin_m', 'Support polygon margin below which '
+                     'the gait slows down, m'),
+    ParameterSpec.of(GaitParameters, 'sinkage_forgetting', 'Per-cycle forgetting of the '
+                     'load-sinkage fit'),
+    ParameterSpec.of(GaitParameters, 'max_sinkage_m', 'Largest sinkage compensated, m (0: none)'),
+    ParameterSpec.of(GaitParameters, 'max_height_offset_m', 'How far vertical velocity commands '
+                     '(and the gait, down to a foot out of reach) may raise or lower the body '
+                     'from body_height_m, m'),
+    ParameterSpec.of(GaitParameters, 'heading_gain_per_s', 'Heading hold: yaw rate per radian '
+                     'of yaw error from /body/odom, 1/s (0: off)'),
+    ParameterSpec('velocity_timeout_s', VELOCITY_TIMEOUT_S, 'Velocity commands older than this '
+                  'are dropped', 0.01, 10.0),
+    ParameterSpec('controller_timeout_s', CONTROLLER_TIMEOUT_S, 'A leg whose last row on '
+                  '/impedance/state is older than this (its controller holds or is gone) is not '
+                  'following: the gait pauses, every reference and force held, until it follows '
+                  'again, s', 0.01, 10.0),
+    ParameterSpec('max_speed_mps', MAX_SPEED_MPS, 'Largest body speed, m/s (the gait also keeps '
+                  'it to stride_m / (duty_factor cycle_s), a stride per stance)', 0.0, 1.0),
+    ParameterSpec('max_yaw_rate', MAX_YAW_RATE, 'Largest body yaw rate, rad/s', 0.0, 3.0),
 ]
 
 
@@ -139,12 +137,15 @@ class GaitGeneratorNode(Node):
             raise ValueError('the gait plans every leg of the robot together')
         self.values = declare(self, TUNABLE)
         self.gait = GaitGenerator(self.geometry, GaitParameters.from_mapping(self.values))
+        self.cycle = GaitCycle(
+            self.gait, self.values['walking'],
+            VelocityCommands(VELOCITY_SOURCES, self.values['velocity_timeout_s']),
+            self.values['max_speed_mps'], self.values['max_yaw_rate'],
+            self.values['controller_timeout_s'])
         self.rejoin = RejoinWatch(self)
-        self.parameter_log = ParameterLog(self, validating_callback(TUNABLE, self._apply))
+        self.parameter_log = ParameterLog(self, TUNABLE, self._check, self._apply)
         self.dt = 1.0 / settings['control_rate_hz']
-        self.velocity = {}
         self.fresh_sources = set()              # of the velocities, at the last cycle
-        self.refused_velocities = {'cmd_vel': 0, 'accommodation': 0}
         self.reported_refusals = NewCounts()
         self.contacts = {}
         self.transfer_forces = dict.fromkeys(self.legs, 0.0)
@@ -165,15 +166,9 @@ class GaitGeneratorNode(Node):
             self.create_subscription(WrenchStamped, names.TOOL_WRENCH, self._on_tool,
                                      topics.SENSOR_QOS)
         self.rejoin.subscribe(JointState, names.JOINT_STATES, self._on_joints, topics.SENSOR_QOS)
-        self.following = {}
-        self.emergency_stopped = False
-        self.pause = None
-        self.last_pause = ''
-        self.paused_cycles = 0
         self.reported_pauses = NewCounts()
-        self.plans = None
         self.create_subscription(Bool, names.EMERGENCY_STOPPED,
-                                 lambda m: setattr(self, 'emergency_stopped', m.data),
+                                 lambda m: setattr(self.cycle, 'emergency_stopped', m.data),
                                  topics.LATCHED_QOS)
         self.whole_robot = WholeRobotReader(self, self.legs)
         self.rejoin.subscribe(Float64MultiArray, names.IMPEDANCE_STATE, self._on_states,
@@ -196,35 +191,41 @@ class GaitGeneratorNode(Node):
         diagnostics_timer(self, self._publish_diagnostics)
         self.jump_handle = on_clock_jumping_back(self, self._shift_arrivals)
 
+    def _check(self, changes):
+        """Raise ValueError when the changes make no valid gait."""
+        gait_changes = {k: v for k, v in changes.items() if k in GAIT_FIELDS}
+        if gait_changes:
+            replace(self.gait.parameters, **gait_changes).validated(self.geometry.leg_names)
+
     def _apply(self, changes):
         merged = {**self.values, **changes}
         gait_changes = {k: v for k, v in changes.items() if k in GAIT_FIELDS}
         if gait_changes:
-            self.gait.configure(**gait_changes)        # ValueError keeps the old gait
+            self.gait.configure(**gait_changes)
         self.values = merged
+        self.cycle.walking = merged['walking']
+        self.cycle.commands.timeout_s = merged['velocity_timeout_s']
+        self.cycle.max_speed_mps = merged['max_speed_mps']
+        self.cycle.max_yaw_rate = merged['max_yaw_rate']
+        self.cycle.controller_timeout_s = merged['controller_timeout_s']
 
     def now(self):
         """Return the node's time (s): simulated time under ``use_sim_time``."""
         return node_seconds(self)
 
     def _shift_arrivals(self, delta_s):
-        self.velocity = {source: (stamp + delta_s, value)
-                         for source, (stamp, value) in self.velocity.items()}
+        self.cycle.shift(delta_s)
         if self.tool_wrench is not None:
             self.tool_wrench = (self.tool_wrench[0] + delta_s, self.tool_wrench[1])
-        self.following = {leg: seen + delta_s for leg, seen in self.following.items()}
 
     def _store_velocity(self, source, twist):
-        values = [twist.linear.x, twist.linear.y, twist.linear.z, twist.angular.z]
-        if all(np.isfinite(values)):
-            self.velocity[source] = (self.now(), np.array(values))
-        else:
-            self.refused_velocities[source] += 1
+        self.cycle.commands.offer(source, (twist.linear.x, twist.linear.y, twist.linear.z,
+                                           twist.angular.z), self.now())
 
     def _on_states(self, message):
         now = self.now()
         for leg in self.whole_robot.read(impedance_rows, message):
-            self.following[leg] = now
+            self.cycle.followed(leg, now)
 
     def _on_forces(self, message):
         for leg, wrench in self.whole_robot.read(feet_wrenches, message).items():
@@ -305,90 +306,55 @@ class GaitGeneratorNode(Node):
     def _commands_status(self):
         """Report the velocity commands: the fresh ones, the refusals since the last report."""
         now = self.now()
-        fresh = sorted(self._fresh_velocities(now))
-        refused = self.reported_refusals.since_last(self.refused_velocities)
+        commands = self.cycle.commands
+        fresh = sorted(commands.fresh(now))
+        refused = self.reported_refusals.since_last(commands.refused)
         problems = [f'{count} non-finite velocity commands refused on {source}'
                     for source, count in refused.items()]
-        if 'accommodation' in self.velocity and 'accommodation' not in fresh:
+        if 'accommodation' in commands.latest and 'accommodation' not in fresh:
             problems.append('the accommodation velocity went stale (body_accommodation down?)')
-        operator = self.velocity.get('cmd_vel')
+        operator = commands.latest.get('cmd_vel')
         if operator is not None and 'cmd_vel' not in fresh and np.any(operator[1]):
             problems.append('/cmd_vel stopped mid-command, without a zero (its sender is '
                             'gone?): dropped')
         level, message = (1, '; '.join(problems)) if problems else (0, 'ok')
-        commanded, yaw_rate = self.body_velocity(now)
+        commanded, yaw_rate = self.cycle.body_velocity(now)
         return diagnostic_status(level, 'gait_generator: commands', message, 'body', {
             'fresh': ' '.join(fresh) or 'none',
             'commanded_mps': ' '.join(f'{v:.4f}' for v in commanded),
             'body_velocity_mps': ' '.join(f'{v:.4f}' for v in self.gait.velocity),
             'yaw_rate': f'{yaw_rate:.4f}',
-            **{f'refused_{source}': count for source, count in
-               self.refused_velocities.items()}})
+            **{f'refused_{source}': count for source, count in commands.refused.items()}})
 
     def _pause_status(self):
         """Report a pause: the current one, or one since the last report (a short hold)."""
-        new = self.reported_pauses.since_last({'cycles': self.paused_cycles}).get('cycles')
-        if self.pause is not None:
-            level, message = 1, f'paused: {self.pause}'
+        cycle = self.cycle
+        new = self.reported_pauses.since_last({'cycles': cycle.paused_cycles}).get('cycles')
+        if cycle.pause is not None:
+            level, message = 1, f'paused: {cycle.pause}'
         elif new:
             level, message = 1, f'paused for {new} cycles since the last report, walking again'
         else:
             level, message = 0, 'ok'
         return diagnostic_status(level, 'gait_generator: pause', message, 'body', {
-            'paused_cycles': self.paused_cycles, 'last_reason': self.last_pause})
-
-    def _fresh_velocities(self, now):
-        """Return ``{source: velocity}`` of the commands younger than ``velocity_timeout_s``."""
-        return {source: value for source, (stamp, value) in self.velocity.items()
-                if is_fresh(stamp, now, self.values['velocity_timeout_s'])}
-
-    def body_velocity(self, now):
-        """Return the commanded ``(linear velocity, yaw rate)``: the fresh commands, limited."""
-        walking = self.values['walking'] and self.gait.started
-        forward = self.gait.parameters.nominal_speed if walking else 0.0
-        return body_velocity(list(self._fresh_velocities(now).values()),
-                             self.values['max_speed_mps'], self.values['max_yaw_rate'], forward)
-
-    def _pause_reason(self, now):
-        """
-        Return why the gait must pause now, or None.
-
-        A leg whose controller stopped following (its state went stale after it was seen: a
-        held leg, a controller gone) or an emergency stop: walking on would leave that leg
-        behind, and it would catch up with a jump when it follows again.
-        """
-        if self.emergency_stopped:
-            return 'emergency stop'
-        lagging = [leg for leg, seen in sorted(self.following.items())
-                   if not is_fresh(seen, now, self.values['controller_timeout_s'])]
-        return (f'{", ".join(lagging)} not following (impedance state over '
-                f'{self.values["controller_timeout_s"]:g} s old)') if lagging else None
+            'paused_cycles': cycle.paused_cycles, 'last_reason': cycle.last_pause})
 
     def _plan(self):
         if self.height is None or len(self.feet) < len(self.legs) or \
                 len(self.contacts) < len(self.legs):
             return       # no body height, feet or contacts yet: nothing to plan or start from
         now = self.now()
-        fresh = set(self._fresh_velocities(now))
+        fresh = set(self.cycle.commands.fresh(now))
         if self.fresh_sources - fresh:          # a velocity went stale: reported now
             self._publish_diagnostics()
         self.fresh_sources = fresh
-        self.pause = self._pause_reason(now)
-        if self.pause is not None:
-            self.paused_cycles += 1
-            self.last_pause = self.pause
-            if self.plans is not None:
-                self._publish_plans(self.plans)      # hold: the same references and forces
-            return
-        linear, yaw = self.body_velocity(now)
-        walking = self.values['walking'] or bool(np.any(linear) or yaw)
-        plans = self.gait.update(self.dt, linear, yaw, self.contacts, self.transfer_forces,
-                                 self.height[0], self.height[1], walking=walking,
-                                 attitude=self.attitude, feet=self.feet,
-                                 normal_forces=self.normal_forces, yaw=self.yaw,
-                                 external_wrench=self._tool_load(now))
-        self.plans = plans
-        self._publish_plans(plans)
+        plans = self.cycle.step(now, self.dt, GaitInputs(
+            contacts=self.contacts, transfer_forces=self.transfer_forces,
+            height=self.height[0], height_rate=self.height[1], attitude=self.attitude,
+            feet=self.feet, normal_forces=self.normal_forces, yaw=self.yaw,
+            external_wrench=self._tool_load(now)))
+        if plans is not None:
+            self._publish_plans(plans)           # paused: the same references and forces
 
     def _publish_plans(self, plans):
         """Publish every leg's reference and force (one message), and its stance on change."""

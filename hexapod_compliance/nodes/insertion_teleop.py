@@ -23,7 +23,7 @@ from geometry_msgs.msg import Twist
 from hexapod_compliance import names
 from hexapod_compliance.control.insertion import LAWS
 from hexapod_compliance.nodes import topics
-from hexapod_compliance.nodes.parameters import declare, ParameterSpec, validating_callback
+from hexapod_compliance.nodes.parameters import declare, handle_parameters, ParameterSpec
 from hexapod_compliance.nodes.runner import run
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
@@ -109,7 +109,7 @@ class InsertionTeleopNode(Node):
     def __init__(self, keyboard=None, **kwargs):
         super().__init__(self.NAME, **kwargs)
         self.values = declare(self, SPECS)
-        self.add_on_set_parameters_callback(validating_callback(SPECS, self.values.update))
+        handle_parameters(self, SPECS, apply=self.values.update)
         self.keyboard = (Keyboard() if keyboard is None else keyboard).__enter__()
         self.bindings = {key: (action, argument) for key, action, argument, _ in KEY_BINDINGS}
         self.publisher = self.create_publisher(Twist, names.CMD_VEL, topics.COMMAND_QOS)

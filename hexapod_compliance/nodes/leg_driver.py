@@ -7,7 +7,8 @@ Publishes ``/joint_states``, ``/feet/force/raw``, ``/tool/wrench`` and ``/diagno
 subscribes ``/joint_command`` (the legs of one message go out in one burst of setpoint
 frames); serves ``/leg_driver/enable`` and ``/emergency_stop``. The logic (frames, clamping,
 watchdogs) is :class:`~hexapod_compliance.hardware.driver.LegDriver`; this node owns the bus
-(reopened with backoff when it is lost) and the ROS interfaces. With ``publish_on_arrival``
+(a :class:`~hexapod_compliance.hardware.bus_link.BusLink`: reopened with backoff when it is
+lost, read by a thread of its own) and the ROS interfaces. With ``publish_on_arrival``
 (default) the foot forces and the joint states of every leg go out once per cycle each, when
 every board's frames of the cycle have arrived (or a watchdog period after the first, without
 a board that fell silent), from the bus thread: the control loop then waits for no timer
@@ -19,23 +20,23 @@ the executor, and on wall time in a thread that makes no DDS call
 import threading
 import time
 
-import can
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from hexapod_compliance import names
 from hexapod_compliance.freshness import is_fresh
 from hexapod_compliance.hardware import protocol
-from hexapod_compliance.hardware.bus import bus_load, BusSettings, INTERFACES, open_bus
+from hexapod_compliance.hardware.bus import bus_load, BusSettings, INTERFACES
+from hexapod_compliance.hardware.bus_link import BusLink
 from hexapod_compliance.hardware.driver import LegDriver, TIMEOUT_ACTIONS
 from hexapod_compliance.hardware.motor import MotorParameters
-from hexapod_compliance.hardware.protocol import Command, Frame
+from hexapod_compliance.hardware.protocol import Command
 from hexapod_compliance.locomotion.body import geometry_for, joint_names
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import (
     diagnostic_status, diagnostics_timer, feet_wrench_message, joint_positions, NewCounts,
     node_seconds, wrench_message)
 from hexapod_compliance.nodes.parameters import (
-    declare, declare_legs, LEGS_HELP, ParameterLog, ParameterSpec, validating_callback)
+    declare, declare_legs, LEGS_HELP, ParameterLog, ParameterSpec)
 from hexapod_compliance.nodes.runner import run
 from rclpy.clock import ClockChange, JumpThreshold
 from rclpy.duration import Duration
@@ -44,6 +45,8 @@ from sensor_msgs.msg import JointState, MultiDOFJointState
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool, Trigger
 
+BUS_RECEIVE_TIMEOUT_S = 0.05
+"""The bus thread's longest wait for a frame: how soon it sees the node stop."""
 CLOCK_JUMP_S = 0.5
 """A clock that moves ahead by this much at once (or back at all) has jumped: reported."""
 STRUCTURAL = [
@@ -105,20 +108,15 @@ class LegDriverNode(Node):
                                 self.tunable['timeout_action'],
                                 tool_node=self.settings['tool_node'] or None,
                                 clamp_tolerance_rad=self.tunable['clamp_tolerance_rad'])
-        self.parameter_log = ParameterLog(self, validating_callback(TUNABLE, self._apply))
+        self.parameter_log = ParameterLog(self, TUNABLE, apply=self._apply)
         self.bus_settings = BusSettings(self.settings['can_interface'],
                                         self.settings['can_channel'],
                                         self.settings['can_bitrate'],
                                         self.settings['socketcand_host'],
-                                        self.settings['socketcand_port']).validated()
+                                        self.settings['socketcand_port'])
         self.motor = MotorParameters()
         self.lock = threading.Lock()
-        self.send_lock = threading.Lock()
-        self.bus = None
-        self.bus_status = 'opening'
-        self.bus_errors = 0
-        self.bus_reopens = 0
-        self.last_bus_error = ''
+        self.link = BusLink(self.bus_settings, self.tunable['bus_timeout_s'], self._on_bus_event)
         self.enabled_once = False
         self.last_command_wall = None             # time.monotonic() of the last joint command
         self.timeouts_reported = 0
@@ -161,6 +159,7 @@ class LegDriverNode(Node):
         with self.lock:
             self.driver.configure(merged['command_timeout_s'], merged['heartbeat_timeout_s'],
                                   merged['timeout_action'], merged['clamp_tolerance_rad'])
+        self.link.silence_s = merged['bus_timeout_s']
         self.tunable = merged
 
     def now(self):
@@ -168,83 +167,25 @@ class LegDriverNode(Node):
         return node_seconds(self)
 
     # --- bus ---------------------------------------------------------------------------
+    def _on_bus_event(self, kind, detail):
+        if kind == 'open':
+            self.get_logger().info(f'CAN bus open: {detail}')
+        elif kind == 'lost':
+            self.get_logger().error(f'CAN bus lost ({detail}); reopening',
+                                    throttle_duration_sec=10.0)
+        else:
+            with self.lock:
+                self.driver.rejected['malformed'] += 1
+
     def _bus_loop(self):
-        backoff = 0.2
         while self.running:
-            if self.bus is None:
-                try:
-                    bus = open_bus(self.bus_settings)
-                except (can.CanError, OSError, TimeoutError) as error:
-                    self._bus_failed(f'cannot open bus: {error}')
-                    time.sleep(backoff)
-                    backoff = min(2.0 * backoff, 5.0)
-                    continue
-                with self.send_lock:
-                    self.bus, self.bus_status = bus, 'open'
-                self.bus_opened = time.monotonic()
-                self.last_frame_wall = time.monotonic()
-                backoff = 0.2
-                self.get_logger().info(f'CAN bus open: {bus.channel_info}')
-            started = time.monotonic()
-            try:
-                message = self.bus.recv(timeout=0.05)
-            except (can.CanError, OSError, ValueError) as error:
-                self._lose_bus(f'receive failed: {error}')
-                continue
-            if message is None:
-                if time.monotonic() - started < 0.001:
-                    time.sleep(0.005)      # a closed socketcand peer returns at once: no spin
-                if time.monotonic() - self.last_frame_wall > self.tunable['bus_timeout_s']:
-                    self._lose_bus('no frame from any board for '
-                                   f'{self.tunable["bus_timeout_s"]} s')
-                continue
-            self.last_frame_wall = time.monotonic()
-            if message.is_error_frame or message.is_remote_frame or message.is_extended_id:
-                with self.lock:
-                    self.driver.rejected['malformed'] += 1
+            frame = self.link.receive(BUS_RECEIVE_TIMEOUT_S)
+            if frame is None:
                 continue
             with self.lock:
-                decoded = self.driver.handle_frame(
-                    Frame(message.arbitration_id, bytes(message.data)), self.now())
+                decoded = self.driver.handle_frame(frame, self.now())
             if decoded is not None and self.settings['publish_on_arrival']:
                 self._on_frame(decoded)
-
-    def _bus_failed(self, reason):
-        self.bus_errors += 1
-        self.last_bus_error = reason
-        self.bus_status = 'lost'
-
-    def _lose_bus(self, reason):
-        with self.send_lock:
-            bus, self.bus = self.bus, None
-            self.bus_status = 'lost'
-        self.bus_errors += 1
-        self.bus_reopens += 1
-        self.last_bus_error = reason
-        self.get_logger().error(f'CAN bus lost ({reason}); reopening',
-                                throttle_duration_sec=10.0)
-        if bus is not None:
-            try:
-                bus.shutdown()
-            except (can.CanError, OSError):
-                pass
-
-    def _send(self, frames):
-        """Send frames if the bus is open; a failed send closes the bus for reopening."""
-        with self.send_lock:
-            bus = self.bus
-            if bus is None:
-                return False
-            try:
-                for frame in frames:
-                    bus.send(can.Message(arbitration_id=frame.arbitration_id, data=frame.data,
-                                         is_extended_id=False))
-            except (can.CanError, OSError, ValueError) as error:
-                failure = str(error)
-            else:
-                return True
-        self._lose_bus(f'send failed: {failure}')
-        return False
 
     # --- ROS interfaces ------------------------------------------------------------------
     def _on_command(self, message):
@@ -269,7 +210,7 @@ class LegDriverNode(Node):
         if commanded:
             self.last_command_wall = time.monotonic()
         if frames:
-            self._send(frames)
+            self.link.send(frames)
 
     def _commanded_legs(self, message):
         """Return ``{leg: positions}`` of the legs this driver serves that ``message`` names."""
@@ -296,22 +237,22 @@ class LegDriverNode(Node):
                           self.driver.command(Command.ENABLE, now)]
             else:
                 frames = [self.driver.command(Command.DISABLE, now)]
-        response.success = self._send(frames)
+        response.success = self.link.send(frames)
         if response.success and request.data:
             with self.lock:
                 self.driver.reset_sent(now)
             self._publish_emergency_state()
         response.message = ('boards enabled' if request.data else 'boards disabled') \
-            if response.success else f'bus not open: {self.last_bus_error}'
+            if response.success else f'bus not open: {self.link.last_error}'
         return response
 
     def _on_emergency_stop(self, request, response):
         with self.lock:
             frame = self.driver.command(Command.EMERGENCY_STOP, self.now())
-        response.success = self._send([frame])
+        response.success = self.link.send([frame])
         self._publish_emergency_state()                      # also when the bus is down
         response.message = 'emergency stop sent' if response.success else \
-            f'bus not open ({self.last_bus_error}): boards stop on their own setpoint timeout'
+            f'bus not open ({self.link.last_error}): boards stop on their own setpoint timeout'
         return response
 
     def _publish(self):
@@ -328,7 +269,7 @@ class LegDriverNode(Node):
             if enabling:
                 self.enabled_once = True
                 frames.append(self.driver.command(Command.ENABLE, now))
-        if frames and not self._send(frames):       # tried again at the next check
+        if frames and not self.link.send(frames):       # tried again at the next check
             with self.lock:
                 if held:
                     self.driver.watchdog_not_sent()
@@ -373,7 +314,7 @@ class LegDriverNode(Node):
                 continue
             with self.lock:
                 frames = self.driver.time_out(self.now())
-            if frames and not self._send(frames):           # tried again at the next check
+            if frames and not self.link.send(frames):           # tried again at the next check
                 with self.lock:
                     self.driver.watchdog_not_sent()
 
@@ -465,8 +406,7 @@ class LegDriverNode(Node):
             rejected = dict(self.driver.rejected)
             last_rejection = self.driver.last_rejection
         load = bus_load(rate, self.bus_settings.bitrate)
-        level, message = (0, 'bus open') if self.bus_status == 'open' else \
-            (2, f'bus {self.bus_status}')
+        level, message = (0, 'bus open') if self.link.is_open else (2, f'bus {self.link.status}')
         new = sum(self.reported['bus'].since_last(rejected).values())
         if new and level == 0:
             level, message = 1, f'bus open; {new} frames rejected (last: {last_rejection})'
@@ -485,8 +425,8 @@ class LegDriverNode(Node):
         array.status.append(diagnostic_status(
             level, 'leg_driver: CAN bus', message, self.bus_settings.channel, {
                 'interface': self.bus_settings.interface, 'frames_per_s': rate,
-                'bus_load': f'{load:.3f}', 'errors': self.bus_errors,
-                'reopens': self.bus_reopens, 'last_error': self.last_bus_error,
+                'bus_load': f'{load:.3f}', 'errors': self.link.errors,
+                'reopens': self.link.reopens, 'last_error': self.link.last_error,
                 'rejected_frames': sum(rejected.values()),
                 **{f'rejected_{k.replace(" ", "_")}': v for k, v in rejected.items()},
                 'last_rejection': last_rejection}))
@@ -498,10 +438,7 @@ class LegDriverNode(Node):
         self.running = False
         self.bus_thread.join(timeout=2.0)
         self.watchdog_thread.join(timeout=2.0)
-        with self.send_lock:
-            bus, self.bus = self.bus, None
-        if bus is not None:
-            bus.shutdown()
+        self.link.close()
         return super().destroy_node()
 
 

@@ -4,15 +4,18 @@
 Declare a node's parameters from one table, and validate changes in one callback.
 
 Each :class:`ParameterSpec` gives the default, a description, a range (enforced by rclpy before
-the callback: out-of-range values are refused with a reason), optional choices, and whether the
+the callback: out-of-range values are refused with a reason; a core parameter's default and
+range come from its field, :meth:`ParameterSpec.of`), optional choices, and whether the
 parameter is structural (read-only once the node runs). :func:`declare` returns the values;
-:func:`validating_callback` refuses a set of changes as a whole when any value is invalid,
-and otherwise hands the accepted values to the node. :class:`ParameterLog` counts the changes
-a node accepted and refused, whoever refused them, for its ``/diagnostics``.
+:func:`validating_callback` refuses a set of changes as a whole when any value is invalid (it
+changes nothing); :func:`applying_callback` hands a set to the node once rclpy has stored it.
+:class:`ParameterLog` counts the changes a node accepted and refused, whoever refused them, for
+its ``/diagnostics``.
 """
 
 from dataclasses import dataclass
 
+from hexapod_compliance.bounds import bounds_of
 from hexapod_compliance.nodes.messages import diagnostic_status, NewCounts
 from rcl_interfaces.msg import (
     FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult)
@@ -29,6 +32,12 @@ class ParameterSpec:
     high: float = None
     choices: tuple = None
     read_only: bool = False
+
+    @classmethod
+    def of(cls, core, name, description, **options):
+        """Return the spec of ``core``'s bounded field ``name``: its default and range."""
+        default, low, high = bounds_of(core, name)
+        return cls(name, default, description, low, high, **options)
 
     def descriptor(self):
         """Return the ParameterDescriptor rclpy enforces (range, read-only)."""
@@ -66,13 +75,14 @@ def declare(node, specs):
     return values
 
 
-def validating_callback(specs, apply):
+def validating_callback(specs, check=None):
     """
-    Build an on-set-parameters callback for ``specs``.
+    Build an on-set-parameters callback for ``specs``: it validates, it changes nothing.
 
-    ``apply(changes)`` receives ``{name: value}`` of the accepted changes; it may raise
-    :class:`ValueError` to refuse them (its message becomes the reason), e.g. when values are
-    fine alone but not together. Parameters not in ``specs`` (such as ``use_sim_time``) pass.
+    ``check(changes)`` receives ``{name: value}`` of the set's changes that passed their specs;
+    it raises :class:`ValueError` to refuse them (its message becomes the reason), e.g. when
+    values are fine alone but not together. Parameters not in ``specs`` (such as
+    ``use_sim_time``) pass.
     """
     by_name = {spec.name: spec for spec in specs}
 
@@ -86,13 +96,36 @@ def validating_callback(specs, apply):
             if reason:
                 return SetParametersResult(successful=False, reason=reason)
             changes[parameter.name] = parameter.value
-        if changes:
+        if changes and check is not None:
             try:
-                apply(changes)
+                check(changes)
             except ValueError as error:
                 return SetParametersResult(successful=False, reason=str(error))
         return SetParametersResult(successful=True)
     return callback
+
+
+def applying_callback(specs, apply):
+    """
+    Build a post-set-parameters callback: ``apply(changes)`` once rclpy has stored a set.
+
+    ``changes`` is ``{name: value}`` of the set's parameters in ``specs``. Applied after the
+    set, so a set refused by any check (rclpy's or the node's) changes nothing.
+    """
+    names = {spec.name for spec in specs}
+
+    def callback(parameters):
+        changes = {p.name: p.value for p in parameters if p.name in names}
+        if changes:
+            apply(changes)
+    return callback
+
+
+def handle_parameters(node, specs, check=None, apply=None):
+    """Validate the sets of ``specs``' parameters on set (``check``) and ``apply`` them after."""
+    node.add_on_set_parameters_callback(validating_callback(specs, check))
+    if apply is not None:
+        node.add_post_set_parameters_callback(applying_callback(specs, apply))
 
 
 class ParameterLog:
@@ -110,12 +143,14 @@ class ParameterLog:
     ----------
     node : rclpy.node.Node
         The node, with its parameters declared.
-    validate : callable, optional
-        Its on-set callback (:func:`validating_callback`); the reason it gives is kept.
+    specs : list of ParameterSpec, optional
+        Its live parameters, validated on set (``check``, :func:`validating_callback`: the
+        reason it gives is kept) and applied after (``apply``, :func:`applying_callback`).
+    check, apply : callable, optional
 
     """
 
-    def __init__(self, node, validate=None):
+    def __init__(self, node, specs=(), check=None, apply=None):
         self.node = node
         self.accepted = 0
         self.refused = 0
@@ -123,11 +158,13 @@ class ParameterLog:
         self._pending = None            # the set under way: its parameters
         self._reason = None             # why ``validate`` refused it, if it did
         self._reported = NewCounts()
-        self._validate = validate
+        self._validate = validating_callback(specs, check)
         node.add_pre_set_parameters_callback(self._before_set)
-        if validate is not None:
+        if specs:
             node.add_on_set_parameters_callback(self._on_set)
         node.add_post_set_parameters_callback(self._after_set)
+        if specs and apply is not None:
+            node.add_post_set_parameters_callback(applying_callback(specs, apply))
 
     def _before_set(self, parameters):
         self._settle()

@@ -30,7 +30,7 @@ from hexapod_compliance import names
 from hexapod_compliance.locomotion.body import geometry_for
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import diagnostic_status, diagnostics_timer, time_message
-from hexapod_compliance.nodes.parameters import declare, ParameterSpec, validating_callback
+from hexapod_compliance.nodes.parameters import declare, handle_parameters, ParameterSpec
 from hexapod_compliance.nodes.runner import run
 from hexapod_compliance.sim.boards import FAULT_KINDS, parse_disturbances, parse_fault
 from hexapod_compliance.sim.pace import PaceWatch
@@ -113,7 +113,7 @@ class SimHardwareNode(Node):
             'bus with the real robot.')
         self.settings = declare(self, STRUCTURAL)
         self.tunable = declare(self, TUNABLE)
-        self.add_on_set_parameters_callback(validating_callback(TUNABLE, self._apply))
+        handle_parameters(self, TUNABLE, self._check, self._apply)
         parse_terrain(self.settings['terrain'])
         parse_obstacles(self.settings['obstacles'])
         channel = self.settings['can_channel']
@@ -146,11 +146,21 @@ class SimHardwareNode(Node):
         self.thread = threading.Thread(target=self._run, name='physics', daemon=True)
         self.thread.start()
 
-    def _apply(self, changes):
-        """Take tunable changes; a ``fault`` is injected at once (ValueError: refused)."""
+    def _check(self, changes):
+        """Raise ValueError when ``fault`` names no fault this simulation can inject."""
         fault = changes.get('fault')
         if fault and fault.startswith(BUS_OUTAGE):
-            self._interrupt_bus(fault)
+            self._bus_outage_s(fault)
+        elif fault:
+            parse_fault(fault, geometry_for(self.settings['robot']).leg_names, 0.0)
+
+    def _apply(self, changes):
+        """Take tunable changes; a ``fault`` is injected at once."""
+        fault = changes.get('fault')
+        if fault and fault.startswith(BUS_OUTAGE):
+            seconds = self._bus_outage_s(fault)
+            self.server.interrupt(seconds)
+            self.get_logger().warning(f'bus outage injected for {seconds:g} s')
         elif fault:
             legs = geometry_for(self.settings['robot']).leg_names
             now = self.simulation.time
@@ -208,8 +218,12 @@ class SimHardwareNode(Node):
                 'last_fault_at_s': f'{self.last_fault_at:.3f}'}))
         self.diagnostics_publisher.publish(array)
 
-    def _interrupt_bus(self, fault):
-        """``bus:outage:SECONDS``: the socketcand server goes away for that long, then returns."""
+    def _bus_outage_s(self, fault):
+        """
+        Return the seconds of ``bus:outage:SECONDS`` (ValueError if this node cannot do it).
+
+        The socketcand server goes away for that long, then returns.
+        """
         try:
             seconds = float(fault[len(BUS_OUTAGE):])
         except ValueError:
@@ -217,8 +231,7 @@ class SimHardwareNode(Node):
         if self.server is None or not 0.0 < seconds <= 600.0:
             raise ValueError(f'{fault!r}: a bus outage needs can_interface socketcand and '
                              '0 < SECONDS <= 600')
-        self.server.interrupt(seconds)
-        self.get_logger().warning(f'bus outage injected for {seconds:g} s')
+        return seconds
 
     def _run(self):
         sim = self.simulation

@@ -1,0 +1,161 @@
+# Copyright 2026 The hexapod_compliance authors
+# SPDX-License-Identifier: Apache-2.0
+"""
+The gait's cycle policy: which velocity commands count, their sum and limits, and when to pause.
+
+The body velocity is the sum of the fresh commands (each source's latest, e.g. the operator's
+``/cmd_vel`` and the accommodation's, fresh for ``velocity_timeout_s``), plus the gait's nominal
+forward speed once it walks; its linear part is scaled down to ``max_speed_mps`` (direction
+kept), its yaw rate clipped to ``max_yaw_rate``. The gait then keeps it to a stride per stance
+(:attr:`~hexapod_compliance.locomotion.gait.GaitParameters.max_speed`). While a leg does not
+follow (its controller's last report older than ``controller_timeout_s``) or the boards are in an
+emergency stop, the gait pauses: the last plans are given again and the gait does not advance,
+so that leg finds its reference where it left it. The ``gait_generator`` node and the lockstep run
+both plan through :class:`GaitCycle`. Times are seconds of any one clock. No ROS here.
+"""
+
+from dataclasses import replace
+
+from hexapod_compliance.control.accommodation import limit_speed
+from hexapod_compliance.freshness import is_fresh
+import numpy as np
+
+VELOCITY_TIMEOUT_S = 0.5
+"""A velocity command older than this (s) is dropped."""
+CONTROLLER_TIMEOUT_S = 0.1
+"""A leg whose controller reported nothing for this long (s) is not following: pause."""
+MAX_SPEED_MPS = 0.1
+"""Largest body speed (m/s) of the summed commands."""
+MAX_YAW_RATE = 0.3
+"""Largest body yaw rate (rad/s) of the summed commands."""
+VELOCITY_SOURCES = ('cmd_vel', 'accommodation')
+"""The velocity commands summed: the operator's (/cmd_vel) and the accommodation's
+(/body/accommodation)."""
+
+
+def body_velocity(commands, max_speed, max_yaw_rate, forward_speed=0.0):
+    """
+    Sum velocity commands into the body's ``(linear velocity, yaw rate)``, within the limits.
+
+    ``commands`` are ``(vx, vy, vz, yaw rate)`` in base_link (m/s, rad/s); ``forward_speed``
+    adds along x (the gait's nominal speed). ``v = limit(sum v_i + forward x, max_speed)``, its
+    direction kept; the yaw rate clipped to ``[-max_yaw_rate, max_yaw_rate]``.
+    """
+    total = np.zeros(4)
+    for command in commands:
+        total += np.asarray(command, dtype=float)
+    total[0] += forward_speed
+    return limit_speed(total[:3], max_speed), float(np.clip(total[3], -max_yaw_rate,
+                                                            max_yaw_rate))
+
+
+class VelocityCommands:
+    """Each source's latest ``(vx, vy, vz, yaw rate)`` with its time; non-finite ones refused."""
+
+    def __init__(self, sources, timeout_s=VELOCITY_TIMEOUT_S):
+        self.timeout_s = float(timeout_s)
+        self.latest = {}
+        self.refused = dict.fromkeys(sources, 0)
+
+    def offer(self, source, command, now):
+        """Keep ``source``'s ``command`` of time ``now``; return False (and count) if refused."""
+        command = np.asarray(command, dtype=float)
+        if command.shape != (4,) or not np.all(np.isfinite(command)):
+            self.refused[source] += 1
+            return False
+        self.latest[source] = (now, command)
+        return True
+
+    def fresh(self, now):
+        """Return ``{source: command}`` of the commands younger than ``timeout_s``."""
+        return {source: command for source, (stamp, command) in self.latest.items()
+                if is_fresh(stamp, now, self.timeout_s)}
+
+    def shift(self, delta_s):
+        """Move every command's time by ``delta_s``: the clock jumped by it."""
+        self.latest = {source: (stamp + delta_s, command)
+                       for source, (stamp, command) in self.latest.items()}
+
+
+class GaitCycle:
+    """
+    A :class:`~hexapod_compliance.locomotion.gait.GaitGenerator` with its cycle policy.
+
+    Parameters
+    ----------
+    gait : GaitGenerator
+    walking : bool
+        Step with the nominal forward speed (otherwise stand, or follow the commands).
+    commands : VelocityCommands
+    max_speed_mps, max_yaw_rate, controller_timeout_s : float
+        See the module docstring; attributes, changed while running.
+
+    """
+
+    def __init__(self, gait, walking, commands, max_speed_mps=MAX_SPEED_MPS,
+                 max_yaw_rate=MAX_YAW_RATE, controller_timeout_s=CONTROLLER_TIMEOUT_S):
+        self.gait = gait
+        self.walking = bool(walking)
+        self.commands = commands
+        self.max_speed_mps = float(max_speed_mps)
+        self.max_yaw_rate = float(max_yaw_rate)
+        self.controller_timeout_s = float(controller_timeout_s)
+        self.following = {}
+        """``{leg: time its controller last reported}``, for the legs heard of."""
+        self.emergency_stopped = False
+        self.pause = None
+        """Why the gait pauses now, or None."""
+        self.last_pause = ''
+        self.paused_cycles = 0
+        self.plans = None
+        """The last ``{leg: LegPlan}``, given again while paused."""
+
+    def followed(self, leg, now):
+        """Note that ``leg``'s controller reported at ``now``."""
+        self.following[leg] = now
+
+    def shift(self, delta_s):
+        """Move every kept time by ``delta_s``: the clock jumped by it."""
+        self.commands.shift(delta_s)
+        self.following = {leg: seen + delta_s for leg, seen in self.following.items()}
+
+    def body_velocity(self, now):
+        """Return the commanded ``(linear velocity, yaw rate)`` at ``now`` (module docstring)."""
+        forward = self.gait.parameters.nominal_speed if self.walking and self.gait.started \
+            else 0.0
+        return body_velocity(list(self.commands.fresh(now).values()), self.max_speed_mps,
+                             self.max_yaw_rate, forward)
+
+    def pause_reason(self, now):
+        """
+        Return why the gait must pause at ``now``, or None.
+
+        A leg whose controller stopped following (heard, then silent: a held leg, a controller
+        gone) or an emergency stop: walking on would leave that leg behind, and it would catch
+        up with a jump when it follows again.
+        """
+        if self.emergency_stopped:
+            return 'emergency stop'
+        lagging = [leg for leg, seen in sorted(self.following.items())
+                   if not is_fresh(seen, now, self.controller_timeout_s)]
+        return (f'{", ".join(lagging)} not following (impedance state over '
+                f'{self.controller_timeout_s:g} s old)') if lagging else None
+
+    def step(self, now, dt, inputs):
+        """
+        Plan one cycle at ``now`` over ``dt`` (s); return ``{leg: LegPlan}``, or None.
+
+        ``inputs`` is a :class:`~hexapod_compliance.locomotion.gait.GaitInputs` of the sensed
+        state; its velocity, yaw rate and walking are set here from the commands. Paused, the
+        last plans come back (None before the first).
+        """
+        self.pause = self.pause_reason(now)
+        if self.pause is not None:
+            self.paused_cycles += 1
+            self.last_pause = self.pause
+            return self.plans
+        linear, yaw_rate = self.body_velocity(now)
+        walking = self.walking or bool(np.any(linear) or yaw_rate)
+        self.plans = self.gait.update(dt, replace(inputs, velocity=linear, yaw_rate=yaw_rate,
+                                                  walking=walking))
+        return self.plans
