@@ -116,8 +116,9 @@ def test_the_gait_learns_the_sinkage_lowers_the_stance_feet_and_lifts_the_swing_
         assert gait.sinkage[leg].stiffness == pytest.approx(stiffness, rel=1e-3)
         assert plan.reference[2] == pytest.approx(
             geometry.nominal_foot(leg)[2] - plan.desired_force / stiffness, abs=1e-6)
-    assert gait._clearance('lf') == pytest.approx(parameters.clearance_m + 48.3 / 3 / stiffness)
+    assert gait.loads.clearance('lf') == pytest.approx(
+        parameters.clearance_m + 48.3 / 3 / stiffness)
     off = GaitGenerator(geometry, GaitParameters(gait='tripod', cycle_s=4.0, duty_factor=0.55,
                                                  body_weight_n=48.3))
     assert off.parameters.max_sinkage_m == 0.0
-    assert off._clearance('lf') == off.parameters.clearance_m
+    assert off.loads.clearance('lf') == off.parameters.clearance_m

@@ -1,63 +1,32 @@
 # Copyright 2026 The hexapod_compliance authors
 # SPDX-License-Identifier: Apache-2.0
 """
-Gait generation: stance and swing of each leg, foot references and the desired foot forces.
+Gait generation: the phases of the legs, the support legs' motion, and when a leg swings.
 
 The body advances one ``stride`` per gait cycle. Each leg has a phase ``phi`` in [0, 1) that
 advances by ``dt / cycle`` (so changing the cycle time never makes it jump); a leg lifts off
 when its phase reaches ``duty_factor`` and is in stance again from touchdown, which contact
-decides (early, on time, or after searching). Walking begins from where the feet stand, at the
-phase that fits them best (see :meth:`GaitGenerator._start_stepping`; from the nominal stance
-that is mid-stance). In stance the foot reference moves as the support-leg law (hexapod paper
-eq. 2) dictates, ``dr/dt + omega x r = -V`` in ``base_link``, from where the foot touched down
-(the measured foot's horizontal position: a foot that landed short of its swing reference is
-not dragged on to it). A swing runs from the lift-off point to a landing point half a stance's
-travel ahead of the neutral stance (``V duty cycle / 2``, with the walked velocity ``V``):
-forward along a raised cosine (which starts after the first and ends before the last
-``swing_lift_fraction`` of the swing, so that over rough ground the foot rises before it moves
-on and comes down from above; the landing point is fixed when the transfer ends, and the foot
-comes straight down, not after a landing point that a gait slowing at its support margin moves
-by centimetres a cycle), up and down by
-``clearance sin^2(pi s)``, so the foot lifts off and lands with zero velocity (no impact on
-hard ground) on the ground where the measured body height puts it (within ``search_depth`` of
-the neutral stance); the swing ends at contact once past its top, or, when the ground is lower,
-the foot keeps searching downward (up to ``search_depth``) until it finds contact; a force in
-the transfer direction above ``obstacle_force`` stops the foot's forward motion, backs it off
-and lifts it at ``obstacle_lift_speed`` until the force is gone; the rest of the swing keeps
-that detour, so the foot passes over the obstacle and lands on or beyond it. A foot that meets
-a face while searching for the ground climbs it (up and a little forward while the force lasts,
-down again when it is gone) and lands on top.
+decides (early, on time, or after searching: the swing is :mod:`.swing`'s). Walking begins
+from where the feet stand, at the phase that fits them best (see
+:meth:`GaitGenerator._start_stepping`; from the nominal stance that is mid-stance). In stance
+the foot reference moves as the support-leg law (hexapod paper eq. 2) dictates,
+``dr/dt + omega x r = -V`` in ``base_link``, from where the foot touched down.
 
 A vertical body velocity moves the stance feet (eq. 2) and raises or lowers the body-height
 target ``h_ref`` with them (within ``max_height_offset`` of ``body_height``, beyond which it is
 dropped): under active compliance the feet's references carry the height, under force tracking
 the height term.
 
-Desired forces: the body's weight plus a body-height term, ``F = W + k_h (h_ref - h) - d_h h'``,
-and on a free body (the hexapod) the attitude moments ``M = -k_a (roll, pitch) - d_a (roll',
-pitch') - i_a int (roll, pitch) dt`` (the integral within ``attitude_integral_limit``: it levels
-a body that soil of uneven sinkage tilts), distributed among the stance legs by
-:class:`~hexapod_compliance.control.force_distribution.ForceDistribution`: the least norm
-weighted by each leg's load weight, inside friction cones, below the legs' force limit. A leg's
-weight ramps up over ``load_ramp`` after touchdown (its force never below ``touchdown_force``,
-so that a foot that has just landed is not lifted off again by a force loop asked for
-nothing) and down over the last ``load_ramp`` of its stance, so the load moves smoothly from
-leg to leg; on the rig (rails carry the moments) the weights alone share the force. When the
-support polygon leaves the centre of mass less than ``support_margin`` the gait slows down in
-proportion (the phase and the body stop at the edge), and the distribution reports what it
-could not balance. A lift-off that would leave the feet in contact with less margin than that
-waits (the phase holds, the body stops) until the feet that are to carry the body are down:
-on soft ground a landing can take longer than planned. A foot that searched to its depth
-without ground and is asked for more than its leg reaches, or a stance foot without contact
-measured at its leg's reach (a foot on an obstacle carries the body too high), is not waited
-for in vain: the body comes down to it on the other feet (within ``max_height_offset``).
-
-Sinkage (hexapod paper eq. 4): given the measured feet, each stance foot's drop in world height
-since its touchdown is fitted against its measured load
-(:class:`~hexapod_compliance.control.active_compliance.SinkageEstimator`); a stance foot is
-planned ``s_p = c_hat F_p`` lower (at most ``max_sinkage``), and a swing rises that much higher
-than ``clearance`` (the foot climbs out of what the soil gave under its load). ``max_sinkage``
-is 0 by default (hard ground needs none); the soft-soil scenario files turn it on.
+The desired forces are :mod:`.loads`'s, from each leg's load weight: it ramps up over
+``load_ramp`` after touchdown and down over the last ``load_ramp`` of its stance, so the load
+moves smoothly from leg to leg. When the support polygon leaves the centre of mass less than
+``support_margin`` the gait slows down in proportion (the phase and the body stop at the edge).
+A lift-off that would leave the feet in contact with less margin than that waits (the phase
+holds, the body stops) until the feet that are to carry the body are down: on soft ground a
+landing can take longer than planned. A foot that searched to its depth without ground and is
+asked for more than its leg reaches, or a stance foot without contact measured at its leg's
+reach (a foot on an obstacle carries the body too high), is not waited for in vain: the body
+comes down to it on the other feet (within ``max_height_offset``).
 """
 
 from dataclasses import dataclass, field, replace
@@ -65,10 +34,10 @@ import math
 
 from hexapod_compliance.bounds import bounded, check_bounds
 from hexapod_compliance.control.accommodation import limit_speed
-from hexapod_compliance.control.active_compliance import SinkageEstimator
-from hexapod_compliance.control.force_distribution import (
-    ForceDistribution, LEAST_WEIGHT, support_margin)
+from hexapod_compliance.control.force_distribution import support_margin
 from hexapod_compliance.frames import level_rotation
+from hexapod_compliance.locomotion.loads import LoadPlanner
+from hexapod_compliance.locomotion.swing import LegState
 import numpy as np
 
 PHASE_OFFSETS = {
@@ -171,20 +140,6 @@ GAIT_FIELDS = frozenset(GaitParameters.__dataclass_fields__)
 """Names of the gait's parameters."""
 
 
-@dataclass
-class LegPlan:
-    """What the gait asks of one leg this cycle."""
-
-    reference: np.ndarray
-    desired_force: float
-    stance: bool
-    load_weight: float
-    searching: bool = False
-    blocked: bool = False
-    ground_force: np.ndarray = None
-    """The distributed force on the foot (N, base_link axes); ``desired_force`` is its z."""
-
-
 @dataclass(frozen=True)
 class GaitInputs:
     """
@@ -213,24 +168,6 @@ class GaitInputs:
     external_wrench: tuple = None
 
 
-class _LegState:
-    def __init__(self, neutral, offset):
-        self.neutral = neutral
-        self.offset = offset
-        self.reference = neutral.copy()
-        self.stance = True
-        self.swing_start = neutral.copy()
-        self.swing_progress = 0.0
-        self.swing_time = None
-        self.lift_at = None
-        self.pending_swing_s = None
-        self.detour = np.zeros(3)
-        self.searching = False
-        self.blocked = False
-        self.touchdown_time = -math.inf
-        self.landing = None                  # (x, y) fixed when the swing's transfer ends
-
-
 class GaitGenerator:
     """
     Plans every leg of a body (see module docstring).
@@ -255,8 +192,6 @@ class GaitGenerator:
         self._contact_time = {}
         self.stand_interruptions = 0
         """Before the start: how often a foot's lost contact ended the wait for a load ramp."""
-        self.support = None
-        """The last :class:`~hexapod_compliance.control.force_distribution.Distribution`."""
         self.speed_scale = 1.0
         """Fraction of the commanded speed walked (below 1 on a poor support polygon)."""
         self.velocity = np.zeros(3)
@@ -267,31 +202,31 @@ class GaitGenerator:
         self.out_of_reach = ()
         """While waiting: the stance feet without ground within their reach, which the body
         comes down to (:meth:`_drop_to_reach`)."""
-        self._attitude_integral = np.zeros(3)
         self.heading = None
         """The yaw (rad) the body is to keep: the measured one at the start, turned by the
         commanded yaw rate."""
         self.height_offset = 0.0
         """Body height (m) above ``body_height`` that vertical velocity commands have added (or
         taken away: also the gait, coming down to a foot out of reach)."""
-        self.sinkage = {name: SinkageEstimator() for name in self.geometry.leg_names}
-        """Each leg's load-sinkage fit of the soil under it."""
+        self.loads = LoadPlanner(geometry, self.parameters)
+        """The feet's desired forces and the soil's sinkage (:mod:`.loads`)."""
         self._reset_legs()
-        self._configure_distribution()
 
-    def _configure_distribution(self):
-        p = self.parameters
-        self.distribution = ForceDistribution(p.friction_coefficient, p.max_leg_force_n,
-                                              balance_moments=self.geometry.robot != 'rig')
-        for estimator in self.sinkage.values():
-            estimator.forgetting = p.sinkage_forgetting
-            estimator.max_sinkage = p.max_sinkage_m
+    @property
+    def sinkage(self):
+        """Each leg's load-sinkage fit of the soil under it."""
+        return self.loads.sinkage
+
+    @property
+    def support(self):
+        """Return the last :class:`~hexapod_compliance.control.force_distribution.Distribution`."""
+        return self.loads.support
 
     def _reset_legs(self):
         p = self.parameters
         offsets = PHASE_OFFSETS[p.gait]
-        self.legs = {name: _LegState(self.geometry.nominal_foot(name, p.body_height_m),
-                                     offsets.get(name, 0.0))
+        self.legs = {name: LegState(self.geometry.nominal_foot(name, p.body_height_m),
+                                    offsets.get(name, 0.0))
                      for name in self.geometry.leg_names}
 
     def configure(self, **changes):
@@ -305,7 +240,7 @@ class GaitGenerator:
         if new.body_height_m != old.body_height_m:
             for name, leg in self.legs.items():
                 leg.neutral = self.geometry.nominal_foot(name, new.body_height_m)
-        self._configure_distribution()
+        self.loads.configure(new)
 
     def adopt_feet(self, feet, contacts=None):
         """
@@ -333,7 +268,7 @@ class GaitGenerator:
                 continue
             if standing or foot[2] > leg.neutral[2] + RAISED_FOOT_M:
                 leg.reference[2] = min(leg.neutral[2], foot[2])
-                self._lift_off(leg, swing_s)
+                leg.lift_off(swing_s)
                 leg.searching = True
         self._adopted = True
 
@@ -425,16 +360,6 @@ class GaitGenerator:
                                if leg.stance and contacts.get(name, False)
                                and name not in lifting])
 
-    def _lift_off(self, leg, swing_time):
-        leg.lift_at = None
-        leg.detour = np.zeros(3)
-        leg.stance = False
-        leg.swing_start = leg.reference.copy()
-        leg.swing_progress = 0.0
-        leg.swing_time = swing_time
-        leg.searching = False
-        leg.landing = None
-
     def standing_s(self):
         """Return how long (s) every foot has reported contact, waiting to start (0: not)."""
         return 0.0 if self._standing_since is None else self.time - self._standing_since
@@ -445,7 +370,9 @@ class GaitGenerator:
 
     def update(self, dt, inputs):
         """
-        Advance by ``dt`` (s) on ``inputs`` (:class:`GaitInputs`); return ``{leg: LegPlan}``.
+        Advance by ``dt`` (s) on ``inputs`` (:class:`GaitInputs`); return each leg's plan.
+
+        The plans are ``{leg: LegPlan}`` (:class:`~hexapod_compliance.locomotion.loads.LegPlan`).
 
         A body on rails (the rig) takes only the velocity's x and z: it can neither move
         sideways nor turn, and a foot moved so would be strained out of reach. The horizontal
@@ -459,7 +386,7 @@ class GaitGenerator:
         """
         p = self.parameters
         contacts, transfer_forces, feet = inputs.contacts, inputs.transfer_forces, inputs.feet
-        height, height_rate, attitude = inputs.height, inputs.height_rate, inputs.attitude
+        height, attitude = inputs.height, inputs.attitude
         normal_forces, yaw, yaw_rate = inputs.normal_forces, inputs.yaw, inputs.yaw_rate
         walking = inputs.walking
         v = np.array(inputs.velocity, dtype=float)
@@ -500,7 +427,7 @@ class GaitGenerator:
             self.phase = (self.phase + self.speed_scale * dt / p.cycle_s) % 1.0
             lifting = {name for name, leg in self.legs.items()
                        if leg.stance and before[name] < p.duty_factor <= self.leg_phase(name)}
-            if lifting and self.distribution.balance_moments and \
+            if lifting and self.loads.distribution.balance_moments and \
                     self._support_after(lifting, contacts) < p.support_margin_m:
                 # The feet that should carry the body are not down yet: wait for them.
                 self.phase = previous
@@ -519,100 +446,26 @@ class GaitGenerator:
                 if contacts.get(name, False):
                     leg.reference[2] += drop         # the body comes down on these feet
                 if lift_off:
-                    self._lift_off(leg, swing_s)
+                    leg.lift_off(swing_s)
                 elif leg.lift_at is not None and self.time >= leg.lift_at:
-                    self._lift_off(leg, leg.pending_swing_s)
+                    leg.lift_off(leg.pending_swing_s)
             else:
-                self._swing(leg, dt / leg.swing_time, v, contacts.get(name, False),
-                            transfer_forces.get(name, 0.0), dt, height,
-                            self._clearance(name), (feet or {}).get(name))
+                leg.swing(p, dt / leg.swing_time, v, contacts.get(name, False),
+                          transfer_forces.get(name, 0.0), dt,
+                          self.geometry.foot_radius - height, self.loads.clearance(name),
+                          (feet or {}).get(name), self.time)
         to_level = level_rotation(*(float(a) for a in attitude[:2]))
         if feet is not None and normal_forces is not None:
-            self._learn_sinkage(feet, normal_forces, contacts, height, to_level)
-        return self._plan_loads(dt, height, height_rate, stepping, attitude, to_level,
-                                contacts, inputs.external_wrench)
-
-    def _learn_sinkage(self, feet, normal_forces, contacts, height, to_level):
-        """Fit each stance foot's world height drop since its touchdown against its load."""
-        for name, leg in self.legs.items():
-            estimator = self.sinkage[name]
-            if not (leg.stance and contacts.get(name, False)) or name not in feet:
-                if not leg.stance:
-                    estimator.lift_off()
-                continue
-            foot_height = height + float((to_level @ np.asarray(feet[name], dtype=float))[2])
-            if estimator.surface is None:
-                estimator.touch_down(foot_height)
-            else:
-                estimator.update(foot_height, float(normal_forces.get(name, 0.0)))
-
-    def _clearance(self, name):
-        """Swing clearance (m): the set one plus the sinkage the leg's soil gave its load."""
-        p = self.parameters
-        share = p.body_weight_n * 2.0 / len(self.legs)     # a foot's load in a tripod or rig
-        return p.clearance_m + self.sinkage[name].expected_sinkage(share)
-
-    def _swing(self, leg, progress_step, velocity, in_contact, transfer_force, dt, height,
-               clearance, foot=None):
-        p = self.parameters
-        landing = leg.neutral + velocity * (p.duty_factor * p.cycle_s / 2.0)
-        if leg.landing is not None:              # the transfer is over: straight down
-            landing[:2] = leg.landing
-        # Land on the ground where the body's height puts it (within the search band).
-        ground = self.geometry.foot_radius - height
-        landing[2] = min(leg.neutral[2] + p.search_depth_m,
-                         max(leg.neutral[2] - p.search_depth_m, ground))
-        leg.blocked = abs(transfer_force) > p.obstacle_force_n
-        if leg.searching:
-            if in_contact or leg.reference[2] <= leg.neutral[2] - p.search_depth_m:
-                self._touch_down(leg, foot)
-            else:
-                # Down to the ground; up and on over an obstacle's face it lands against.
-                step = np.array([0.25, 0.0, 1.0]) * (p.obstacle_lift_speed_mps * dt) \
-                    if leg.blocked else np.array([0.0, 0.0, -p.search_speed_mps * dt])
-                leg.reference = leg.reference + step
-            return
-        if in_contact and leg.swing_progress > 0.5:
-            self._touch_down(leg, foot)
-            return
-        if leg.blocked:
-            # Stopped by an obstacle: back off a little and rise over it; the swing goes on
-            # from there at this height (the offsets stay until the foot lands).
-            leg.detour += np.array([-0.25, 0.0, 1.0]) * (p.obstacle_lift_speed_mps * dt)
+            self.loads.learn_sinkage(self.legs, feet, normal_forces, contacts, height, to_level)
+        weights = {name: self._load_weight(name, leg, stepping) for name, leg in self.legs.items()}
+        plans = self.loads.plan(self.legs, weights, dt, inputs, to_level,
+                                p.body_height_m + self.height_offset + self.geometry.foot_radius,
+                                self.time)
+        if self.loads.distribution.balance_moments and stepping and p.support_margin_m > 0.0:
+            self.speed_scale = min(1.0, max(0.0, self.support.margin_m / p.support_margin_m))
         else:
-            leg.swing_progress = min(1.0, leg.swing_progress + progress_step)
-        s = leg.swing_progress
-        lift = p.swing_lift_fraction                # the foot rises before it moves on
-        transfer = min(1.0, max(0.0, (s - lift) / (1.0 - 2.0 * lift)))
-        if transfer >= 1.0 and leg.landing is None:
-            leg.landing = landing[:2].copy()
-        blend = 0.5 - 0.5 * math.cos(math.pi * transfer)
-        reference = leg.swing_start + blend * (landing - leg.swing_start) + leg.detour
-        reference[2] += clearance * math.sin(math.pi * s) ** 2
-        leg.reference = reference
-        if leg.blocked:
-            return
-        if s >= 1.0:
-            if in_contact:
-                self._touch_down(leg, foot)
-            else:
-                leg.searching = True
-
-    def _touch_down(self, leg, foot):
-        """
-        Begin the stance where the foot is: the measured ``foot``'s horizontal position.
-
-        The foot may have landed short of its swing reference: early on raised ground, or
-        behind a landing point that a velocity step moved at once by ``dV duty cycle / 2``. A
-        stance reference left there would drag the foot to it over the ground, and the body
-        back by as much. The height stays the reference's (the force loop sets it). Without a
-        measured foot, the swing reference.
-        """
-        if foot is not None and np.all(np.isfinite(foot)):
-            leg.reference[:2] = np.asarray(foot, dtype=float)[:2]
-        leg.stance = True
-        leg.searching = False
-        leg.touchdown_time = self.time
+            self.speed_scale = 1.0
+        return plans
 
     def _load_weight(self, name, leg, stepping):
         if not leg.stance:
@@ -626,53 +479,3 @@ class GaitGenerator:
             stance_left = leg.lift_at - self.time
         fall = min(1.0, stance_left / p.load_ramp_s)
         return max(0.0, min(rise, fall))
-
-    def _plan_loads(self, dt, height, height_rate, stepping, attitude, to_level, contacts,
-                    external_wrench):
-        p = self.parameters
-        weights = {name: self._load_weight(name, leg, stepping) for name, leg in self.legs.items()}
-        target = p.body_height_m + self.height_offset + self.geometry.foot_radius
-        total_force = p.body_weight_n + p.height_gain_n_per_m * (target - height) \
-            - p.height_damping_n_s_per_m * height_rate
-        total_force = min(2.0 * p.body_weight_n, max(0.0, total_force))
-        roll, pitch, roll_rate, pitch_rate = (float(a) for a in attitude)
-        if p.attitude_integral_nm_per_rad_s > 0.0 and any(
-                leg.stance and contacts.get(name, False) for name, leg in self.legs.items()):
-            bound = p.attitude_integral_limit_nm / p.attitude_integral_nm_per_rad_s
-            self._attitude_integral = np.clip(
-                self._attitude_integral + np.array([roll, pitch, 0.0]) * dt, -bound, bound)
-        moment = -p.attitude_gain_nm_per_rad * np.array([roll, pitch, 0.0]) \
-            - p.attitude_damping_nm_s_per_rad * np.array([roll_rate, pitch_rate, 0.0]) \
-            - p.attitude_integral_nm_per_rad_s * self._attitude_integral
-        contact_offset = np.array([0.0, 0.0, self.geometry.foot_radius])
-        # Every stance foot in contact may help to balance (one ramping in or out at a high
-        # price); a stance foot that has lost contact cannot push: it is asked for the
-        # touchdown force only, and searches for the ground.
-        supporting = {name: max(weights[name], LEAST_WEIGHT)
-                      if leg.stance and contacts.get(name, False) else 0.0
-                      for name, leg in self.legs.items()}
-        floors = {name: p.touchdown_force_n for name, leg in self.legs.items()
-                  if supporting[name] > 0.0 and self.time - leg.touchdown_time < p.load_ramp_s}
-        force = np.array([0.0, 0.0, total_force])
-        if external_wrench is not None:
-            force = force - to_level @ np.asarray(external_wrench[0], dtype=float)
-            moment = moment - to_level @ np.asarray(external_wrench[1], dtype=float)
-        self.support = self.distribution.solve(
-            {name: to_level @ (leg.reference - contact_offset) for name, leg in self.legs.items()},
-            supporting, force, moment, floors)
-        if self.distribution.balance_moments and stepping and p.support_margin_m > 0.0:
-            self.speed_scale = min(1.0, max(0.0, self.support.margin_m / p.support_margin_m))
-        else:
-            self.speed_scale = 1.0
-        plans = {}
-        for name, leg in self.legs.items():
-            ground = self.support.forces.get(name, np.zeros(3))
-            if leg.stance and supporting[name] == 0.0:
-                ground = np.array([0.0, 0.0, p.touchdown_force_n])
-            in_body = to_level.T @ ground
-            reference = leg.reference.copy()
-            if leg.stance:                     # eq. 4: lower the foot by the expected sinkage
-                reference[2] -= self.sinkage[name].expected_sinkage(in_body[2])
-            plans[name] = LegPlan(reference, float(in_body[2]), leg.stance,
-                                  weights[name], leg.searching, leg.blocked, in_body)
-        return plans
