@@ -30,7 +30,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from hexapod_compliance.dds_environment import keep_dds_local, local_environment
 from hexapod_compliance.nodes.runner import (
-    node_class, OwnParticipant, PARENT_ENVIRONMENT, spin_until_stopped)
+    node_class, OwnParticipant, PARENT_ENVIRONMENT, spin_until_stopped, use_package_dds_profile)
 from hexapod_compliance.overrides import parse_overrides, ros_arguments
 from hexapod_compliance.resources import resource_path
 
@@ -241,6 +241,7 @@ def run_composed(scenario, duration=None, overrides=()):
     """
     keep_dds_local()
     import rclpy
+    use_package_dds_profile()
     # One participant for every node, so no node rejoins the graph on a new one (the
     # simulation would start again with it): rejoin_after_s 0.
     arguments = ['bringup', '--ros-args', '--params-file', str(scenario_file(scenario)),

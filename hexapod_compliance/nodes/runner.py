@@ -14,6 +14,7 @@ import threading
 import time
 
 from hexapod_compliance.nodes.rejoin import REJOINS
+from hexapod_compliance.resources import resource_path
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -251,6 +252,24 @@ def node_class(executable):
     return classes[0]
 
 
+DDS_PROFILE = 'config/fastdds_profile.xml'
+"""The node processes' Fast DDS profile: a participant announces itself every 0.5 s."""
+DDS_PROFILE_VARIABLE = 'FASTRTPS_DEFAULT_PROFILES_FILE'
+
+
+def use_package_dds_profile(environment=os.environ):
+    """
+    Give this process's DDS participants :data:`DDS_PROFILE`, unless a profile is set already.
+
+    Before ``rclpy.init``. A new participant (a ``ros2`` command-line call) that misses a busy
+    process's first answer hears its next announcement within 0.5 s, not within Fast DDS's
+    default 3 s. Other middlewares ignore the variable.
+    """
+    if not environment.get(DDS_PROFILE_VARIABLE):
+        environment[DDS_PROFILE_VARIABLE] = str(resource_path(DDS_PROFILE))
+    return environment
+
+
 def run(node_class, args=None):
     """
     Parse ``--help`` (``node_class.PARAMETERS``), start rclpy, spin ``node_class()`` until stopped.
@@ -279,6 +298,7 @@ def run_until_signalled(node_classes, argv):
     """
     faulthandler.register(signal.SIGUSR1, all_threads=True)    # kill -USR1: where it hangs
     die_with_parent()
+    use_package_dds_profile()
     stop = threading.Event()
     previous = {s: signal.signal(s, lambda *_: stop.set())
                 for s in (signal.SIGINT, signal.SIGTERM)}
