@@ -38,8 +38,15 @@ NODES = ('sim_hardware', 'leg_driver', 'force_filter', 'impedance_controller',
          'gait_generator', 'body_accommodation', 'diagnostics_monitor')
 HARDWARE = ('sim_hardware', 'leg_driver')
 """The nodes on the boards' bus: in one process they share an in-process CAN bus."""
+
+
+def each_alone(nodes):
+    """Return the processes of ``nodes`` one per node, ``{node: (node,)}``."""
+    return {node: (node,) for node in nodes}
+
+
 LAYOUTS = {
-    'nodes': {node: (node,) for node in NODES},
+    'nodes': each_alone(NODES),
     'grouped': {'hardware': HARDWARE, 'control': tuple(n for n in NODES if n not in HARDWARE)},
 }
 """The bring-up's processes, ``{process: its nodes}``: one per node (what a launch file of one
@@ -67,22 +74,23 @@ def scenario_file(scenario):
         raise FileNotFoundError(f'no scenario {scenario!r}; scenarios: {known}') from None
 
 
-def start_processes(scenario, log_directory, nodes=NODES, extra_arguments=(),
-                    parameter_file=None, extra_environment=None, groups=None):
+def start_processes(scenario, log_directory, groups=None, extra_arguments=(),
+                    parameter_file=None, extra_environment=None):
     """
     Start the nodes of ``scenario`` as processes; return ``{process: Popen}``.
 
-    ``groups`` (``{process: its nodes}``, e.g. ``LAYOUTS['grouped']``) puts several nodes in
-    one container process; by default each of ``nodes`` is a process of its own, named after
-    it. ``parameter_file`` replaces the scenario's ``config/<scenario>.yaml``;
-    ``extra_environment`` is added to every process's environment. A process's output goes to
+    ``groups`` is ``{process: its nodes}``: a layout of :data:`LAYOUTS` (None: a process per
+    node), or :func:`each_alone` of some nodes; a process of several nodes is a container, one
+    of a single node runs that node's executable. ``parameter_file`` replaces the scenario's
+    ``config/<scenario>.yaml``; ``extra_environment`` is added to every process's environment.
+    A process's output goes to
     ``<process>.log`` in ``log_directory``.
     """
     parameters = parameter_file or scenario_file(scenario)
     log_directory = Path(log_directory)
     log_directory.mkdir(parents=True, exist_ok=True)
     processes = {}
-    for name, members in (groups or {node: (node,) for node in nodes}).items():
+    for name, members in (LAYOUTS['nodes'] if groups is None else groups).items():
         log = open(log_directory / f'{name}.log', 'w', encoding='utf-8')
         if len(members) == 1:
             program = ['-m', f'hexapod_compliance.nodes.{members[0]}']

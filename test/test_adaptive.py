@@ -24,7 +24,7 @@ def test_one_step_equals_the_continuous_law_over_the_period(xi, dt):
     estimator = GroundEstimator(k_e0=1.0e4, beta=1.0)
     estimator.reset(x_e_hat=0.195)
     x, force = 0.2, 12.0
-    estimator.update(x, force, xi, dt)
+    estimator.update(dt, x, force, xi)
     solution = solve_ivp(continuous_law(xi, 1.0, x, force), (0.0, dt), [1.0e4, 0.195],
                          rtol=1e-11, atol=1e-12)
     assert estimator.k_e_hat == pytest.approx(solution.y[0, -1], rel=1e-8)
@@ -35,7 +35,7 @@ def test_the_step_is_stable_where_forward_euler_is_not():
     """Ts xi (x^2 + beta) = 4 > 2: forward Euler would diverge; the exact step converges."""
     estimator = GroundEstimator(k_e0=1.0e4, beta=1.0)
     estimator.reset(x_e_hat=0.19)
-    errors = [abs(estimator.update(0.2, 12.0, xi=400.0 / 1.04, dt=0.01)) for _ in range(20)]
+    errors = [abs(estimator.update(0.01, 0.2, 12.0, xi=400.0 / 1.04)) for _ in range(20)]
     assert errors[-1] < 1e-9 < errors[0]
 
 
@@ -51,7 +51,7 @@ def test_in_si_units_the_law_corrects_the_location_and_barely_the_stiffness():
     dt, errors = 0.01, []
     for k in range(3000):
         x = 0.2 + 0.015 * math.sin(2.0 * math.pi * 0.5 * k * dt)
-        errors.append(estimator.update(x, true_k * (x - true_x_e), xi=80.0, dt=dt))
+        errors.append(estimator.update(dt, x, true_k * (x - true_x_e), xi=80.0))
     assert estimator.k_e_hat == pytest.approx(1.0e4, rel=0.05)
     mismatch_alone = (1.0e4 - true_k) * 0.015   # error if x_e_hat did not follow, N
     assert max(abs(e) for e in errors[-500:]) < 0.1 * mismatch_alone
@@ -61,7 +61,7 @@ def test_fit_is_exact_at_the_operating_point_after_convergence():
     estimator = GroundEstimator(k_e0=1.0e5, beta=1.0)
     estimator.reset(x_e_hat=0.22)
     for _ in range(300):
-        estimator.update(0.2, 12.0, xi=80.0, dt=0.01)
+        estimator.update(0.01, 0.2, 12.0, xi=80.0)
     assert estimator.predicted_force(0.2) == pytest.approx(12.0, abs=1e-9)
     k_eq = estimator.equivalent_stiffness(200.0)
     assert k_eq == pytest.approx(estimator.k_e_hat * 200.0 / (estimator.k_e_hat + 200.0))
@@ -74,7 +74,7 @@ def test_estimates_stay_positive_bounded_and_finite(x, force, xi, dt):
     estimator = GroundEstimator(k_e0=1.0e4, k_e_bounds=(50.0, 1.0e7), x_e_bounds=(-0.1, 0.5))
     estimator.reset(x_e_hat=0.2)
     for _ in range(3):
-        estimator.update(x, force, xi, dt)
+        estimator.update(dt, x, force, xi)
     assert 50.0 <= estimator.k_e_hat <= 1.0e7
     assert -0.1 <= estimator.x_e_hat <= 0.5
     assert math.isfinite(estimator.reference(12.0, 200.0))

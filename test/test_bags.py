@@ -286,8 +286,8 @@ def test_recording_a_running_graph_and_salvaging_a_killed_one(tmp_path, ros):
     """Simulator, driver and filter as processes; one recorder stopped, one killed."""
     node, spin = ros
     scenario = bringup.scenario_file('rig_sand')
-    processes = bringup.start_processes('rig_sand', tmp_path / 'logs',
-                                        ('sim_hardware', 'leg_driver', 'force_filter'))
+    processes = bringup.start_processes('rig_sand', tmp_path / 'logs', bringup.each_alone(
+        ('sim_hardware', 'leg_driver', 'force_filter')))
     topics = ['/joint_states', '/feet/force/raw', '/feet/force/filtered', '/front/contact',
               '/clock', '/body/odom']
     recorders = {}

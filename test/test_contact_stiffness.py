@@ -74,11 +74,10 @@ def test_invalid_observer_settings_are_refused():
 def test_a_retreating_step_meets_the_stiff_branch():
     soft, stiff, press_only = ImpedanceFilter(), ImpedanceFilter(), ImpedanceFilter()
     # Foot at 0.2 m pressing with 20 N where the reference asks for none: the step retreats.
-    soft_command = soft.update([20.0], 0.01, [0.2], measured=[0.2], contact_stiffness=2e3,
+    soft_command = soft.update(0.01, [20.0], [0.2], measured=[0.2], contact_stiffness=2e3,
                                retreat_stiffness=2e5)
-    stiff_command = stiff.update([20.0], 0.01, [0.2], measured=[0.2], contact_stiffness=2e5)
-    press_command = press_only.update([20.0], 0.01, [0.2], measured=[0.2],
-                                      contact_stiffness=2e3)
+    stiff_command = stiff.update(0.01, [20.0], [0.2], measured=[0.2], contact_stiffness=2e5)
+    press_command = press_only.update(0.01, [20.0], [0.2], measured=[0.2], contact_stiffness=2e3)
     assert soft_command[0] == pytest.approx(stiff_command[0])   # retreat: stiff prediction
     assert press_command[0] < soft_command[0] < 0.2             # the soft one would go further
 
@@ -86,7 +85,7 @@ def test_a_retreating_step_meets_the_stiff_branch():
 def test_a_pressing_step_uses_the_observed_stiffness():
     fast, slow = ImpedanceFilter(), ImpedanceFilter()
     # 5 N short of the reference's equilibrium: the step presses in.
-    fast_command = fast.update([0.0], 0.01, [0.225], measured=[0.2], contact_stiffness=2e3,
+    fast_command = fast.update(0.01, [0.0], [0.225], measured=[0.2], contact_stiffness=2e3,
                                retreat_stiffness=2e5)
-    slow_command = slow.update([0.0], 0.01, [0.225], measured=[0.2], contact_stiffness=2e5)
+    slow_command = slow.update(0.01, [0.0], [0.225], measured=[0.2], contact_stiffness=2e5)
     assert fast_command[0] > slow_command[0] > 0.2

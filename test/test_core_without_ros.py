@@ -25,8 +25,8 @@ import importlib
 for name in {CORE_MODULES!r}:
     importlib.import_module(name)
 from hexapod_compliance.control.force_tracking import ForceTrackingController
-command = ForceTrackingController().update([0, 0, 5.0], True, [0, 0, -0.2], [0, 0, -0.2],
-                                           12.0, 0.01)
+command = ForceTrackingController().update(0.01, [0, 0, 5.0], True, [0, 0, -0.2],
+                                           [0, 0, -0.2], 12.0)
 assert not any(name == 'rclpy' or name.startswith('rclpy.') for name in sys.modules
                if sys.modules[name] is not None), 'rclpy was imported'
 print('ok', command[2])

@@ -80,8 +80,8 @@ def test_mode_and_gain_changes_are_bumpless(change):
         if k == 300:
             controller.configure(**change)
         force = soil.reaction(depth - SURFACE)
-        command = controller.update([0.0, 0.0, force], force > 0.5, [0.0, 0.0, -depth],
-                                    [0.0, 0.0, -SURFACE], F_R, dt)
+        command = controller.update(dt, [0.0, 0.0, force], force > 0.5, [0.0, 0.0, -depth],
+                                    [0.0, 0.0, -SURFACE], F_R)
         depth = -command[2]
         commands.append(depth)
     steps = step_sizes(commands)
@@ -91,13 +91,13 @@ def test_mode_and_gain_changes_are_bumpless(change):
 
 def test_non_finite_input_is_refused_and_leaves_the_state_alone():
     controller = ForceTrackingController()
-    args = ([0.0, 0.0, 10.0], True, [0.0, 0.0, -0.2], [0.0, 0.0, -0.2], F_R, 0.01)
+    args = (0.01, [0.0, 0.0, 10.0], True, [0.0, 0.0, -0.2], [0.0, 0.0, -0.2], F_R)
     controller.update(*args)
     before = controller.state().copy()
-    for bad in ([0.0, 0.0, math.nan], True, [0.0, 0.0, -0.2], [0.0, 0.0, -0.2], F_R, 0.01), \
-            ([0.0, 0.0, 10.0], True, [0.0, 0.0, math.inf], [0.0, 0.0, -0.2], F_R, 0.01), \
-            ([0.0, 0.0, 10.0], True, [0.0, 0.0, -0.2], [0.0, 0.0, -0.2], math.nan, 0.01), \
-            ([0.0, 0.0, 10.0], True, [0.0, 0.0, -0.2], [0.0, 0.0, -0.2], F_R, 0.0):
+    for bad in (0.01, [0.0, 0.0, math.nan], True, [0.0, 0.0, -0.2], [0.0, 0.0, -0.2], F_R), \
+            (0.01, [0.0, 0.0, 10.0], True, [0.0, 0.0, math.inf], [0.0, 0.0, -0.2], F_R), \
+            (0.01, [0.0, 0.0, 10.0], True, [0.0, 0.0, -0.2], [0.0, 0.0, -0.2], math.nan), \
+            (0.0, [0.0, 0.0, 10.0], True, [0.0, 0.0, -0.2], [0.0, 0.0, -0.2], F_R):
         with pytest.raises(ValueError, match='finite'):
             controller.update(*bad)
     np.testing.assert_array_equal(controller.state(), before)
@@ -118,7 +118,7 @@ def test_tangential_command_follows_the_reference_and_normal_can_be_tilted():
     normal = np.array([0.0, math.sin(0.2), -math.cos(0.2)])
     controller = ForceTrackingController(normal=normal)
     reference = np.array([0.05, -0.01, -0.2])
-    command = controller.update([0.0, 0.0, 0.0], False, reference, reference, F_R, 0.01)
+    command = controller.update(0.01, [0.0, 0.0, 0.0], False, reference, reference, F_R)
     np.testing.assert_allclose(command, reference, atol=1e-12)
     with pytest.raises(ValueError, match='normal'):
         ForceTrackingController(normal=[0.0, 0.0, 0.0])
@@ -135,8 +135,8 @@ def press_on_spring(controller, stiffness, desired, cycles, start_force=1.0, soi
     depth = SURFACE + start_force / stiffness
     for k in range(cycles):
         force = soil.reaction(depth - SURFACE)
-        command = controller.update([0.0, 0.0, force], force > 0.5, [0.0, 0.0, -depth],
-                                    [0.0, 0.0, -SURFACE], desired(k), 0.01)
+        command = controller.update(0.01, [0.0, 0.0, force], force > 0.5, [0.0, 0.0, -depth],
+                                    [0.0, 0.0, -SURFACE], desired(k))
         depth = -command[2]
         commands.append(depth)
     return np.array(commands)
@@ -162,10 +162,10 @@ def test_the_foot_stops_where_it_touches_down():
     controller = ForceTrackingController(ForceTrackingConfig(mode='adaptive'))
     reference = [0.0, 0.0, -SURFACE + 0.01]
     for depth in np.linspace(SURFACE - 0.01, SURFACE - 0.0002, 10):      # moving down
-        controller.update([0.0, 0.0, 0.0], False, [0.0, 0.0, -depth], reference, 0.0, 0.01,
+        controller.update(0.01, [0.0, 0.0, 0.0], False, [0.0, 0.0, -depth], reference, 0.0,
                           stance=False)
-    command = controller.update([0.0, 0.0, 1.0], True, [0.0, 0.0, -SURFACE], reference, 0.0,
-                                0.01, stance=True)
+    command = controller.update(0.01, [0.0, 0.0, 1.0], True, [0.0, 0.0, -SURFACE], reference,
+                                0.0, stance=True)
     assert -command[2] == pytest.approx(SURFACE, abs=1e-4)
 
 
@@ -179,11 +179,10 @@ def test_a_touch_just_before_the_stance_flag_is_the_touchdown(stance_late_s, sea
     """
     controller = ForceTrackingController(ForceTrackingConfig(mode='fuzzy_adaptive'))
     reference = [0.0, 0.0, -SURFACE]
-    controller.update([0.0, 0.0, 0.7], True, reference, reference, 0.0, 0.01, stance=False)
+    controller.update(0.01, [0.0, 0.0, 0.7], True, reference, reference, 0.0, stance=False)
     for _ in range(round(stance_late_s / 0.01)):        # the touch is over, still in swing
-        controller.update([0.0, 0.0, 0.0], False, reference, reference, 0.0, 0.01,
-                          stance=False)
-    depths = [-controller.update([0.0, 0.0, 0.0], False, reference, reference, 2.0, 0.01)[2]
+        controller.update(0.01, [0.0, 0.0, 0.0], False, reference, reference, 0.0, stance=False)
+    depths = [-controller.update(0.01, [0.0, 0.0, 0.0], False, reference, reference, 2.0)[2]
               for _ in range(50)]
     config = controller.config
     if searches:
@@ -223,8 +222,8 @@ def unloading_cycles(soil, sinkage, stiff_retreat=False, high=25.0, low=8.0,
     for k in range(900):
         force = soil.reaction(depth - SURFACE)
         desired = high if k < 300 else low
-        command = controller.update([0.0, 0.0, force], force > 0.5, [0.0, 0.0, -depth],
-                                    [0.0, 0.0, -SURFACE - sinkage(desired)], desired, 0.01)
+        command = controller.update(0.01, [0.0, 0.0, force], force > 0.5, [0.0, 0.0, -depth],
+                                    [0.0, 0.0, -SURFACE - sinkage(desired)], desired)
         depth = -command[2]
         forces.append(force)
     forces = np.array(forces)
@@ -287,8 +286,8 @@ def stance_on_foam_beyond_reach(wind_up_guard=True):
         foot = mount.foot_in_body(joints)
         force = 400.0 * max(0.0, surface[2] - foot[2])
         deep, desired = (0.08, 25.0) if k < 100 else (0.02, 8.0)
-        command = leg.update(joints, [0.0, 0.0, force], force > 0.5, True,
-                             surface - [0.0, 0.0, deep], desired, 0.01)
+        command = leg.update(0.01, joints, [0.0, 0.0, force], force > 0.5, True,
+                             surface - [0.0, 0.0, deep], desired)
         joints = command.joints
         feet.append(mount.foot_in_body(joints) - surface)
         reachable.append(command.reachable)

@@ -192,7 +192,8 @@ def test_a_stopped_control_node_makes_the_driver_hold_and_a_restart_resumes(
         lambda: 'no joint command' in getattr(recorder.diagnostics().get(
             'leg_driver: front board'), 'message', ''), 3.0)
     assert held, 'the driver did not report the missing commands'
-    restarted = bringup.start_processes('rig_sand', tmp_path, nodes=('impedance_controller',))
+    restarted = bringup.start_processes('rig_sand', tmp_path,
+                                        bringup.each_alone(['impedance_controller']))
     processes.update(restarted)
     resumed = graph.spin_until(
         lambda: getattr(recorder.diagnostics().get('leg_driver: front board'), 'message',
@@ -228,6 +229,7 @@ def test_stale_references_make_the_controller_hold_its_last_command_and_report(
             np.array_equal(after_report[first_held - 1][1], held_position):
         first_held -= 1
     assert len(after_report) - first_held >= 10, 'the held command is not sent again'
-    processes.update(bringup.start_processes('rig_sand', tmp_path, nodes=('gait_generator',)))
+    processes.update(bringup.start_processes('rig_sand', tmp_path,
+                                             bringup.each_alone(['gait_generator'])))
     assert graph.spin_until(
         lambda: getattr(recorder.diagnostics().get(status), 'message', '') == 'tracking', 30.0)

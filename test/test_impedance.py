@@ -22,7 +22,7 @@ def press_on_spring(k_e, rate_hz, x_r=0.25, x_e=0.2, seconds=4.0, contact_stiffn
     for _ in range(int(seconds * rate_hz)):
         force = k_e * max(0.0, x - x_e)
         forces.append(force)
-        x = float(impedance.update([force], dt, [x_r], [x], stiffness)[0])
+        x = float(impedance.update(dt, [force], [x_r], [x], stiffness)[0])
     return np.array(forces)
 
 
@@ -58,7 +58,7 @@ def test_free_space_deviation_decays_and_the_command_follows_the_reference():
     impedance.reset(deviation=0.02)
     for k in range(2000):
         reference = 0.2 + 0.01 * math.sin(0.01 * k)
-        command = impedance.update([0.0], 0.01, [reference])
+        command = impedance.update(0.01, [0.0], [reference])
     assert command[0] == pytest.approx(reference, abs=1e-6)
 
 
@@ -67,7 +67,7 @@ def test_several_axes_with_their_own_gains():
                                 k_d=[200.0, 400.0, 800.0], axes=3)
     force = np.array([2.0, 4.0, -8.0])
     for _ in range(5000):
-        command = impedance.update(force, 0.01, np.zeros(3))
+        command = impedance.update(0.01, force, np.zeros(3))
     np.testing.assert_allclose(command, -force / np.array([200.0, 400.0, 800.0]), rtol=1e-6)
 
 
@@ -79,4 +79,4 @@ def test_invalid_gains_are_refused_and_the_old_ones_kept(gains):
         impedance.configure(**arguments)
     assert (impedance.m_d[0], impedance.b_d[0], impedance.k_d[0]) == (M_D, B_D, K_D)
     with pytest.raises(ValueError, match='dt'):
-        impedance.update([0.0], 0.0, [0.0])
+        impedance.update(0.0, [0.0], [0.0])

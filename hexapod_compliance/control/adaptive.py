@@ -71,7 +71,7 @@ class GroundEstimator:
         """Model force ``f_hat = k_e_hat (x - x_e_hat)`` (N) at foot coordinate ``x`` (m)."""
         return self.k_e_hat * (x - self.x_e_hat)
 
-    def update(self, x, force, xi, dt):
+    def update(self, dt, x, force, xi):
         """
         One exact step of the adaptive law over ``dt`` (s) with ``x``, ``force`` held.
 

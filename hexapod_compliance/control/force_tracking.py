@@ -236,13 +236,15 @@ class ForceTrackingController:
             return config.m_d, config.compliance_time_s * stiffness, stiffness
         return config.m_d, config.b_d, config.k_d
 
-    def update(self, force, in_contact, foot_position, reference_position, desired_force, dt,
+    def update(self, dt, force, in_contact, foot_position, reference_position, desired_force,
                stance=True):
         """
         One control cycle; returns the foot position command (m, mount frame), shape (3,).
 
         Parameters
         ----------
+        dt : float
+            Control period (s).
         force : array_like, shape (3,)
             Filtered ground reaction on the foot (N, mount frame, +z: ground pushes up).
         in_contact : bool
@@ -251,8 +253,6 @@ class ForceTrackingController:
             Measured and reference foot positions (m, mount frame).
         desired_force : float
             Desired normal force F_r (N, compression positive).
-        dt : float
-            Control period (s).
         stance : bool
             The gait's stance flag. A stance leg tracks F_r from its first touchdown on (a
             contact in stance, or one at most :data:`TOUCHDOWN_MEMORY_S` before it), and
@@ -295,7 +295,7 @@ class ForceTrackingController:
             if c.mode == 'fuzzy_adaptive':
                 deviation = force_deviation(desired_force, f, in_contact)
                 self.xi_schedule.update(self.tuner.delta_xi(deviation, increment))
-            self.estimator.update(x, f, self.xi, dt)
+            self.estimator.update(dt, x, f, self.xi)
         self._f_error = desired_force - f if stance and self._estimate_valid else 0.0
         force_tracking = stance and self._estimate_valid and c.mode != 'open_loop'
         if not force_tracking:
@@ -317,9 +317,9 @@ class ForceTrackingController:
             self.impedance.reset(depth - x_r, c.search_speed_mps)
         elif c.mode == 'open_loop':
             # No force feedback: a deviation left by a switch decays as in free space.
-            depth = float(self.impedance.update([0.0], dt, [x_r])[0])
+            depth = float(self.impedance.update(dt, [0.0], [x_r])[0])
         else:
-            depth = float(self.impedance.update([f], dt, [x_r], **self._contact_model(
+            depth = float(self.impedance.update(dt, [f], [x_r], **self._contact_model(
                 in_contact and stance))[0])
         self._source = source
         self._reconfigured = False

@@ -59,17 +59,17 @@ class ImpedanceFilter:
         self.velocity[:] = velocity
         self.command = None
 
-    def update(self, force, dt, reference, measured=None, contact_stiffness=0.0,
+    def update(self, dt, force, reference, measured=None, contact_stiffness=0.0,
                retreat_stiffness=None):
         """
         Advance one control period and return the position command ``x_c = x_r + e`` (m).
 
         Parameters
         ----------
-        force : array_like, shape (axes,)
-            Measured reaction F (N), positive against positive displacement.
         dt : float
             Control period (s).
+        force : array_like, shape (axes,)
+            Measured reaction F (N), positive against positive displacement.
         reference : array_like, shape (axes,)
             Position reference x_r for the end of this step (m).
         measured : array_like, shape (axes,), optional

@@ -43,7 +43,7 @@ class LegController:
         self.mount = mount
         self.tracking = ForceTrackingController(config)
 
-    def update(self, joints, wrench, in_contact, stance, foot_reference, desired_force, dt):
+    def update(self, dt, joints, wrench, in_contact, stance, foot_reference, desired_force):
         """
         Run one cycle and return the :class:`LegCommand`.
 
@@ -54,8 +54,8 @@ class LegController:
         kinematics = self.mount.kinematics
         foot = kinematics.forward(joints)
         reference = self.mount.body_to_leg(foot_reference)
-        command = self.tracking.update(np.asarray(wrench, dtype=float)[:3], bool(in_contact),
-                                       foot, reference, float(desired_force), dt,
+        command = self.tracking.update(dt, np.asarray(wrench, dtype=float)[:3], bool(in_contact),
+                                       foot, reference, float(desired_force),
                                        stance=bool(stance))
         solution = kinematics.inverse(command)
         if not solution.reachable:

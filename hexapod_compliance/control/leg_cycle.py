@@ -97,8 +97,8 @@ class LegCycle:
         values = self.values
         try:
             command = self.controller.update(
-                values['joints'], values['wrench'], values['contact'], values['stance'],
-                values['reference'], values['desired_force'], dt)
+                dt, values['joints'], values['wrench'], values['contact'], values['stance'],
+                values['reference'], values['desired_force'])
         except ValueError as error:
             return None, str(error)
         if not command.reachable:

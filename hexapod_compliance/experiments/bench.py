@@ -82,7 +82,7 @@ def bench_force_tracking(legs=6, cycles=2000):
 
     def cycle(force):
         for controller in controllers:
-            controller.update(force, True, foot, foot, 12.0, 0.01)
+            controller.update(0.01, force, True, foot, foot, 12.0)
     all_legs = time_per_call(cycle, [(f,) for f in forces], repeat=3)
     return {'one_leg': all_legs / legs, 'all_legs': all_legs, 'legs': legs}
 

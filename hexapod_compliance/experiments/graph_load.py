@@ -182,10 +182,12 @@ class Observer:
         Return ``count`` ``(discovery s, answer s)``: a new participant each, as a CLI tool's.
 
         Each probe is a context of its own: the time until it sees every node of ``nodes``,
-        then the time of a ``get_parameters`` answer from ``answering``; None when it took
-        more than ten times the goal.
+        then the time of a ``get_parameters`` answer from ``answering`` (from when it asked:
+        its service found, the request answered); None when it took more than ten times the
+        goal. The service is watched every spin (20 ms), not with rclpy's ``wait_for_service``,
+        which sleeps in steps of 0.25 s.
         """
-        from rclpy.parameter_client import AsyncParameterClient
+        from rcl_interfaces.srv import GetParameters
 
         from hexapod_compliance.nodes.runner import OwnParticipant
         results = []
@@ -198,10 +200,10 @@ class Observer:
                 seen = _until(lambda: set(nodes) <= set(probe.get_node_names()), executor,
                               start, 10 * DISCOVERY_GOAL_S)
                 asked = time.monotonic()
-                client = AsyncParameterClient(probe, answering)
-                future = None
-                if client.wait_for_services(timeout_sec=10 * ANSWER_GOAL_S):
-                    future = client.get_parameters(['use_sim_time'])
+                client = probe.create_client(GetParameters, f'/{answering}/get_parameters')
+                found = _until(client.service_is_ready, executor, asked, 10 * ANSWER_GOAL_S)
+                future = None if found is None else client.call_async(
+                    GetParameters.Request(names=['use_sim_time']))
                 answered = None if future is None else _until(
                     future.done, executor, asked, 10 * ANSWER_GOAL_S)
                 results.append((seen, answered))

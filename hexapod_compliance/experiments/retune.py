@@ -201,7 +201,8 @@ def retune(bag, changes, out, log=print):
     path = out / 'parameters.yaml'
     path.write_text(yaml.safe_dump(parameters, sort_keys=False), encoding='utf-8')
     logs = out / 'logs'
-    processes = bringup.start_processes('retune', logs, NODES, parameter_file=path)
+    processes = bringup.start_processes('retune', logs, bringup.each_alone(NODES),
+                                        parameter_file=path)
     log(f'replaying {bag} into force_filter and impedance_controller; logs in {logs}')
     try:
         # Played once the filter and the recorder listen (the recorder subscribes to the

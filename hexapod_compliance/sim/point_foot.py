@@ -90,8 +90,8 @@ def simulate_point_foot(controller, soil, surface_depth, desired_force, duration
         if not in_contact:
             reference += approach_speed * dt
         target = float(target_of(t))
-        command = controller.update([0.0, 0.0, filtered], in_contact, [0.0, 0.0, -depth],
-                                    [0.0, 0.0, -reference], target, dt)
+        command = controller.update(dt, [0.0, 0.0, filtered], in_contact, [0.0, 0.0, -depth],
+                                    [0.0, 0.0, -reference], target)
         command_depth = -float(command[2])
         new_depth = depth + servo_blend * (command_depth - depth)
         normal_rate = (new_depth - depth) / dt

@@ -304,7 +304,7 @@ class RunningGraph:
             self.restarts += 1                 # a log directory of its own per start
             log_directory = self.log_directory / f'restart_{self.restarts}_{name}'
             process = bringup.start_processes(self.scenario, log_directory,
-                                              nodes=(name,))[name]
+                                              bringup.each_alone([name]))[name]
             self.processes[name] = process
             self.logs[name] = log_directory / f'{name}.log'
             if self._answers(name, process):
