@@ -281,10 +281,9 @@ def test_a_velocity_step_as_a_swing_ends_does_not_drag_the_rig_back(swing_done):
     rig_sand: walking backwards, the command dropped when the rear swing is this far done.
 
     The landing point jumps 13 cm forward at once (``dV duty cycle / 2``), the foot cannot
-    follow it and lands short of it. Its stance reference stayed at the landing point and
-    dragged the foot over the sand to it: the body slid back 18 and 22 mm in a quarter second
-    here, and 46 mm at the end of a /cmd_vel flood on the graph (a CI failure). The stance now
-    begins where the foot landed.
+    follow it and lands short of it. A stance reference left at the landing point would drag
+    the foot over the sand to it and the body back by as much: the stance begins where the
+    foot landed.
     """
     rig = scenario('rig_sand')
     with LockstepExperiment(rig, 'fuzzy_adaptive') as experiment:

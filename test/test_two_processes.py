@@ -163,7 +163,7 @@ def test_nodes_stop_on_ctrl_c_after_their_readers_vanished():
         assert codes == {'sim_hardware': 0, 'leg_driver': 0}, \
             (codes, driver.stderr.read(), sim.stderr.read())
     finally:
-        for reader in readers:             # a failed check left none running (they did once)
+        for reader in readers:             # a failed check leaves none running
             reader.kill()
             reader.wait()
         graph.close()

@@ -106,8 +106,8 @@ def watch(open_bus, monitor, stop, silence_s=1.0):
     A bus that fails is closed and opened again. One silent for ``silence_s`` may have lost its
     server (python-can's socketcand client then reads nothing and raises nothing), or the boards
     may all be quiet (a simulator whose publish of ``/clock`` blocks in DDS): a second bus is
-    opened beside it, and whichever hears a frame first is kept, the other closed. Closing the
-    first at once lost the frames sent while the new one was set up (the driver's HOLD, once).
+    opened beside it, and whichever hears a frame first is kept, the other closed: closing the
+    first at once would lose the frames sent while the new one is set up (a driver's HOLD).
     The times a connection was given up are kept in :attr:`BusMonitor.reopened`.
     """
     bus = spare = None

@@ -403,8 +403,8 @@ def walks_on(rig, seconds=1.5, at_least_m=0.005, spans=3):
 
     A span is ``seconds`` of simulated time. The gait's 0.15 m per 8 s cycle makes about 28 mm
     in 1.5 s; a stalled rig, none. A fault that shoved the body can slide it back by more than
-    that in a quarter second: a leg yanked to its joint limits while it stands (30 mm
-    measured), a velocity step at a swing's end on a loaded graph (43 mm in a CI run). The span
+    that in a quarter second: a leg yanked to its joint limits while it stands, a velocity
+    step at a swing's end on a loaded graph (each some 30-45 mm). The span
     that holds the slide is not the walk after it. Returns how far it went (m) in the span that
     made it.
     """

@@ -174,7 +174,7 @@ def test_a_flood_of_wild_velocity_commands_is_limited_and_the_bad_ones_refused(r
     assert calm is not None, rig.describe()
     moved = [x for wall, _, x in rig.watch.odom if injected.wall <= wall <= calm.time]
     elapsed = calm.stamp - injected.sim
-    # A loaded CI run once saw 100 mm here (not reproduced): the history says what the graph did.
+    # On failure the history says what the graph did: the bound alone does not tell why.
     assert np.ptp(moved) <= limit * elapsed + 0.01, \
         f'the body moved {np.ptp(moved) * 1000:.0f} mm in {elapsed:.1f} s:\n' + \
         rig.history(injected.wall - 1.0)
@@ -223,8 +223,8 @@ def test_a_clock_that_jumps_is_reported_and_the_graph_walks_on(rig, jump_s):
     The simulator's clock jumps (as a looping bag's does) and runs on from there.
 
     Back: every node keeps each input's age, so the flood's last /cmd_vel (its sender gone, just
-    before) is not obeyed again when the clock catches up with it, 2-3 s later: it was, and the
-    rig walked backwards (a CI failure). Ahead: the inputs age by the jump, the driver holds.
+    before) is not obeyed again when the clock catches up with it, 2-3 s later (the rig would
+    walk backwards on it). Ahead: the inputs age by the jump, the driver holds.
     """
     offset = rig.get_parameter('sim_hardware', 'clock_offset_s')
     injected = rig.now()

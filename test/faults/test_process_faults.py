@@ -141,11 +141,10 @@ def test_a_killed_node_is_reported_the_boards_hold_and_a_restart_resumes(rig, na
         assert enabled is not None, rig.describe()
     retried = '' if attempts == 1 else f' (start-up hung, started again: {attempts} tries)'
     # The gait pauses while a leg's controller does not follow, so the held legs find their
-    # references where they left them (before that pause the rig slid back 74 mm once); a
-    # restarted gait goes on from where the feet stand (before, from the nominal stance: the
-    # rig slid back up to 23 mm). A restarted gait whose landing foot bounced waited for ever
-    # (a contact lost for a few cycles restarted its wait, 14 times in 3 s); no longer: the
-    # start allows CONTACT_GRACE_S. `gait_generator: start` says so if it waits for its feet.
+    # references where they left them; a restarted gait goes on from where the feet stand,
+    # not from the nominal stance (either would slide the body back); a landing foot's bounce
+    # within CONTACT_GRACE_S does not restart its wait for every foot to stand.
+    # `gait_generator: start` says so if it waits for its feet.
     walked = walks_on(rig, 3.0, 0.01)
     slid = x_at_restart - min(x for wall, _, x in rig.watch.odom if wall >= restarted.wall)
     record('process', f'{name} {sig.name}', killed, seen,
@@ -199,8 +198,8 @@ def test_a_teleop_killed_mid_command_is_followed_by_a_zero_command(rig):
             """
             Return whether a forward command came just now and the gait's last report has it.
 
-            The new teleop's discovery by the gait's process can lag the test's: a CI run once
-            killed it while the gait had never had a command from it.
+            The gait's process may discover the new teleop later than the test does: a
+            command the gait never had cannot be the one it drops when the teleop is killed.
             """
             report = rig.watch.latest(status)
             return bool(sent) and sent[-1][1] > 0.0 and time.monotonic() - sent[-1][0] < 0.2 \

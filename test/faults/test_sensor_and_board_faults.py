@@ -104,9 +104,9 @@ def test_a_stopped_heartbeat_stops_the_commands_to_that_board_until_it_returns(r
     # Blind: on the monitor's own clock, from the driver's heartbeat timeout (simulated time,
     # mapped to the monitor's through the odometry's arrivals: the pace varies under load)
     # after the last heartbeat before the gap, with 0.2 s for its check and the bus clients'
-    # jitter (0.1 s was not enough once: a setpoint 0.116 s after the timeout), to the return.
-    # Not from the diagnostics' arrival: the monitor's client lags them (setpoints sent before
-    # the timeout then counted as blind once, in CI).
+    # jitter (a setpoint can follow the timeout by over 0.1 s), to the return. Not from the
+    # diagnostics' arrival: the monitor's client lags them, and setpoints sent before the
+    # timeout would count as blind.
     from hexapod_compliance.nodes.leg_driver import TUNABLE
     timeout_s = next(spec.default for spec in TUNABLE if spec.name == 'heartbeat_timeout_s')
     silent_from = max(t for t, _, _ in rig.monitor.heartbeats[node] if t < returned)
@@ -119,7 +119,7 @@ def test_a_stopped_heartbeat_stops_the_commands_to_that_board_until_it_returns(r
         ('commanded blind', [round(t - blind_from, 3) for t in rig.monitor.setpoint_times[node]
                              if blind_from <= t < returned])
     # Within a second of the monitor's time from its first heartbeat (the monitor's client
-    # may lag the driver's diagnostics by a second or more on a loaded machine: seen in CI).
+    # may lag the driver's diagnostics by a second or more on a loaded machine).
     assert rig.spin_until(lambda: rig.monitor.setpoints_between(
         node, returned, returned + 1.0) > 0, 10.0), 'not commanded again'
     held = rig.monitor.first_heartbeat(node, seen.time,
