@@ -118,10 +118,44 @@ def _print_record(record):
                        else ('scenario', 'controller')))
 
 
+def _checked_settings(command, arguments):
+    """Return ``--set``'s ``{node: {name: value}}`` and ``--seeds``' seeds, or None: refused."""
+    from hexapod_compliance.experiments.scenarios import scenario
+    from hexapod_compliance.experiments.settings import checked_overrides
+    try:
+        nodes = checked_overrides(arguments.set, scenario(arguments.scenario))
+    except ValueError as error:
+        print(f'hexapod-compliance {command}: --set refused: {error}', file=sys.stderr)
+        return None
+    if arguments.seeds < 1:
+        print(f'hexapod-compliance {command}: --seeds must be at least 1', file=sys.stderr)
+        return None
+    return nodes, list(range(arguments.seed, arguments.seed + arguments.seeds))
+
+
+def _publish_seeds(arguments, records):
+    """Print the medians and ranges over the seeds; ``--json`` gets every seed's record."""
+    from hexapod_compliance.experiments import report
+    aggregated = report.aggregate_seeds(records)
+    print(f'medians [min, max] over seeds {records[0]["seed"]}..{records[-1]["seed"]}:')
+    print(report.format_table(aggregated))
+    if arguments.json:
+        report.write_json({'aggregated': aggregated, 'records': records}, arguments.json)
+        print(f'measures written to {arguments.json}')
+
+
 def run_experiment(arguments):
     """Run one scenario under one controller; print and write its measures."""
     from hexapod_compliance.experiments import report
     from hexapod_compliance.experiments.scenarios import INSERTION_LAWS, scenario
+    settings = _checked_settings('experiment', arguments)
+    if settings is None:
+        return 2
+    nodes, seeds = settings
+    if arguments.graph and len(seeds) > 1:
+        print('hexapod-compliance experiment: --seeds is for lockstep runs, not --graph',
+              file=sys.stderr)
+        return 2
     insertion = scenario(arguments.scenario).insertion_start_s is not None
     if arguments.controller is None:
         arguments.controller = INSERTION_LAWS[0] if insertion else 'fuzzy_adaptive'
@@ -133,12 +167,16 @@ def run_experiment(arguments):
     if arguments.graph:
         from hexapod_compliance.experiments.graph_run import run_graph_experiment
         record = run_graph_experiment(arguments.scenario, arguments.controller,
-                                      arguments.duration, arguments.bag)
+                                      arguments.duration, arguments.bag, nodes=nodes)
         trace = None
+    elif len(seeds) > 1:
+        _publish_seeds(arguments, report.compare_seeds(
+            arguments.scenario, seeds, arguments.duration, True, [arguments.controller], nodes))
+        return 0
     else:
         record, trace, _ = report.run_experiment(arguments.scenario, arguments.controller,
                                                  arguments.duration, arguments.seed,
-                                                 progress=True)
+                                                 progress=True, nodes=nodes)
     _print_record(record)
     if arguments.json:
         report.write_json(record, arguments.json)
@@ -165,6 +203,13 @@ def _publish_table(arguments, records, first=('scenario', 'controller')):
 def run_compare(arguments):
     """Run every controller on one scenario and print the side-by-side table."""
     from hexapod_compliance.experiments import report
+    settings = _checked_settings('compare', arguments)
+    if settings is None:
+        return 2
+    nodes, seeds = settings
+    if arguments.study and (nodes or len(seeds) > 1):
+        print('--set and --seeds are not for a --study', file=sys.stderr)
+        return 2
     obstacle_study = arguments.study and arguments.scenario == 'hexapod_obstacle'
     if (arguments.study and arguments.scenario not in ('insertion', 'hexapod_obstacle')) or \
             (arguments.block_height is not None and not obstacle_study):
@@ -181,8 +226,16 @@ def run_compare(arguments):
         _publish_table(arguments, records, first=('block_shift_m', 'controller'))
         print('\n' + report.obstacle_summary(records))
         return 0
+    if len(seeds) > 1:
+        records = report.compare_seeds(arguments.scenario, seeds, arguments.duration, True,
+                                       nodes=nodes)
+        _publish_seeds(arguments, records)
+        if arguments.markdown:
+            with open(arguments.markdown, 'w', encoding='utf-8') as stream:
+                stream.write(report.format_table(report.aggregate_seeds(records)) + '\n')
+        return 0
     results = report.compare(arguments.scenario, arguments.duration, arguments.seed,
-                             progress=True)
+                             progress=True, nodes=nodes)
     _publish_table(arguments, [record for record, _ in results.values()])
     if arguments.plots:
         report.write_plots(arguments.scenario, results, arguments.plots)
@@ -274,6 +327,11 @@ def build_parser():
     experiment.add_argument('--duration', type=float, help='simulated seconds (default: the '
                             "scenario's own)")
     experiment.add_argument('--seed', type=int, default=0, help='seeds the sensor noise')
+    experiment.add_argument('--seeds', type=int, default=1, help='run seeds SEED..SEED+N-1: '
+                            'medians and [min, max] in the table, every seed in --json')
+    experiment.add_argument('--set', action='append', default=[], metavar='[NODE:]NAME=VALUE',
+                            help="a parameter instead of the scenario file's (a bare NAME: "
+                            'every node that has it), checked before the run')
     experiment.add_argument('--json', help='write the measures to this file')
     experiment.add_argument('--plots', help='write the figures into this directory')
     experiment.add_argument('--graph', action='store_true',
@@ -284,6 +342,11 @@ def build_parser():
     comparison.add_argument('--scenario', required=True, choices=sorted(SCENARIOS))
     comparison.add_argument('--duration', type=float)
     comparison.add_argument('--seed', type=int, default=0)
+    comparison.add_argument('--seeds', type=int, default=1, help='run seeds SEED..SEED+N-1: '
+                            'medians and [min, max] in the table, every seed in --json')
+    comparison.add_argument('--set', action='append', default=[], metavar='[NODE:]NAME=VALUE',
+                            help="a parameter instead of the scenario file's (a bare NAME: "
+                            'every node that has it), checked before the run')
     comparison.add_argument('--json', help='write the measures to this file')
     comparison.add_argument('--markdown', help='write the table to this file')
     comparison.add_argument('--plots', help='write the figures into this directory')

@@ -43,8 +43,13 @@ LEG_TOPICS = (CONTACT, STANCE)
 """The per-leg topics recorded, ``/<leg>/<name>``; the whole-robot ones are in RECORDED."""
 
 
-def experiment_parameters(name, controller, bag_directory, path):
-    """Write the graph's parameter file for one experiment to ``path``; return the path."""
+def experiment_parameters(name, controller, bag_directory, path, nodes=None):
+    """
+    Write the graph's parameter file for one experiment to ``path``; return the path.
+
+    The scenario's file with its gait and overrides, as the lockstep run reads it, then
+    ``nodes`` ``{node: {parameter: value}}``.
+    """
     scenario = find_scenario(name)
     if scenario.sensor_spikes or scenario.force_overrides:
         raise ValueError(f'{name} has disturbances: run it in lockstep (without --graph)')
@@ -55,6 +60,8 @@ def experiment_parameters(name, controller, bag_directory, path):
     document.setdefault(node, {}).setdefault('ros__parameters', {})[name] = controller
     document.setdefault('gait_generator', {}).setdefault('ros__parameters', {}).update(
         scenario.gait)
+    for node, values in {**scenario.overrides, **(nodes or {})}.items():
+        document.setdefault(node, {}).setdefault('ros__parameters', {}).update(values)
     from hexapod_compliance.locomotion.body import geometry_for
     legs = geometry_for(scenario.robot).leg_names
     document['bag_recorder'] = {'ros__parameters': {
@@ -145,7 +152,7 @@ class ClockWatcher:
 
 
 def run_graph_experiment(name, controller, duration_s=None, bag_directory=None, log=print,
-                         settle_s=None):
+                         settle_s=None, nodes=None):
     """
     Run scenario ``name`` through the node graph and measure it from its bag.
 
@@ -161,7 +168,7 @@ def run_graph_experiment(name, controller, duration_s=None, bag_directory=None, 
     bag = Path(bag_directory or f'bags/{name}-{controller}-{stamp}')
     logs = Path('log') / f'experiment-{name}-{controller}-{stamp}'
     parameters = experiment_parameters(name, controller, bag.resolve(),
-                                       logs / 'parameters.yaml')
+                                       logs / 'parameters.yaml', nodes)
     processes = bringup.start_processes(name, logs, parameter_file=parameters, groups=PROCESSES)
     log(f'{name} / {controller}: {len(processes)} processes ({", ".join(processes)}), logs in '
         f'{logs}, bag {bag}')

@@ -52,6 +52,9 @@ STARTUP_TIMEOUT_S = 2.0
 
 BOARD_RATES = ('feedback_rate_hz', 'force_rate_hz', 'heartbeat_rate_hz')
 """``sim_hardware`` parameters that set the simulated boards' frame rates."""
+DRIVER_SETTINGS = ('command_timeout_s', 'heartbeat_timeout_s', 'timeout_action',
+                   'clamp_tolerance_rad')
+"""``leg_driver`` parameters that the driver logic takes."""
 
 
 class LockstepExperiment:
@@ -109,9 +112,12 @@ class LockstepExperiment:
             body_height=float(sim_values.get('stand_height_m', 0.0)) or None)
         self.link = BusLink(BusSettings('virtual', channel), clock=lambda: self.simulation.time)
         self.link.ensure_open()
+        driver_values = scenario.parameters('leg_driver')
         self.driver = LegDriver({leg: (index + 1, self.geometry.leg(leg).kinematics.limits)
                                  for index, leg in enumerate(self.legs)},
-                                tool_node=None if self.insertion is None else TOOL_NODE)
+                                tool_node=None if self.insertion is None else TOOL_NODE,
+                                **{name: driver_values[name] for name in DRIVER_SETTINGS
+                                   if name in driver_values})
         self.filters = {leg: FootForceFilter(
             int(filter_values.get('order', 2)), float(filter_values.get('cutoff_hz', 20.0)),
             float(filter_values.get('sample_rate_hz', 100.0)),

@@ -107,12 +107,59 @@ def run_many(jobs, workers=None):
         return list(pool.map(_run_job, jobs))
 
 
-def compare(name, duration_s=None, seed=0, progress=False, controllers=None):
-    """Run the controllers compared on scenario ``name``; ``{controller: (record, trace)}``."""
+def compare(name, duration_s=None, seed=0, progress=False, controllers=None, nodes=None):
+    """
+    Run the controllers compared on scenario ``name``; ``{controller: (record, trace)}``.
+
+    ``nodes`` ``{node: {parameter: value}}`` replaces parameters of the scenario's file.
+    """
     controllers = find_scenario(name).controllers if controllers is None else controllers
-    results = run_many((name, controller, duration_s, seed, progress)
+    results = run_many((name, controller, duration_s, seed, progress, None, None, False, nodes)
                        for controller in controllers)
     return dict(zip(controllers, results))
+
+
+def compare_seeds(name, seeds, duration_s=None, progress=False, controllers=None, nodes=None):
+    """
+    Run the controllers on scenario ``name`` once per seed of ``seeds``; return every record.
+
+    All the runs share the machine's cores (:func:`run_many`).
+    """
+    controllers = find_scenario(name).controllers if controllers is None else controllers
+    jobs = [(name, controller, duration_s, seed, progress, None, None, False, nodes)
+            for seed in seeds for controller in controllers]
+    return [record for record, _ in run_many(jobs)]
+
+
+def aggregate_seeds(records, keys=('scenario', 'controller')):
+    """
+    Return one record per ``keys``: every measure's median over the seeds, and its range.
+
+    A measure ``m`` becomes the median of its finite values, with ``m_range`` ``(min, max)``;
+    a yes/no measure (``inserted``) becomes ``'k of n'``. ``seeds`` lists the seeds. Records
+    keep the order of their first seed.
+    """
+    groups = {}
+    for record in records:
+        groups.setdefault(tuple(record.get(key) for key in keys), []).append(record)
+    aggregated = []
+    for group in groups.values():
+        summary = {key: group[0].get(key) for key in keys}
+        summary['seeds'] = [record.get('seed') for record in group]
+        for metric in {name for record in group for name in record}:
+            values = [record.get(metric) for record in group]
+            if metric not in keys and all(isinstance(v, bool) for v in values):
+                summary[metric] = f'{sum(values)} of {len(values)}'
+                continue
+            numbers = [float(v) for v in values if isinstance(v, (int, float))
+                       and not isinstance(v, bool)]
+            if metric in keys or metric == 'seed' or len(numbers) != len(values):
+                continue
+            finite = [v for v in numbers if math.isfinite(v)]
+            summary[metric] = float(np.median(finite)) if finite else math.nan
+            summary[f'{metric}_range'] = (min(finite), max(finite)) if finite else None
+        aggregated.append(summary)
+    return aggregated
 
 
 INSERTION_OFFSETS = ((0.04, 0.015), (-0.05, 0.0), (0.0, -0.025), (0.03, -0.02), (-0.035, 0.02),
@@ -200,17 +247,26 @@ def _cell(value, form):
 
 
 def format_table(records, first=('scenario', 'controller')):
-    """Format records (dicts of measures) as a Markdown table (insertion measures if any)."""
+    """
+    Format records (dicts of measures) as a Markdown table (insertion measures if any).
+
+    A measure with a ``<measure>_range`` (:func:`aggregate_seeds`) shows it: ``median [min,
+    max]``.
+    """
     columns = INSERTION_COLUMNS if any('inserted' in r for r in records) else METRIC_COLUMNS
     header = list(first) + [title for _, title, _ in columns]
     lines = ['| ' + ' | '.join(header) + ' |', '|' + '---|' * len(header)]
     for record in records:
         cells = [str(record.get(name, '')) for name in first]
         for metric, _, form in columns:
+            scale = 1000.0 if metric == 'slip_m' else 1.0
             value = record.get(metric)
-            if metric == 'slip_m' and value is not None:
-                value = 1000.0 * value
-            cells.append(_cell(value, form))
+            number = isinstance(value, (int, float)) and not isinstance(value, bool)
+            cell = _cell(scale * value if number else value, form)
+            spread = record.get(f'{metric}_range')
+            if spread is not None and cell != '-':
+                cell += f' [{_cell(scale * spread[0], form)}, {_cell(scale * spread[1], form)}]'
+            cells.append(cell)
         lines.append('| ' + ' | '.join(cells) + ' |')
     return '\n'.join(lines)
 

@@ -144,11 +144,14 @@ class BodyAccommodationNode(Node):
         diagnostics_timer(self, self._publish_diagnostics)
         self.jump_handle = on_clock_jumping_back(self, self._shift_arrivals)
 
+    @staticmethod
+    def check_values(values, robot):
+        """Raise ValueError when the tunable ``values`` make no valid accommodation."""
+        Accommodation(values['gains'], values['programmed_force'], values['max_speed_mps'])
+        InsertionParameters.from_mapping(values).validated()
+
     def _check(self, changes):
-        """Raise ValueError when the changes make no valid accommodation or insertion."""
-        merged = {**self.values, **changes}
-        Accommodation(merged['gains'], merged['programmed_force'], merged['max_speed_mps'])
-        InsertionParameters.from_mapping(merged).validated()
+        self.check_values({**self.values, **changes}, None)
 
     def _apply(self, changes):
         merged = {**self.values, **changes}

@@ -104,12 +104,15 @@ class ForceFilterNode(Node):
         diagnostics_timer(self, self._publish_diagnostics)
         self.jump_handle = on_clock_jumping_back(self, self._shift_arrivals)
 
+    @staticmethod
+    def check_values(values, robot):
+        """Raise ValueError when the tunable ``values`` make no valid filter chain."""
+        chain = FootForceFilter(values['order'], values['cutoff_hz'], values['sample_rate_hz'],
+                                values['contact_threshold_n'], values['contact_hysteresis_n'])
+        chain.guard.configure_checks(values['jump_threshold_n'], frozen_samples(values))
+
     def _check(self, changes):
-        """Raise ValueError when the changes make no valid filter chain."""
-        merged = {**self.values, **changes}
-        chain = FootForceFilter(merged['order'], merged['cutoff_hz'], merged['sample_rate_hz'],
-                                merged['contact_threshold_n'], merged['contact_hysteresis_n'])
-        chain.guard.configure_checks(merged['jump_threshold_n'], frozen_samples(merged))
+        self.check_values({**self.values, **changes}, None)
 
     def _apply(self, changes):
         merged = {**self.values, **changes}

@@ -27,8 +27,6 @@ feet (forward kinematics of ``/joint_states``) and the filtered normal forces fe
 load-sinkage fit.
 """
 
-from dataclasses import replace
-
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist, TwistStamped, WrenchStamped
 from hexapod_compliance import names
@@ -191,11 +189,13 @@ class GaitGeneratorNode(Node):
         diagnostics_timer(self, self._publish_diagnostics)
         self.jump_handle = on_clock_jumping_back(self, self._shift_arrivals)
 
+    @staticmethod
+    def check_values(values, robot):
+        """Raise ValueError when the tunable ``values`` make no valid gait of ``robot``."""
+        GaitParameters.from_mapping(values).validated(geometry_for(robot).leg_names)
+
     def _check(self, changes):
-        """Raise ValueError when the changes make no valid gait."""
-        gait_changes = {k: v for k, v in changes.items() if k in GAIT_FIELDS}
-        if gait_changes:
-            replace(self.gait.parameters, **gait_changes).validated(self.geometry.leg_names)
+        self.check_values({**self.values, **changes}, self.geometry.robot)
 
     def _apply(self, changes):
         merged = {**self.values, **changes}

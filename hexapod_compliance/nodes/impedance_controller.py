@@ -137,9 +137,13 @@ class ImpedanceControllerNode(Node):
         diagnostics_timer(self, self._publish_diagnostics)
         self.jump_handle = on_clock_jumping_back(self, self._shift_arrivals)
 
+    @staticmethod
+    def check_values(values, robot):
+        """Raise ValueError when the tunable ``values`` make no valid force tracking."""
+        ForceTrackingConfig.from_mapping(values)
+
     def _check(self, changes):
-        """Raise ValueError when the changes make no valid force tracking."""
-        ForceTrackingConfig.from_mapping({**self.values, **changes})
+        self.check_values({**self.values, **changes}, None)
 
     def _apply(self, changes):
         merged = {**self.values, **changes}

@@ -57,10 +57,24 @@ class ParameterSpec:
         return descriptor
 
     def check(self, value):
-        """Return None when ``value`` is acceptable, else the reason it is not."""
+        """Return None when ``value`` is one of the choices (if any), else the reason."""
         if self.choices and value not in self.choices:
             return f'{self.name} must be one of {self.choices}, got {value!r}'
         return None
+
+    def refusal(self, value):
+        """
+        Return why rclpy or the node would refuse ``value``, or None: type, range, choices.
+
+        What a set on a running node checks, for values given before any node runs (an
+        experiment's ``--set``).
+        """
+        kind = type(self.default)
+        if not (type(value) is kind or (kind is float and type(value) is int)):
+            return f'{self.name} takes a {kind.__name__}, got {value!r}'
+        if self.low is not None and not self.low <= value <= self.high:
+            return f'{self.name} must lie in [{self.low:g}, {self.high:g}], got {value!r}'
+        return self.check(value)
 
 
 def declare(node, specs):
