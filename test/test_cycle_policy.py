@@ -25,7 +25,8 @@ DT = 0.01
 
 def fresh_leg_cycle(now=0.0):
     geometry = rig_geometry()
-    cycle = LegCycle(LegController(geometry.leg('front'), ForceTrackingConfig()), 0.1, 0.5)
+    cycle = LegCycle(LegController(geometry.leg('front'), ForceTrackingConfig()),
+                     {'sensor_timeout_s': 0.1, 'reference_timeout_s': 0.5})
     joints = geometry.leg('front').kinematics.inverse(
         geometry.nominal_foot('front', 0.2) - geometry.leg('front').mount).joints
     for name, value in (('joints', joints), ('wrench', np.r_[0.0, 0.0, 12.0, 0.0, 0.0, 0.0]),
@@ -85,8 +86,7 @@ def test_a_step_that_raises_holds_with_its_reason():
                           st.lists(st.floats(-5.0, 5.0), min_size=4, max_size=4)),
                 min_size=1, max_size=6))
 def test_summed_commands_stay_within_the_speed_and_yaw_limits(commands):
-    cycle = GaitCycle(GaitGenerator(rig_geometry()), False, VelocityCommands(VELOCITY_SOURCES),
-                      max_speed_mps=0.05, max_yaw_rate=0.2)
+    cycle = GaitCycle(GaitGenerator(rig_geometry()), {'max_speed_mps': 0.05, 'max_yaw_rate': 0.2})
     for source, command in commands:
         cycle.commands.offer(source, command, 0.0)
     linear, yaw_rate = cycle.body_velocity(0.1)
@@ -107,7 +107,7 @@ def test_a_non_finite_command_is_refused_and_a_stale_one_dropped():
 
 
 def test_the_gait_pauses_on_a_leg_that_stops_following_and_gives_its_last_plans_again():
-    cycle = GaitCycle(GaitGenerator(rig_geometry()), True, VelocityCommands(VELOCITY_SOURCES))
+    cycle = GaitCycle(GaitGenerator(rig_geometry()), {'walking': True})
     inputs = GaitInputs(contacts={'front': True, 'rear': True}, height=0.2)
     cycle.followed('front', 0.0)
     cycle.followed('rear', 0.0)

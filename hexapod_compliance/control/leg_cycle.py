@@ -28,14 +28,14 @@ class LegCycle:
     :meth:`store` keeps an input with its arrival time; :meth:`step` runs the control step on
     fresh inputs or holds. :attr:`status` is ``(level, message)`` of the last cycle;
     :attr:`last_command` ``(tag, joint positions)``, the tag being what came with the wrench
-    the command answers (the node: its message stamp, to measure latency).
+    the command answers (the node: its message stamp, to measure latency). ``settings`` is an
+    ``impedance_controller`` parameter mapping: its timeouts are taken, defaults for missing ones.
     """
 
-    def __init__(self, controller, sensor_timeout_s=SENSOR_TIMEOUT_S,
-                 reference_timeout_s=REFERENCE_TIMEOUT_S):
+    def __init__(self, controller, settings=None):
         self.controller = controller
-        self.sensor_timeout_s = float(sensor_timeout_s)
-        self.reference_timeout_s = float(reference_timeout_s)
+        self.sensor_timeout_s, self.reference_timeout_s = SENSOR_TIMEOUT_S, REFERENCE_TIMEOUT_S
+        self.configure(settings or {})
         self.values = {'contact': False, 'stance': True, 'desired_force': 0.0}
         self.times = {}
         self.wrench_tag = None
@@ -44,6 +44,12 @@ class LegCycle:
         self.held_cycles = 0
         self.unreachable_targets = 0
         self.hold_since_report = None
+
+    def configure(self, settings):
+        """Take ``sensor_timeout_s`` and ``reference_timeout_s`` of a parameter mapping."""
+        self.sensor_timeout_s = float(settings.get('sensor_timeout_s', self.sensor_timeout_s))
+        self.reference_timeout_s = float(settings.get('reference_timeout_s',
+                                                      self.reference_timeout_s))
 
     def store(self, name, value, now, sent=None):
         """

@@ -28,7 +28,7 @@ from hexapod_compliance.control.force_tracking import ForceTrackingConfig
 from hexapod_compliance.control.insertion import (
     axial_position, InsertionController, InsertionParameters, Phase)
 from hexapod_compliance.control.leg_controller import LegController
-from hexapod_compliance.control.leg_cycle import LegCycle, REFERENCE_TIMEOUT_S, SENSOR_TIMEOUT_S
+from hexapod_compliance.control.leg_cycle import LegCycle
 from hexapod_compliance.frames import roll_pitch_yaw, tool_wrench_on_body
 from hexapod_compliance.hardware.bus import BusSettings
 from hexapod_compliance.hardware.bus_link import BusLink
@@ -37,9 +37,7 @@ from hexapod_compliance.hardware.motor import MotorParameters
 from hexapod_compliance.hardware.protocol import BoardState, Command
 from hexapod_compliance.locomotion.body import geometry_for, joint_names, TUBE_RADIUS
 from hexapod_compliance.locomotion.gait import GaitGenerator, GaitInputs, GaitParameters
-from hexapod_compliance.locomotion.gait_cycle import (
-    CONTROLLER_TIMEOUT_S, GaitCycle, MAX_SPEED_MPS, MAX_YAW_RATE, VELOCITY_SOURCES,
-    VELOCITY_TIMEOUT_S, VelocityCommands)
+from hexapod_compliance.locomotion.gait_cycle import GaitCycle
 from hexapod_compliance.sensing.foot_force import FootForceFilter
 from hexapod_compliance.sim.boards import parse_disturbances, TOOL_NODE
 from hexapod_compliance.sim.simulation import HardwareSimulation
@@ -124,19 +122,10 @@ class LockstepExperiment:
             float(filter_values.get('contact_threshold_n', 0.5)),
             float(filter_values.get('contact_hysteresis_n', 0.2))) for leg in self.legs}
         config = ForceTrackingConfig.from_mapping(control_values)
-        self.cycles = {leg: LegCycle(
-            LegController(self.geometry.leg(leg), config),
-            float(control_values.get('sensor_timeout_s', SENSOR_TIMEOUT_S)),
-            float(control_values.get('reference_timeout_s', REFERENCE_TIMEOUT_S)))
-            for leg in self.legs}
+        self.cycles = {leg: LegCycle(LegController(self.geometry.leg(leg), config), control_values)
+                       for leg in self.legs}
         self.gait = GaitGenerator(self.geometry, GaitParameters.from_mapping(gait_values))
-        self.gait_cycle = GaitCycle(
-            self.gait, bool(gait_values.get('walking', False)),
-            VelocityCommands(VELOCITY_SOURCES, float(gait_values.get('velocity_timeout_s',
-                                                                     VELOCITY_TIMEOUT_S))),
-            float(gait_values.get('max_speed_mps', MAX_SPEED_MPS)),
-            float(gait_values.get('max_yaw_rate', MAX_YAW_RATE)),
-            float(gait_values.get('controller_timeout_s', CONTROLLER_TIMEOUT_S)))
+        self.gait_cycle = GaitCycle(self.gait, gait_values)
         self.command = np.zeros(4)
         """The operator's ``(vx, vy, vz, yaw rate)`` (m/s, rad/s, base_link), as ``/cmd_vel``:
         summed with the others and limited as ``gait_generator`` does (:class:`GaitCycle`)."""

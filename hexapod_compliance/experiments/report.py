@@ -114,9 +114,14 @@ def compare(name, duration_s=None, seed=0, progress=False, controllers=None, nod
     ``nodes`` ``{node: {parameter: value}}`` replaces parameters of the scenario's file.
     """
     controllers = find_scenario(name).controllers if controllers is None else controllers
-    results = run_many((name, controller, duration_s, seed, progress, None, None, False, nodes)
-                       for controller in controllers)
-    return dict(zip(controllers, results))
+    return dict(zip(controllers, run_many(_jobs(name, controllers, duration_s, [seed], progress,
+                                                nodes))))
+
+
+def _jobs(name, controllers, duration_s, seeds, progress, nodes):
+    """Return the :func:`run_experiment` arguments of every seed and controller."""
+    return [(name, controller, duration_s, seed, progress, None, None, False, nodes)
+            for seed in seeds for controller in controllers]
 
 
 def compare_seeds(name, seeds, duration_s=None, progress=False, controllers=None, nodes=None):
@@ -126,9 +131,8 @@ def compare_seeds(name, seeds, duration_s=None, progress=False, controllers=None
     All the runs share the machine's cores (:func:`run_many`).
     """
     controllers = find_scenario(name).controllers if controllers is None else controllers
-    jobs = [(name, controller, duration_s, seed, progress, None, None, False, nodes)
-            for seed in seeds for controller in controllers]
-    return [record for record, _ in run_many(jobs)]
+    return [record for record, _ in run_many(_jobs(name, controllers, duration_s, seeds,
+                                                   progress, nodes))]
 
 
 def aggregate_seeds(records, keys=('scenario', 'controller')):

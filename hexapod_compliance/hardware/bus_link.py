@@ -76,7 +76,7 @@ class BusLink:
             return True
         try:
             bus = open_bus(self.settings)
-        except (can.CanError, OSError, TimeoutError) as error:
+        except (can.CanError, OSError) as error:          # TimeoutError is an OSError
             self.errors += 1
             self.last_error = f'cannot open bus: {error}'
             self.status = 'lost'

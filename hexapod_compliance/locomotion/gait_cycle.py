@@ -31,6 +31,10 @@ MAX_YAW_RATE = 0.3
 VELOCITY_SOURCES = ('cmd_vel', 'accommodation')
 """The velocity commands summed: the operator's (/cmd_vel) and the accommodation's
 (/body/accommodation)."""
+SETTINGS = {'walking': False, 'velocity_timeout_s': VELOCITY_TIMEOUT_S,
+            'max_speed_mps': MAX_SPEED_MPS, 'max_yaw_rate': MAX_YAW_RATE,
+            'controller_timeout_s': CONTROLLER_TIMEOUT_S}
+"""The cycle's own ``gait_generator`` parameters and their defaults."""
 
 
 def body_velocity(commands, max_speed, max_yaw_rate, forward_speed=0.0):
@@ -84,22 +88,18 @@ class GaitCycle:
     Parameters
     ----------
     gait : GaitGenerator
-    walking : bool
-        Step with the nominal forward speed (otherwise stand, or follow the commands).
-    commands : VelocityCommands
-    max_speed_mps, max_yaw_rate, controller_timeout_s : float
-        See the module docstring; attributes, changed while running.
+    settings : mapping, optional
+        ``gait_generator`` parameters (a node's values, a scenario file's); the cycle takes
+        those of :data:`SETTINGS` (``walking``: step with the nominal forward speed, otherwise
+        stand or follow the commands; the rest: see the module docstring), defaults for the
+        ones missing.
 
     """
 
-    def __init__(self, gait, walking, commands, max_speed_mps=MAX_SPEED_MPS,
-                 max_yaw_rate=MAX_YAW_RATE, controller_timeout_s=CONTROLLER_TIMEOUT_S):
+    def __init__(self, gait, settings=None):
         self.gait = gait
-        self.walking = bool(walking)
-        self.commands = commands
-        self.max_speed_mps = float(max_speed_mps)
-        self.max_yaw_rate = float(max_yaw_rate)
-        self.controller_timeout_s = float(controller_timeout_s)
+        self.commands = VelocityCommands(VELOCITY_SOURCES)
+        self.configure({**SETTINGS, **(settings or {})})
         self.following = {}
         """``{leg: time its controller last reported}``, for the legs heard of."""
         self.emergency_stopped = False
@@ -109,6 +109,17 @@ class GaitCycle:
         self.paused_cycles = 0
         self.plans = None
         """The last ``{leg: LegPlan}``, given again while paused."""
+
+    def configure(self, settings):
+        """Take the cycle's parameters of ``settings`` (a parameter mapping; others ignored)."""
+        values = {name: settings[name] for name in SETTINGS if name in settings}
+        if 'walking' in values:
+            self.walking = bool(values['walking'])
+        if 'velocity_timeout_s' in values:
+            self.commands.timeout_s = float(values['velocity_timeout_s'])
+        for name in ('max_speed_mps', 'max_yaw_rate', 'controller_timeout_s'):
+            if name in values:
+                setattr(self, name, float(values[name]))
 
     def followed(self, leg, now):
         """Note that ``leg``'s controller reported at ``now``."""

@@ -36,8 +36,7 @@ from hexapod_compliance.locomotion.body import geometry_for, joint_names
 from hexapod_compliance.locomotion.gait import (
     GAIT_FIELDS, GaitGenerator, GaitInputs, GaitParameters, PHASE_OFFSETS)
 from hexapod_compliance.locomotion.gait_cycle import (
-    CONTROLLER_TIMEOUT_S, GaitCycle, MAX_SPEED_MPS, MAX_YAW_RATE, VELOCITY_SOURCES,
-    VELOCITY_TIMEOUT_S, VelocityCommands)
+    CONTROLLER_TIMEOUT_S, GaitCycle, MAX_SPEED_MPS, MAX_YAW_RATE, VELOCITY_TIMEOUT_S)
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import (
     ChangeOrRepeat, diagnostic_status, diagnostics_timer, feet_reference_message, joint_positions,
@@ -135,11 +134,7 @@ class GaitGeneratorNode(Node):
             raise ValueError('the gait plans every leg of the robot together')
         self.values = declare(self, TUNABLE)
         self.gait = GaitGenerator(self.geometry, GaitParameters.from_mapping(self.values))
-        self.cycle = GaitCycle(
-            self.gait, self.values['walking'],
-            VelocityCommands(VELOCITY_SOURCES, self.values['velocity_timeout_s']),
-            self.values['max_speed_mps'], self.values['max_yaw_rate'],
-            self.values['controller_timeout_s'])
+        self.cycle = GaitCycle(self.gait, self.values)
         self.rejoin = RejoinWatch(self)
         self.parameter_log = ParameterLog(self, TUNABLE, self._check, self._apply)
         self.dt = 1.0 / settings['control_rate_hz']
@@ -203,11 +198,7 @@ class GaitGeneratorNode(Node):
         if gait_changes:
             self.gait.configure(**gait_changes)
         self.values = merged
-        self.cycle.walking = merged['walking']
-        self.cycle.commands.timeout_s = merged['velocity_timeout_s']
-        self.cycle.max_speed_mps = merged['max_speed_mps']
-        self.cycle.max_yaw_rate = merged['max_yaw_rate']
-        self.cycle.controller_timeout_s = merged['controller_timeout_s']
+        self.cycle.configure(merged)
 
     def now(self):
         """Return the node's time (s): simulated time under ``use_sim_time``."""

@@ -106,9 +106,8 @@ class ImpedanceControllerNode(Node):
         self.legs = declare_legs(self, geometry)
         self.values = declare(self, TUNABLE)
         config = ForceTrackingConfig.from_mapping(self.values)
-        self.cycles = {leg: LegCycle(LegController(geometry.leg(leg), config),
-                                     self.values['sensor_timeout_s'],
-                                     self.values['reference_timeout_s']) for leg in self.legs}
+        self.cycles = {leg: LegCycle(LegController(geometry.leg(leg), config), self.values)
+                       for leg in self.legs}
         self.rejoin = RejoinWatch(self)
         self.parameter_log = ParameterLog(self, TUNABLE, self._check, self._apply)
         self.dt = 1.0 / settings['control_rate_hz']
@@ -152,8 +151,7 @@ class ImpedanceControllerNode(Node):
         for cycle in self.cycles.values():
             if gains:
                 cycle.controller.tracking.configure(**gains)
-            cycle.sensor_timeout_s = merged['sensor_timeout_s']
-            cycle.reference_timeout_s = merged['reference_timeout_s']
+            cycle.configure(merged)
         self.values = merged
 
     def now(self):
