@@ -21,7 +21,7 @@ def share_directory():
 
 def resource_path(relative):
     """
-    Return the absolute path of a data file such as ``config/force_tracking.yaml``.
+    Return the absolute path of a data file such as ``config/rig_sand.yaml``.
 
     Raises :class:`FileNotFoundError` naming every place that was searched.
     """

@@ -5,7 +5,6 @@
 import sys
 
 from hexapod_compliance.bringup import HARDWARE, NODES
-from hexapod_compliance.control.force_tracking import ForceTrackingConfig
 from hexapod_compliance.nodes.runner import node_class
 from hexapod_compliance.resources import resource_path
 import pytest
@@ -14,8 +13,7 @@ import yaml
 SPECS = {node: node_class(node).PARAMETERS for node in NODES}
 """Every node of the graph: what its ``--help`` and docs/nodes.md list."""
 COMMON = {'use_sim_time', 'legs'}
-FILES = sorted(p.name for p in resource_path('config').glob('*.yaml')
-               if p.name != 'force_tracking.yaml')
+FILES = sorted(p.name for p in resource_path('config').glob('*.yaml'))
 
 
 @pytest.mark.parametrize('name', FILES)
@@ -35,11 +33,6 @@ def test_parameter_files_match_the_nodes(name):
                 assert spec.check(value) is None
                 if spec.low is not None:
                     assert spec.low <= value <= spec.high
-
-
-def test_force_tracking_file_builds_a_valid_controller_config():
-    document = yaml.safe_load(resource_path('config/force_tracking.yaml').read_text())
-    ForceTrackingConfig.from_mapping(document['impedance_controller']['ros__parameters'])
 
 
 LAUNCH_STUBS = {

@@ -73,7 +73,7 @@ def test_seeds_become_medians_with_their_ranges():
     assert fuzzy['rise_time_s_range'] == (0.2, 0.2)
     without_insertion = {k: v for k, v in adaptive.items() if k != 'inserted'}
     row = next(line for line in format_table([without_insertion]).splitlines() if '| s |' in line)
-    assert '| 0.40 [0.30, 0.50] | 5.0 [0.0, 10.0] |' in row
+    assert '| 0.40 [0.30, 0.50] | - | - | 5.0 [0.0, 10.0] |' in row   # no lag or IAE given
     assert '| 2 of 3 |' in format_table([adaptive])
 
 

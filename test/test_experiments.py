@@ -20,6 +20,7 @@ from hexapod_compliance.experiments.lockstep import LockstepExperiment
 from hexapod_compliance.experiments.report import (
     obstacle_study, obstacle_summary, run_experiment, run_many, write_report)
 from hexapod_compliance.experiments.scenarios import scenario, SCENARIOS
+from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
 
@@ -40,13 +41,42 @@ def test_touchdowns_are_judged_against_the_first_plateau():
     desired[time >= 1.0] = np.maximum(desired[time >= 1.0], 2.0)   # least touchdown force
     stance = time >= 1.0
     force = np.interp(time - 0.05, time, desired)               # 50 ms behind
-    (touchdown, rise, overshoot, plateau), = metrics.touchdown_rises(time, force, desired,
-                                                                     stance)
-    assert touchdown == pytest.approx(1.0) and plateau == pytest.approx(12.0)
+    touchdown, = metrics.touchdown_rises(time, force, desired, stance)
+    assert touchdown.time == pytest.approx(1.0) and touchdown.plateau_n == pytest.approx(12.0)
     # From the least force right after touchdown (above 10 %) to 90 % of the ramp, 50 ms late.
-    assert rise == pytest.approx(0.45, abs=0.011) and overshoot == 0.0
+    assert touchdown.rise_s == pytest.approx(0.45, abs=0.011)
+    assert touchdown.overshoot_pct == 0.0
+    assert touchdown.reference_rise_s == pytest.approx(0.45, abs=0.011)   # the ramp's own
     steady = metrics.steady_mask(time, desired)
     assert steady[time > 2.1].all() and not steady[(time > 1.0) & (time < 1.9)].any()
+
+
+def test_the_lag_of_a_first_order_loop_answering_a_step_at_touchdown():
+    """F_r steps to P at touchdown, F = P (1 - exp(-t / tau)): lag tau ln 9, IAE P tau."""
+    time = np.arange(0.0, 3.0, 0.001)
+    stance = time >= 1.0 - 1e-9
+    desired = np.where(stance, 12.0, 0.0)
+    tau = 0.05
+    force = np.where(stance, 12.0 * (1.0 - np.exp(-(time - 1.0) / tau)), 0.0)
+    touchdown, = metrics.touchdown_rises(time, force, desired, stance)
+    assert touchdown.reference_rise_s == 0.0
+    assert touchdown.lag_s == pytest.approx(tau * math.log(9.0), abs=0.002)
+    assert touchdown.early_iae_ns == pytest.approx(12.0 * tau * (1.0 - math.exp(-1.0 / tau)),
+                                                   rel=0.01)
+
+
+@settings(max_examples=40, deadline=None)
+@given(delay=st.floats(0.01, 0.2), ramp=st.floats(0.1, 0.6), plateau=st.floats(5.0, 50.0))
+def test_a_pure_delay_adds_no_lag_and_plateau_times_delay_of_iae(delay, ramp, plateau):
+    """A force that follows a load ramp ``delay`` late rises as the ramp does: lag 0, IAE P d."""
+    time = np.arange(0.0, 3.0, 0.001)
+    stance = time >= 1.0 - 1e-9
+    desired = np.clip((time - 1.0) / ramp, 0.0, 1.0) * plateau
+    force = np.clip((time - 1.0 - delay) / ramp, 0.0, 1.0) * plateau
+    touchdown, = metrics.touchdown_rises(time, force, desired, stance)
+    assert touchdown.reference_rise_s == pytest.approx(0.8 * ramp, abs=0.002)
+    assert touchdown.lag_s == pytest.approx(0.0, abs=0.002)
+    assert touchdown.early_iae_ns == pytest.approx(plateau * delay, rel=0.02)
 
 
 def test_energy_of_the_joints_is_the_motor_model_integrated():
@@ -77,6 +107,10 @@ def test_compliance_holds_the_force_and_the_body_far_better_than_open_loop(short
         assert run['energy_j'] < open_loop['energy_j']
         assert run['slip_m'] < 2e-3
         assert run['rise_time_s'] < 0.6
+        # The rise is mostly the load ramp's own: the loop adds little to it, and less
+        # error in the first second after touchdown than the open loop leaves.
+        assert run['reference_rise_s'] > 0.3 and abs(run['lag_s']) < 0.1
+        assert run['early_iae_ns'] < open_loop['early_iae_ns']
 
 
 def test_static_support_tracks_a_load_step_within_the_papers_error(short_runs):

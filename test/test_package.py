@@ -79,7 +79,7 @@ def test_every_installed_script_starts(workspace):
 def test_installed_package_finds_its_data_through_the_ament_index(workspace):
     environment, site = installed_environment(workspace)
     probe = ('import hexapod_compliance.resources as r; '
-             'print(r.__file__); print(r.resource_path("config/force_tracking.yaml")); '
+             'print(r.__file__); print(r.resource_path("config/rig_sand.yaml")); '
              'print(r.resource_path("urdf/leg.urdf"))')
     result = subprocess.run([sys.executable, '-c', probe], env=environment, cwd=workspace,
                             capture_output=True, text=True, timeout=120)
@@ -87,7 +87,7 @@ def test_installed_package_finds_its_data_through_the_ament_index(workspace):
     module, config, urdf = result.stdout.split()
     share = workspace / 'install' / PACKAGE / 'share' / PACKAGE
     assert Path(module).is_relative_to(site)
-    assert Path(config) == share / 'config' / 'force_tracking.yaml'
+    assert Path(config) == share / 'config' / 'rig_sand.yaml'
     assert Path(urdf) == share / 'urdf' / 'leg.urdf'
     assert (share / 'package.xml').is_file()
     index = workspace / 'install' / PACKAGE / 'share' / 'ament_index' / 'resource_index'

@@ -11,7 +11,10 @@ The same functions judge a lockstep run and a recorded bag (both give a
 How a walking run is judged (one leg, after ``settle_s``):
 
 * each touchdown's force rise: from 10 % to 90 % of the load the planner asks at the end of
-  its touchdown ramp (the first plateau of F_r); the median over touchdowns;
+  its touchdown ramp (the first plateau of F_r); the median over touchdowns. Beside it the
+  ramp's own rise (``reference_rise_s``), the ``lag_s`` the loop adds to it (the force's rise
+  minus the ramp's), and ``early_iae_ns``, the integral of ``|F - F_r|`` over the first
+  :data:`EARLY_S` after touchdown (a delay shows there, not in the lag);
 * overshoot: the largest excess of F over F_r in the second after touchdown, per cent of that
   plateau, median over touchdowns;
 * steady-state error: mean ``|F - F_r| / F_r`` over the samples where F_r has been steady for
@@ -37,6 +40,7 @@ A static run with a load step at ``step_time`` is judged on that step instead (r
 """
 
 import math
+from typing import NamedTuple
 
 from hexapod_compliance.control.insertion import Phase
 from hexapod_compliance.frames import rotation_matrix
@@ -46,6 +50,11 @@ import numpy as np
 
 STEADY_S = 0.5
 """F_r counts as steady when it has changed less than 1 % over this long."""
+TOUCHDOWN_MEASURES = {'rise_s': 'rise_time_s'}
+"""A :class:`Touchdown` field whose median has the contract's name (the others keep theirs)."""
+STEP_MEASURES = ('rise_time_s', 'overshoot_pct', 'steady_state_error_pct', 'reference_rise_s',
+                 'lag_s', 'early_iae_ns')
+"""The measures of a load step (``step_time``): of the step, not of touchdowns."""
 LOADED_FRACTION = 0.5
 """A stance foot counts as loaded above this fraction of its F_r (slip is measured then)."""
 
@@ -111,13 +120,39 @@ def steady_mask(time, desired_force, steady_s=STEADY_S):
     return mask
 
 
+class Touchdown(NamedTuple):
+    """One touchdown's measures (:func:`touchdown_rises`)."""
+
+    time: float
+    """When the stance began, s."""
+    rise_s: float
+    """The force's 10-90 % rise to the plateau, s (NaN if it never gets to 90 %)."""
+    overshoot_pct: float
+    """The largest excess of F over F_r in the second after touchdown, % of the plateau."""
+    plateau_n: float
+    """F_r where it first stops rising after touchdown, N."""
+    reference_rise_s: float
+    """F_r's own 10-90 % rise to the plateau, s: what the planner's load ramp takes."""
+    lag_s: float
+    """``rise_s - reference_rise_s``: what the loop adds to the rise it is asked for, s."""
+    early_iae_ns: float
+    """``integral of |F - F_r| dt`` over the first :data:`EARLY_S` of the stance, N s."""
+
+
+EARLY_S = 1.0
+"""The span after touchdown over which the force error is integrated (``early_iae_ns``)."""
+
+
 def touchdown_rises(time, force, desired_force, stance):
     """
-    Judge every touchdown: ``[(time s, rise time s, overshoot %, plateau N), ...]``.
+    Judge every touchdown: a :class:`Touchdown` each.
 
     The plateau is F_r where it first stops rising after touchdown (past a third of the
-    stance's largest F_r); a stance whose force never reaches 90 % of it counts as NaN.
+    stance's largest F_r); a stance whose force never reaches 90 % of it has a NaN rise and lag.
+    A pure delay of F behind F_r adds nothing to the lag (both rise alike) but to the IAE.
     """
+    time, force = np.asarray(time, dtype=float), np.asarray(force, dtype=float)
+    desired_force = np.asarray(desired_force, dtype=float)
     results = []
     for first, last in stance_intervals(np.asarray(stance) > 0.5):
         if first == 0:
@@ -137,10 +172,14 @@ def touchdown_rises(time, force, desired_force, stance):
             continue
         window = slice(first, last)
         rise = rise_time_s(time[window], force[window], plateau)
-        early = time[window] <= time[first] + 1.0
+        reference_rise = rise_time_s(time[window], desired, plateau)
+        early = time[window] <= time[first] + EARLY_S
         excess = np.max(force[window][early] - desired[early])
-        results.append((float(time[first]), rise, max(0.0, 100.0 * float(excess) / plateau),
-                        plateau))
+        error = np.abs(force[window][early] - desired[early])
+        results.append(Touchdown(
+            float(time[first]), rise, max(0.0, 100.0 * float(excess) / plateau), plateau,
+            reference_rise, rise - reference_rise,
+            float(np.trapezoid(error, time[window][early]))))
     return results
 
 
@@ -245,8 +284,7 @@ def evaluate(trace, measured_leg, settle_s=0.0, step_time=None):
     after = time >= settle_s
     results = {}
     if step_time is not None and not np.any(time >= step_time):
-        results.update(rise_time_s=math.nan, overshoot_pct=math.nan,
-                       steady_state_error_pct=math.nan)     # the run ended before the step
+        results.update(dict.fromkeys(STEP_MEASURES, math.nan))   # ended before the step
     elif step_time is not None:
         before = (time < step_time) & (time >= step_time - 0.5)
         step = time >= step_time
@@ -256,13 +294,18 @@ def evaluate(trace, measured_leg, settle_s=0.0, step_time=None):
                                              initial_force=initial)
         results['overshoot_pct'] = overshoot_pct(force[step], target, initial)
         results['steady_state_error_pct'] = steady_state_error_pct(force[step], target)
+        results['reference_rise_s'] = 0.0                     # F_r steps
+        results['lag_s'] = results['rise_time_s']
+        early = step & (time <= step_time + EARLY_S)
+        results['early_iae_ns'] = float(np.trapezoid(np.abs(force[early] - desired[early]),
+                                                     time[early]))
     else:
-        rises = [r for r in touchdown_rises(time, force, desired, stance)
-                 if r[0] >= settle_s]
-        finite = [r[1] for r in rises if math.isfinite(r[1])]
-        results['rise_time_s'] = float(np.median(finite)) if finite else math.nan
-        results['overshoot_pct'] = float(np.median([r[2] for r in rises])) if rises \
-            else math.nan
+        touchdowns = [t for t in touchdown_rises(time, force, desired, stance)
+                      if t.time >= settle_s]
+        for name in ('rise_s', 'reference_rise_s', 'lag_s', 'overshoot_pct', 'early_iae_ns'):
+            values = [getattr(t, name) for t in touchdowns if math.isfinite(getattr(t, name))]
+            results[TOUCHDOWN_MEASURES.get(name, name)] = float(np.median(values)) \
+                if values else math.nan
         steady = steady_mask(time, desired) & (stance > 0.5) & (contact > 0.5) & after
         results['steady_state_error_pct'] = float(
             100.0 * np.mean(np.abs(force[steady] - desired[steady]) / desired[steady])) \

@@ -73,14 +73,14 @@ class ForceTrackingConfig:
     """
     Gains of one leg's force tracking, SI units (rig paper Table 3 by default).
 
-    Table 3 gives x_e_hat(0) = 2000 and k_e_hat(0) = 10000 without units. No SI reading of 2000
-    fits a ground location, so x_e_hat starts at the foot's position at touchdown. In SI with
-    beta = 1 m^2 the law corrects almost only x_e_hat (x^2 = 0.04 m^2 << beta), so k_e_hat stays
-    near k_e0; and k_e_hat sets the loop's speed and stability (module docstring). Read as
-    10000 N/m it is unstable on hard ground and on the stiff unloading branch of sand
-    (measured: oscillation on 50 kN/m and on sand at 100 Hz), so the default is 2e5 N/m, twice
-    the stiffest ground of the rig's terrains (1e5 N/m), at the cost of a slower rise on soft
-    ground.
+    These fields are the one source of the defaults (the node's parameters and the scenario
+    files take them from here). Table 3 gives x_e_hat(0) = 2000 and k_e_hat(0) = 10000 without
+    units. No SI reading of 2000 fits a ground location, so x_e_hat starts at the foot's
+    position at touchdown. k_e0 is Table 3's 10000 read as N/m: the impedance's implicit step
+    predicts the force with the stiffness the foot is seen to press into
+    (``pressing_stiffness``), not with k_e_hat, so a k_e_hat below the ground's stiffness no
+    longer makes the loop oscillate (it did on hard ground and on sand's stiff unloading branch
+    before that observer, when the default was 2e5 N/m).
     """
 
     mode: str = 'fuzzy_adaptive'

@@ -26,7 +26,8 @@ from hexapod_compliance.sim.terrain import parse_obstacles
 import numpy as np
 
 METRIC_COLUMNS = (
-    ('rise_time_s', 'rise [s]', '{:.2f}'), ('overshoot_pct', 'overshoot [%]', '{:.1f}'),
+    ('rise_time_s', 'rise [s]', '{:.2f}'), ('lag_s', 'lag [s]', '{:.3f}'),
+    ('early_iae_ns', 'IAE 1 s [N s]', '{:.2f}'), ('overshoot_pct', 'overshoot [%]', '{:.1f}'),
     ('steady_state_error_pct', 'steady err [%]', '{:.2f}'),
     ('force_rms_error_n', 'rms err [N]', '{:.2f}'),
     ('body_height_fluctuation_mm', 'height p-p [mm]', '{:.1f}'),
@@ -369,7 +370,8 @@ def the_bar(records):
                                   ('fuzzy_adaptive', 'adaptive', 'open_loop'))
     rise_f, rise_a = _value(fuzzy, 'rise_time_s'), _value(adaptive, 'rise_time_s')
     check('rise time on sand, fuzzy_adaptive, about 0.4 s or better', [fuzzy],
-          f'{rise_f:.2f} s', rise_f <= 0.45)
+          f"{rise_f:.2f} s, bounded by the load ramp's own {_value(fuzzy, 'reference_rise_s'):.2f}"
+          f" s (the loop's lag {_value(fuzzy, 'lag_s'):.3f} s)", rise_f <= 0.45)
     check('fuzzy_adaptive rises clearly faster than adaptive on sand (by 10 % or more)',
           [fuzzy, adaptive], f'{rise_f:.2f} s against {rise_a:.2f} s', rise_f <= 0.9 * rise_a)
     static = _find(records, 'rig_static_sand', 'fuzzy_adaptive')

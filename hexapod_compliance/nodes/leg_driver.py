@@ -47,6 +47,8 @@ from std_srvs.srv import SetBool, Trigger
 
 BUS_RECEIVE_TIMEOUT_S = 0.05
 """The bus thread's longest wait for a frame: how soon it sees the node stop."""
+WALL_WATCHDOG_SLEEP_S = 0.05
+"""The wall watchdog's longest sleep: how soon it sees a shorter timeout or the node stop."""
 CLOCK_JUMP_S = 0.5
 """A clock that moves ahead by this much at once (or back at all) has jumped: reported."""
 STRUCTURAL = [
@@ -304,19 +306,22 @@ class LegDriverNode(Node):
         or more after a subscriber is SIGKILLed (docs/faults.md), and the HOLD would come late.
         This one acts when no joint command came for ``command_timeout_s`` of wall time, unless
         the first acted (:meth:`LegDriver.time_out`, once per stop); it is reported at the next
-        check.
+        check. It sleeps until the last command's deadline, at most ``WALL_WATCHDOG_SLEEP_S``:
+        a wake-up costs more than the check on a shared machine, so not one per cycle.
         """
-        period = 1.0 / self.settings['publish_rate_hz']
         while self.running:
-            time.sleep(period)
-            last = self.last_command_wall
-            if last is None or is_fresh(last, time.monotonic(), self.tunable['command_timeout_s']):
-                continue
-            with self.lock:
-                frames = self.driver.time_out(self.now())
-            if frames and not self.link.send(frames):           # tried again at the next check
+            timeout = self.tunable['command_timeout_s']
+            last, now = self.last_command_wall, time.monotonic()
+            if last is not None and not is_fresh(last, now, timeout):
                 with self.lock:
-                    self.driver.watchdog_not_sent()
+                    frames = self.driver.time_out(self.now())
+                if frames and not self.link.send(frames):       # tried again at the next check
+                    with self.lock:
+                        self.driver.watchdog_not_sent()
+                time.sleep(WALL_WATCHDOG_SLEEP_S)
+            else:
+                deadline = WALL_WATCHDOG_SLEEP_S if last is None else last + timeout - now
+                time.sleep(min(WALL_WATCHDOG_SLEEP_S, max(deadline, 0.0) + 1e-3))
 
     def _on_frame(self, message):
         """Publish what a frame completes (``publish_on_arrival``): forces, joint states."""
