@@ -243,8 +243,25 @@ def run_compare(arguments):
 
 
 def run_report(arguments):
-    """Measure bags and/or write the full report of lockstep comparisons."""
+    """Measure bags and/or write the full report of lockstep comparisons, or the xi study."""
     from hexapod_compliance.experiments import report
+    if arguments.study == 'xi':
+        from hexapod_compliance.experiments.xi_study import write_study
+        arguments.seeds = 3 if arguments.seeds is None else arguments.seeds
+        if arguments.seeds < 1 or arguments.bags or arguments.scenarios:
+            print('hexapod-compliance report --study xi: takes --seeds >= 1, no bags and no '
+                  '--scenarios', file=sys.stderr)
+            return 2
+        started = time.monotonic()
+        command = 'hexapod-compliance ' + ' '.join(arguments.argv)
+        path, records = write_study(arguments.out, list(range(arguments.seed, arguments.seed +
+                                                              arguments.seeds)),
+                                    arguments.duration_scale,
+                                    made_by=f'Made by `{command}` on {time.strftime("%Y-%m-%d")}.')
+        if arguments.json:
+            report.write_json(records, arguments.json)
+        print(f'{path} written: {len(records)} runs in {time.monotonic() - started:.0f} s')
+        return 0
     bag_records = []
     for bag in arguments.bags:
         from hexapod_compliance.bags.reader import bag_records as measure_bag
@@ -255,11 +272,16 @@ def run_report(arguments):
     if arguments.json and bag_records:
         report.write_json(bag_records, arguments.json)
     if arguments.scenarios or not arguments.bags:
+        arguments.seeds = 1 if arguments.seeds is None else arguments.seeds
+        if arguments.seeds < 1:
+            print('hexapod-compliance report: --seeds must be at least 1', file=sys.stderr)
+            return 2
         scenarios = arguments.scenarios or list(RIG_SCENARIOS)
         path = report.write_report(arguments.out, scenarios, arguments.duration_scale,
                                    arguments.seed, progress=True, bag_records=bag_records,
                                    readings=not arguments.no_readings,
-                                   command='hexapod-compliance ' + ' '.join(arguments.argv))
+                                   command='hexapod-compliance ' + ' '.join(arguments.argv),
+                                   seeds=arguments.seeds)
         print(f'report written to {path}')
     return 0
 
@@ -371,6 +393,12 @@ def build_parser():
     reporting.add_argument('--seed', type=int, default=0)
     reporting.add_argument('--no-readings', action='store_true',
                            help='leave out the study of the readings of the paper')
+    reporting.add_argument('--study', choices=('xi',), help='xi: the study of xi0 on the '
+                           "rig's terrains (xi_study.md and its figures; 540 runs, about 25 "
+                           'minutes on two cores with 3 seeds)')
+    reporting.add_argument('--seeds', type=int, help='seeds SEED..SEED+N-1 of every run '
+                           '(default: 1, and 3 for --study); the findings are judged on their '
+                           'ranges')
     reporting.set_defaults(handler=run_report)
     nodes_reference = commands.add_parser(
         'reference', help="write docs/nodes.md from the nodes' own declarations")

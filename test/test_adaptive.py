@@ -39,6 +39,27 @@ def test_the_step_is_stable_where_forward_euler_is_not():
     assert errors[-1] < 1e-9 < errors[0]
 
 
+@pytest.mark.parametrize('gain, grows', [(1.5 / 1.04, False), (4.0 / 1.04, True)])
+def test_the_paper_s_forward_euler_step_diverges_past_its_bound(gain, grows):
+    """
+    Step ``theta += -xi Ts W phi (phi^T theta - F)`` with ``step='euler'``.
+
+    The fit error is multiplied by ``1 - Ts xi (x^2 + beta)`` per step: it grows past 2.
+    """
+    estimator = GroundEstimator(k_e0=1.0e4, beta=1.0, k_e_bounds=(1.0, 1.0e9),
+                                x_e_bounds=(-1.0, 1.0), step='euler')
+    estimator.reset(x_e_hat=0.1999)
+    k_e, p, x, force, xi = 1.0e4, 1.0e4 * 0.1999, 0.2, 0.5, 100.0 * gain
+    error = estimator.update(0.01, x, force, xi)
+    k_e, p = k_e - xi * 0.01 * x * error, p + xi * 0.01 * 1.0 * error      # the Euler step
+    assert estimator.k_e_hat == pytest.approx(k_e, rel=1e-12)
+    assert estimator.k_e_hat * estimator.x_e_hat == pytest.approx(p, rel=1e-12)
+    errors = [abs(estimator.update(0.01, x, force, xi)) for _ in range(5)]
+    assert (errors[-1] > errors[0]) == grows
+    with pytest.raises(ValueError, match='estimator step'):
+        GroundEstimator(step='backward')
+
+
 def test_in_si_units_the_law_corrects_the_location_and_barely_the_stiffness():
     """
     Remove the fit error through x_e_hat, since x^2 = 0.04 m^2 << beta = 1 m^2.

@@ -5,7 +5,7 @@
 import json
 
 from hexapod_compliance import cli
-from hexapod_compliance.experiments.report import aggregate_seeds, format_table
+from hexapod_compliance.experiments.report import aggregate_seeds, format_table, the_bar
 from hexapod_compliance.experiments.scenarios import scenario
 from hexapod_compliance.experiments.settings import checked_overrides
 import pytest
@@ -94,3 +94,20 @@ def test_compare_over_seeds_with_an_override_prints_medians_for_each_controller(
     assert {r['seed'] for r in written['records']} == {0, 1}
     assert all(r['nodes'] == {'impedance_controller': {'xi0': 1.0, 'xi_min': 1.0}}
                for r in written['records'])
+
+
+def test_faster_is_a_finding_only_when_every_seed_is():
+    """The bar's "clearly faster" compares fuzzy's slowest seed with adaptive's fastest."""
+    def sand(controller, rises):
+        return [{'scenario': 'rig_sand', 'controller': controller, 'seed': seed,
+                 'rise_time_s': rise} for seed, rise in enumerate(rises)]
+    faster = 'fuzzy_adaptive rises clearly faster'
+
+    def verdict(fuzzy, adaptive):
+        records = aggregate_seeds(sand('fuzzy_adaptive', fuzzy) + sand('adaptive', adaptive))
+        return next((measured, met) for finding, measured, met in the_bar(records)
+                    if finding.startswith(faster))
+    assert verdict((0.30, 0.32, 0.34), (0.40, 0.42, 0.44)) == (
+        '0.32 [0.30, 0.34] s against 0.42 [0.40, 0.44] s', True)
+    assert verdict((0.30, 0.32, 0.38), (0.40, 0.42, 0.44))[1] is False   # 0.38 > 0.9 x 0.40
+    assert verdict((0.30,), (0.40,)) == ('0.30 s against 0.40 s', True)   # one seed each

@@ -74,8 +74,9 @@ def test_a_pure_delay_adds_no_lag_and_plateau_times_delay_of_iae(delay, ramp, pl
     desired = np.clip((time - 1.0) / ramp, 0.0, 1.0) * plateau
     force = np.clip((time - 1.0 - delay) / ramp, 0.0, 1.0) * plateau
     touchdown, = metrics.touchdown_rises(time, force, desired, stance)
-    assert touchdown.reference_rise_s == pytest.approx(0.8 * ramp, abs=0.002)
-    assert touchdown.lag_s == pytest.approx(0.0, abs=0.002)
+    # Each crossing is found to a sample (1 ms): a rise to two, a difference of rises to four.
+    assert touchdown.reference_rise_s == pytest.approx(0.8 * ramp, abs=0.0021)
+    assert touchdown.lag_s == pytest.approx(0.0, abs=0.0041)
     assert touchdown.early_iae_ns == pytest.approx(plateau * delay, rel=0.02)
 
 

@@ -65,6 +65,28 @@ def test_touchdown_from_the_air_then_tracking():
     assert state['x_r'] > state['x_e_hat']          # the reference lies below the ground
 
 
+def test_the_nominal_ground_start_is_the_paper_s_fixed_x_e_hat_0():
+    """
+    ``ground_start: nominal`` starts a stance's x_e_hat at nominal_ground_m, not at the foot.
+
+    A slow estimator (xi 1) shows where it started.
+    """
+    starts = {}
+    for start in ('touchdown', 'nominal'):
+        controller = ForceTrackingController(ForceTrackingConfig(
+            mode='adaptive', xi0=1.0, xi_min=1.0, ground_start=start,
+            nominal_ground_m=SURFACE + 0.05))
+        run = simulate_point_foot(controller, ElasticSoil(1.0e4), SURFACE, F_R, duration=10.0,
+                                  start_depth=SURFACE - 0.01)
+        touchdown = int(np.argmax(run.contact))
+        starts[start] = dict(zip(STATE_LABELS, run.state[touchdown + 1]))['x_e_hat']
+        assert steady_error_pct(run) < 0.4                   # it converges from either
+    assert starts['touchdown'] == pytest.approx(SURFACE, abs=0.005)
+    assert starts['nominal'] > SURFACE + 0.03
+    with pytest.raises(ValueError, match='ground_start'):
+        ForceTrackingConfig(ground_start='somewhere').validated()
+
+
 def step_sizes(commands):
     return np.abs(np.diff(commands))
 

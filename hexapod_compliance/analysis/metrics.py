@@ -149,6 +149,7 @@ def touchdown_rises(time, force, desired_force, stance):
 
     The plateau is F_r where it first stops rising after touchdown (past a third of the
     stance's largest F_r); a stance whose force never reaches 90 % of it has a NaN rise and lag.
+    A stance that the record's end cuts within :data:`EARLY_S` of its touchdown is left out.
     A pure delay of F behind F_r adds nothing to the lag (both rise alike) but to the IAE.
     """
     time, force = np.asarray(time, dtype=float), np.asarray(force, dtype=float)
@@ -157,6 +158,8 @@ def touchdown_rises(time, force, desired_force, stance):
     for first, last in stance_intervals(np.asarray(stance) > 0.5):
         if first == 0:
             continue                                    # began before the record
+        if last == len(time) and time[-1] < time[first] + EARLY_S:
+            continue                                    # cut by the record's end in its ramp
         desired = desired_force[first:last]
         if len(desired) < 3 or float(np.max(desired)) <= 0.0:
             continue

@@ -47,7 +47,7 @@ import math
 
 from hexapod_compliance.bounds import bounded, check_bounds
 from hexapod_compliance.control.active_compliance import compliance_reference
-from hexapod_compliance.control.adaptive import GroundEstimator
+from hexapod_compliance.control.adaptive import ESTIMATOR_STEPS, GroundEstimator
 from hexapod_compliance.control.contact_stiffness import PRESSING, SecantStiffness, UNLOADING
 from hexapod_compliance.control.fuzzy import (
     force_deviation, FuzzyTuner, XI_UPDATE_FORMS, XiSchedule)
@@ -57,6 +57,8 @@ import numpy as np
 MODES = ('open_loop', 'adaptive', 'fuzzy_adaptive', 'active_compliance')
 PRESSING_STIFFNESS = ('observed', 'fixed')
 REFERENCE_FORMS = ('setpoint', 'trajectory')
+GROUND_STARTS = ('touchdown', 'nominal')
+"""Where x_e_hat starts a stance: the foot's position at touchdown, or ``nominal_ground_m``."""
 STATE_LABELS = ('k_e_hat', 'x_e_hat', 'xi', 'x_r', 'f_error')
 """Layout of :meth:`ForceTrackingController.state` and of a row of ``/impedance/state``."""
 TOUCHDOWN_MEMORY_S = 0.2
@@ -80,7 +82,10 @@ class ForceTrackingConfig:
     predicts the force with the stiffness the foot is seen to press into
     (``pressing_stiffness``), not with k_e_hat, so a k_e_hat below the ground's stiffness no
     longer makes the loop oscillate (it did on hard ground and on sand's stiff unloading branch
-    before that observer, when the default was 2e5 N/m).
+    before that observer, when the default was 2e5 N/m). The paper's literal readings are
+    choices here, for the studies: ``estimator_step: euler`` (the forward-Euler step of the
+    law) and ``ground_start: nominal`` (x_e_hat starts every stance at ``nominal_ground_m``:
+    0.2 m, where the rig's feet touch hard ground, 0.199-0.200 m measured).
     """
 
     mode: str = 'fuzzy_adaptive'
@@ -100,6 +105,9 @@ class ForceTrackingConfig:
     pressing_window_s: float = 0.1
     pressing_travel_m: float = 1.0e-4
     reference_form: str = 'setpoint'
+    estimator_step: str = 'exact'
+    ground_start: str = 'touchdown'
+    nominal_ground_m: float = bounded(0.2, -1.0, 1.0)
     search_speed_mps: float = 0.02
     compliance_m_per_n: float = bounded(2.0e-4, 1e-06, 0.1)
     compliance_time_s: float = bounded(0.08, 0.001, 5.0)
@@ -121,6 +129,10 @@ class ForceTrackingConfig:
         if self.reference_form not in REFERENCE_FORMS:
             raise ValueError(f'reference_form must be one of {REFERENCE_FORMS}, got '
                              f'{self.reference_form!r}')
+        for name, choices in (('estimator_step', ESTIMATOR_STEPS),
+                              ('ground_start', GROUND_STARTS)):
+            if getattr(self, name) not in choices:
+                raise ValueError(f'{name} must be one of {choices}, got {getattr(self, name)!r}')
         if self.xi_update not in XI_UPDATE_FORMS:
             raise ValueError(f'xi_update must be one of {XI_UPDATE_FORMS}, got {self.xi_update!r}')
         check_bounds(self)
@@ -175,7 +187,7 @@ class ForceTrackingController:
         c = self.config
         self.impedance = ImpedanceFilter(*self._impedance_gains(c))
         self.estimator = GroundEstimator(c.k_e0, c.beta, (c.k_e_min, c.k_e_max),
-                                         (c.x_e_min, c.x_e_max))
+                                         (c.x_e_min, c.x_e_max), c.estimator_step)
         self.tuner = FuzzyTuner(c.gamma_dev_f, c.gamma_inc_f, c.gamma_delta_xi)
         self.xi_schedule = XiSchedule(c.xi0, c.xi_min, c.xi_max, c.xi_update)
         self.pressing, self.unloading = (
@@ -219,7 +231,7 @@ class ForceTrackingController:
         self.config = new
         self.impedance.configure(*self._impedance_gains(new))
         self.estimator.configure(new.k_e0, new.beta, (new.k_e_min, new.k_e_max),
-                                 (new.x_e_min, new.x_e_max))
+                                 (new.x_e_min, new.x_e_max), new.estimator_step)
         self.tuner.set_gains(new.gamma_dev_f, new.gamma_inc_f, new.gamma_delta_xi)
         self.xi_schedule.configure(new.xi0, new.xi_min, new.xi_max, new.xi_update)
         for observer in (self.pressing, self.unloading):
@@ -281,7 +293,7 @@ class ForceTrackingController:
             self._since_contact_s <= TOUCHDOWN_MEMORY_S
         if first_contact:
             self._estimate_valid = True
-            self.estimator.reset(x)
+            self.estimator.reset(x if c.ground_start == 'touchdown' else c.nominal_ground_m)
             self.xi_schedule.reset()
             self.pressing.reset()
             self.unloading.reset()

@@ -214,3 +214,85 @@ def save_image(pixels, path):
     """Write an RGB array (height, width, 3) as PNG."""
     plt.imsave(path, np.asarray(pixels, dtype=np.uint8))
     return path
+
+
+MODE_COLOURS = {'adaptive': COLOURS['adaptive'], 'fuzzy incremental': COLOURS['fuzzy_adaptive'],
+                'fuzzy absolute': '#ff7f0e'}
+
+
+def xi_study_plot(cells, terrains, modes, references, marked_xi0, path):
+    """
+    Draw lag and IAE against xi0 (log axis): a column per terrain, a line per mode.
+
+    ``cells`` are the study's medians with ``<measure>_range`` (drawn as error bars); the
+    first reference solid, the second dashed; ``marked_xi0`` (Table 3's) a vertical line.
+    """
+    figure, axes = plt.subplots(2, len(terrains), figsize=(3.2 * len(terrains), 5.6),
+                                sharex=True, squeeze=False)
+    for column, (terrain, *_) in enumerate(terrains):
+        for row, (measure, label) in enumerate((('lag_s', 'lag [s]'),
+                                                ('early_iae_ns', 'IAE 1 s [N s]'))):
+            axis = axes[row][column]
+            for style, (reference, _) in zip(('-', '--'), references):
+                for mode, *_ in modes:
+                    points = sorted((c['xi0'], c.get(measure, np.nan),
+                                     c.get(f'{measure}_range') or (np.nan, np.nan))
+                                    for c in cells if c['terrain'] == terrain and
+                                    c['reference'] == reference and c['mode'] == mode and
+                                    c['reading'] == 'as built')
+                    if not points:
+                        continue
+                    xi0, median, spread = zip(*points)
+                    median, spread = np.array(median), np.array(spread)
+                    axis.errorbar(xi0, median, yerr=[median - spread[:, 0],
+                                                     spread[:, 1] - median],
+                                  color=MODE_COLOURS.get(mode), ls=style, lw=1.1, capsize=2,
+                                  label=f'{mode}, F_r {reference}')
+            axis.axvline(marked_xi0, color='#999999', lw=0.8, ls=':')
+            axis.set_xscale('log')
+            axis.grid(alpha=0.3)
+            if row == 0:
+                axis.set_title(terrain)
+            if column == 0:
+                axis.set_ylabel(label)
+            if row == 1:
+                axis.set_xlabel('xi0')
+    axes[0][0].legend(fontsize=6)
+    return _save(figure, path)
+
+
+def xi_touchdown_plot(traces, path, terrain, leg='rear', span_s=1.5):
+    """
+    Draw F, F_r and xi through the first touchdown after 4 s: a panel per xi0.
+
+    ``traces`` ``{(xi0, mode): trace}``; F per mode, F_r once, xi (right axis) per mode.
+    """
+    xi0s = sorted({xi0 for xi0, _ in traces})
+    figure, axes = plt.subplots(1, len(xi0s), figsize=(5.2 * len(xi0s), 3.6), squeeze=False)
+    for axis, xi0 in zip(axes[0], xi0s):
+        gain = axis.twinx()
+        for (run_xi0, mode), trace in traces.items():
+            if run_xi0 != xi0:
+                continue
+            series = trace.legs[leg]
+            time, stance = series['time'], series['stance'] > 0.5
+            starts = np.flatnonzero(stance[1:] & ~stance[:-1] & (time[1:] >= 4.0)) + 1
+            if not len(starts):
+                continue
+            start = time[starts[0]]
+            window = (time >= start - 0.1) & (time <= start + span_s)
+            colour = MODE_COLOURS.get(mode)
+            axis.plot(time[window] - start, series['force'][window], color=colour, lw=1.1,
+                      label=f'F ({mode})')
+            axis.plot(time[window] - start, series['desired_force'][window], color='#444444',
+                      ls='--', lw=0.8)
+            gain.plot(time[window] - start, series['xi'][window], color=colour, ls=':', lw=1.0,
+                      label=f'xi ({mode})')
+        axis.set_title(f'{terrain}, xi0 = {xi0:g}: F (solid), F_r (dashed), xi (dotted)',
+                       fontsize=9)
+        axis.set_xlabel('time after touchdown [s]')
+        axis.set_ylabel(f'{leg} foot force [N]')
+        gain.set_ylabel('xi')
+        axis.grid(alpha=0.3)
+        axis.legend(fontsize=7, loc='lower right')
+    return _save(figure, path)

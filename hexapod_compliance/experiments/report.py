@@ -91,21 +91,26 @@ def _run_job(job):
     return record, trace
 
 
-def run_many(jobs, workers=None):
+def _run_record(job):
+    return run_experiment(*job)[0]
+
+
+def run_many(jobs, workers=None, record_only=False):
     """
     Run ``run_experiment`` argument tuples, in parallel processes; return ``[(record, trace)]``.
 
     Each lockstep run is independent and single-threaded, so they share the machine's cores
     (``workers``: default the number of cores). Processes are spawned, not forked: the caller
-    may hold DDS threads.
+    may hold DDS threads. ``record_only``: return the records alone (no trace crosses back).
     """
     jobs = list(jobs)
+    job = _run_record if record_only else _run_job
     workers = min(len(jobs), workers or os.cpu_count() or 1)
     if workers <= 1:
-        return [_run_job(job) for job in jobs]
+        return [job(arguments) for arguments in jobs]
     context = multiprocessing.get_context('spawn')
     with ProcessPoolExecutor(workers, mp_context=context) as pool:
-        return list(pool.map(_run_job, jobs))
+        return list(pool.map(job, jobs, chunksize=1))
 
 
 def compare(name, duration_s=None, seed=0, progress=False, controllers=None, nodes=None):
@@ -251,14 +256,16 @@ def _cell(value, form):
     return form.format(value)
 
 
-def format_table(records, first=('scenario', 'controller')):
+def format_table(records, first=('scenario', 'controller'), columns=None):
     """
     Format records (dicts of measures) as a Markdown table (insertion measures if any).
 
     A measure with a ``<measure>_range`` (:func:`aggregate_seeds`) shows it: ``median [min,
-    max]``.
+    max]``. ``columns`` ``(measure, title, format)`` replaces the default ones.
     """
-    columns = INSERTION_COLUMNS if any('inserted' in r for r in records) else METRIC_COLUMNS
+    if columns is None:
+        columns = INSERTION_COLUMNS if any('inserted' in r for r in records) \
+            else METRIC_COLUMNS
     header = list(first) + [title for _, title, _ in columns]
     lines = ['| ' + ' | '.join(header) + ' |', '|' + '---|' * len(header)]
     for record in records:
@@ -353,6 +360,18 @@ def _value(record, name):
     return value if isinstance(value, (int, float)) and math.isfinite(value) else math.nan
 
 
+def _spread(record, name):
+    """Return ``(min, max)`` of ``name`` over the record's seeds (one seed: the value twice)."""
+    spread = None if record is None else record.get(f'{name}_range')
+    return tuple(spread) if spread else (_value(record, name),) * 2
+
+
+def _shown(record, name, form='{:.2f}'):
+    low, high = _spread(record, name)
+    value = form.format(_value(record, name))
+    return value if low == high else f'{value} [{form.format(low)}, {form.format(high)}]'
+
+
 def the_bar(records):
     """
     Judge the paper's findings (DESIGN section 5) on the records: ``[(finding, measured, met)]``.
@@ -368,12 +387,16 @@ def the_bar(records):
             checks.append((finding, measured, bool(met)))
     fuzzy, adaptive, open_loop = (_find(records, 'rig_sand', c) for c in
                                   ('fuzzy_adaptive', 'adaptive', 'open_loop'))
-    rise_f, rise_a = _value(fuzzy, 'rise_time_s'), _value(adaptive, 'rise_time_s')
+    rise_f = _value(fuzzy, 'rise_time_s')
     check('rise time on sand, fuzzy_adaptive, about 0.4 s or better', [fuzzy],
-          f"{rise_f:.2f} s, bounded by the load ramp's own {_value(fuzzy, 'reference_rise_s'):.2f}"
-          f" s (the loop's lag {_value(fuzzy, 'lag_s'):.3f} s)", rise_f <= 0.45)
-    check('fuzzy_adaptive rises clearly faster than adaptive on sand (by 10 % or more)',
-          [fuzzy, adaptive], f'{rise_f:.2f} s against {rise_a:.2f} s', rise_f <= 0.9 * rise_a)
+          f"{_shown(fuzzy, 'rise_time_s')} s, bounded by the load ramp's own "
+          f"{_value(fuzzy, 'reference_rise_s'):.2f} s (the loop's lag "
+          f"{_shown(fuzzy, 'lag_s', '{:.3f}')} s)", rise_f <= 0.45)
+    check('fuzzy_adaptive rises clearly faster than adaptive on sand (by 10 % or more, at '
+          "every seed: its slowest rise within 0.9 times adaptive's fastest)",
+          [fuzzy, adaptive], f"{_shown(fuzzy, 'rise_time_s')} s against "
+          f"{_shown(adaptive, 'rise_time_s')} s",
+          _spread(fuzzy, 'rise_time_s')[1] <= 0.9 * _spread(adaptive, 'rise_time_s')[0])
     static = _find(records, 'rig_static_sand', 'fuzzy_adaptive')
     error = _value(static, 'steady_state_error_pct')
     check('steady-state error under 0.4 % in static support', [static], f'{error:.2f} %',
@@ -401,13 +424,14 @@ def the_bar(records):
 
 
 def write_report(directory, scenarios, duration_scale=1.0, seed=0, progress=False,
-                 bag_records=(), readings=True, command=''):
+                 bag_records=(), readings=True, command='', seeds=1):
     """
     Run ``scenarios`` under every controller, draw and write ``directory/report.md``.
 
     ``duration_scale`` shortens every run (1: the scenarios' own durations); ``bag_records``
-    are measures of recorded bags (``hexapod-compliance report BAG``) to include. Returns the
-    report's path.
+    are measures of recorded bags (``hexapod-compliance report BAG``) to include; ``seeds``
+    runs seeds ``seed..seed+seeds-1`` (the tables show medians and ranges, the findings are
+    judged on the ranges, the figures are of the first seed). Returns the report's path.
     """
     directory = Path(directory)
     figures = directory / 'figures'
@@ -417,6 +441,8 @@ def write_report(directory, scenarios, duration_scale=1.0, seed=0, progress=Fals
         duration = find_scenario(name).duration_s * duration_scale
         results = compare(name, duration, seed, progress)
         records += [record for record, _ in results.values()]
+        if seeds > 1:
+            records += compare_seeds(name, range(seed + 1, seed + seeds), duration, progress)
         files = write_plots(name, results, figures)
         scenario = find_scenario(name)
         sections.append(f'### {name} ({scenario.figure})\n\n{scenario.description}.\n\n' +
@@ -432,10 +458,14 @@ def write_report(directory, scenarios, duration_scale=1.0, seed=0, progress=Fals
                            progress) if readings else []
     write_json({'records': records, 'readings': study, 'bags': list(bag_records)},
                directory / 'results.json')
+    if seeds > 1:
+        records = aggregate_seeds(records)
     lines = ['# hexapod_compliance: the rig paper, reproduced in simulation', '']
     if command:
         lines += [f'Made by `{command}`; every number below is measured in this run '
-                  '(lockstep simulation unless marked as a bag).', '']
+                  '(lockstep simulation unless marked as a bag)' +
+                  (f', the median [min, max] of seeds {seed}..{seed + seeds - 1}.'
+                   if seeds > 1 else ', one seed.'), '']
     lines += ["## The paper's findings", '', '| finding | measured | met |', '|---|---|---|']
     for finding, measured, met in the_bar(records):
         lines.append(f'| {finding} | {measured} | '
