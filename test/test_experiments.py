@@ -93,8 +93,10 @@ def test_energy_of_the_joints_is_the_motor_model_integrated():
 def short_runs():
     """rig_sand (two gait cycles) under every controller, and the static load step."""
     names = ('open_loop', 'adaptive', 'fuzzy_adaptive', 'static')
-    results = run_many([('rig_sand', c, 12.0) for c in names[:3]] +
-                       [('rig_static_sand', 'fuzzy_adaptive', 6.0)])
+    results = run_many([{'name': 'rig_sand', 'controller': c, 'duration_s': 12.0}
+                        for c in names[:3]] +
+                       [{'name': 'rig_static_sand', 'controller': 'fuzzy_adaptive',
+                         'duration_s': 6.0}])
     return {name: record for name, (record, _) in zip(names, results)}
 
 
@@ -256,10 +258,10 @@ def hexapod_runs():
 
     Under active compliance, run side by side.
     """
-    jobs = [('hexapod_obstacle', 'active_compliance', None, 0, False, None, None, False,
-             {'sim_hardware': {'obstacles': block}}) for block in BLOCKS]
-    return dict(zip(BLOCKS + ('foam',),
-                    run_many(jobs + [('hexapod_soft', 'active_compliance')])))
+    jobs = [{'name': 'hexapod_obstacle', 'controller': 'active_compliance',
+             'nodes': {'sim_hardware': {'obstacles': block}}} for block in BLOCKS]
+    return dict(zip(BLOCKS + ('foam',), run_many(
+        jobs + [{'name': 'hexapod_soft', 'controller': 'active_compliance'}])))
 
 
 @pytest.mark.slow

@@ -73,7 +73,7 @@ LAWS = ('normal_tangent', 'linear')
 @pytest.fixture(scope='module')
 def insertions():
     """``{law: (record, trace)}`` of the insertion scenario, the laws run side by side."""
-    return dict(zip(LAWS, run_many(('insertion', law) for law in LAWS)))
+    return dict(zip(LAWS, run_many({'name': 'insertion', 'controller': law} for law in LAWS)))
 
 
 @pytest.mark.slow

@@ -15,12 +15,14 @@ def test_the_jobs_cover_the_grid_and_the_readings_with_xi_min_below_every_xi0():
     readings = len(xi_study.TERRAINS) * len(xi_study.MODES) * \
         sum(len(xi0s) for *_, xi0s in xi_study.READINGS)
     assert len(jobs) == 3 * (grid + readings)
-    for labels, (scenario, controller, _, seed, _, overrides, gait, _, nodes) in jobs:
+    for labels, job in jobs:
+        nodes, overrides = job['nodes'], job['nodes']['impedance_controller']
         assert overrides['xi_min'] <= min(xi_study.XI0) and overrides['xi0'] == labels['xi0']
-        assert (gait == {'load_ramp_s': 0.05}) == (labels['reference'] == 'step')
-        assert (nodes is not None) == (labels['terrain'] == 'foam')
+        assert (nodes.get('gait_generator') == {'load_ramp_s': 0.05}) == \
+            (labels['reference'] == 'step')
+        assert ('sim_hardware' in nodes) == (labels['terrain'] == 'foam')
         assert (overrides.get('xi_update') == 'absolute') == (labels['mode'] == 'fuzzy absolute')
-        assert (controller == 'adaptive') == (labels['mode'] == 'adaptive')
+        assert (job['controller'] == 'adaptive') == (labels['mode'] == 'adaptive')
         if labels['reading'] == 'forward-Euler estimator step':
             assert overrides['estimator_step'] == 'euler'
 

@@ -70,8 +70,6 @@ class LockstepExperiment:
         tool force from the bus, its body velocity into the gait.
     seed : int
         Seeds the force sensors' noise.
-    overrides : dict
-        ``impedance_controller`` parameters replacing the scenario's (e.g. ``xi_update``).
     delay_cycles : int
         Control periods between a force sample and the setpoint it leads to: 1 stands for the
         node graph with ``trigger: timer`` (the sample waits for the controller's tick, the
@@ -79,12 +77,12 @@ class LockstepExperiment:
 
     """
 
-    def __init__(self, scenario, controller, seed=0, overrides=None, delay_cycles=1):
+    def __init__(self, scenario, controller, seed=0, delay_cycles=1):
         self.scenario = scenario
         self.pending = [[] for _ in range(int(delay_cycles))]
         sim_values = scenario.parameters('sim_hardware')
         filter_values = scenario.parameters('force_filter')
-        control_values = {**scenario.parameters('impedance_controller'), **(overrides or {})}
+        control_values = scenario.parameters('impedance_controller')
         if scenario.insertion_start_s is None:
             control_values['mode'] = controller
         gait_values = scenario.parameters('gait_generator')
@@ -279,7 +277,7 @@ class LockstepExperiment:
         return self.trace
 
 
-def run_lockstep(scenario, controller, duration_s=None, seed=0, overrides=None, progress=False):
+def run_lockstep(scenario, controller, duration_s=None, seed=0, progress=False):
     """Run one lockstep experiment and return its :class:`Trace`."""
-    with LockstepExperiment(scenario, controller, seed, overrides) as experiment:
+    with LockstepExperiment(scenario, controller, seed) as experiment:
         return experiment.run(duration_s, progress)

@@ -43,19 +43,22 @@ INSERTION_COLUMNS = (
 """Columns of the tables: metric name, header, format (slip is shown in mm)."""
 
 READINGS = (
-    ('as built (defaults)', {}, {}),
-    ('xi(k) = xi0 + dxi (absolute)', {'xi_update': 'absolute'}, {}),
-    ('beta = 1 mm^2 (1e-6 m^2)', {'beta': 1.0e-6}, {}),
-    ('k_e_hat(0) = 2e5 N/m', {'k_e0': 2.0e5}, {}),
-    ('fixed contact stiffness (no pressing observer)', {'pressing_stiffness': 'fixed'}, {}),
-    ('x_r as a trajectory (eq. 3 literally)', {'reference_form': 'trajectory'}, {}),
-    ('F_r stepped at touchdown (50 ms ramp)', {}, {'load_ramp_s': 0.05}),
+    ('as built (defaults)', {}),
+    ('xi(k) = xi0 + dxi (absolute)', {'impedance_controller': {'xi_update': 'absolute'}}),
+    ('beta = 1 mm^2 (1e-6 m^2)', {'impedance_controller': {'beta': 1.0e-6}}),
+    ('k_e_hat(0) = 2e5 N/m', {'impedance_controller': {'k_e0': 2.0e5}}),
+    ('fixed contact stiffness (no pressing observer)',
+     {'impedance_controller': {'pressing_stiffness': 'fixed'}}),
+    ('x_r as a trajectory (eq. 3 literally)',
+     {'impedance_controller': {'reference_form': 'trajectory'}}),
+    ('F_r stepped at touchdown (50 ms ramp)', {'gait_generator': {'load_ramp_s': 0.05}}),
 )
-"""Readings of the paper tried on the walk on sand: label, controller and gait parameters."""
+"""Readings of the paper tried on the walk on sand: label, and what changes in the scenario's
+file (``{node: {name: value}}``; the force tracking takes any ``ForceTrackingConfig`` field)."""
 
 
-def run_experiment(name, controller, duration_s=None, seed=0, progress=False, overrides=None,
-                   gait=None, keep_frame=False, nodes=None):
+def run_experiment(name, controller, duration_s=None, seed=0, progress=False, keep_frame=False,
+                   nodes=None):
     """
     Run scenario ``name`` under ``controller`` in lockstep.
 
@@ -65,11 +68,9 @@ def run_experiment(name, controller, duration_s=None, seed=0, progress=False, ov
     ``{node: {parameter: value}}`` replaces parameters of the scenario's file.
     """
     scenario = find_scenario(name)
-    if gait:
-        scenario = replace(scenario, gait={**scenario.gait, **gait})
     if nodes:
         scenario = replace(scenario, overrides={**scenario.overrides, **nodes})
-    with LockstepExperiment(scenario, controller, seed, overrides) as experiment:
+    with LockstepExperiment(scenario, controller, seed) as experiment:
         trace = experiment.run(duration_s, progress)
         frame = experiment.simulation.render() if keep_frame else None
     record = {'scenario': name, 'controller': controller, 'seed': int(seed),
@@ -77,27 +78,23 @@ def run_experiment(name, controller, duration_s=None, seed=0, progress=False, ov
               'duration_s': float(trace.body['time'][-1]) if len(trace.body) else 0.0,
               'measured_leg': scenario.measured_leg,
               **evaluate(trace, scenario.measured_leg, scenario.settle_s, scenario.step_time)}
-    if overrides:
-        record['overrides'] = dict(overrides)
-    if gait:
-        record['gait'] = dict(gait)
     if nodes:
         record['nodes'] = {node: dict(values) for node, values in nodes.items()}
     return record, trace, frame
 
 
 def _run_job(job):
-    record, trace, _ = run_experiment(*job)
+    record, trace, _ = run_experiment(**job)
     return record, trace
 
 
 def _run_record(job):
-    return run_experiment(*job)[0]
+    return run_experiment(**job)[0]
 
 
 def run_many(jobs, workers=None, record_only=False):
     """
-    Run ``run_experiment`` argument tuples, in parallel processes; return ``[(record, trace)]``.
+    Run ``run_experiment`` keyword arguments, in parallel processes; ``[(record, trace)]``.
 
     Each lockstep run is independent and single-threaded, so they share the machine's cores
     (``workers``: default the number of cores). Processes are spawned, not forked: the caller
@@ -126,7 +123,8 @@ def compare(name, duration_s=None, seed=0, progress=False, controllers=None, nod
 
 def _jobs(name, controllers, duration_s, seeds, progress, nodes):
     """Return the :func:`run_experiment` arguments of every seed and controller."""
-    return [(name, controller, duration_s, seed, progress, None, None, False, nodes)
+    return [{'name': name, 'controller': controller, 'duration_s': duration_s, 'seed': seed,
+             'progress': progress, 'nodes': nodes}
             for seed in seeds for controller in controllers]
 
 
@@ -192,7 +190,8 @@ def insertion_study(offsets=INSERTION_OFFSETS, seed=0, progress=False):
         for law, accommodation in variants:
             nodes = {'sim_hardware': {'funnel_offset_m': [gap, y, z]},
                      'body_accommodation': accommodation}
-            jobs.append(('insertion', law, None, seed, progress, None, None, False, nodes))
+            jobs.append({'name': 'insertion', 'controller': law, 'seed': seed,
+                         'progress': progress, 'nodes': nodes})
             labels.append((y, z, law if not accommodation else f'{law} (n = f/|f|)'))
     records = []
     for (y, z, label), (record, _) in zip(labels, run_many(jobs)):
@@ -223,8 +222,8 @@ def obstacle_study(shifts=OBSTACLE_SHIFTS, block_height_m=None, seed=0, progress
         placed = f'{block.x_start + shift:.5f}:{block.x_end + shift:.5f}:{height:.5f}'
         parse_obstacles(placed)                    # a bad height is refused before any run
         for controller in scenario.controllers:
-            jobs.append(('hexapod_obstacle', controller, None, seed, progress, None, None, False,
-                         {'sim_hardware': {'obstacles': placed}}))
+            jobs.append({'name': 'hexapod_obstacle', 'controller': controller, 'seed': seed,
+                         'progress': progress, 'nodes': {'sim_hardware': {'obstacles': placed}}})
             job_shifts.append(shift)
     return [{**record, 'block_shift_m': shift, 'block_height_m': height,
              'travelled_m': float(trace.body['x'][-1])}
@@ -324,9 +323,10 @@ def write_plots(name, results, directory):
 def readings_study(duration_s=None, seed=0, progress=False, name='rig_sand'):
     """Run adaptive and fuzzy_adaptive under each of :data:`READINGS`; return records."""
     jobs, labels = [], []
-    for label, overrides, gait in READINGS:
+    for label, nodes in READINGS:
         for controller in ('adaptive', 'fuzzy_adaptive'):
-            jobs.append((name, controller, duration_s, seed, progress, overrides, gait))
+            jobs.append({'name': name, 'controller': controller, 'duration_s': duration_s,
+                         'seed': seed, 'progress': progress, 'nodes': nodes})
             labels.append(label)
     records = []
     for label, (record, _) in zip(labels, run_many(jobs)):

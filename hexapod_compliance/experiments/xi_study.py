@@ -55,13 +55,15 @@ def study_jobs(seeds, duration_scale=1.0):
     for (terrain, scenario, nodes), (reference, gait), reading, (mode, controller, settings), \
             xi0 in cells:
         reading_label, reading_settings = (reading, {}) if isinstance(reading, str) else reading
-        overrides = {**settings, **reading_settings, 'xi0': xi0, 'xi_min': XI_MIN}
+        changes = {**nodes, 'impedance_controller': {
+            **settings, **reading_settings, 'xi0': xi0, 'xi_min': XI_MIN},
+            **({'gait_generator': gait} if gait else {})}
         labels = {'terrain': terrain, 'reference': reference, 'reading': reading_label,
                   'mode': mode, 'xi0': xi0}
         for seed in seeds:
-            duration = _duration(scenario, duration_scale)
-            jobs.append((labels, (scenario, controller, duration, seed, False, overrides,
-                                  gait or None, False, nodes or None)))
+            jobs.append((labels, {'name': scenario, 'controller': controller, 'seed': seed,
+                                  'duration_s': _duration(scenario, duration_scale),
+                                  'nodes': changes}))
     return jobs
 
 
@@ -190,8 +192,9 @@ def trace_runs(seed=0):
     _, scenario, nodes = next(t for t in TERRAINS if t[0] == TRACE_TERRAIN)
     runs = [(xi0, mode, controller, settings) for xi0 in TRACE_XI0
             for mode, controller, settings in MODES[:2]]
-    jobs = [(scenario, controller, None, seed, False, {**settings, 'xi0': xi0, 'xi_min': XI_MIN},
-             None, False, nodes) for xi0, _, controller, settings in runs]
+    jobs = [{'name': scenario, 'controller': controller, 'seed': seed, 'nodes': {
+        **nodes, 'impedance_controller': {**settings, 'xi0': xi0, 'xi_min': XI_MIN}}}
+        for xi0, _, controller, settings in runs]
     return {(xi0, mode): trace for (xi0, mode, *_), (_, trace) in zip(runs, run_many(jobs))}
 
 
