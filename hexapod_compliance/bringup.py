@@ -28,7 +28,8 @@ import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
-from hexapod_compliance.dds_environment import keep_dds_local, local_environment
+from hexapod_compliance.dds_environment import (
+    discovery_settings, keep_dds_local, local_environment)
 from hexapod_compliance.nodes.runner import (
     node_class, OwnParticipant, PARENT_ENVIRONMENT, spin_until_stopped, use_package_dds_profile)
 from hexapod_compliance.overrides import parse_overrides, ros_arguments
@@ -216,6 +217,8 @@ def run_processes(scenario, log_directory, duration=None, overrides=(), layout=D
         raise
     print(f'scenario {scenario}: {len(NODES)} nodes in {len(processes)} processes '
           f'({layout}: {", ".join(processes)}), logs in {log_directory}', flush=True)
+    print('DDS discovery of every node: ' +
+          discovery_settings(use_package_dds_profile(local_environment())), flush=True)
     stopping = []
 
     def request_stop(signum, _frame):
@@ -261,5 +264,6 @@ def run_composed(scenario, duration=None, overrides=()):
         node_classes, lambda _: end is None or time.monotonic() < end,
         args=arguments,
         started=lambda nodes: print(f'scenario {scenario}: {len(nodes)} nodes composed in one '
-                                    'process', flush=True))
+                                    'process; DDS discovery: ' + discovery_settings(os.environ),
+                                    flush=True))
     return 0

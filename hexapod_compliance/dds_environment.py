@@ -22,3 +22,14 @@ def keep_dds_local(environment=os.environ):
 def local_environment(**extra):
     """Return a copy of this process's environment for a child: ``extra``, discovery local."""
     return keep_dds_local({**os.environ, **extra})
+
+
+DISCOVERY_VARIABLES = ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE', 'ROS_STATIC_PEERS',
+                       'RMW_IMPLEMENTATION', 'FASTRTPS_DEFAULT_PROFILES_FILE')
+"""What decides whom a node's participant finds: what :func:`discovery_settings` reports."""
+
+
+def discovery_settings(environment):
+    """Return ``NAME=value`` of each :data:`DISCOVERY_VARIABLES` in ``environment`` ('unset')."""
+    return ', '.join(f'{name}={environment.get(name) or "unset"}'
+                     for name in DISCOVERY_VARIABLES)

@@ -12,7 +12,9 @@ import time
 
 from conftest import fresh_ros_domain
 from hexapod_compliance.bringup import LAYOUTS, NODES, stop_processes
-from hexapod_compliance.nodes.runner import EXECUTOR_ENVIRONMENT, process_executor
+from hexapod_compliance.nodes.runner import (
+    DDS_PROFILE, DDS_PROFILE_VARIABLE, EXECUTOR_ENVIRONMENT, process_executor)
+from hexapod_compliance.resources import resource_path
 import pytest
 import rclpy
 
@@ -97,6 +99,10 @@ def test_ctrl_c_stops_every_process_cleanly(tmp_path, layout):
     assert f'{len(NODES)} nodes in {len(processes)} processes ({layout}:' in output
     assert 'stopped: ' + ', '.join(f'{name} (0)' for name in processes) in output
     assert f'logs in {tmp_path}' in output
+    assert f'DDS discovery of every node: ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}, ' \
+        'ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, ROS_STATIC_PEERS=' in output
+    profile = os.environ.get(DDS_PROFILE_VARIABLE) or str(resource_path(DDS_PROFILE))
+    assert f'{DDS_PROFILE_VARIABLE}={profile}' in output      # a user's profile wins
     assert not [pid for pid in children if alive(pid)]
     for name in processes:
         assert (tmp_path / f'{name}.log').exists()
