@@ -60,7 +60,9 @@ def test_a_frozen_sensor_is_reported_and_its_return_seen(rig):
     walks_on(rig)
 
 
-@pytest.mark.parametrize('seconds', [0.1, 0.5, 2.0])
+# The shortest is 0.15 s: a gap is judged by the samples' stamps, which move in /clock's 10 ms
+# steps and with the graph's delays, so a dropout near max_sample_gap_s (0.08 s) can go unseen.
+@pytest.mark.parametrize('seconds', [0.15, 0.5, 2.0])
 def test_a_force_dropout_holds_the_leg_and_it_tracks_again_when_the_sensor_returns(
         rig, seconds):
     injected = rig.inject(f'front:dropout:{seconds}')
