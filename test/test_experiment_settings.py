@@ -42,7 +42,8 @@ def test_a_bad_override_is_refused_with_its_reason(entry, reason):
 
 
 def test_values_that_do_not_fit_together_are_refused_before_the_run():
-    with pytest.raises(ValueError, match=r'impedance_controller: xi0 = 1.0 must lie in \[xi_min'):
+    with pytest.raises(ValueError, match=r'impedance_controller: xi0 = 1.0 must lie in \[xi_min.*'
+                       r'\(change xi_min or xi_max with it\)'):
         checked_overrides(['impedance_controller:xi0=1'], scenario('rig_soft'))
     assert checked_overrides(['xi0=1', 'xi_min=1'], scenario('rig_soft')) == {
         'impedance_controller': {'xi0': 1.0, 'xi_min': 1.0}}

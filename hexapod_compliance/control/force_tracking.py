@@ -142,7 +142,7 @@ class ForceTrackingConfig:
                 raise ValueError(f'{name} must be positive, got {getattr(self, name)}')
         if not self.xi_min <= self.xi0 <= self.xi_max:
             raise ValueError(f'xi0 = {self.xi0} must lie in [xi_min, xi_max] = '
-                             f'[{self.xi_min}, {self.xi_max}]')
+                             f'[{self.xi_min}, {self.xi_max}] (change xi_min or xi_max with it)')
         if not self.k_e_min <= self.k_e0 <= self.k_e_max:
             raise ValueError(f'k_e0 = {self.k_e0} N/m must lie in [k_e_min, k_e_max] = '
                              f'[{self.k_e_min}, {self.k_e_max}]')
