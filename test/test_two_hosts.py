@@ -140,9 +140,9 @@ def test_the_station_drives_the_body_across_the_link_and_a_partition_stops_it(
     moved = x_at(body, down) - x_at(body, driving)
     assert moved > 0.01, f'the body moved {moved * 1000:.1f} mm in {DRIVE_S:g} s of driving'
     last = max(sim for wall, sim in commands if wall <= down + 0.5 and sim is not None)
-    # The gait drops a command older than velocity_timeout_s (0.5 s); the body then comes to
-    # rest as its step ends (measured 1-2.7 s after the last command). From STANDS_AFTER_S on
-    # it must not move.
+    # The gait drops a command older than velocity_timeout_s (0.5 s); the body came to rest
+    # 0.8-2.7 s after the last command in the runs measured. From STANDS_AFTER_S on it must not
+    # move.
     up_sim = max(sim for wall, sim, _ in body if wall <= up)
     assert up_sim - last >= STANDS_AFTER_S + 0.5, 'the partition was too short on the robot clock'
     stopped = stop_time(body, last, up_sim)
