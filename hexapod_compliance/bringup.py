@@ -29,7 +29,7 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from hexapod_compliance.dds_environment import (
-    discovery_settings, keep_dds_local, local_environment)
+    discovery_settings, keep_user_discovery)
 from hexapod_compliance.nodes.runner import (
     node_class, OwnParticipant, PARENT_ENVIRONMENT, spin_until_stopped, use_package_dds_profile)
 from hexapod_compliance.overrides import parse_overrides, ros_arguments
@@ -100,7 +100,7 @@ def start_processes(scenario, log_directory, groups=None, extra_arguments=(),
         bus = IN_PROCESS_BUS if set(HARDWARE) <= set(members) else ()
         command = [sys.executable, *program, '--ros-args', '--params-file', str(parameters),
                    *bus, *extra_arguments]
-        environment = local_environment(**{**(extra_environment or {}),
+        environment = keep_user_discovery({**os.environ, **(extra_environment or {}),
                                            PARENT_ENVIRONMENT: str(os.getpid())})
         processes[name] = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT,
                                            env=environment, process_group=0)
@@ -182,7 +182,7 @@ class PaceReport:
     def __init__(self):
         from hexapod_compliance import names
         from hexapod_compliance.nodes import topics
-        keep_dds_local()
+        keep_user_discovery()
         self.participant = OwnParticipant('bringup')
         self.participant.node.create_subscription(
             DiagnosticArray, names.DIAGNOSTICS, self._on_diagnostics, topics.STATE_QOS,
@@ -218,7 +218,8 @@ def run_processes(scenario, log_directory, duration=None, overrides=(), layout=D
     print(f'scenario {scenario}: {len(NODES)} nodes in {len(processes)} processes '
           f'({layout}: {", ".join(processes)}), logs in {log_directory}', flush=True)
     print('DDS discovery of every node: ' +
-          discovery_settings(use_package_dds_profile(local_environment())), flush=True)
+          discovery_settings(use_package_dds_profile(keep_user_discovery(dict(os.environ)))),
+          flush=True)
     stopping = []
 
     def request_stop(signum, _frame):
@@ -250,7 +251,7 @@ def run_composed(scenario, duration=None, overrides=()):
     ``overrides``: ROS arguments after the scenario's (:func:`override_arguments`); the
     simulator logs its own pace warnings here.
     """
-    keep_dds_local()
+    keep_user_discovery()
     import rclpy
     use_package_dds_profile()
     # One participant for every node, so no node rejoins the graph on a new one (the

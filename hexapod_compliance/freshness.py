@@ -7,6 +7,10 @@ Times are seconds of any one clock (the node's, or monotonic wall time where a w
 No ROS here.
 """
 
+OPERATOR_TIMEOUT_S = 1.0
+"""The operator is gone once its heartbeat (``/operator/heartbeat``, 5 Hz from
+``insertion_teleop``), heard before, is older than this (s): five beats missed."""
+
 
 def is_fresh(stamp, now, timeout_s):
     """
@@ -43,6 +47,15 @@ class SilenceWatch:
         """Return the sources silent for longer than ``after_s`` at ``now``, sorted."""
         return [source for source, heard in sorted(self.last_heard.items())
                 if not is_fresh(heard, now, self.after_s)]
+
+    def silent_for(self, source, now):
+        """Return how long ``source`` has been silent at ``now`` if over ``after_s``, else None."""
+        heard = self.last_heard.get(source)
+        return None if heard is None or is_fresh(heard, now, self.after_s) else now - heard
+
+    def shift(self, delta_s):
+        """Move every time heard by ``delta_s``: the clock jumped by it."""
+        self.last_heard = {source: heard + delta_s for source, heard in self.last_heard.items()}
 
 
 class SilentInputs:

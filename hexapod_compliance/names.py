@@ -13,6 +13,9 @@ BODY_ODOM = '/body/odom'
 CLOCK = '/clock'
 DIAGNOSTICS = '/diagnostics'
 CMD_VEL = '/cmd_vel'
+OPERATOR_HEARTBEAT = '/operator/heartbeat'
+"""std_msgs/Header from the operator's station (``insertion_teleop``) while it runs: its
+``frame_id`` names the station. Heard once and then silent, the operator is gone."""
 BODY_ACCOMMODATION = '/body/accommodation'
 INSERTION_PHASE = '/insertion/phase'
 EMERGENCY_STOPPED = '/emergency_stopped'
@@ -57,5 +60,9 @@ IMPEDANCE_STATE = '/impedance/state'
 """std_msgs/Float64MultiArray, one message per control cycle: a row per leg that cycled
 (``layout.dim[0].label``: their names, space-separated), a column per
 :data:`~hexapod_compliance.control.force_tracking.STATE_LABELS` (``layout.dim[1]``)."""
+BAG_GAPS = '/bag_recorder/gaps'
+"""diagnostic_msgs/DiagnosticArray that ``bag_recorder`` writes into its own bag, one per gap of a
+topic (a status each: ``hardware_id`` the topic, ``values`` its length and the bag times of
+its ends), stamped at the arrival that ended it: the bag says where nothing came."""
 BAG_PLAYER_PAUSE_SERVICE = '/bag_player/pause'
 """std_srvs/SetBool of ``bag_player``: true pauses the replay, false resumes it."""

@@ -17,7 +17,8 @@ import time
 
 from builtin_interfaces.msg import Time
 from conftest import fresh_ros_domain
-from hexapod_compliance import bringup
+from hexapod_compliance import bringup, names
+from hexapod_compliance.bags.gaps import GapWatch
 from hexapod_compliance.bags.replay import parse_remaps, ReplayTimeline
 from hexapod_compliance.bags.storage import BagError, BagWriter, salvage, TYPESTORE
 from hexapod_compliance.dds_environment import local_environment
@@ -261,6 +262,20 @@ def test_replay_timeline_rate_offset_and_pause():
 
 # --- real processes ------------------------------------------------------------------------
 
+def test_a_steady_topic_that_falls_silent_is_a_gap_and_a_slow_one_is_not():
+    watch = GapWatch(gap_s=1.0)
+    arrivals = [0.01 * k for k in range(100)] + [3.0 + 0.01 * k for k in range(10)]
+    gaps = [watch.arrived('/body/odom', t, int(t * 1e9)) for t in arrivals]
+    found = [gap for gap in gaps if gap is not None]
+    assert len(found) == 1 and found[0].topic == '/body/odom'
+    assert found[0].length_s == pytest.approx(3.0 - 0.99)
+    assert found[0].start_stamp_ns == int(0.99 * 1e9) and watch.found == found
+    for t in (0.0, 5.0, 12.0, 30.0, 31.0, 60.0):        # a topic sent on change, seconds apart
+        assert watch.arrived('/emergency_stopped', t, int(t * 1e9)) is None
+    assert [gap.topic for gap in watch.open_gaps(3.09 + 1.5)] == ['/body/odom']
+    assert watch.open_gaps(3.09 + 0.5) == [], 'not yet over gap_s'
+
+
 @pytest.fixture
 def ros(request):
     fresh_ros_domain()
@@ -495,6 +510,42 @@ def test_an_unwritable_bag_directory_is_reported_and_the_recorder_stays_up(tmp_p
         assert recorder.poll() is None, 'the recorder must stay up'
     finally:
         assert stop(recorder) == 0
+
+
+@pytest.mark.slow
+def test_a_topic_that_stops_and_comes_back_leaves_its_gap_in_the_bag(tmp_path, ros):
+    """The publisher pauses 2 s: the recorder goes on, and the bag has the gap, read by mcap."""
+    node, spin = ros
+    from std_msgs.msg import Header
+    publisher = node.create_publisher(Header, '/station/beat', 10)
+    recorder = replay_timing.node_process(
+        'bag_recorder', tmp_path / 'recorder.log', f'output:={tmp_path / "bag"}',
+        'topic_regex:=/station/beat', 'discovery_period_s:=0.1')
+    try:
+        assert spin(30.0, lambda: publisher.get_subscription_count() > 0), 'no recorder'
+        sent = 0
+        for pause_after in (100, 100):
+            for _ in range(pause_after):
+                publisher.publish(Header(frame_id=str(sent)))
+                sent += 1
+                spin(0.01)
+            spin(2.0)
+    finally:
+        assert stop(recorder) == 0
+    counts = read_with_mcap(tmp_path / 'bag')
+    assert counts['/station/beat'] == sent, 'the recorder lost messages around the gap'
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    gaps = []
+    with open(next((tmp_path / 'bag').glob('*.mcap')), 'rb') as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        for _, _, _, decoded in reader.iter_decoded_messages(topics=[names.BAG_GAPS]):
+            gaps += [(status.hardware_id, {v.key: v.value for v in status.values})
+                     for status in decoded.status]
+    # The first pause ends with the second burst; the second lasts until the bag is closed.
+    assert [topic for topic, _ in gaps] == ['/station/beat', '/station/beat']
+    assert 1.8 < float(gaps[0][1]['length_s']) < 3.0, gaps
+    assert int(gaps[0][1]['from_ns']) < int(gaps[0][1]['to_ns'])
 
 
 FILLED_DISK = textwrap.dedent("""

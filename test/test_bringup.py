@@ -85,6 +85,16 @@ def wait_for_children(process, count, timeout=30.0):
     raise AssertionError(f'only {children_of(process.pid)} started')
 
 
+def test_the_bring_up_keeps_a_users_discovery_settings_and_keeps_local_without_them():
+    from hexapod_compliance.dds_environment import keep_user_discovery
+    users = {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'OFF', 'ROS_STATIC_PEERS': '10.1.2.3'}
+    assert keep_user_discovery(dict(users)) == users
+    assert keep_user_discovery({'ROS_STATIC_PEERS': '10.1.2.3'}) == {
+        'ROS_STATIC_PEERS': '10.1.2.3', 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
+    assert keep_user_discovery({'ROS_AUTOMATIC_DISCOVERY_RANGE': ''})[
+        'ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
+
+
 @pytest.mark.parametrize('layout', ['grouped', 'nodes'])
 def test_ctrl_c_stops_every_process_cleanly(tmp_path, layout):
     fresh_ros_domain()                                 # the bring-up's nodes are its own

@@ -358,10 +358,14 @@ def test_a_velocity_command_keeps_its_age_when_the_clock_jumps_back():
     cmd_vel = probe.node.create_publisher(Twist, '/cmd_vel', 10)
     graph = Graph(node, probe.node)
 
+    def fresh_command():
+        """Return the operator's command the gait follows now (x, m/s), 0 when none is fresh."""
+        return node.cycle.commands.fresh(node.now()).get('cmd_vel', [0.0])[0]
+
     def commanded_at(seconds):
         clock.publish(Clock(clock=time_message(seconds)))
         assert graph.spin_until(lambda: abs(node.now() - seconds) < 1e-6, 2.0), node.now()
-        return node.cycle.body_velocity(node.now())[0][0]
+        return fresh_command()
 
     try:
         assert graph.spin_until(lambda: cmd_vel.get_subscription_count() > 0, 5.0)
@@ -369,7 +373,7 @@ def test_a_velocity_command_keeps_its_age_when_the_clock_jumps_back():
         command = Twist()
         command.linear.x = -0.02
         cmd_vel.publish(command)
-        assert graph.spin_until(lambda: node.cycle.body_velocity(node.now())[0][0] < 0.0, 2.0)
+        assert graph.spin_until(lambda: fresh_command() < 0.0, 2.0)
         assert commanded_at(100.3) == pytest.approx(-0.02)
         assert commanded_at(95.3) == pytest.approx(-0.02)       # back 5 s: still 0.3 s old
         assert commanded_at(95.8) == 0.0                        # 0.8 s old: stale
@@ -464,6 +468,31 @@ def test_the_gait_pauses_while_a_leg_does_not_follow_and_resumes_where_it_stoppe
         assert int(probe.value('gait_generator: pause', 'paused_cycles')) > 0
     finally:
         graph.close()
+
+
+def test_the_gait_says_when_the_operators_station_is_gone_and_back():
+    from std_msgs.msg import Header
+    rig = GaitRig()
+    heartbeat = rig.probe.node.create_publisher(Header, '/operator/heartbeat', 1)
+    moving = Twist()
+    moving.linear.x = 0.02
+
+    def status():
+        return rig.probe.diagnostics().get('gait_generator: operator')
+    try:
+        rig.run(0.5)
+        assert status().level == b'\x00' and status().message == 'no operator heard'
+        for _ in range(30):
+            heartbeat.publish(Header(frame_id='station'))
+            rig.run(0.05, command=moving)
+        assert rig.graph.spin_until(lambda: status().message == 'present', 1.0)
+        rig.run(1.5)                                  # operator_timeout_s is 1 s
+        assert status().level == b'\x01' and 'the operator is gone' in status().message, status()
+        heartbeat.publish(Header(frame_id='station'))
+        assert rig.graph.spin_until(lambda: status().message == 'present', 1.0,
+                                    every=rig.publish)
+    finally:
+        rig.graph.close()
 
 
 def test_a_velocity_command_that_stops_mid_command_is_reported_at_once(slow_reports):

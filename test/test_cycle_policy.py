@@ -15,7 +15,8 @@ from hexapod_compliance.hardware.protocol import Frame
 from hexapod_compliance.locomotion.body import rig_geometry
 from hexapod_compliance.locomotion.gait import GaitGenerator, GaitInputs
 from hexapod_compliance.locomotion.gait_cycle import (
-    GaitCycle, VELOCITY_SOURCES, VelocityCommands)
+    GaitCycle, MAX_ACCEL_MPS2, VELOCITY_SOURCES, VELOCITY_TIMEOUT_S, VelocityCommands,
+    VelocitySmoother)
 from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
@@ -89,12 +90,62 @@ def test_summed_commands_stay_within_the_speed_and_yaw_limits(commands):
     cycle = GaitCycle(GaitGenerator(rig_geometry()), {'max_speed_mps': 0.05, 'max_yaw_rate': 0.2})
     for source, command in commands:
         cycle.commands.offer(source, command, 0.0)
+    cycle.follow_operator(0.1, 1e3)                    # long enough to reach the command
     linear, yaw_rate = cycle.body_velocity(0.1)
     assert np.linalg.norm(linear) <= 0.05 + 1e-12 and abs(yaw_rate) <= 0.2
     latest = {source: np.array(command) for source, command in commands}
     total = sum(latest.values())
     if np.linalg.norm(total[:3]) > 1e-9:                         # the direction is kept
         assert np.allclose(np.cross(linear, total[:3]), 0.0, atol=1e-9)
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.lists(st.tuples(st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4),
+                          st.floats(1e-4, 0.2)), min_size=1, max_size=30))
+def test_the_smoothed_velocity_changes_within_its_limits_and_never_passes_its_target(steps):
+    smoother = VelocitySmoother(max_accel=0.2, max_yaw_accel=0.6)
+    for target, dt in steps:
+        target = np.array(target)
+        before = smoother.value.copy()
+        after = smoother.step(target, dt)
+        assert np.linalg.norm(after[:3] - before[:3]) <= 0.2 * dt + 1e-12
+        assert abs(after[3] - before[3]) <= 0.6 * dt + 1e-12
+        assert np.linalg.norm(after[:3] - target[:3]) <= \
+            np.linalg.norm(before[:3] - target[:3]) + 1e-12
+        assert abs(after[3] - target[3]) <= abs(before[3] - target[3]) + 1e-12
+    target, _ = steps[-1]
+    for _ in range(2000):
+        smoother.step(target, 0.01)
+    np.testing.assert_allclose(smoother.value, target, atol=1e-12)
+
+
+def test_the_operators_command_ramps_in_and_out_and_a_pause_stands_it():
+    """A jump to 0.05 m/s takes 0.25 s at 0.2 m/s^2; dropped, it ramps down as fast."""
+    cycle = GaitCycle(GaitGenerator(rig_geometry()))
+    cycle.commands.offer('cmd_vel', (0.05, 0.0, 0.0, 0.0), 0.0)    # a burst: only the last
+    speeds = []
+    for k in range(1, 100):
+        cycle.follow_operator(k * DT, DT)
+        speeds.append(cycle.body_velocity(k * DT)[0][0])
+    assert speeds[0] == pytest.approx(MAX_ACCEL_MPS2 * DT)
+    assert np.all(np.diff(speeds) <= MAX_ACCEL_MPS2 * DT + 1e-12)
+    assert speeds[24] == pytest.approx(0.05) and max(speeds) <= 0.05 + 1e-12
+    now = 1.0
+    while now < 1.3:                                                # sent every cycle
+        cycle.commands.offer('cmd_vel', (0.05, 0.0, 0.0, 0.0), now)
+        cycle.follow_operator(now, DT)
+        now += DT
+    last = now - DT                                                 # the last one sent
+    while cycle.body_velocity(now)[0][0] > 0.0:                   # no new command: dropped
+        now += DT
+        cycle.follow_operator(now, DT)
+    assert now - last == pytest.approx(VELOCITY_TIMEOUT_S + 0.05 / MAX_ACCEL_MPS2,
+                                       abs=1.5 * DT)
+    cycle.commands.offer('cmd_vel', (0.05, 0.0, 0.0, 0.0), now)
+    cycle.follow_operator(now, 1.0)
+    cycle.emergency_stopped = True
+    cycle.step(now + DT, DT, GaitInputs(contacts={'front': True, 'rear': True}, height=0.2))
+    assert not np.any(cycle.operator.value), 'held: the velocity starts again from zero'
 
 
 def test_a_non_finite_command_is_refused_and_a_stale_one_dropped():
@@ -210,7 +261,8 @@ def test_lockstep_and_the_gait_node_apply_the_same_limits_and_timeouts():
         **base.overrides,
         'gait_generator': {**base.overrides.get('gait_generator', {}), 'max_speed_mps': 0.03,
                            'max_yaw_rate': 0.1, 'velocity_timeout_s': 0.3,
-                           'controller_timeout_s': 0.2},
+                           'controller_timeout_s': 0.2, 'max_accel_mps2': 0.05,
+                           'max_yaw_accel': 0.2},
         'impedance_controller': {**base.overrides.get('impedance_controller', {}),
                                  'sensor_timeout_s': 0.07}})
 
@@ -227,6 +279,9 @@ def test_lockstep_and_the_gait_node_apply_the_same_limits_and_timeouts():
             graph_cycle, lockstep_cycle = gait.cycle, lockstep.gait_cycle
             for name in ('max_speed_mps', 'max_yaw_rate', 'controller_timeout_s', 'walking'):
                 assert getattr(graph_cycle, name) == getattr(lockstep_cycle, name), name
+            assert (graph_cycle.operator.max_accel, graph_cycle.operator.max_yaw_accel) == \
+                (lockstep_cycle.operator.max_accel, lockstep_cycle.operator.max_yaw_accel) == \
+                (0.05, 0.2)
             assert graph_cycle.max_speed_mps == 0.03
             assert graph_cycle.commands.timeout_s == lockstep_cycle.commands.timeout_s == 0.3
             for leg in lockstep.legs:
@@ -235,8 +290,9 @@ def test_lockstep_and_the_gait_node_apply_the_same_limits_and_timeouts():
                     lockstep.cycles[leg].sensor_timeout_s,
                     lockstep.cycles[leg].reference_timeout_s) == (0.07, 0.5)
             for command in ((1.0, 0.0, 0.0, 0.0), (0.02, 0.02, 0.01, 2.0), (-3.0, 1.0, 0, -1)):
-                graph_cycle.commands.offer('cmd_vel', command, 0.0)
-                lockstep_cycle.commands.offer('cmd_vel', command, 0.0)
+                for cycle in (graph_cycle, lockstep_cycle):
+                    cycle.commands.offer('cmd_vel', command, 0.0)
+                    cycle.follow_operator(0.1, 1e3)
                 graph, stepped = graph_cycle.body_velocity(0.1), lockstep_cycle.body_velocity(0.1)
                 np.testing.assert_array_equal(graph[0], stepped[0])
                 assert graph[1] == stepped[1] and np.linalg.norm(graph[0]) <= 0.03 + 1e-12

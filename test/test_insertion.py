@@ -278,3 +278,47 @@ def test_the_funnel_mesh_follows_the_wall_it_is_drawn_for():
         assert r == pytest.approx(FUNNEL.plate_radius if s == 0.0 and r > 0.1
                                   else FUNNEL.wall_radius(s))
     assert len(indices) % 3 == 0 and max(indices) == len(vertices) - 1
+
+
+def held_run(controller, force_of_travel, seconds, travel, dt=0.01):
+    """Step ``controller`` held (its operator gone) from ``travel``; return the statuses."""
+    statuses = []
+    for _ in range(int(seconds / dt)):
+        status = controller.update(dt, force_of_travel(travel), travel, hold=True)
+        travel += float(status.velocity[0]) * dt
+        statuses.append(status)
+    return statuses
+
+
+@pytest.mark.parametrize('parameters', [InsertionParameters(entry_dwell_s=0.1), LINEAR],
+                         ids=['eq6', 'eq5'])
+def test_a_held_insertion_stands_in_every_phase_and_a_back_off_goes_on(parameters):
+    """Its operator gone: no progress in approach, on the funnel or in the bore."""
+    controller = InsertionController(parameters)
+    controller.start()
+    approach = held_run(controller, funnel_like, 1.0, 0.0)
+    assert all(not np.any(s.velocity) and s.phase is Phase.APPROACH for s in approach)
+    controller.update(0.01, funnel_like(0.02), 0.02)                 # on the cone
+    assert controller.phase is Phase.FOLLOWING
+    following = held_run(controller, funnel_like, 1.0, 0.02)
+    assert all(not np.any(s.velocity) and s.phase is Phase.FOLLOWING for s in following)
+    moving = controller.update(0.01, funnel_like(0.02), 0.02)
+    assert np.dot(moving.velocity, AXIAL) > 0.0, 'back with its operator, it slides on'
+    for _ in range(30):
+        controller.update(0.01, funnel_like(0.06), 0.06)              # the bore's wall
+    assert controller.phase is Phase.ENTRY
+    entry = held_run(controller, funnel_like, 5.0, 0.06)
+    assert all(not np.any(s.velocity) and s.phase is Phase.ENTRY for s in entry)
+    controller.abort('asked')
+    backing = controller.update(0.01, np.zeros(3), 0.06, hold=True)
+    np.testing.assert_allclose(backing.velocity, -parameters.backoff_speed_mps * AXIAL)
+
+
+def test_contact_lost_while_held_on_the_funnel_still_aborts():
+    p = InsertionParameters()
+    controller = InsertionController(p)
+    controller.start()
+    controller.update(0.01, funnel_like(0.02), 0.02)
+    statuses = [controller.update(0.01, np.zeros(3), 0.02, hold=True)
+                for _ in range(int(p.contact_timeout_s / 0.01) + 5)]
+    assert statuses[-1].phase is Phase.BACKING_OFF and 'contact lost' in controller.reason

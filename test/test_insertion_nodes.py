@@ -107,6 +107,44 @@ def test_an_excessive_tool_force_aborts(rig):
     assert 'above' in rig.node.insertion.reason
 
 
+def test_an_insertion_holds_while_its_operator_is_gone_and_goes_on_when_it_returns():
+    from diagnostic_msgs.msg import DiagnosticArray
+    from std_msgs.msg import Header
+    rig = InsertionRig(operator_timeout_s=0.3)
+    try:
+        rig.probe.subscribe(DiagnosticArray, '/diagnostics')
+        heartbeat = rig.probe.node.create_publisher(Header, '/operator/heartbeat', 1)
+        beating = [True]
+
+        def publish():
+            rig.publish()
+            if beating[0]:
+                heartbeat.publish(Header(frame_id='station'))
+
+        def operator():
+            return rig.probe.value('body_accommodation: insertion', 'operator')
+
+        def insertion():
+            return rig.probe.diagnostics()['body_accommodation: insertion'].message
+        assert rig.graph.spin_until(lambda: operator() == 'present', 5.0, every=publish)
+        assert rig.call(rig.start).success
+        rig.force = (-2.0, 3.0, 0.0)                            # on the funnel, below F_p
+        assert rig.graph.spin_until(
+            lambda: rig.probe.latest['/insertion/phase'].data == 'following', 3.0, every=publish)
+        assert rig.velocity()[0] > 0.0, 'sliding on towards the hole'
+        beating[0] = False                                      # the station is gone
+        assert rig.graph.spin_until(lambda: operator() == 'gone', 3.0, every=publish)
+        assert rig.graph.spin_until(lambda: 'held, the operator is gone' in insertion(), 2.0,
+                                    every=publish)
+        np.testing.assert_array_equal(rig.velocity(), [0.0, 0.0, 0.0])   # stands
+        assert rig.probe.latest['/insertion/phase'].data == 'following'
+        beating[0] = True
+        assert rig.graph.spin_until(lambda: rig.velocity()[0] > 0.0, 3.0, every=publish)
+        assert rig.probe.latest['/insertion/phase'].data == 'following'
+    finally:
+        rig.close()
+
+
 @pytest.mark.parametrize('bad', [math.nan, math.inf])
 def test_non_finite_tool_readings_are_dropped_and_a_silent_sensor_aborts(rig, bad):
     assert rig.call(rig.start).success

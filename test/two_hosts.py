@@ -8,6 +8,7 @@ its peer through ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` plus ``ROS_STATIC_P
 the other host (unicast, nothing multicast). Needs root and ``ip`` (iproute2).
 """
 
+import json
 import os
 import random
 import shutil
@@ -49,6 +50,10 @@ class TwoHosts:
                 self._ip('link', 'set', device, 'netns', namespace)
                 self._ip('-n', namespace, 'addr', 'add', f'{self.addresses[host]}/24', 'dev',
                          device)
+                # IPv4 only: IPv6's neighbour discovery would be multicast of the kernel's own.
+                subprocess.run(['ip', 'netns', 'exec', namespace, 'sysctl', '-qw',
+                                f'net.ipv6.conf.{device}.disable_ipv6=1'], check=True,
+                               capture_output=True)
                 self._ip('-n', namespace, 'link', 'set', 'lo', 'up')
                 self._ip('-n', namespace, 'link', 'set', device, 'up')
         except BaseException:
@@ -78,13 +83,35 @@ class TwoHosts:
         peer = 'station' if host == 'robot' else 'robot'
         return local_environment(ROS_STATIC_PEERS=self.addresses[peer], **extra)
 
-    def start(self, host, command, output):
+    def start(self, host, command, output, stdin=None):
         """Start ``command`` on ``host`` in a process group of its own, output to ``output``."""
         process = subprocess.Popen(['ip', 'netns', 'exec', self.namespaces[host], *command],
-                                   stdout=output, stderr=subprocess.STDOUT,
+                                   stdin=stdin, stdout=output, stderr=subprocess.STDOUT,
                                    env=self.environment(host), process_group=0)
         self.processes.append(process)
         return process
+
+    def multicast_received(self):
+        """Return ``{host: multicast frames its end of the link received}``."""
+        counts = {}
+        for host in ('robot', 'station'):
+            shown = subprocess.run(['ip', '-n', self.namespaces[host], '-s', '-j', 'link', 'show',
+                                    'dev', self.devices[host]], check=True, capture_output=True,
+                                   text=True).stdout
+            counts[host] = json.loads(shown)[0]['stats64']['rx']['multicast']
+        return counts
+
+    def throttle(self, rate, latency='400ms', burst='4kb'):
+        """Shape both ends' sending with ``tbf`` at ``rate`` (e.g. ``'64kbit'``); None: stop."""
+        for host in ('robot', 'station'):
+            namespace, device = self.namespaces[host], self.devices[host]
+            if rate is None:
+                subprocess.run(['ip', 'netns', 'exec', namespace, 'tc', 'qdisc', 'del', 'dev',
+                                device, 'root'], check=True, capture_output=True)
+            else:
+                subprocess.run(['ip', 'netns', 'exec', namespace, 'tc', 'qdisc', 'replace',
+                                'dev', device, 'root', 'tbf', 'rate', rate, 'burst', burst,
+                                'latency', latency], check=True, capture_output=True)
 
     def link(self, up):
         """Take the station's end of the link down, or bring it up again."""

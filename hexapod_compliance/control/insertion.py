@@ -29,6 +29,14 @@ above ``max_force``, contact lost in ``following`` for longer than ``contact_tim
 ``max_travel`` without entering) backs the body off along ``-a`` by ``backoff_distance`` at
 ``backoff_speed`` and ends in ``aborted``. Every velocity is limited to ``max_speed``.
 
+Held (its operator gone, :meth:`InsertionController.update`'s ``hold``), an insertion makes no
+progress: in ``approach``, ``following`` and ``entry`` the body stands, so the tube keeps the
+contact and the force it has (the legs hold the body where it is); a back-off goes on (away
+from the work, and bounded). Eq. 6's normal term alone would not hold it: on the funnel the
+estimated normal is off the true one by the friction, and the tube slid on along the wall at
+about 5 mm/s (two-host runs). The phases' rules still apply, so contact lost while held aborts
+as it would otherwise.
+
 Travel along the axis comes from the body's measured position when there is one
 (:func:`axial_position`), otherwise from the commanded velocity (dead reckoning).
 """
@@ -236,13 +244,14 @@ class InsertionController:
         self._mark = self._travel
         return True
 
-    def update(self, dt, force, position=None):
+    def update(self, dt, force, position=None, hold=False):
         """
         Advance by ``dt`` (s) with the measured tool force (N) and return the status.
 
         ``position`` is the body's position along the axis (m, :func:`axial_position`; travel
-        counts from the first one), or None to count the commanded velocity instead.
-        ValueError on a non-finite force or dt.
+        counts from the first one), or None to count the commanded velocity instead;
+        ``hold``: make no progress (the module docstring). ValueError on a non-finite force or
+        dt.
         """
         f = np.asarray(force, dtype=float)
         if f.shape != (3,) or not np.all(np.isfinite(f)) or not (math.isfinite(dt) and dt > 0):
@@ -261,7 +270,7 @@ class InsertionController:
         else:
             self._since_contact += dt
         self._advance_phase(dt, f, magnitude, in_contact)
-        velocity = limit_speed(self._velocity(f, in_contact), p.max_speed_mps)
+        velocity = limit_speed(self._velocity(f, in_contact, hold), p.max_speed_mps)
         self._last_velocity = velocity
         return InsertionStatus(self.phase, velocity, self.normal.copy(),
                                magnitude if in_contact else 0.0, in_contact, self.reason)
@@ -321,15 +330,15 @@ class InsertionController:
                 self._mark - self._travel >= p.backoff_distance_m:
             self.phase = Phase.ABORTED
 
-    def _velocity(self, f, in_contact):
+    def _velocity(self, f, in_contact, hold):
         p = self.parameters
         if self.phase is Phase.BACKING_OFF:
             return -p.backoff_speed_mps * self.axis
+        if hold or not self.phase.inserting:
+            return np.zeros(3)
         if self.phase is Phase.ENTRY:
             across = f - float(np.dot(f, self.axis)) * self.axis
             return p.insert_speed_mps * self.axis + p.entry_gain_mps_per_n * across
-        if self.phase not in (Phase.APPROACH, Phase.FOLLOWING):
-            return np.zeros(3)
         if p.law == 'linear':
             return self.linear.velocity(f)
         return normal_tangent_velocity(f if in_contact else np.zeros(3), self.normal, self.axis, p)

@@ -6,7 +6,11 @@ The gait's cycle policy: which velocity commands count, their sum and limits, an
 The body velocity is the sum of the fresh commands (each source's latest, e.g. the operator's
 ``/cmd_vel`` and the accommodation's, fresh for ``velocity_timeout_s``), plus the gait's nominal
 forward speed once it walks; its linear part is scaled down to ``max_speed_mps`` (direction
-kept), its yaw rate clipped to ``max_yaw_rate``. The gait then keeps it to a stride per stance
+kept), its yaw rate clipped to ``max_yaw_rate``. The operator's command goes through a
+:class:`VelocitySmoother` first (``max_accel_mps2``, ``max_yaw_accel``): a command that jumps
+(a key press, a burst that arrives at once after a delay on the operator's link) and one that
+goes stale (dropped: towards zero) change the body's velocity at those rates, never at once.
+The gait then keeps it to a stride per stance
 (:attr:`~hexapod_compliance.locomotion.gait.GaitParameters.max_speed`). While a leg does not
 follow (its controller's last report older than ``controller_timeout_s``) or the boards are in an
 emergency stop, the gait pauses: the last plans are given again and the gait does not advance,
@@ -28,12 +32,19 @@ MAX_SPEED_MPS = 0.1
 """Largest body speed (m/s) of the summed commands."""
 MAX_YAW_RATE = 0.3
 """Largest body yaw rate (rad/s) of the summed commands."""
+MAX_ACCEL_MPS2 = 0.2
+"""Largest change of the operator's velocity, m/s^2: from standing to ``MAX_SPEED_MPS`` (and
+back) in 0.5 s, the command timeout, so a dropped command has stopped the body within twice
+``VELOCITY_TIMEOUT_S``."""
+MAX_YAW_ACCEL = 0.6
+"""Largest change of the operator's yaw rate, rad/s^2: ``MAX_YAW_RATE`` in 0.5 s likewise."""
 VELOCITY_SOURCES = ('cmd_vel', 'accommodation')
 """The velocity commands summed: the operator's (/cmd_vel) and the accommodation's
 (/body/accommodation)."""
 SETTINGS = {'walking': False, 'velocity_timeout_s': VELOCITY_TIMEOUT_S,
             'max_speed_mps': MAX_SPEED_MPS, 'max_yaw_rate': MAX_YAW_RATE,
-            'controller_timeout_s': CONTROLLER_TIMEOUT_S}
+            'controller_timeout_s': CONTROLLER_TIMEOUT_S, 'max_accel_mps2': MAX_ACCEL_MPS2,
+            'max_yaw_accel': MAX_YAW_ACCEL}
 """The cycle's own ``gait_generator`` parameters and their defaults."""
 
 
@@ -51,6 +62,32 @@ def body_velocity(commands, max_speed, max_yaw_rate, forward_speed=0.0):
     total[0] += forward_speed
     return limit_speed(total[:3], max_speed), float(np.clip(total[3], -max_yaw_rate,
                                                             max_yaw_rate))
+
+
+class VelocitySmoother:
+    """
+    A velocity that follows its target at a bounded rate: ``(vx, vy, vz, yaw rate)``.
+
+    Each step, ``v += limit(target - v, max_accel dt)`` on the linear part (the change's
+    direction kept) and ``w += clip(target_w - w, +-max_yaw_accel dt)`` on the yaw rate, so
+    ``|dv/dt| <= max_accel`` and the velocity never passes its target.
+    """
+
+    def __init__(self, max_accel=MAX_ACCEL_MPS2, max_yaw_accel=MAX_YAW_ACCEL):
+        self.max_accel, self.max_yaw_accel = float(max_accel), float(max_yaw_accel)
+        self.value = np.zeros(4)
+
+    def step(self, target, dt):
+        """Move towards ``target`` over ``dt`` (s); return the new velocity."""
+        change = np.asarray(target, dtype=float) - self.value
+        self.value = self.value + np.r_[limit_speed(change[:3], self.max_accel * dt),
+                                        np.clip(change[3], -self.max_yaw_accel * dt,
+                                                self.max_yaw_accel * dt)]
+        return self.value
+
+    def stop(self):
+        """Stand: the body is held (a pause), so the velocity starts again from zero."""
+        self.value = np.zeros(4)
 
 
 class VelocityCommands:
@@ -99,6 +136,8 @@ class GaitCycle:
     def __init__(self, gait, settings=None):
         self.gait = gait
         self.commands = VelocityCommands(VELOCITY_SOURCES)
+        self.operator = VelocitySmoother()
+        """The operator's command (``cmd_vel``) as the body follows it."""
         self.configure({**SETTINGS, **(settings or {})})
         self.following = {}
         """``{leg: time its controller last reported}``, for the legs heard of."""
@@ -120,6 +159,10 @@ class GaitCycle:
         for name in ('max_speed_mps', 'max_yaw_rate', 'controller_timeout_s'):
             if name in values:
                 setattr(self, name, float(values[name]))
+        if 'max_accel_mps2' in values:
+            self.operator.max_accel = float(values['max_accel_mps2'])
+        if 'max_yaw_accel' in values:
+            self.operator.max_yaw_accel = float(values['max_yaw_accel'])
 
     def followed(self, leg, now):
         """Note that ``leg``'s controller reported at ``now``."""
@@ -130,11 +173,21 @@ class GaitCycle:
         self.commands.shift(delta_s)
         self.following = {leg: seen + delta_s for leg, seen in self.following.items()}
 
+    def follow_operator(self, now, dt):
+        """Step the operator's smoothed command towards its fresh ``cmd_vel`` (else zero)."""
+        return self.operator.step(self.commands.fresh(now).get('cmd_vel', np.zeros(4)), dt)
+
     def body_velocity(self, now):
-        """Return the commanded ``(linear velocity, yaw rate)`` at ``now`` (module docstring)."""
+        """
+        Return the commanded ``(linear velocity, yaw rate)`` at ``now`` (module docstring).
+
+        The operator's part is the smoothed one, as of the last :meth:`follow_operator`.
+        """
         forward = self.gait.parameters.nominal_speed if self.walking and self.gait.started \
             else 0.0
-        return body_velocity(list(self.commands.fresh(now).values()), self.max_speed_mps,
+        commands = [command for source, command in self.commands.fresh(now).items()
+                    if source != 'cmd_vel']
+        return body_velocity([self.operator.value, *commands], self.max_speed_mps,
                              self.max_yaw_rate, forward)
 
     def pause_reason(self, now):
@@ -164,7 +217,9 @@ class GaitCycle:
         if self.pause is not None:
             self.paused_cycles += 1
             self.last_pause = self.pause
+            self.operator.stop()
             return self.plans
+        self.follow_operator(now, dt)
         linear, yaw_rate = self.body_velocity(now)
         walking = self.walking or bool(np.any(linear) or yaw_rate)
         self.plans = self.gait.update(dt, replace(inputs, velocity=linear, yaw_rate=yaw_rate,

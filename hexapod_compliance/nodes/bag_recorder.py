@@ -14,15 +14,22 @@ every ``flush_period_s``, so a SIGKILL loses at most that much
 ``max_bag_size_mb`` and ``max_bag_duration_s`` split the bag into files (``<name>_0.mcap``,
 ``<name>_1.mcap``, ...) as ``ros2 bag record --max-bag-size/--max-bag-duration`` does; the
 size is checked at each flush.
-A directory that cannot be written, or a disk that fills up, stops the recording with an
-ERROR in ``/diagnostics`` and the log; the node stays up and the graph is not affected.
+A topic that arrived steadily and then fell silent for over ``gap_s`` (the link to its
+publisher down, a sender gone; :mod:`hexapod_compliance.bags.gaps`) is a gap: the recorder
+goes on, reports it in ``/diagnostics`` (WARN while it lasts) and writes it into the bag on
+``/bag_recorder/gaps`` when the topic comes back (or the bag is closed), so a hole in a bag
+is never silent. A directory that cannot be written, or a disk that fills up, stops the
+recording with an ERROR in ``/diagnostics`` and the log; the node stays up and the graph is not
+affected.
 """
 
 from datetime import datetime
 import re
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from hexapod_compliance import names
+from hexapod_compliance.bags.gaps import GapWatch
 from hexapod_compliance.bags.storage import BagError, BagWriter, known_type, STORAGES
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import diagnostic_status, diagnostics_timer, message_class
@@ -31,6 +38,7 @@ from hexapod_compliance.nodes.runner import run
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import serialize_message
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, \
     QosTime
 
@@ -49,6 +57,9 @@ SETTINGS = [
                   'file)', 0.0, 1e6, read_only=True),
     ParameterSpec('max_bag_duration_s', 0.0, 'Start a new file of the bag after this long, s '
                   '(0: one file)', 0.0, 1e6, read_only=True),
+    ParameterSpec('gap_s', 1.0, 'A topic that arrives at least every gap_s / 4 and is silent '
+                  'for longer than this is a gap, written into the bag on /bag_recorder/gaps, s',
+                  0.05, 3600.0, read_only=True),
     ParameterSpec('discovery_period_s', 0.5, 'Look for new topics this often, s', 0.05, 60.0,
                   read_only=True),
 ]
@@ -100,6 +111,7 @@ class BagRecorderNode(Node):
         self.path = s['output'] or datetime.now().strftime('bags/rosbag2_%Y_%m_%d-%H_%M_%S')
         self.subscriptions_by_topic = {}
         self.skipped = {}
+        self.gaps = GapWatch(s['gap_s'])
         self.error = None
         self.writer = None
         try:
@@ -164,10 +176,26 @@ class BagRecorderNode(Node):
     def _write(self, topic, data):
         if self.writer is None:
             return
+        stamp = self.get_clock().now().nanoseconds
         try:
-            self.writer.write(topic, self.get_clock().now().nanoseconds, data)
+            self.writer.write(topic, stamp, data)
+            gap = self.gaps.arrived(topic, time.monotonic(), stamp)
+            if gap is not None:
+                self._write_gap(gap, stamp)
         except OSError as error:
             self._fail(f'cannot write {self.path}: {error.strerror or error}')
+
+    def _write_gap(self, gap, end_stamp_ns):
+        """Write ``gap`` into the bag on /bag_recorder/gaps, stamped ``end_stamp_ns``."""
+        self.get_logger().warning(f'{gap.topic}: nothing for {gap.length_s:.2f} s')
+        array = DiagnosticArray()
+        array.header.stamp.sec, array.header.stamp.nanosec = divmod(end_stamp_ns, 1_000_000_000)
+        array.status.append(diagnostic_status(
+            1, 'bag_recorder: gap', f'{gap.topic}: nothing for {gap.length_s:.2f} s', gap.topic,
+            {'length_s': f'{gap.length_s:.3f}', 'from_ns': gap.start_stamp_ns,
+             'to_ns': end_stamp_ns}))
+        self.writer.add_topic(names.BAG_GAPS, 'diagnostic_msgs/msg/DiagnosticArray')
+        self.writer.write(names.BAG_GAPS, end_stamp_ns, serialize_message(array))
 
     def _flush(self):
         if self.writer is None:
@@ -183,8 +211,14 @@ class BagRecorderNode(Node):
         counts = {} if self.writer is None else self.writer.counts
         level, message = (2, f'not recording: {self.error}') if self.error else \
             (0, f'recording {len(counts)} topics, {sum(counts.values())} messages')
+        silent = self.gaps.open_gaps(time.monotonic())
+        if silent and not self.error:
+            level = 1
+            message += '; nothing for ' + ', '.join(f'{gap.length_s:.1f} s on {gap.topic}'
+                                                    for gap in silent)
         array.status.append(diagnostic_status(level, 'bag_recorder', message, self.path,
-                                              {'bag': self.path, **counts}))
+                                              {'bag': self.path, 'gaps': len(self.gaps.found),
+                                               **counts}))
         array.status.append(self.parameter_log.status())
         self.diagnostics_publisher.publish(array)
 
@@ -192,6 +226,9 @@ class BagRecorderNode(Node):
         """Close the bag completely (summary, metadata.yaml), then destroy the node."""
         if self.writer is not None:
             try:
+                stamp = self.get_clock().now().nanoseconds
+                for gap in self.gaps.open_gaps(time.monotonic()):
+                    self._write_gap(gap, stamp)             # silent until the end
                 self.writer.close()
                 self.get_logger().info(f'bag closed: {self.path}')
             except OSError as error:

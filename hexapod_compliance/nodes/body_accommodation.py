@@ -12,7 +12,11 @@ the law ``law`` (``normal_tangent``: eq. 6; ``linear``: eq. 5) selectable at run
 the body only between ``/insertion/start`` and its end (done, or aborted by
 ``/insertion/abort``, a force above ``max_force_n``, lost contact or a stale tool force); its
 travel along the tube's axis comes from ``/body/odom`` when that is fresh, otherwise from the
-velocity it commanded. Publishes its phase on ``/insertion/phase`` and ``/insertion/state``
+velocity it commanded. While the operator is gone (``/operator/heartbeat`` heard, then
+silent for ``operator_timeout_s``: the station stopped, or its link is down) an insertion is
+held: the body stands where it is, keeping its contact; a back-off goes on
+(:class:`~hexapod_compliance.control.insertion.InsertionController`); it resumes when the
+heartbeat returns. Publishes its phase on ``/insertion/phase`` and ``/insertion/state``
 (F_n, contact, F_p, phase: what an insertion is judged on from a bag) every cycle, and every
 0.25 s on ``/diagnostics`` (WARN once aborted).
 
@@ -26,12 +30,12 @@ from hexapod_compliance import names
 from hexapod_compliance.control.accommodation import Accommodation
 from hexapod_compliance.control.insertion import (
     axial_position, InsertionController, InsertionParameters, LAWS, Phase)
-from hexapod_compliance.freshness import is_fresh
+from hexapod_compliance.freshness import is_fresh, OPERATOR_TIMEOUT_S
 from hexapod_compliance.locomotion.body import geometry_for
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import (
-    diagnostic_status, diagnostics_timer, node_seconds, on_clock_jumping_back, WholeRobotReader,
-    wrench_array)
+    diagnostic_status, diagnostics_timer, node_seconds, on_clock_jumping_back, watch_operator,
+    WholeRobotReader, wrench_array)
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, LEGS_HELP, ParameterLog, ParameterSpec)
 from hexapod_compliance.nodes.rejoin import REJOIN_AFTER, RejoinWatch
@@ -59,6 +63,9 @@ TUNABLE = [
                      'm/s'),
     ParameterSpec('force_timeout_s', 0.2, 'Force older than this: zero velocity (an insertion '
                   'aborts)', 0.01, 10.0),
+    ParameterSpec('operator_timeout_s', OPERATOR_TIMEOUT_S, 'The operator is gone when its '
+                  'heartbeat, once heard, is older than this: an insertion holds, s', 0.05,
+                  60.0),
     ParameterSpec('law', _INSERTION.law, 'Insertion law: normal_tangent (eq. 6) or linear '
                   '(eq. 5)', choices=LAWS),
     ParameterSpec.of(InsertionParameters, 'normal_force_n', 'Programmed normal force F_p of eq. '
@@ -139,6 +146,7 @@ class BodyAccommodationNode(Node):
         self.create_service(Trigger, names.INSERTION_ABORT_SERVICE, self._on_abort)
         self.create_subscription(Bool, names.EMERGENCY_STOPPED, self._on_emergency_stop,
                                  topics.LATCHED_QOS)
+        self.operator = watch_operator(self, self.values['operator_timeout_s'])
         self.status = None
         self.create_timer(self.dt, self._publish)
         diagnostics_timer(self, self._publish_diagnostics)
@@ -159,12 +167,14 @@ class BodyAccommodationNode(Node):
                                  merged['max_speed_mps'])
         self.insertion.configure(**InsertionParameters.from_mapping(merged).__dict__)
         self.values = merged
+        self.operator.after_s = merged['operator_timeout_s']
 
     def _shift_arrivals(self, delta_s):
         self.forces = {source: (seen + delta_s, force)
                        for source, (seen, force) in self.forces.items()}
         if self.odom is not None:
             self.odom = (self.odom[0] + delta_s, self.odom[1])
+        self.operator.shift(delta_s)
 
     def _store(self, source, message):
         self._store_force(source, wrench_array(message)[:3])
@@ -227,8 +237,9 @@ class BodyAccommodationNode(Node):
         position = self.odom[1] if self.odom is not None and \
             is_fresh(self.odom[0], seconds, ODOM_TIMEOUT_S) else None
         phase = self.insertion.phase
+        held = self.operator.silent_for('operator', seconds) is not None
         self.status = self.insertion.update(self.dt, fresh[0] if fresh else np.zeros(3),
-                                            position)
+                                            position, hold=held)
         if self.status.phase is not phase and self.status.phase is not Phase.BACKING_OFF:
             self.get_logger().info(f'insertion: {self.status.phase.value} '
                                    f'({self.status.reason})')
@@ -257,12 +268,17 @@ class BodyAccommodationNode(Node):
         array.header.stamp = self.get_clock().now().to_msg()
         if self.tool:
             phase = self.insertion.phase
-            level = 1 if phase in (Phase.BACKING_OFF, Phase.ABORTED) else 0
+            message = f'{phase.value}: {self.insertion.reason}'
+            gone = self.operator.silent_for('operator', node_seconds(self))
+            if gone is not None and phase.inserting:
+                message += f'; held, the operator is gone (no heartbeat for {gone:.1f} s)'
+            level = 1 if phase in (Phase.BACKING_OFF, Phase.ABORTED) or gone is not None else 0
             normal_force = self.status.normal_force if self.status is not None else 0.0
             array.status.append(diagnostic_status(
-                level, 'body_accommodation: insertion',
-                f'{phase.value}: {self.insertion.reason}', 'tool',
-                {'law': self.values['law'], 'normal_force_n': f'{normal_force:.2f}'}))
+                level, 'body_accommodation: insertion', message, 'tool',
+                {'law': self.values['law'], 'normal_force_n': f'{normal_force:.2f}',
+                 'operator': 'gone' if gone is not None else 'present'
+                 if 'operator' in self.operator.last_heard else 'not heard'}))
         elif self.whole_robot.status() is not None:
             array.status.append(self.whole_robot.status())
         array.status.append(self.parameter_log.status())

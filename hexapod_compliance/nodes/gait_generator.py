@@ -4,11 +4,13 @@
 ``gait_generator``: stance, swing, foot references and desired foot forces of every leg.
 
 The body velocity is ``/cmd_vel`` plus ``/body/accommodation`` (each ignored when older than
-``velocity_timeout_s``), plus the gait's nominal forward speed once it walks; it is limited
-to ``max_speed_mps`` and ``max_yaw_rate`` here, and by the gait to the speed at which the
-support feet travel one stride in a stance (``stride_m / (duty_factor cycle_s)``: faster, the
-feet leave the legs' reach; ``/diagnostics`` has both, ``commanded_mps`` and the walked
-``body_velocity_mps``). Contact and the force in the transfer direction come
+``velocity_timeout_s``; ``/cmd_vel`` followed at ``max_accel_mps2`` and ``max_yaw_accel``, so a
+jump or a drop of it does not jerk the body), plus the gait's nominal forward speed once it
+walks; it is limited to ``max_speed_mps`` and ``max_yaw_rate`` here, and by the gait to the
+speed at which the support feet travel one stride in a stance (``stride_m / (duty_factor
+cycle_s)``: faster, the feet leave the legs' reach; ``/diagnostics`` has both, ``commanded_mps``
+and the walked ``body_velocity_mps``).
+Contact and the force in the transfer direction come
 from the filtered foot forces; the body height, attitude and yaw (for the heading hold,
 ``heading_gain_per_s``) from ``/body/odom``; with ``tool_load`` the feet also take over the
 wrench the tool's sensor measures (``/tool/wrench``). Publishes, at
@@ -24,23 +26,26 @@ leg finds its reference where it left it (``gait_generator: pause``). The comman
 limits and the pause are :class:`~hexapod_compliance.locomotion.gait_cycle.GaitCycle`, as in the
 lockstep run; the gait itself is :class:`~hexapod_compliance.locomotion.gait.GaitGenerator`; the
 feet (forward kinematics of ``/joint_states``) and the filtered normal forces feed its
-load-sinkage fit.
+load-sinkage fit. ``gait_generator: operator`` in ``/diagnostics`` says WARN when the operator's
+station is gone (``/operator/heartbeat`` heard, then silent for ``operator_timeout_s``).
 """
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist, TwistStamped, WrenchStamped
 from hexapod_compliance import names
 from hexapod_compliance.frames import roll_pitch_yaw, tool_wrench_on_body
-from hexapod_compliance.freshness import is_fresh
+from hexapod_compliance.freshness import is_fresh, OPERATOR_TIMEOUT_S
 from hexapod_compliance.locomotion.body import geometry_for, joint_names
 from hexapod_compliance.locomotion.gait import (
     GAIT_FIELDS, GaitGenerator, GaitInputs, GaitParameters, PHASE_OFFSETS)
 from hexapod_compliance.locomotion.gait_cycle import (
-    CONTROLLER_TIMEOUT_S, GaitCycle, MAX_SPEED_MPS, MAX_YAW_RATE, VELOCITY_TIMEOUT_S)
+    CONTROLLER_TIMEOUT_S, GaitCycle, MAX_ACCEL_MPS2, MAX_SPEED_MPS, MAX_YAW_ACCEL, MAX_YAW_RATE,
+    VELOCITY_TIMEOUT_S)
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import (
     ChangeOrRepeat, diagnostic_status, diagnostics_timer, feet_reference_message, joint_positions,
-    NewCounts, node_seconds, on_clock_jumping_back, WholeRobotReader, wrench_array)
+    NewCounts, node_seconds, on_clock_jumping_back, watch_operator, WholeRobotReader,
+    wrench_array)
 from hexapod_compliance.nodes.parameters import (
     declare, declare_legs, LEGS_HELP, ParameterLog, ParameterSpec)
 from hexapod_compliance.nodes.rejoin import REJOIN_AFTER, RejoinWatch
@@ -108,6 +113,8 @@ TUNABLE = [
                      'of yaw error from /body/odom, 1/s (0: off)'),
     ParameterSpec('velocity_timeout_s', VELOCITY_TIMEOUT_S, 'Velocity commands older than this '
                   'are dropped', 0.01, 10.0),
+    ParameterSpec('operator_timeout_s', OPERATOR_TIMEOUT_S, "The operator's station is reported "
+                  'gone when its heartbeat, once heard, is older than this, s', 0.05, 60.0),
     ParameterSpec('controller_timeout_s', CONTROLLER_TIMEOUT_S, 'A leg whose last row on '
                   '/impedance/state is older than this (its controller holds or is gone) is not '
                   'following: the gait pauses, every reference and force held, until it follows '
@@ -115,6 +122,10 @@ TUNABLE = [
     ParameterSpec('max_speed_mps', MAX_SPEED_MPS, 'Largest body speed, m/s (the gait also keeps '
                   'it to stride_m / (duty_factor cycle_s), a stride per stance)', 0.0, 1.0),
     ParameterSpec('max_yaw_rate', MAX_YAW_RATE, 'Largest body yaw rate, rad/s', 0.0, 3.0),
+    ParameterSpec('max_accel_mps2', MAX_ACCEL_MPS2, "How fast the body's velocity follows a "
+                  'change of /cmd_vel (a new command, a dropped one), m/s^2', 0.001, 10.0),
+    ParameterSpec('max_yaw_accel', MAX_YAW_ACCEL, "How fast the body's yaw rate follows a "
+                  'change of /cmd_vel, rad/s^2', 0.001, 30.0),
 ]
 
 
@@ -180,6 +191,7 @@ class GaitGeneratorNode(Node):
         self.stance_due = {leg: ChangeOrRepeat() for leg in self.legs}
         self.diagnostics_publisher = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS,
                                                            topics.STATE_QOS)
+        self.operator = watch_operator(self, self.values['operator_timeout_s'])
         self.create_timer(self.dt, self._plan)
         diagnostics_timer(self, self._publish_diagnostics)
         self.jump_handle = on_clock_jumping_back(self, self._shift_arrivals)
@@ -199,6 +211,7 @@ class GaitGeneratorNode(Node):
             self.gait.configure(**gait_changes)
         self.values = merged
         self.cycle.configure(merged)
+        self.operator.after_s = merged['operator_timeout_s']
 
     def now(self):
         """Return the node's time (s): simulated time under ``use_sim_time``."""
@@ -206,6 +219,7 @@ class GaitGeneratorNode(Node):
 
     def _shift_arrivals(self, delta_s):
         self.cycle.shift(delta_s)
+        self.operator.shift(delta_s)
         if self.tool_wrench is not None:
             self.tool_wrench = (self.tool_wrench[0] + delta_s, self.tool_wrench[1])
 
@@ -258,6 +272,7 @@ class GaitGeneratorNode(Node):
         array = DiagnosticArray()
         array.header.stamp = self.get_clock().now().to_msg()
         array.status.append(self._commands_status())
+        array.status.append(self._operator_status())
         array.status.append(self._pause_status())
         if self.values['walking'] and not self.gait.started:
             down = ', '.join(f'{leg} {"yes" if self.contacts.get(leg) else "no"}'
@@ -316,6 +331,17 @@ class GaitGeneratorNode(Node):
             'body_velocity_mps': ' '.join(f'{v:.4f}' for v in self.gait.velocity),
             'yaw_rate': f'{yaw_rate:.4f}',
             **{f'refused_{source}': count for source, count in commands.refused.items()}})
+
+    def _operator_status(self):
+        """Report the operator's station: present, gone (how long), or never heard."""
+        gone = self.operator.silent_for('operator', self.now())
+        heard = 'operator' in self.operator.last_heard
+        level, message = (1, f'the operator is gone: no /operator/heartbeat for {gone:.1f} s '
+                             '(its /cmd_vel dropped after velocity_timeout_s)') \
+            if gone is not None else (0, 'present' if heard else 'no operator heard')
+        return diagnostic_status(level, 'gait_generator: operator', message, 'body', {
+            'heartbeat_age_s': f'{self.now() - self.operator.last_heard["operator"]:.2f}'
+            if heard else 'never'})
 
     def _pause_status(self):
         """Report a pause: the current one, or one since the last report (a short hold)."""

@@ -9,8 +9,10 @@ speed, switch ``body_accommodation``'s law (``normal_tangent`` <-> ``linear``), 
 nudge publishes ``geometry_msgs/Twist`` on ``/cmd_vel`` (base_link) for ``nudge_s`` after the
 key press (a held key repeats it), then one zero command; the gait adds it to the insertion's
 velocity and limits the sum, so ``teleop_twist_keyboard`` or a joystick teleop on ``/cmd_vel``
-drive the same task. The speed stays within ``max_speed_mps`` here too. On exit (``q``,
-Ctrl-C, SIGTERM) it always sends a zero command and restores the terminal.
+drive the same task. The speed stays within ``max_speed_mps`` here too. While it runs it
+sends ``/operator/heartbeat`` (std_msgs/Header, ``heartbeat_hz``): the robot holds an insertion
+when it stops (its operator gone, the link down). On exit (``q``, Ctrl-C, SIGTERM) it always
+sends a zero command and restores the terminal.
 """
 
 import os
@@ -30,6 +32,7 @@ from rcl_interfaces.srv import SetParameters
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.parameter import Parameter as RosParameter
+from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
 KEY_BINDINGS = (
@@ -53,6 +56,9 @@ SPECS = [
     ParameterSpec('max_speed_mps', 0.03, 'Largest nudge speed, m/s', 0.001, 0.1),
     ParameterSpec('nudge_s', 0.5, 'How long one key press moves the body, s', 0.05, 5.0),
     ParameterSpec('rate_hz', 20.0, 'Keyboard polling and /cmd_vel rate, Hz', 1.0, 200.0,
+                  read_only=True),
+    ParameterSpec('heartbeat_hz', 5.0, 'Rate of /operator/heartbeat (the robot counts the '
+                  'operator gone after operator_timeout_s without one), Hz', 1.0, 100.0,
                   read_only=True),
     ParameterSpec('accommodation_node', 'body_accommodation', 'Node whose law is switched',
                   read_only=True),
@@ -113,6 +119,9 @@ class InsertionTeleopNode(Node):
         self.keyboard = (Keyboard() if keyboard is None else keyboard).__enter__()
         self.bindings = {key: (action, argument) for key, action, argument, _ in KEY_BINDINGS}
         self.publisher = self.create_publisher(Twist, names.CMD_VEL, topics.COMMAND_QOS)
+        self.heartbeat_publisher = self.create_publisher(Header, names.OPERATOR_HEARTBEAT,
+                                                         topics.HEARTBEAT_QOS)
+        self.create_timer(1.0 / self.values['heartbeat_hz'], self._beat)
         self.start_client = self.create_client(Trigger, names.INSERTION_START_SERVICE)
         self.abort_client = self.create_client(Trigger, names.INSERTION_ABORT_SERVICE)
         self.parameter_client = self.create_client(
@@ -128,6 +137,10 @@ class InsertionTeleopNode(Node):
     def show(self, text):
         """Print a line for the operator (cbreak mode keeps the terminal's line endings)."""
         print(text, flush=True)
+
+    def _beat(self):
+        self.heartbeat_publisher.publish(Header(stamp=self.get_clock().now().to_msg(),
+                                                frame_id=self.get_fully_qualified_name()))
 
     def _poll(self):
         for key in self.keyboard.keys():

@@ -7,13 +7,16 @@ import importlib
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Transform, Wrench, WrenchStamped
+from hexapod_compliance import names
 from hexapod_compliance.control.force_tracking import STATE_LABELS
+from hexapod_compliance.freshness import SilenceWatch
+from hexapod_compliance.nodes import topics
 from hexapod_compliance.robot_messages import foot_name
 import numpy as np
 from rclpy.clock import Clock, ClockType, JumpThreshold
 from rclpy.duration import Duration
 from sensor_msgs.msg import JointState, MultiDOFJointState
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import Float64MultiArray, Header, MultiArrayDimension
 
 DIAGNOSTICS_PERIOD_S = 0.25
 """Every node publishes /diagnostics this often, so that a fault shows within a second."""
@@ -28,6 +31,20 @@ def message_class(msgtype):
 def node_seconds(node):
     """Return the node's time in seconds (simulated time under ``use_sim_time``)."""
     return node.get_clock().now().nanoseconds * 1e-9
+
+
+def watch_operator(node, timeout_s):
+    """
+    Subscribe ``node`` to ``/operator/heartbeat``; return the watch of its arrivals.
+
+    A :class:`~hexapod_compliance.freshness.SilenceWatch` on the node's clock: the source
+    ``'operator'`` is in ``silent(now)`` once heard and then silent for ``timeout_s``.
+    """
+    watch = SilenceWatch(timeout_s)
+    node.create_subscription(Header, names.OPERATOR_HEARTBEAT,
+                             lambda _: watch.heard('operator', node_seconds(node)),
+                             topics.HEARTBEAT_QOS)
+    return watch
 
 
 def on_clock_jumping_back(node, shift):

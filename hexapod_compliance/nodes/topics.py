@@ -17,6 +17,10 @@ catches up instead of dropping them (keeping the last 10 dropped about one in ei
 COMMAND_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                          reliability=ReliabilityPolicy.RELIABLE)
 """Reliable, keep last 1: a stale command is worth nothing."""
+HEARTBEAT_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
+                           reliability=ReliabilityPolicy.BEST_EFFORT)
+"""Best effort, keep last 1: the operator's heartbeat. A lost beat is replaced by the next; a
+repair delivered late (a throttled link) would make a silent operator look present."""
 STATE_QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
                        reliability=ReliabilityPolicy.RELIABLE)
 CLOCK_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
