@@ -366,6 +366,15 @@ def test_the_station_drives_across_the_link_and_the_robot_stays_safe_through_its
     killed.end = time.monotonic()                   # held until the operator is back
     time.sleep(6.0)
     faults.append((killed, 6.0))
+    partitioned_insertion = Fault('partition 5 s, inserting', driving=False)
+    partitioned_insertion.begin = time.monotonic()
+    hosts.link(up=False)
+    time.sleep(5.0)
+    partitioned_insertion.end = time.monotonic()
+    partitioned_insertion.outages.append((partitioned_insertion.begin, partitioned_insertion.end))
+    hosts.link(up=True)
+    time.sleep(5.0)
+    faults.append((partitioned_insertion, 5.0))
     phase_after = robot_state(state).get('phase')
     operator.press('q')
     for process in (operator.process, recorder, observer, bringup):
@@ -373,13 +382,17 @@ def test_the_station_drives_across_the_link_and_the_robot_stays_safe_through_its
         process.wait(timeout=60)
     timeline = Timeline(json.loads((tmp_path / 'robot.json').read_text()))
     rows = [current.measure(timeline, resume_s) for current, resume_s in faults]
+    walls = [sample[0] for sample in timeline.body]
+    robot_silence_s = max(later - earlier for earlier, later in zip(walls, walls[1:]))
     gaps = station_gaps(tmp_path / 'station_bag')
     write_figures(rows, Path(__file__).parents[1] / 'test-results' / 'two_hosts.md', [
         f'the new teleop heard on the robot {rediscovered_s:.1f} s after it was started',
+        f"the robot's /body/odom on the robot: longest silence {robot_silence_s:.3f} s (wall)",
         "gaps in the station's bag: " + ', '.join(f'{topic} {length:.2f} s'
                                                   for topic, length in gaps)])
     record_property('faults', json.dumps(rows))
     record_property('new_teleop_heard_after_s', round(rediscovered_s, 1))
+    record_property('robot_odom_longest_silence_s', round(robot_silence_s, 3))
     multicast = hosts.multicast_received()
     record_property('multicast_received', json.dumps(multicast))
     output = (tmp_path / 'robot.log').read_text()
@@ -387,10 +400,12 @@ def test_the_station_drives_across_the_link_and_the_robot_stays_safe_through_its
     assert multicast == {'robot': 0, 'station': 0}, f'multicast crossed the link: {multicast}'
 
     assert bringup.returncode == 0, output
-    partitioned, flapping, throttled, station_killed = rows
+    assert robot_silence_s < 1.0, "the robot's own loop stalled with the link"
+    partitioned, flapping, throttled, station_killed, partitioned_inserting = rows
     for row in (partitioned, flapping, throttled):
         assert row['commands_after'] and row['moved_after_mm'] > 5.0, row
         assert row['peak_commanded_mps'] <= SPEED_MPS + 1e-4, row
+        assert row['peak_mps'] <= 1.25 * SPEED_MPS, f'faster than the operator: {row}'
         assert row['moving_commands_in_outages'] == 0, f'commands crossed a link down: {row}'
         assert row['command_zero_after_s'] == '-' or \
             row['command_zero_after_s'] <= COMMAND_STOPS_WITHIN_S, row
@@ -402,5 +417,10 @@ def test_the_station_drives_across_the_link_and_the_robot_stays_safe_through_its
     assert station_killed['phases'] == 'following', station_killed
     assert station_killed['drift_from_stands_mm'] < 3.0, 'the held insertion moved on'
     assert station_killed['moved_after_mm'] > 5.0, 'the insertion did not go on'
+    assert partitioned_inserting['operator_gone_seen'], partitioned_inserting
+    assert partitioned_inserting['insertion_held_seen'], partitioned_inserting
+    assert partitioned_inserting['phases'] in ('following', 'entry'), partitioned_inserting
+    assert partitioned_inserting['drift_from_stands_mm'] == '-' or \
+        partitioned_inserting['drift_from_stands_mm'] < 3.0, partitioned_inserting
     assert phase_after in ('following', 'entry', 'done'), phase_after
     assert any(topic == '/insertion/state' and length > 3.0 for topic, length in gaps), gaps
