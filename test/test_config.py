@@ -82,3 +82,14 @@ def test_the_launch_file_starts_the_bring_ups_processes_with_real_executables(mo
                         'parameters': ['/share/config/hardware_rig.yaml']}
     with pytest.raises(ValueError, match='layout:=one'):
         launched(monkeypatch, layout='one')
+
+
+def test_the_force_filters_ranges_are_its_cores_bounds():
+    """Stated once: on FootForceSettings, read by the node's declarations."""
+    from hexapod_compliance.bounds import bounds_of
+    from hexapod_compliance.sensing.foot_force import FootForceSettings
+    bounded = {spec.name: spec for spec in SPECS['force_filter']
+               if spec.name in FootForceSettings.__dataclass_fields__}
+    assert len(bounded) == len(FootForceSettings.__dataclass_fields__)
+    for name, spec in bounded.items():
+        assert (spec.default, spec.low, spec.high) == bounds_of(FootForceSettings, name), name

@@ -2,10 +2,12 @@
 # SPDX-License-Identifier: Apache-2.0
 """Force sensing: Butterworth against scipy, contact hysteresis, the sample guard."""
 
+from dataclasses import replace
 import math
 
 from hexapod_compliance.sensing.contact import CONTACT_THRESHOLD_N, ContactDetector
 from hexapod_compliance.sensing.filters import butterworth_lowpass_sos, ButterworthLowpass
+from hexapod_compliance.sensing.foot_force import FootForceSettings
 from hexapod_compliance.sensing.guard import SampleGuard
 from hypothesis import given, settings, strategies as st
 import numpy as np
@@ -138,3 +140,16 @@ def test_guard_calls_a_sensor_frozen_after_that_many_identical_samples_but_not_a
 def test_guard_refuses_meaningless_checks(threshold, samples):
     with pytest.raises(ValueError):
         SampleGuard(channels=1, jump_threshold=threshold, frozen_samples=samples)
+
+
+@pytest.mark.parametrize('changes, message', [
+    ({'order': 9}, 'order must lie in'),
+    ({'cutoff_hz': 60.0}, 'Nyquist'),
+    ({'contact_hysteresis_n': 0.5}, 'hysteresis'),
+    ({'jump_threshold_n': math.nan}, 'must be finite'),
+])
+def test_the_chain_settings_refuse_what_no_chain_can_be(changes, message):
+    with pytest.raises(ValueError, match=message):
+        replace(FootForceSettings(), **changes).validated()
+    chain = FootForceSettings(frozen_after_s=0.05, sample_rate_hz=200.0).chain()
+    assert chain.guard.frozen_samples == 10 and chain.guard.limit == 300.0

@@ -38,7 +38,7 @@ from hexapod_compliance.hardware.protocol import BoardState, Command
 from hexapod_compliance.locomotion.body import geometry_for, joint_names, TUBE_RADIUS
 from hexapod_compliance.locomotion.gait import GaitGenerator, GaitInputs, GaitParameters
 from hexapod_compliance.locomotion.gait_cycle import GaitCycle
-from hexapod_compliance.sensing.foot_force import FootForceFilter
+from hexapod_compliance.sensing.foot_force import FootForceSettings
 from hexapod_compliance.sim.boards import parse_disturbances, TOOL_NODE
 from hexapod_compliance.sim.simulation import HardwareSimulation
 import numpy as np
@@ -114,11 +114,8 @@ class LockstepExperiment:
                                 tool_node=None if self.insertion is None else TOOL_NODE,
                                 **{name: driver_values[name] for name in DRIVER_SETTINGS
                                    if name in driver_values})
-        self.filters = {leg: FootForceFilter(
-            int(filter_values.get('order', 2)), float(filter_values.get('cutoff_hz', 20.0)),
-            float(filter_values.get('sample_rate_hz', 100.0)),
-            float(filter_values.get('contact_threshold_n', 0.5)),
-            float(filter_values.get('contact_hysteresis_n', 0.2))) for leg in self.legs}
+        chain = FootForceSettings.from_mapping(filter_values).validated()
+        self.filters = {leg: chain.chain() for leg in self.legs}
         config = ForceTrackingConfig.from_mapping(control_values)
         self.cycles = {leg: LegCycle(LegController(self.geometry.leg(leg), config), control_values)
                        for leg in self.legs}

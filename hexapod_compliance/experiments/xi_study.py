@@ -17,6 +17,7 @@ import math
 
 from hexapod_compliance.experiments import plots
 from hexapod_compliance.experiments.report import aggregate_seeds, format_table, run_many
+from hexapod_compliance.experiments.scenarios import scenario as find_scenario
 
 TERRAINS = (('sand', 'rig_sand', {}), ('soft', 'rig_soft', {}), ('hard', 'rig_hard', {}),
             ('foam', 'rig_soft', {'sim_hardware': {'terrain': 'foam'}}))
@@ -67,9 +68,8 @@ def study_jobs(seeds, duration_scale=1.0):
     return jobs
 
 
-def _duration(scenario, scale):
-    from hexapod_compliance.experiments.scenarios import scenario as find_scenario
-    return find_scenario(scenario).duration_s * scale
+def _duration(name, scale):
+    return find_scenario(name).duration_s * scale
 
 
 def run_study(seeds=(0, 1, 2), duration_scale=1.0):

@@ -26,7 +26,7 @@ from hexapod_compliance.nodes.parameters import (
 from hexapod_compliance.nodes.rejoin import REJOIN_AFTER, RejoinWatch
 from hexapod_compliance.nodes.runner import run
 from hexapod_compliance.robot_messages import feet_wrenches
-from hexapod_compliance.sensing.foot_force import FootForceFilter
+from hexapod_compliance.sensing.foot_force import FootForceSettings
 from rclpy.node import Node
 from sensor_msgs.msg import MultiDOFJointState
 from std_msgs.msg import Bool
@@ -34,35 +34,28 @@ from std_msgs.msg import Bool
 STRUCTURAL = [
     ParameterSpec('robot', 'rig', 'Robot whose legs are filtered', choices=('rig', 'hexapod'),
                   read_only=True),
-    ParameterSpec('force_limit_n', 300.0, 'Largest force the sensor reports; beyond it a '
-                  'sample is refused, N', 1.0, 10000.0, read_only=True),
+    ParameterSpec.of(FootForceSettings, 'force_limit_n', 'Largest force the sensor reports; '
+                     'beyond it a sample is refused, N', read_only=True),
 ]
 TUNABLE = [
-    ParameterSpec('sample_rate_hz', 100.0, 'Rate of the raw force samples, Hz', 1.0, 10000.0),
-    ParameterSpec('cutoff_hz', 20.0, 'Butterworth cutoff frequency, Hz (below half the sample '
-                  'rate)', 0.1, 5000.0),
-    ParameterSpec('order', 2, 'Butterworth order', 1, 8),
-    ParameterSpec('contact_threshold_n', 0.5, 'Filtered normal force above which the foot is '
-                  'in contact, N', 0.01, 100.0),
-    ParameterSpec('contact_hysteresis_n', 0.2, 'Contact is released below threshold minus '
-                  'this, N', 0.0, 100.0),
-    ParameterSpec('jump_threshold_n', 20.0, 'A raw sample that moved more than this since the '
-                  'one before is reported as a jump (a spike), N', 0.1, 10000.0),
-    ParameterSpec('frozen_after_s', 0.2, 'The very same non-zero raw sample for this long is '
-                  'reported as a frozen sensor, s (0: off)', 0.0, 60.0),
+    ParameterSpec.of(FootForceSettings, 'sample_rate_hz', 'Rate of the raw force samples, Hz'),
+    ParameterSpec.of(FootForceSettings, 'cutoff_hz', 'Butterworth cutoff frequency, Hz (below '
+                     'half the sample rate)'),
+    ParameterSpec.of(FootForceSettings, 'order', 'Butterworth order'),
+    ParameterSpec.of(FootForceSettings, 'contact_threshold_n', 'Filtered normal force above '
+                     'which the foot is in contact, N'),
+    ParameterSpec.of(FootForceSettings, 'contact_hysteresis_n', 'Contact is released below '
+                     'threshold minus this, N'),
+    ParameterSpec.of(FootForceSettings, 'jump_threshold_n', 'A raw sample that moved more than '
+                     'this since the one before is reported as a jump (a spike), N'),
+    ParameterSpec.of(FootForceSettings, 'frozen_after_s', 'The very same non-zero raw sample for '
+                     'this long is reported as a frozen sensor, s (0: off)'),
     ParameterSpec('max_sample_gap_s', 0.08, 'Raw samples further apart than this (by their '
                   'stamps) are reported as a dropout, s', 0.001, 60.0),
     ParameterSpec('silent_after_s', 0.5, 'No raw sample for this long (node time) is reported '
                   'as a silent sensor (its driver gone, or its topic not connected), s',
                   0.01, 60.0),
 ]
-
-
-def frozen_samples(values):
-    """Return the number of identical samples that mean a frozen sensor (0: off)."""
-    if values['frozen_after_s'] <= 0.0:
-        return 0
-    return max(2, round(values['frozen_after_s'] * values['sample_rate_hz']))
 
 
 class ForceFilterNode(Node):
@@ -77,13 +70,8 @@ class ForceFilterNode(Node):
         settings = declare(self, STRUCTURAL)
         self.values = declare(self, TUNABLE)
         self.legs = declare_legs(self, geometry_for(settings['robot']))
-        v = self.values
-        self.filters = {leg: FootForceFilter(v['order'], v['cutoff_hz'], v['sample_rate_hz'],
-                                             v['contact_threshold_n'],
-                                             v['contact_hysteresis_n'],
-                                             settings['force_limit_n'], v['jump_threshold_n'],
-                                             frozen_samples(v))
-                        for leg in self.legs}
+        chain_settings = FootForceSettings.from_mapping({**settings, **self.values})
+        self.filters = {leg: chain_settings.chain() for leg in self.legs}
         self.reported_jumps = {leg: NewCounts() for leg in self.legs}
         self.last_stamp = dict.fromkeys(self.legs)
         self.last_arrival = dict.fromkeys(self.legs)    # node time of the last raw sample
@@ -107,20 +95,16 @@ class ForceFilterNode(Node):
     @staticmethod
     def check_values(values, robot):
         """Raise ValueError when the tunable ``values`` make no valid filter chain."""
-        chain = FootForceFilter(values['order'], values['cutoff_hz'], values['sample_rate_hz'],
-                                values['contact_threshold_n'], values['contact_hysteresis_n'])
-        chain.guard.configure_checks(values['jump_threshold_n'], frozen_samples(values))
+        FootForceSettings.from_mapping(values).validated()
 
     def _check(self, changes):
         self.check_values({**self.values, **changes}, None)
 
     def _apply(self, changes):
         merged = {**self.values, **changes}
+        chain_settings = FootForceSettings.from_mapping(merged)
         for chain in self.filters.values():
-            chain.configure_filter(merged['order'], merged['cutoff_hz'], merged['sample_rate_hz'])
-            chain.contact.configure(merged['contact_threshold_n'],
-                                    merged['contact_hysteresis_n'])
-            chain.guard.configure_checks(merged['jump_threshold_n'], frozen_samples(merged))
+            chain.configure(chain_settings)
         self.values = merged
 
     def _shift_arrivals(self, delta_s):

@@ -8,14 +8,63 @@ refused (counted, the last good one held; jumps and a frozen sensor are watched:
 :class:`~hexapod_compliance.sensing.guard.SampleGuard`); the good ones are low-pass
 filtered channel by channel; contact follows the filtered normal force Fz with hysteresis.
 Changing the filter's order or cutoff while running restarts the new filter at rest on the
-last filtered value, so the output does not jump.
+last filtered value, so the output does not jump. :class:`FootForceSettings` states each
+setting's bounds once (the ``force_filter`` node's parameter ranges are read from it).
 """
 
+from dataclasses import dataclass, fields
+
+from hexapod_compliance.bounds import bounded, check_bounds
 from hexapod_compliance.sensing.contact import ContactDetector
 from hexapod_compliance.sensing.filters import ButterworthLowpass
 from hexapod_compliance.sensing.guard import SampleGuard
 
 CHANNELS = 6
+
+
+@dataclass(frozen=True)
+class FootForceSettings:
+    """The settings of a foot's sensing chain, SI units, each with its bounds."""
+
+    sample_rate_hz: float = bounded(100.0, 1.0, 10000.0)
+    cutoff_hz: float = bounded(20.0, 0.1, 5000.0)
+    order: int = bounded(2, 1, 8)
+    contact_threshold_n: float = bounded(0.5, 0.01, 100.0)
+    contact_hysteresis_n: float = bounded(0.2, 0.0, 100.0)
+    force_limit_n: float = bounded(300.0, 1.0, 10000.0)
+    jump_threshold_n: float = bounded(20.0, 0.1, 10000.0)
+    frozen_after_s: float = bounded(0.2, 0.0, 60.0)
+    """The very same non-zero sample for this long is a frozen sensor (0: not watched)."""
+
+    @classmethod
+    def from_mapping(cls, values):
+        """Build from a mapping such as ``force_filter``'s parameters (others ignored)."""
+        names = {item.name for item in fields(cls)}
+        return cls(**{k: v for k, v in values.items() if k in names})
+
+    @property
+    def frozen_samples(self):
+        """Return how many identical samples mean a frozen sensor (0: off; at least 2)."""
+        if self.frozen_after_s <= 0.0:
+            return 0
+        return max(2, round(self.frozen_after_s * self.sample_rate_hz))
+
+    def validated(self):
+        """
+        Return self, or raise :class:`ValueError` saying what is wrong.
+
+        Each number within its bounds; the cutoff below the Nyquist frequency and the
+        hysteresis below the threshold (checked by building the chain once).
+        """
+        check_bounds(self)
+        self.chain()
+        return self
+
+    def chain(self):
+        """Return a new :class:`FootForceFilter` with these settings."""
+        return FootForceFilter(self.order, self.cutoff_hz, self.sample_rate_hz,
+                               self.contact_threshold_n, self.contact_hysteresis_n,
+                               self.force_limit_n, self.jump_threshold_n, self.frozen_samples)
 
 
 class FootForceFilter:
@@ -27,6 +76,12 @@ class FootForceFilter:
         self.lowpass = ButterworthLowpass(order, cutoff_hz, sample_rate_hz, CHANNELS)
         self.contact = ContactDetector(threshold, hysteresis)
         self.filtered = None
+
+    def configure(self, settings):
+        """Take ``settings`` (a :class:`FootForceSettings`, validated) but the force limit."""
+        self.configure_filter(settings.order, settings.cutoff_hz, settings.sample_rate_hz)
+        self.contact.configure(settings.contact_threshold_n, settings.contact_hysteresis_n)
+        self.guard.configure_checks(settings.jump_threshold_n, settings.frozen_samples)
 
     def configure_filter(self, order, cutoff_hz, sample_rate_hz):
         """Redesign the low-pass (ValueError if invalid; the old one stays), bumplessly."""
