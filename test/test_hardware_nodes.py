@@ -195,6 +195,8 @@ def test_the_watchdog_reports_the_hold_at_once(slow_reports):
         assert graph.spin_until(
             lambda: sim.simulation.boards['front'].state is BoardState.ENABLED and
             '/joint_states' in probe.latest, 5.0)
+        graph.spin_until(lambda: False, 0.2)      # the boards' start-up reports, if any, in
+        probe.statuses.clear()
         command_loop(graph, probe, front_joints(probe), 0.3)
         assert FRONT not in probe.diagnostics()
         assert graph.spin_until(lambda: 'no joint command' in getattr(
