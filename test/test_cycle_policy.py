@@ -107,7 +107,7 @@ def test_the_smoothed_velocity_changes_within_its_limits_and_never_passes_its_ta
     for target, dt in steps:
         target = np.array(target)
         before = smoother.value.copy()
-        after = smoother.step(target, dt)
+        after = smoother.step(dt, target)
         assert np.linalg.norm(after[:3] - before[:3]) <= 0.2 * dt + 1e-12
         assert abs(after[3] - before[3]) <= 0.6 * dt + 1e-12
         assert np.linalg.norm(after[:3] - target[:3]) <= \
@@ -115,7 +115,7 @@ def test_the_smoothed_velocity_changes_within_its_limits_and_never_passes_its_ta
         assert abs(after[3] - target[3]) <= abs(before[3] - target[3]) + 1e-12
     target, _ = steps[-1]
     for _ in range(2000):
-        smoother.step(target, 0.01)
+        smoother.step(0.01, target)
     np.testing.assert_allclose(smoother.value, target, atol=1e-12)
 
 

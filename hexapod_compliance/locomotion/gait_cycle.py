@@ -77,7 +77,7 @@ class VelocitySmoother:
         self.max_accel, self.max_yaw_accel = float(max_accel), float(max_yaw_accel)
         self.value = np.zeros(4)
 
-    def step(self, target, dt):
+    def step(self, dt, target):
         """Move towards ``target`` over ``dt`` (s); return the new velocity."""
         change = np.asarray(target, dtype=float) - self.value
         self.value = self.value + np.r_[limit_speed(change[:3], self.max_accel * dt),
@@ -175,7 +175,7 @@ class GaitCycle:
 
     def follow_operator(self, now, dt):
         """Step the operator's smoothed command towards its fresh ``cmd_vel`` (else zero)."""
-        return self.operator.step(self.commands.fresh(now).get('cmd_vel', np.zeros(4)), dt)
+        return self.operator.step(dt, self.commands.fresh(now).get('cmd_vel', np.zeros(4)))
 
     def body_velocity(self, now):
         """
