@@ -32,10 +32,9 @@ above ``max_force``, contact lost in ``following`` for longer than ``contact_tim
 Held (its operator gone, :meth:`InsertionController.update`'s ``hold``), an insertion makes no
 progress: in ``approach``, ``following`` and ``entry`` the body stands, so the tube keeps the
 contact and the force it has (the legs hold the body where it is); a back-off goes on (away
-from the work, and bounded). Eq. 6's normal term alone would not hold it: on the funnel the
-estimated normal is off the true one by the friction, and the tube slid on along the wall at
-about 5 mm/s (two-host runs). The phases' rules still apply, so contact lost while held aborts
-as it would otherwise.
+from the work, and bounded); eq. 6's normal term alone would let the tube slide on along the
+funnel, its estimated normal being off the true one by the friction. The phases' rules still
+apply, so contact lost while held aborts as it would otherwise.
 
 Travel along the axis comes from the body's measured position when there is one
 (:func:`axial_position`), otherwise from the commanded velocity (dead reckoning).
