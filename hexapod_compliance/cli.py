@@ -245,6 +245,23 @@ def run_compare(arguments):
 def run_report(arguments):
     """Measure bags and/or write the full report of lockstep comparisons, or the xi study."""
     from hexapod_compliance.experiments import report
+    if arguments.results:
+        from hexapod_compliance.experiments.results import TABLES, write_results
+        if arguments.bags or arguments.scenarios or arguments.study or arguments.seeds:
+            print('hexapod-compliance report --results: takes --tables and --seed only',
+                  file=sys.stderr)
+            return 2
+        started = time.monotonic()
+        try:
+            written = write_results(arguments.results, arguments.tables or tuple(TABLES),
+                                    arguments.seed, progress=True,
+                                    command='hexapod-compliance ' + ' '.join(arguments.argv))
+        except (OSError, ValueError) as error:
+            print(f'hexapod-compliance report --results: {error}', file=sys.stderr)
+            return 2
+        print(f'{arguments.results}: {", ".join(written)} written in '
+              f'{time.monotonic() - started:.0f} s')
+        return 0
     if arguments.study == 'xi':
         from hexapod_compliance.experiments.xi_study import write_study
         arguments.seeds = 3 if arguments.seeds is None else arguments.seeds
@@ -399,6 +416,11 @@ def build_parser():
     reporting.add_argument('--seeds', type=int, help='seeds SEED..SEED+N-1 of every run '
                            '(default: 1, and 3 for --study); the findings are judged on their '
                            'ranges')
+    reporting.add_argument('--results', metavar='FILE', help='write the measured tables of '
+                           'docs/results.md (between its report markers) into FILE instead')
+    reporting.add_argument('--tables', nargs='*', choices=('hexapod', 'obstacle', 'insertion'),
+                           help='with --results: these tables only (default: all; about 10 '
+                           'minutes on two cores)')
     reporting.set_defaults(handler=run_report)
     nodes_reference = commands.add_parser(
         'reference', help="write docs/nodes.md from the nodes' own declarations")

@@ -40,6 +40,9 @@ INSERTION_COLUMNS = (
     ('normal_force_rms_error_n', 'F_n rms err [N]', '{:.2f}'),
     ('attitude_fluctuation_deg', 'attitude p-p [deg]', '{:.2f}'))
 """Columns of an insertion's table."""
+FIRST_TITLES = {'offset_y_m': 'hole y [m]', 'offset_z_m': 'hole z [m]',
+                'block_shift_m': 'block shift [m]'}
+"""Headers of the labelling columns that are not a scenario or a controller."""
 """Columns of the tables: metric name, header, format (slip is shown in mm)."""
 
 READINGS = (
@@ -265,10 +268,11 @@ def format_table(records, first=('scenario', 'controller'), columns=None):
     if columns is None:
         columns = INSERTION_COLUMNS if any('inserted' in r for r in records) \
             else METRIC_COLUMNS
-    header = list(first) + [title for _, title, _ in columns]
+    header = [FIRST_TITLES.get(name, name) for name in first] + \
+        [title for _, title, _ in columns]
     lines = ['| ' + ' | '.join(header) + ' |', '|' + '---|' * len(header)]
     for record in records:
-        cells = [str(record.get(name, '')) for name in first]
+        cells = [str(record.get(name, '')).replace('|', '\\|') for name in first]
         for metric, _, form in columns:
             scale = 1000.0 if metric == 'slip_m' else 1.0
             value = record.get(metric)
