@@ -418,7 +418,8 @@ def build_parser():
                            'ranges')
     reporting.add_argument('--results', metavar='FILE', help='write the measured tables of '
                            'docs/results.md (between its report markers) into FILE instead')
-    reporting.add_argument('--tables', nargs='*', choices=('hexapod', 'obstacle', 'insertion'),
+    reporting.add_argument('--tables', nargs='*',
+                           choices=('rig', 'hexapod', 'obstacle', 'insertion'),
                            help='with --results: these tables only (default: all; about 10 '
                            'minutes on two cores)')
     reporting.set_defaults(handler=run_report)

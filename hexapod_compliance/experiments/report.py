@@ -427,6 +427,15 @@ def the_bar(records):
     return checks
 
 
+def findings_table(records):
+    """Return :func:`the_bar` of ``records`` as a Markdown table: finding, measured, met."""
+    lines = ['| finding | measured | met |', '|---|---|---|']
+    for finding, measured, met in the_bar(records):
+        lines.append(f'| {finding} | {measured} | '
+                     f'{"-" if met is None else ("yes" if met else "**no**")} |')
+    return '\n'.join(lines)
+
+
 def write_report(directory, scenarios, duration_scale=1.0, seed=0, progress=False,
                  bag_records=(), readings=True, command='', seeds=1):
     """
@@ -470,10 +479,7 @@ def write_report(directory, scenarios, duration_scale=1.0, seed=0, progress=Fals
                   '(lockstep simulation unless marked as a bag)' +
                   (f', the median [min, max] of seeds {seed}..{seed + seeds - 1}.'
                    if seeds > 1 else ', one seed.'), '']
-    lines += ["## The paper's findings", '', '| finding | measured | met |', '|---|---|---|']
-    for finding, measured, met in the_bar(records):
-        lines.append(f'| {finding} | {measured} | '
-                     f'{"-" if met is None else ("yes" if met else "**no**")} |')
+    lines += ["## The paper's findings", '', findings_table(records)]
     lines += ['', '## Every scenario and controller', '', format_table(records), '']
     if study:
         lines += ['## Readings of the paper (walking on sand)', '',

@@ -4,8 +4,9 @@
 The measured tables of docs/results.md, written by ``hexapod-compliance report --results``.
 
 docs/results.md is prose around tables; each table sits between ``<!-- report: NAME -->`` and
-``<!-- /report: NAME -->`` and is produced here from lockstep runs (:data:`TABLES`): the
-hexapod's controllers on every hexapod scenario, the obstacle study (twenty block positions)
+``<!-- /report: NAME -->`` and is produced here from lockstep runs (:data:`TABLES`): the rig
+paper's findings judged on the runs they need (three seeds), the hexapod's controllers on every
+hexapod scenario, the obstacle study (twenty block positions)
 and the insertion study (six hole offsets, three laws). Everything outside the markers is
 left as it is.
 """
@@ -23,14 +24,32 @@ HEXAPOD_COLUMNS = (
     ('slip_m', 'slip [mm]', '{:.1f}'),
     ('swing_force_peak_n', 'swing F_x peak [N]', '{:.1f}'))
 """The hexapod table's measures: what its bar is about (height, attitude) and what it costs."""
+BAR_RUNS = (('rig_sand', ('open_loop', 'adaptive', 'fuzzy_adaptive')),
+            ('rig_static_sand', ('fuzzy_adaptive',)),
+            ('rig_sand_sensor_disturbance', ('fuzzy_adaptive',)),
+            ('rig_sand_command_disturbance', ('fuzzy_adaptive',)))
+"""The runs the rig paper's findings are judged on (:func:`report.the_bar`)."""
+BAR_SEEDS = 3
+"""Seeds of each of those runs: a finding that compares two controllers holds at every seed."""
 HEXAPOD_SCENARIOS = tuple(name for name in SCENARIOS if name.startswith('hexapod_'))
+
+
+def rig_table(seed=0, progress=False):
+    """Return the rig paper's findings, judged on :data:`BAR_RUNS` over :data:`BAR_SEEDS`."""
+    jobs = [{'name': name, 'controller': controller, 'seed': seed + offset,
+             'progress': progress}
+            for name, controllers in BAR_RUNS for controller in controllers
+            for offset in range(BAR_SEEDS)]
+    records = report.aggregate_seeds(report.run_many(jobs, record_only=True))
+    return report.findings_table(records)
 
 
 def hexapod_table(seed=0, progress=False):
     """Return the table of every hexapod scenario under each of its controllers."""
     jobs = [{'name': name, 'controller': controller, 'seed': seed, 'progress': progress}
             for name in HEXAPOD_SCENARIOS for controller in SCENARIOS[name].controllers]
-    return report.format_table(report.run_many(jobs, record_only=True), columns=HEXAPOD_COLUMNS)
+    records = report.run_many(jobs, record_only=True)
+    return report.format_table(records, columns=HEXAPOD_COLUMNS)
 
 
 def obstacle_table(seed=0, progress=False):
@@ -44,7 +63,8 @@ def insertion_table(seed=0, progress=False):
                                first=('offset_y_m', 'offset_z_m', 'law'))
 
 
-TABLES = {'hexapod': hexapod_table, 'obstacle': obstacle_table, 'insertion': insertion_table}
+TABLES = {'rig': rig_table, 'hexapod': hexapod_table, 'obstacle': obstacle_table,
+          'insertion': insertion_table}
 """Each table of docs/results.md: its marker's name and what writes it."""
 
 
@@ -71,8 +91,10 @@ def write_results(path, names=tuple(TABLES), seed=0, progress=False, command='')
         text = stream.read()
     replace_tables(text, dict.fromkeys(names, ''))         # every block is there: before runs
     made = f'Written by `{command or "hexapod-compliance report --results"}` on ' \
-        f'{time.strftime("%Y-%m-%d")} (lockstep, seed {seed}).\n\n'
-    tables = {name: made + TABLES[name](seed=seed, progress=progress) for name in names}
+        f'{time.strftime("%Y-%m-%d")}'
+    seeds = {'rig': f'seeds {seed}..{seed + BAR_SEEDS - 1}'}
+    tables = {name: f'{made} (lockstep, {seeds.get(name, f"seed {seed}")}).\n\n' +
+              TABLES[name](seed=seed, progress=progress) for name in names}
     with open(path, 'w', encoding='utf-8') as stream:
         stream.write(replace_tables(text, tables))
     return list(tables)
