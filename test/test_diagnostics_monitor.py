@@ -73,3 +73,31 @@ def test_a_node_that_stops_reporting_is_shown_stale_and_ok_when_it_is_back():
                        for s in probe.latest['/diagnostics'].status)
     finally:
         graph.close()
+
+
+def test_a_node_that_goes_silent_is_reported_at_once_not_at_the_next_report(slow_reports):
+    """With periodic reports once a minute, STALE still shows right after stale_after_s."""
+    import time
+    from hexapod_compliance.nodes.diagnostics_monitor import CHECK_PERIOD_S
+    monitor = DiagnosticsMonitorNode(parameter_overrides=[Parameter('stale_after_s', value=0.5)])
+    probe = Probe('monitor_probe')
+    stale = []
+    probe.node.create_subscription(
+        DiagnosticArray, '/diagnostics', lambda a: stale.extend(
+            time.monotonic() for s in a.status if s.name == STATUS and s.level == b'\x03'), 100)
+    publisher = probe.node.create_publisher(DiagnosticArray, '/diagnostics', 10)
+    graph = Graph(monitor, probe.node)
+    try:
+        assert graph.spin_until(lambda: publisher.get_subscription_count() > 0, 5.0)
+        sent = []
+
+        def report():
+            publisher.publish(DiagnosticArray(status=[
+                diagnostic_status(0, 'fake_node: item', 'ok', 'x', {})]))
+            sent.append(time.monotonic())
+        graph.spin_until(lambda: False, 0.5, every=report, period=0.1)
+        assert graph.spin_until(lambda: bool(stale), 3.0), 'never reported STALE'
+        late = stale[0] - sent[-1]
+        assert 0.5 <= late < 0.5 + CHECK_PERIOD_S + 0.25, late
+    finally:
+        graph.close()

@@ -8,7 +8,10 @@ named ``<node>: <item>``. A node killed outright says nothing, and a node whose 
 consumes (the bag recorder) is missed by nobody: this node hears every report and, once a node
 was heard, publishes ``diagnostics_monitor: <node>`` on ``/diagnostics`` with level STALE (3)
 when it has been silent for more than ``stale_after_s``, OK while it reports (what a
-diagnostic aggregator's stale items show). Wall (steady) time throughout, as the reports.
+diagnostic aggregator's stale items show). The silences are checked every
+:data:`CHECK_PERIOD_S`, and a node that has just gone silent is reported at once, not at the
+next periodic report: so a node killed shows within ``stale_after_s`` and a check of its last
+report. Wall (steady) time throughout, as the reports.
 """
 
 import time
@@ -20,8 +23,11 @@ from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import diagnostic_status, diagnostics_timer
 from hexapod_compliance.nodes.parameters import declare, ParameterLog, ParameterSpec
 from hexapod_compliance.nodes.runner import run
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
+CHECK_PERIOD_S = 0.1
+"""How often the silences are checked (s, wall): a node gone is reported within this of it."""
 STALE = DiagnosticStatus.STALE[0]
 """The STALE level (3) as the int ``messages.diagnostic_status`` takes."""
 TUNABLE = [
@@ -53,6 +59,8 @@ class DiagnosticsMonitorNode(Node):
         self.diagnostics_publisher = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS,
                                                            topics.STATE_QOS)
         diagnostics_timer(self, self._publish_diagnostics)
+        self.create_timer(CHECK_PERIOD_S, self._check_silences,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _apply(self, changes):
         self.values.update(changes)
@@ -63,6 +71,11 @@ class DiagnosticsMonitorNode(Node):
         for name in {reporter(status.name) for status in array.status}:
             if name != self.NAME:
                 self.watch.heard(name, now)
+
+    def _check_silences(self):
+        """Report at once when a node has gone silent since the last report."""
+        if set(self.watch.silent(time.monotonic())) - self.stale:
+            self._publish_diagnostics()
 
     def _publish_diagnostics(self):
         now = time.monotonic()
