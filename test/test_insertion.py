@@ -314,11 +314,16 @@ def test_a_held_insertion_stands_in_every_phase_and_a_back_off_goes_on(parameter
     np.testing.assert_allclose(backing.velocity, -parameters.backoff_speed_mps * AXIAL)
 
 
-def test_contact_lost_while_held_on_the_funnel_still_aborts():
+def test_a_held_insertion_waits_without_contact_and_a_force_too_high_still_aborts():
     p = InsertionParameters()
     controller = InsertionController(p)
     controller.start()
     controller.update(0.01, funnel_like(0.02), 0.02)
     statuses = [controller.update(0.01, np.zeros(3), 0.02, hold=True)
-                for _ in range(int(p.contact_timeout_s / 0.01) + 5)]
-    assert statuses[-1].phase is Phase.BACKING_OFF and 'contact lost' in controller.reason
+                for _ in range(int(3 * p.contact_timeout_s / 0.01))]
+    assert all(s.phase is Phase.FOLLOWING for s in statuses), 'held: the clock stands'
+    back = controller.update(0.01, np.zeros(3), 0.02)
+    assert back.phase is Phase.FOLLOWING and np.dot(back.velocity, -back.normal) > 0.0, \
+        'its operator back, it presses on towards the funnel'
+    controller.update(0.01, (p.max_force_n + 1.0) * -AXIAL, 0.02, hold=True)
+    assert controller.phase is Phase.BACKING_OFF and 'above' in controller.reason

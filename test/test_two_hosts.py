@@ -80,7 +80,7 @@ while not stop:
     if time.monotonic() - written > 0.3 and clock[0] is not None:
         phase = record['phases'][-1][2] if record['phases'] else ''
         json.dump({'sim': clock[0], 'phase': phase, 'commands': len(record['commands']),
-                   'operator': operator[0]},
+                   'operator': operator[0], 'y': record['body'][-1][3]},
                   open(sys.argv[2] + '.tmp', 'w'))
         import os
         os.replace(sys.argv[2] + '.tmp', sys.argv[2])
@@ -122,6 +122,29 @@ class Operator:
         while time.monotonic() < end:
             self.press(key)
             time.sleep(KEY_PERIOD_S)
+
+
+def back_across(operator, state, start_y, within_m=0.015):
+    """
+    Drive the body back across the funnel's axis to where it started; return how far it was.
+
+    The faults' driving leaves it some centimetres off, more or less from run to run; the
+    insertion then starts where the scenario puts it (a tube 5 cm further off meets the plate).
+    """
+    time.sleep(1.0)                                  # the last nudge ends, the body settles
+    offset = robot_state(state)['y'] - start_y
+    first = offset
+    deadline = time.monotonic() + 60.0
+    while abs(offset) > within_m and time.monotonic() < deadline:
+        key = 'd' if offset > 0 else 'a'
+        if abs(offset) > 3 * within_m:
+            operator.hold(key, (abs(offset) - within_m) / (0.75 * SPEED_MPS))
+        else:
+            operator.press(key)                      # one nudge: 0.5 s, under 10 mm
+        time.sleep(1.0)
+        offset = robot_state(state)['y'] - start_y
+    assert abs(offset) <= within_m, f'the body stayed {offset * 1000:.0f} mm off its start'
+    return first
 
 
 def wait_for(predicate, timeout, what):
@@ -198,6 +221,14 @@ class Timeline:
         return [c for c in self.record['commands']
                 if c[1] is not None and math.hypot(c[2], c[3]) > 0.0]
 
+    def operator_back(self, since):
+        """Return ``[sim]`` of the first report of the operator present after it was gone."""
+        gone = [s[0] for s in self.record['statuses']
+                if s[2] == 'gait_generator: operator' and s[3] == 1 and s[0] >= since]
+        back = [s[1] for s in self.record['statuses'] if s[2] == 'gait_generator: operator'
+                and s[3] == 0 and gone and s[0] > gone[0]]
+        return back[:1]
+
     def statuses(self, name, begin, end):
         """Return the statuses ``name`` that arrived in ``[begin, end]`` (wall)."""
         return [s for s in self.record['statuses'] if s[2] == name and begin <= s[0] <= end]
@@ -228,6 +259,8 @@ class Fault:
         """Return the fault's figures from the robot's record (simulated seconds)."""
         body = timeline.body
         begin, end = timeline.sim(self.begin), timeline.sim(self.end)
+        if not self.driving:                # held until the robot hears its operator again
+            end = min([end] + timeline.operator_back(self.begin))
         moving = timeline.moving_commands()
         # The body's last command: the operator's last one, or the station's end (killed).
         last = max((c[1] for c in moving if c[0] <= self.end), default=math.nan) \
@@ -313,8 +346,9 @@ def test_the_station_drives_across_the_link_and_the_robot_stays_safe_through_its
         open(tmp_path / 'recorder.log', 'w'))
     operator = Operator(hosts, tmp_path, 'teleop')
     wait_for(lambda: robot_state(state).get('phase') == 'idle', 90.0, 'the robot graph')
-    wait_for(lambda: (operator.press('a') or True) and robot_state(state).get('commands', 0) > 5,
+    wait_for(lambda: (operator.press(' ') or True) and robot_state(state).get('commands', 0) > 5,
              60.0, "the station's /cmd_vel on the robot")
+    start_y = robot_state(state)['y']
     faults = []
 
     def fault(name, key, inject, resume_s=4.0):
@@ -348,6 +382,7 @@ def test_the_station_drives_across_the_link_and_the_robot_stays_safe_through_its
     fault('flapping: 1 s down, 1 s up, 10 s', 'd', flap)
     fault('throttled: tbf 64 kbit/s, 400 ms queue, 10 s', 'a', throttle)
     operator.press(' ')
+    back_from = back_across(operator, state, start_y)
     operator.press('i')                                            # start the insertion
     wait_for(lambda: robot_state(state).get('phase') == 'following', 60.0,
              'the insertion on the funnel')
@@ -387,6 +422,8 @@ def test_the_station_drives_across_the_link_and_the_robot_stays_safe_through_its
     gaps = station_gaps(tmp_path / 'station_bag')
     write_figures(rows, Path(__file__).parents[1] / 'test-results' / 'two_hosts.md', [
         f'the new teleop heard on the robot {rediscovered_s:.1f} s after it was started',
+        f'the body driven back across the axis before the insertion from {back_from * 1000:.0f} '
+        'mm off its start',
         f"the robot's /body/odom on the robot: longest silence {robot_silence_s:.3f} s (wall)",
         "gaps in the station's bag: " + ', '.join(f'{topic} {length:.2f} s'
                                                   for topic, length in gaps)])

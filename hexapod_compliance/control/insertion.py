@@ -33,8 +33,10 @@ Held (its operator gone, :meth:`InsertionController.update`'s ``hold``), an inse
 progress: in ``approach``, ``following`` and ``entry`` the body stands, so the tube keeps the
 contact and the force it has (the legs hold the body where it is); a back-off goes on (away
 from the work, and bounded); eq. 6's normal term alone would let the tube slide on along the
-funnel, its estimated normal being off the true one by the friction. The phases' rules still
-apply, so contact lost while held aborts as it would otherwise.
+funnel, its estimated normal being off the true one by the friction. The insertion's clock
+stands too: no phase changes and no contact-lost abort while held (the compliant legs let the
+body ease off the funnel; once its operator is back the law presses it on again), but a force
+above ``max_force`` still aborts.
 
 Travel along the axis comes from the body's measured position when there is one
 (:func:`axial_position`), otherwise from the commanded velocity (dead reckoning).
@@ -266,9 +268,13 @@ class InsertionController:
         if in_contact:
             self.normal = self._normal(f, magnitude)
             self._since_contact = 0.0
-        else:
+        elif not hold:
             self._since_contact += dt
-        self._advance_phase(dt, f, magnitude, in_contact)
+        if hold:
+            if self.phase.inserting and magnitude > p.max_force_n:
+                self.abort(f'force {magnitude:.1f} N above {p.max_force_n:g} N')
+        else:
+            self._advance_phase(dt, f, magnitude, in_contact)
         velocity = limit_speed(self._velocity(f, in_contact, hold), p.max_speed_mps)
         self._last_velocity = velocity
         return InsertionStatus(self.phase, velocity, self.normal.copy(),
