@@ -6,7 +6,7 @@ Each parameter's bounds, stated once: on the core's dataclass field, read by the
 A core parameter set (a frozen dataclass) declares ``name: float = bounded(default, low, high)``;
 its ``validated()`` calls :func:`check_bounds`, and a node's parameter declaration takes the
 same default and range from the field (``ParameterSpec.of``), which rclpy enforces on set.
-No ROS here.
+It derives from :class:`ParameterSet` to be built from a node's parameter mapping. No ROS here.
 """
 
 from dataclasses import field, fields, MISSING
@@ -24,6 +24,30 @@ def bounds_of(cls, name):
     if 'bounds' not in item.metadata or item.default is MISSING:
         raise KeyError(f'{cls.__name__}.{name} has no bounds')
     return (item.default, *item.metadata['bounds'])
+
+
+class ParameterSet:
+    """A dataclass built from a parameter mapping: ``cls.from_mapping(values)``."""
+
+    @classmethod
+    def from_mapping(cls, values):
+        """
+        Return ``cls`` of the entries of ``values`` that name its fields; other keys are ignored.
+
+        A float field takes ``float(value)`` and a tuple field a tuple of floats, since a
+        parameter file may write ``10000`` for 10000.0 and a list for a vector.
+        """
+        kinds = {item.name: item.type for item in fields(cls)}
+        return cls(**{name: _as_field(kinds[name], value)
+                      for name, value in values.items() if name in kinds})
+
+
+def _as_field(kind, value):
+    if kind is float:
+        return float(value)
+    if kind is tuple:
+        return tuple(float(item) for item in value)
+    return value
 
 
 def check_bounds(instance):

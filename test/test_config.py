@@ -93,3 +93,30 @@ def test_the_force_filters_ranges_are_its_cores_bounds():
     assert len(bounded) == len(FootForceSettings.__dataclass_fields__)
     for name, spec in bounded.items():
         assert (spec.default, spec.low, spec.high) == bounds_of(FootForceSettings, name), name
+
+
+def parameter_sets():
+    from hexapod_compliance.control.force_tracking import ForceTrackingConfig
+    from hexapod_compliance.control.insertion import InsertionParameters
+    from hexapod_compliance.locomotion.gait import GaitParameters
+    from hexapod_compliance.sensing.foot_force import FootForceSettings
+    return [ForceTrackingConfig, InsertionParameters, GaitParameters, FootForceSettings]
+
+
+@pytest.mark.parametrize('kind', parameter_sets(), ids=lambda kind: kind.__name__)
+def test_a_parameter_set_takes_its_fields_from_a_node_mapping(kind):
+    """As a parameter file writes them: ints for floats and lists for vectors, other keys too."""
+    from dataclasses import fields
+    defaults = kind()
+    mapping = {'legs': ['front'], 'use_sim_time': True}
+    for item in fields(kind):
+        value = getattr(defaults, item.name)
+        if item.type is float and float(value).is_integer():
+            value = int(value)
+        elif item.type is tuple:
+            value = list(value)
+        mapping[item.name] = value
+    built = kind.from_mapping(mapping)
+    assert built == defaults
+    for item in fields(kind):
+        assert type(getattr(built, item.name)) is type(getattr(defaults, item.name)), item.name

@@ -42,10 +42,10 @@ therefore start at or above the stiffest ground the foot will meet
 (:attr:`ForceTrackingConfig.k_e0`).
 """
 
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 import math
 
-from hexapod_compliance.bounds import bounded, check_bounds
+from hexapod_compliance.bounds import bounded, check_bounds, ParameterSet
 from hexapod_compliance.control.active_compliance import compliance_reference
 from hexapod_compliance.control.adaptive import ESTIMATOR_STEPS, GroundEstimator
 from hexapod_compliance.control.contact_stiffness import PRESSING, SecantStiffness, UNLOADING
@@ -71,7 +71,7 @@ waited for that foot for ever (a fault campaign failure)."""
 
 
 @dataclass(frozen=True)
-class ForceTrackingConfig:
+class ForceTrackingConfig(ParameterSet):
     """
     Gains of one leg's force tracking, SI units (rig paper Table 3 by default).
 
@@ -150,20 +150,6 @@ class ForceTrackingConfig:
             raise ValueError(
                 f'x_e_min = {self.x_e_min} m must be below x_e_max = {self.x_e_max} m')
         return self
-
-    @classmethod
-    def from_mapping(cls, values):
-        """
-        Build from a mapping such as a parameter file's ``ros__parameters``.
-
-        Keys that are not gains of this controller are ignored.
-        """
-        names = {field.name for field in fields(cls)}
-        kwargs = {}
-        for key, value in values.items():
-            if key in names:
-                kwargs[key] = value if isinstance(value, str) else float(value)
-        return cls(**kwargs).validated()
 
 
 class ForceTrackingController:

@@ -42,11 +42,11 @@ Travel along the axis comes from the body's measured position when there is one
 (:func:`axial_position`), otherwise from the commanded velocity (dead reckoning).
 """
 
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 import enum
 import math
 
-from hexapod_compliance.bounds import bounded, check_bounds
+from hexapod_compliance.bounds import bounded, check_bounds, ParameterSet
 from hexapod_compliance.control.accommodation import Accommodation, limit_speed
 from hexapod_compliance.frames import roll_pitch_yaw, rotation_matrix, TOOL_AXIS
 import numpy as np
@@ -83,7 +83,7 @@ class Phase(enum.Enum):
 
 
 @dataclass(frozen=True)
-class InsertionParameters:
+class InsertionParameters(ParameterSet):
     """Constants of the insertion, SI units."""
 
     law: str = 'normal_tangent'
@@ -124,16 +124,6 @@ class InsertionParameters:
                              f'max_force_n ({self.max_force_n})')
         Accommodation(self.gains, self.programmed_force, self.max_speed_mps)
         return self
-
-    @classmethod
-    def from_mapping(cls, values):
-        """Build from a mapping such as ``body_accommodation``'s parameters (others ignored)."""
-        names = {item.name for item in fields(cls)}
-        chosen = {k: v for k, v in values.items() if k in names}
-        for name in ('gains', 'programmed_force'):
-            if name in chosen:
-                chosen[name] = tuple(float(v) for v in chosen[name])
-        return cls(**chosen)
 
 
 def unit(vector):

@@ -116,7 +116,7 @@ class LockstepExperiment:
                                    if name in driver_values})
         chain = FootForceSettings.from_mapping(filter_values).validated()
         self.filters = {leg: chain.chain() for leg in self.legs}
-        config = ForceTrackingConfig.from_mapping(control_values)
+        config = ForceTrackingConfig.from_mapping(control_values).validated()
         self.cycles = {leg: LegCycle(LegController(self.geometry.leg(leg), config), control_values)
                        for leg in self.legs}
         self.gait = GaitGenerator(self.geometry, GaitParameters.from_mapping(gait_values))

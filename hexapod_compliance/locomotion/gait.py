@@ -32,7 +32,7 @@ comes down to it on the other feet (within ``max_height_offset``).
 from dataclasses import dataclass, field, replace
 import math
 
-from hexapod_compliance.bounds import bounded, check_bounds
+from hexapod_compliance.bounds import bounded, check_bounds, ParameterSet
 from hexapod_compliance.control.accommodation import limit_speed
 from hexapod_compliance.control.force_distribution import support_margin
 from hexapod_compliance.frames import level_rotation
@@ -64,7 +64,7 @@ in the air: it searches down for the ground (:meth:`GaitGenerator.adopt_feet`)."
 
 
 @dataclass(frozen=True)
-class GaitParameters:
+class GaitParameters(ParameterSet):
     """Gait timing and geometry, SI units (rig paper: 0.15 m, 0.2 m, 0.75, 8 s)."""
 
     gait: str = 'rig'
@@ -94,11 +94,6 @@ class GaitParameters:
     max_sinkage_m: float = bounded(0.0, 0.0, 0.1)
     max_height_offset_m: float = bounded(0.03, 0.0, 0.1)
     heading_gain_per_s: float = bounded(0.0, 0.0, 10.0)
-
-    @classmethod
-    def from_mapping(cls, values):
-        """Build from a mapping such as ``gait_generator``'s parameters; other keys are ignored."""
-        return cls(**{k: v for k, v in values.items() if k in GAIT_FIELDS})
 
     def validated(self, legs):
         """

@@ -105,7 +105,7 @@ class ImpedanceControllerNode(Node):
         geometry = geometry_for(settings['robot'])
         self.legs = declare_legs(self, geometry)
         self.values = declare(self, TUNABLE)
-        config = ForceTrackingConfig.from_mapping(self.values)
+        config = ForceTrackingConfig.from_mapping(self.values).validated()
         self.cycles = {leg: LegCycle(LegController(geometry.leg(leg), config), self.values)
                        for leg in self.legs}
         self.rejoin = RejoinWatch(self)
@@ -139,7 +139,7 @@ class ImpedanceControllerNode(Node):
     @staticmethod
     def check_values(values, robot):
         """Raise ValueError when the tunable ``values`` make no valid force tracking."""
-        ForceTrackingConfig.from_mapping(values)
+        ForceTrackingConfig.from_mapping(values).validated()
 
     def _check(self, changes):
         self.check_values({**self.values, **changes}, None)

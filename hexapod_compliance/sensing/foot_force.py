@@ -12,9 +12,9 @@ last filtered value, so the output does not jump. :class:`FootForceSettings` sta
 setting's bounds once (the ``force_filter`` node's parameter ranges are read from it).
 """
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
-from hexapod_compliance.bounds import bounded, check_bounds
+from hexapod_compliance.bounds import bounded, check_bounds, ParameterSet
 from hexapod_compliance.sensing.contact import ContactDetector
 from hexapod_compliance.sensing.filters import ButterworthLowpass
 from hexapod_compliance.sensing.guard import SampleGuard
@@ -23,7 +23,7 @@ CHANNELS = 6
 
 
 @dataclass(frozen=True)
-class FootForceSettings:
+class FootForceSettings(ParameterSet):
     """The settings of a foot's sensing chain, SI units, each with its bounds."""
 
     sample_rate_hz: float = bounded(100.0, 1.0, 10000.0)
@@ -35,12 +35,6 @@ class FootForceSettings:
     jump_threshold_n: float = bounded(20.0, 0.1, 10000.0)
     frozen_after_s: float = bounded(0.2, 0.0, 60.0)
     """The very same non-zero sample for this long is a frozen sensor (0: not watched)."""
-
-    @classmethod
-    def from_mapping(cls, values):
-        """Build from a mapping such as ``force_filter``'s parameters (others ignored)."""
-        names = {item.name for item in fields(cls)}
-        return cls(**{k: v for k, v in values.items() if k in names})
 
     @property
     def frozen_samples(self):
