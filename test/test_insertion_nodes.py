@@ -177,3 +177,35 @@ def test_the_speed_limit_holds_whatever_the_force():
         assert np.linalg.norm(rig.velocity()) <= 0.004 + 1e-9
     finally:
         rig.close()
+
+
+def test_a_pause_of_the_tool_force_holds_the_insertion_and_a_longer_one_aborts_it():
+    """Stale (older than force_timeout_s): the body stands; older than force_lost_s: abort."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    rig = InsertionRig(force_timeout_s=0.1, force_lost_s=1.5)
+    try:
+        rig.probe.subscribe(DiagnosticArray, '/diagnostics')
+
+        def insertion():
+            status = rig.probe.diagnostics().get('body_accommodation: insertion')
+            return status.message if status is not None else ''
+        assert rig.call(rig.start).success
+        rig.force = (-2.0, 3.0, 0.0)                            # on the funnel, below F_p
+        assert rig.until_phase('following')
+        assert rig.velocity()[0] > 0.0, 'sliding on towards the hole'
+        assert rig.graph.spin_until(lambda: not np.any(rig.velocity()), 1.0)   # no force: held
+        assert rig.graph.spin_until(lambda: 'held, the tool force is' in insertion(), 1.2)
+        assert rig.probe.latest['/insertion/phase'].data == 'following'
+        assert rig.graph.spin_until(lambda: rig.velocity()[0] > 0.0, 1.0, every=rig.publish)
+        assert rig.probe.latest['/insertion/phase'].data == 'following'   # went on
+        assert rig.graph.spin_until(
+            lambda: rig.probe.latest['/insertion/phase'].data == 'backing_off', 4.0)
+        assert 'stale' in rig.node.insertion.reason
+    finally:
+        rig.close()
+
+
+def test_force_lost_s_must_exceed_force_timeout_s(rig):
+    refused = rig.node.set_parameters([Parameter('force_lost_s', value=0.1)])
+    assert not refused[0].successful and 'force_timeout_s' in refused[0].reason
+    assert rig.node.values['force_lost_s'] == 1.0

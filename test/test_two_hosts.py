@@ -158,8 +158,8 @@ def start_insertion(operator, state, attempts=2):
     Start the insertion from the teleop and wait until the tube slides on the funnel.
 
     Return the reasons of the attempts that aborted before it did: the robot's own graph on
-    two cores shared with the station can miss its tool force for 0.2 s and abort (docs/
-    decisions.md, the insertion through the grouped graph), which is not the link's doing.
+    two cores shared with the station has missed its tool force for longer than it holds an
+    insertion (docs/faults.md), which is not the link's doing.
     """
     aborted = []
     for _ in range(attempts):

@@ -10,13 +10,15 @@
 (:class:`~hexapod_compliance.control.insertion.InsertionController`) on ``/tool/wrench``, with
 the law ``law`` (``normal_tangent``: eq. 6; ``linear``: eq. 5) selectable at run time. It moves
 the body only between ``/insertion/start`` and its end (done, or aborted by
-``/insertion/abort``, a force above ``max_force_n``, lost contact or a stale tool force); its
-travel along the tube's axis comes from ``/body/odom`` when that is fresh, otherwise from the
-velocity it commanded. While the operator is gone (``/operator/heartbeat`` heard, then
-silent for ``operator_timeout_s``: the station stopped, or its link is down) an insertion is
-held: the body stands where it is, keeping its contact; a back-off goes on
-(:class:`~hexapod_compliance.control.insertion.InsertionController`); it resumes when the
-heartbeat returns. Publishes its phase on ``/insertion/phase`` and ``/insertion/state``
+``/insertion/abort``, a force above ``max_force_n``, lost contact or a tool force older than
+``force_lost_s``); its travel along the tube's axis comes from ``/body/odom`` when that is
+fresh, otherwise from the velocity it commanded. An insertion is held while its tool force is
+older than ``force_timeout_s`` (a sensor pause, or a graph that fell behind on a loaded
+machine), and while the operator is gone (``/operator/heartbeat`` heard, then silent for
+``operator_timeout_s``: the station stopped, or its link is down): the body stands where it
+is, keeping its contact; a back-off goes on
+(:class:`~hexapod_compliance.control.insertion.InsertionController`); it resumes when the force
+or the heartbeat returns. Publishes its phase on ``/insertion/phase`` and ``/insertion/state``
 (F_n, contact, F_p, phase: what an insertion is judged on from a bag) every cycle, and every
 0.25 s on ``/diagnostics`` (WARN once aborted).
 
@@ -62,7 +64,9 @@ TUNABLE = [
     ParameterSpec.of(InsertionParameters, 'max_speed_mps', 'Limit of the accommodation speed, '
                      'm/s'),
     ParameterSpec('force_timeout_s', 0.2, 'Force older than this: zero velocity (an insertion '
-                  'aborts)', 0.01, 10.0),
+                  'is held)', 0.01, 10.0),
+    ParameterSpec('force_lost_s', 1.0, 'Tool force older than this aborts a running '
+                  'insertion (above force_timeout_s)', 0.02, 60.0),
     ParameterSpec('operator_timeout_s', OPERATOR_TIMEOUT_S, 'The operator is gone when its '
                   'heartbeat, once heard, is older than this: an insertion holds, s', 0.05,
                   60.0),
@@ -157,6 +161,10 @@ class BodyAccommodationNode(Node):
         """Raise ValueError when the tunable ``values`` make no valid accommodation."""
         Accommodation(values['gains'], values['programmed_force'], values['max_speed_mps'])
         InsertionParameters.from_mapping(values).validated()
+        if values['force_lost_s'] <= values['force_timeout_s']:
+            raise ValueError(f"force_lost_s ({values['force_lost_s']} s) must exceed "
+                             f"force_timeout_s ({values['force_timeout_s']} s): a stale force "
+                             'holds an insertion before a lost one aborts it')
 
     def _check(self, changes):
         self.check_values({**self.values, **changes}, None)
@@ -195,6 +203,10 @@ class BodyAccommodationNode(Node):
         if np.all(np.isfinite(position)) and np.all(np.isfinite(quaternion)):
             self.odom = (node_seconds(self), axial_position(position, quaternion))
 
+    def _tool_force_age(self, seconds):
+        """Return how old the last good tool force is (s); infinite before the first."""
+        return seconds - self.forces['tool'][0] if 'tool' in self.forces else float('inf')
+
     def _fresh_forces(self, seconds):
         return [force for stamp, force in self.forces.values()
                 if is_fresh(stamp, seconds, self.values['force_timeout_s'])]
@@ -232,14 +244,16 @@ class BodyAccommodationNode(Node):
                 else np.zeros(3)
         if not self.insertion.phase.active:
             return np.zeros(3)
-        if not fresh and self.insertion.abort('the tool force is stale'):
+        stale_s = self._tool_force_age(seconds) if not fresh else None
+        if stale_s is not None and stale_s >= self.values['force_lost_s'] and \
+                self.insertion.abort(f'the tool force is stale ({stale_s:.1f} s old)'):
             self.get_logger().warning(f'insertion aborted: {self.insertion.reason}')
         position = self.odom[1] if self.odom is not None and \
             is_fresh(self.odom[0], seconds, ODOM_TIMEOUT_S) else None
         phase = self.insertion.phase
-        held = self.operator.silent_for('operator', seconds) is not None
-        self.status = self.insertion.update(self.dt, fresh[0] if fresh else np.zeros(3),
-                                            position, hold=held)
+        held = stale_s is not None or self.operator.silent_for('operator', seconds) is not None
+        known = fresh[0] if fresh else self.forces.get('tool', (None, np.zeros(3)))[1]
+        self.status = self.insertion.update(self.dt, known, position, hold=held)
         if self.status.phase is not phase and self.status.phase is not Phase.BACKING_OFF:
             self.get_logger().info(f'insertion: {self.status.phase.value} '
                                    f'({self.status.reason})')
@@ -269,10 +283,15 @@ class BodyAccommodationNode(Node):
         if self.tool:
             phase = self.insertion.phase
             message = f'{phase.value}: {self.insertion.reason}'
-            gone = self.operator.silent_for('operator', node_seconds(self))
+            seconds = node_seconds(self)
+            gone = self.operator.silent_for('operator', seconds)
+            stale_s = None if self._fresh_forces(seconds) else self._tool_force_age(seconds)
             if gone is not None and phase.inserting:
                 message += f'; held, the operator is gone (no heartbeat for {gone:.1f} s)'
-            level = 1 if phase in (Phase.BACKING_OFF, Phase.ABORTED) or gone is not None else 0
+            if stale_s is not None and phase.inserting:
+                message += f'; held, the tool force is {stale_s:.2f} s old'
+            level = 1 if phase in (Phase.BACKING_OFF, Phase.ABORTED) or gone is not None or \
+                (stale_s is not None and phase.inserting) else 0
             normal_force = self.status.normal_force if self.status is not None else 0.0
             array.status.append(diagnostic_status(
                 level, 'body_accommodation: insertion', message, 'tool',
