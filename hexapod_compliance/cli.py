@@ -77,6 +77,7 @@ def run_bench(_arguments):
     """Print the benchmarks, measured side by side in one run."""
     from hexapod_compliance.experiments import bench
     print(bench.format_bench(bench.bench_fuzzy(), bench.bench_force_tracking()))
+    print(bench.format_force_distribution(bench.bench_force_distribution()))
     print(bench.format_lockstep_bench([bench.bench_lockstep('rig_sand'),
                                        bench.bench_lockstep('hexapod_flat')]))
     simulations = {robot: bench.bench_simulation(robot) for robot in ('rig', 'hexapod')}

@@ -6,11 +6,17 @@ import os
 import random
 
 from hexapod_compliance.dds_environment import keep_dds_local
+from hypothesis import settings
 import pytest
 
 # Before anything imports rclpy: keep DDS discovery on this machine and apart from parallel runs.
 keep_dds_local()
 os.environ.setdefault('ROS_DOMAIN_ID', str(random.Random(os.getpid()).randint(1, 100)))
+
+# No time limit per example: on a shared, noisy machine an example's time says nothing of the
+# code (a speed claim is a benchmark, not a test).
+settings.register_profile('untimed', deadline=None)
+settings.load_profile('untimed')
 
 
 def fresh_ros_domain():

@@ -122,6 +122,44 @@ def test_no_force_ever_leaves_its_cone_or_limit(support, weights, f_x, f_y, f_z,
         assert np.max(np.abs(result.residual)) < 0.05
 
 
+def weighted_least_norm(positions, weights, force, moment):
+    """Return the equality-constrained answer ``f = W A^T (A W A^T)^-1 (F, M)``, no bounds."""
+    legs = list(weights)
+    rows = np.zeros((6, 3 * len(legs)))
+    for i, leg in enumerate(legs):
+        x, y, z = positions[leg]
+        rows[:3, 3 * i:3 * i + 3] = np.eye(3)
+        rows[3:, 3 * i:3 * i + 3] = [[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]]
+    spread = rows * np.repeat([weights[leg] for leg in legs], 3)
+    forces = spread.T @ np.linalg.solve(spread @ rows.T, np.r_[force, moment])
+    return {leg: forces[3 * i:3 * i + 3] for i, leg in enumerate(legs)}
+
+
+@settings(max_examples=60)
+@given(st.lists(st.floats(0.2, 1.0), min_size=6, max_size=6),
+       st.floats(-0.5, 0.5), st.floats(-0.5, 0.5), st.floats(-1.0, 1.0), st.floats(-1.0, 1.0))
+def test_inside_the_cones_the_answer_is_the_weighted_least_norm_one(weights, m_x, m_y,
+                                                                    f_x, f_y):
+    """A wrench the cones hold with room: the textbook answer, to a micronewton."""
+    weights = dict(zip(GEOMETRY.leg_names, weights))
+    force, moment = np.array([f_x, f_y, 48.3]), np.array([m_x, m_y, 0.0])
+    expected = weighted_least_norm(FEET, weights, force, moment)
+    assert all(inside_cone(f, 0.4) and 0.0 < f[2] < 40.0 for f in expected.values())
+    result = ForceDistribution(0.5, 40.0).solve(FEET, weights, force, moment)
+    assert result.balanced
+    for leg in weights:
+        assert result.forces[leg] == pytest.approx(expected[leg], abs=1e-6)
+
+
+def test_a_wrench_one_cone_can_hold_is_held_whole():
+    """One foot asked for a force inside its pyramid: all of it (BVLS once stopped 1.1 N short)."""
+    force = np.array([8.494, 3.678, 34.93])
+    result = ForceDistribution(0.5, 60.0, balance_moments=False).solve(
+        FEET, {'lf': 0.44}, force, min_normal={'lf': 0.85})
+    assert result.balanced
+    assert result.forces['lf'] == pytest.approx(force, abs=1e-6)
+
+
 def test_a_poor_support_polygon_degrades_to_the_nearest_balance():
     """Two feet on one side cannot hold the body's weight at the centre: say so, stay in cones."""
     feet = {leg: FEET[leg] for leg in ('lf', 'lr')}

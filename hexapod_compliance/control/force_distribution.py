@@ -18,6 +18,10 @@ lambda_ik <= (f_max - f_min_i) / 4``. Every such force lies in the cone
 (``|f_x| + |f_y| <= mu (f_z - f_min_i)``) and below ``f_max`` (a vertical one reaches it): a
 conservative inner set (a leg's least force adds no friction), in which the problem becomes a
 bounded least-squares one (scipy's BVLS) with the balance as a heavily weighted penalty.
+Its unbounded minimiser has a closed form, ``f = W A^T (A W A^T + I / B^2)^-1 (F, M)`` (``A``
+the balance rows, ``B`` their weight, ``W`` the weights): when that answer balances the wrench
+and lies in the inner set, as it does in steady walking, it is the bounded one too and BVLS is
+not called.
 When the wrench can be balanced the residual is negligible; when it cannot (too few legs, the
 centre of mass outside the support polygon, a force limit) the answer is the nearest balance
 the cones allow, with ``balanced`` False and the unbalanced wrench in ``residual``: never a
@@ -176,42 +180,61 @@ class ForceDistribution:
                                 margin)
         floors = np.array([min(max(min_normal.get(leg, 0.0), 0.0), self.max_normal_force)
                            for leg in legs])
-        rows = self._balance_rows(legs, positions)          # (6, 3n) maps forces to the wrench
-        target = np.r_[force, moment / MOMENT_LENGTH]
-        if not self.balance_moments:
-            rows, target = rows[:3], target[:3]
+        stacked = np.array([positions[leg] for leg in legs], dtype=float)
+        wrench_rows = self._balance_rows(stacked)           # (6, 3n) maps forces to the wrench
+        wanted = np.concatenate([force, moment / MOMENT_LENGTH])
+        rows, target = (wrench_rows, wanted) if self.balance_moments else \
+            (wrench_rows[:3], wanted[:3])
+        shares = np.repeat([max(weights[leg], LEAST_WEIGHT) for leg in legs], 3)
+        spread = rows * shares                              # A W
+        forces = shares * (rows.T @ np.linalg.solve(
+            spread @ rows.T + np.eye(len(rows)) / BALANCE_WEIGHT ** 2, target))
+        if np.max(np.abs(rows @ forces - target)) > self.tolerance or \
+                not self._inside_inner_set(forces, floors):
+            forces = self._bounded_forces(legs, rows, target, shares, floors)
+        achieved = wrench_rows @ forces
+        residual = np.concatenate([force - achieved[:3], moment - achieved[3:] * MOMENT_LENGTH])
+        balanced = bool(np.max(np.abs(target - rows @ forces)) <= self.tolerance)
+        return Distribution({leg: forces[3 * i:3 * i + 3] for i, leg in enumerate(legs)},
+                            residual, balanced, margin)
+
+    def _inside_inner_set(self, forces, floors):
+        """
+        Tell whether every force is a sum of the pyramid's edges with lambdas in their bounds.
+
+        With ``a = |f_x| / mu + |f_y| / mu`` and ``s = f_z - f_min``: ``a <= s <= f_max -
+        f_min - a`` (the edge pairs split ``s`` within ``[0, (f_max - f_min) / 4]`` each).
+        """
+        tangential = (np.abs(forces[0::3]) + np.abs(forces[1::3])) / self.friction_coefficient
+        lift = forces[2::3] - floors
+        return bool(np.all(tangential <= lift) and
+                    np.all(lift + tangential <= self.max_normal_force - floors))
+
+    def _bounded_forces(self, legs, rows, target, shares, floors):
+        """Solve the bounded least-squares problem over the edges' lambdas (BVLS)."""
         n = len(legs)
         base = np.zeros(3 * n)
         base[2::3] = floors
         edges = np.kron(np.eye(n), self.edges)              # (3n, 4n): lambda -> forces
-        norm_rows = np.kron(np.diag([1.0 / math.sqrt(max(weights[leg], LEAST_WEIGHT))
-                                     for leg in legs]),
-                            np.eye(3))
+        norm_rows = np.diag(1.0 / np.sqrt(shares))
         matrix = np.vstack([BALANCE_WEIGHT * rows @ edges, norm_rows @ edges])
-        rhs = np.r_[BALANCE_WEIGHT * (target - rows @ base), -norm_rows @ base]
+        rhs = np.concatenate([BALANCE_WEIGHT * (target - rows @ base), -norm_rows @ base])
         upper = np.repeat((self.max_normal_force - floors) / 4.0, 4)
         lower = np.zeros_like(upper)
         upper = np.maximum(upper, 1e-12)                   # a leg at its limit: lambda fixed at 0
         solution = lsq_linear(matrix, rhs, bounds=(lower, upper), method='bvls').x
-        forces = base + edges @ solution
-        achieved = self._balance_rows(legs, positions) @ forces
-        residual = np.r_[force, moment] - np.r_[achieved[:3], achieved[3:] * MOMENT_LENGTH]
-        checked = residual if self.balance_moments else residual[:3]
-        scaled = np.r_[checked[:3], checked[3:] / MOMENT_LENGTH]
-        balanced = bool(np.max(np.abs(scaled)) <= self.tolerance)
-        return Distribution({leg: forces[3 * i:3 * i + 3] for i, leg in enumerate(legs)},
-                            residual, balanced, margin)
+        return base + edges @ solution
 
     @staticmethod
-    def _balance_rows(legs, positions):
-        """Rows mapping the stacked forces to ``(sum f, sum r x f / MOMENT_LENGTH)``."""
-        rows = np.zeros((6, 3 * len(legs)))
-        for i, leg in enumerate(legs):
-            r = np.asarray(positions[leg], dtype=float)
-            rows[:3, 3 * i:3 * i + 3] = np.eye(3)
-            rows[3:, 3 * i:3 * i + 3] = np.array([[0.0, -r[2], r[1]],
-                                                  [r[2], 0.0, -r[0]],
-                                                  [-r[1], r[0], 0.0]]) / MOMENT_LENGTH
+    def _balance_rows(positions):
+        """Rows mapping the stacked forces to ``(sum f, sum r x f / MOMENT_LENGTH)`` (6, 3n)."""
+        n = len(positions)
+        rows = np.zeros((6, 3 * n))
+        rows[:3] = np.tile(np.eye(3), n)
+        x, y, z = (positions[:, k] / MOMENT_LENGTH for k in range(3))
+        rows[3, 1::3], rows[3, 2::3] = -z, y                # r x f, row by row
+        rows[4, 0::3], rows[4, 2::3] = z, -x
+        rows[5, 0::3], rows[5, 1::3] = -y, x
         return rows
 
 

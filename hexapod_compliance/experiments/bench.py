@@ -87,6 +87,42 @@ def bench_force_tracking(legs=6, cycles=2000):
     return {'one_leg': all_legs / legs, 'all_legs': all_legs, 'legs': legs}
 
 
+def bench_force_distribution(repeat=5):
+    """
+    Measure one force distribution (s) as the gait asks for it, on each of its two paths.
+
+    Inside the cones the closed form answers (six legs, a tripod, the rig's two legs without
+    moments); the same six legs with a force limit below the closed form's largest force take
+    the bounded solve (BVLS), what every cycle paid before.
+    """
+    from hexapod_compliance.control.force_distribution import ForceDistribution
+    from hexapod_compliance.locomotion.body import hexapod_geometry
+    geometry = hexapod_geometry()
+    feet = {leg: geometry.nominal_foot(leg) for leg in geometry.leg_names}
+    weight, moment = (0.0, 0.0, 48.3), (0.1, -0.2, 0.0)
+    tripod = dict.fromkeys(('lf', 'rm', 'lr'), 1.0)
+    cases = {
+        'six legs, inside the cones': (ForceDistribution(0.5, 100.0),
+                                       dict.fromkeys(geometry.leg_names, 1.0), weight),
+        'tripod, inside the cones': (ForceDistribution(0.5, 100.0), tripod, weight),
+        'rig, two legs, no moments': (ForceDistribution(0.5, 100.0, balance_moments=False),
+                                      {'lf': 1.0, 'rf': 0.7}, (0.0, 0.0, 30.0)),
+        'six legs, one at its limit': (ForceDistribution(0.5, 8.3),     # the closed form's
+                                       dict.fromkeys(geometry.leg_names, 1.0), weight),  # 8.38 N
+    }
+    return {name: time_per_call(distribution.solve, [(feet, weights, force, moment)] * 200,
+                                repeat)
+            for name, (distribution, weights, force) in cases.items()}
+
+
+def format_force_distribution(results):
+    """Format the force distribution benchmark for people."""
+    lines = ['force distribution, one solve (closed form inside the cones, BVLS at a limit):']
+    for name, seconds in results.items():
+        lines.append(f'  {name:<30} {seconds * 1e6:8.1f} us')
+    return '\n'.join(lines)
+
+
 def bench_simulation(robot, seconds=2.0):
     """
     Run the PyBullet stand-in with its boards on a virtual CAN bus for ``seconds``.

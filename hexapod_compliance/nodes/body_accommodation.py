@@ -203,8 +203,10 @@ class BodyAccommodationNode(Node):
         if np.all(np.isfinite(position)) and np.all(np.isfinite(quaternion)):
             self.odom = (node_seconds(self), axial_position(position, quaternion))
 
-    def _tool_force_age(self, seconds):
-        """Return how old the last good tool force is (s); infinite before the first."""
+    def _stale_tool_force_s(self, seconds):
+        """Return the tool force's age (s) once older than ``force_timeout_s`` (inf: none yet)."""
+        if self._fresh_forces(seconds):
+            return None
         return seconds - self.forces['tool'][0] if 'tool' in self.forces else float('inf')
 
     def _fresh_forces(self, seconds):
@@ -244,7 +246,7 @@ class BodyAccommodationNode(Node):
                 else np.zeros(3)
         if not self.insertion.phase.active:
             return np.zeros(3)
-        stale_s = self._tool_force_age(seconds) if not fresh else None
+        stale_s = self._stale_tool_force_s(seconds)
         if stale_s is not None and stale_s >= self.values['force_lost_s'] and \
                 self.insertion.abort(f'the tool force is stale ({stale_s:.1f} s old)'):
             self.get_logger().warning(f'insertion aborted: {self.insertion.reason}')
@@ -285,7 +287,7 @@ class BodyAccommodationNode(Node):
             message = f'{phase.value}: {self.insertion.reason}'
             seconds = node_seconds(self)
             gone = self.operator.silent_for('operator', seconds)
-            stale_s = None if self._fresh_forces(seconds) else self._tool_force_age(seconds)
+            stale_s = self._stale_tool_force_s(seconds)
             if gone is not None and phase.inserting:
                 message += f'; held, the operator is gone (no heartbeat for {gone:.1f} s)'
             if stale_s is not None and phase.inserting:
