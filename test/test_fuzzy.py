@@ -31,7 +31,9 @@ def test_exact_inference_equals_scikit_fuzzy_on_a_grid(tuner, oracle):
 
 
 def test_surface_stays_within_half_a_percent_of_the_output_range(tuner):
-    dense = np.linspace(-1.0, 1.0, 701)
+    # Every cell's corners, edge midpoints and centre: 0.212 % of the range at most. A grid of
+    # 701 points off the cells found 0.218 % in five times as long (16 s, the quick tier's most).
+    dense = np.linspace(-1.0, 1.0, 2 * (len(tuner.grid) - 1) + 1)
     dev, inc = np.meshgrid(dense, dense)
     exact = tuner.infer(dev, inc)
     surface = np.vectorize(tuner.surface)(dev, inc)
