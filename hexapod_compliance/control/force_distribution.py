@@ -170,17 +170,16 @@ class ForceDistribution:
         moment = np.asarray(moment, dtype=float)
         min_normal = dict(min_normal or {})
         legs = [leg for leg, w in weights.items() if w > 0.0]
-        values = [force, moment] + [np.asarray(positions[leg], dtype=float) for leg in legs]
-        if not all(np.isfinite(v).all() for v in values) or \
+        stacked = np.array([positions[leg] for leg in legs], dtype=float).reshape(-1, 3)
+        if not all(np.isfinite(v).all() for v in (force, moment, stacked)) or \
                 not all(math.isfinite(weights[leg]) for leg in legs):
             raise ValueError('force distribution needs finite positions, weights and wrench')
-        margin = support_margin([np.asarray(positions[leg], dtype=float)[:2] for leg in legs])
+        margin = support_margin(stacked[:, :2])
         if not legs:
             return Distribution({}, np.r_[force, moment], not force.any() and not moment.any(),
                                 margin)
         floors = np.array([min(max(min_normal.get(leg, 0.0), 0.0), self.max_normal_force)
                            for leg in legs])
-        stacked = np.array([positions[leg] for leg in legs], dtype=float)
         wrench_rows = self._balance_rows(stacked)           # (6, 3n) maps forces to the wrench
         wanted = np.concatenate([force, moment / MOMENT_LENGTH])
         rows, target = (wrench_rows, wanted) if self.balance_moments else \

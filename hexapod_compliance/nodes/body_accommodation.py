@@ -288,12 +288,13 @@ class BodyAccommodationNode(Node):
             seconds = node_seconds(self)
             gone = self.operator.silent_for('operator', seconds)
             stale_s = self._stale_tool_force_s(seconds)
+            held_by_force = stale_s is not None and phase.inserting
             if gone is not None and phase.inserting:
                 message += f'; held, the operator is gone (no heartbeat for {gone:.1f} s)'
-            if stale_s is not None and phase.inserting:
+            if held_by_force:
                 message += f'; held, the tool force is {stale_s:.2f} s old'
             level = 1 if phase in (Phase.BACKING_OFF, Phase.ABORTED) or gone is not None or \
-                (stale_s is not None and phase.inserting) else 0
+                held_by_force else 0
             normal_force = self.status.normal_force if self.status is not None else 0.0
             array.status.append(diagnostic_status(
                 level, 'body_accommodation: insertion', message, 'tool',
