@@ -97,6 +97,10 @@ KEY_PERIOD_S = 0.2
 """The operator presses the nudge key this often (a held key repeats): shorter than nudge_s."""
 STANDS_AFTER_S = 4.0
 """Simulated time after the last command by which the body stands: under 3 mm of drift."""
+STAND_RADIUS_M = 0.002
+"""A standing body stays this close to where it stands (a landing leg jiggles it by ~1 mm)."""
+DRIFT_M = 0.003
+"""How far a standing body may drift from ``STANDS_AFTER_S`` to the next command."""
 HELD_CREEP_MM_PER_S = 2.0
 """A held insertion's body may creep on its compliant legs, but at under a third of the tube's
 sliding on the funnel (4-6 mm/s): measured 0-0.9 mm/s from 4 s after the operator went."""
@@ -110,7 +114,8 @@ report's own period, and its delay against the observer's time of the command)."
 class Operator:
     """The station's teleop, its keyboard a pipe: it holds a nudge key, or presses one key."""
 
-    def __init__(self, hosts, directory, name):
+    def __init__(self, hosts, directory, name, state):
+        self.state = state
         self.process = hosts.start('station', [
             sys.executable, '-m', 'hexapod_compliance.nodes.insertion_teleop', '--ros-args',
             '-p', f'speed_mps:={SPEED_MPS}'], open(directory / f'{name}.log', 'w'),
@@ -120,14 +125,31 @@ class Operator:
         self.process.stdin.write(key.encode())
         self.process.stdin.flush()
 
-    def hold(self, key, seconds, during=None):
-        """Hold ``key`` for ``seconds`` (wall); ``during()`` is called once, at the start."""
-        end = time.monotonic() + seconds
-        if during is not None:
-            during()
-        while time.monotonic() < end:
+    def hold(self, key, seconds):
+        """Hold ``key`` for ``seconds`` of the robot's simulated time."""
+        for _ in robot_seconds(self.state, seconds):
             self.press(key)
-            time.sleep(KEY_PERIOD_S)
+
+
+def robot_seconds(state, seconds, period_s=KEY_PERIOD_S):
+    """
+    Yield every ``period_s`` (wall) until the robot's clock has run ``seconds``.
+
+    A fault lasts in the robot's time, the time its bars are in: on a loaded machine the
+    simulation runs slower than the wall, and a fault timed on the wall would be too short.
+    """
+    start = robot_state(state)['sim']
+    deadline = time.monotonic() + 10.0 * seconds + 30.0
+    while robot_state(state).get('sim', start) - start < seconds:
+        assert time.monotonic() < deadline, f"the robot's clock ran under {seconds:g} s"
+        yield
+        time.sleep(period_s)
+
+
+def wait_robot(state, seconds):
+    """Wait ``seconds`` of the robot's simulated time."""
+    for _ in robot_seconds(state, seconds):
+        pass
 
 
 def back_across(operator, state, start_y, within_m=0.015):
@@ -137,7 +159,7 @@ def back_across(operator, state, start_y, within_m=0.015):
     The faults' driving leaves it some centimetres off, more or less from run to run; the
     insertion then starts where the scenario puts it (a tube 5 cm further off meets the plate).
     """
-    time.sleep(1.0)                                  # the last nudge ends, the body settles
+    wait_robot(state, 1.0)                           # the last nudge ends, the body settles
     offset = robot_state(state)['y'] - start_y
     first = offset
     deadline = time.monotonic() + 60.0
@@ -147,7 +169,7 @@ def back_across(operator, state, start_y, within_m=0.015):
             operator.hold(key, (abs(offset) - within_m) / (0.75 * SPEED_MPS))
         else:
             operator.press(key)                      # one nudge: 0.5 s, under 10 mm
-        time.sleep(1.0)
+        wait_robot(state, 1.0)
         offset = robot_state(state)['y'] - start_y
     assert abs(offset) <= within_m, f'the body stayed {offset * 1000:.0f} mm off its start'
     return first
@@ -189,22 +211,27 @@ def robot_state(path):
         return {}
 
 
-def position(body, moment, clock):
-    """Return where the body was (x, y, z, m) at its last sample before ``moment``."""
-    index = bisect.bisect_right([sample[clock] for sample in body], moment) - 1
+def position(body, moment):
+    """Return where the body was (x, y, z, m) at its last sample before ``moment`` (simulated)."""
+    index = bisect.bisect_right([sample[1] for sample in body], moment) - 1
     return body[max(index, 0)][2:5]
 
 
-def distance(body, start, end, clock=1):
-    """Return how far (m) the body is at ``end`` from where it was at ``start``."""
-    return math.dist(position(body, end, clock), position(body, start, clock))
+def distance(body, start, end):
+    """Return how far (m) the body is at ``end`` from where it was at ``start`` (simulated)."""
+    return math.dist(position(body, end), position(body, start))
 
 
-def body_stop_time(body, start, end, window_s=0.5, slow_mps=0.1 * SPEED_MPS):
-    """Return how long after ``start`` (simulated s) the body slows for good below ``slow_mps``."""
-    times = [sample[1] for sample in body if start <= sample[1] <= end - window_s]
-    fast = [t for t in times if distance(body, t, t + window_s) / window_s > slow_mps]
-    return (max(fast) + window_s if fast else start) - start
+def body_stop_time(body, start, end, radius_m=STAND_RADIUS_M):
+    """
+    Return how long after ``start`` (simulated s) the body stays within ``radius_m`` of ``end``.
+
+    Its position at ``end`` is where it stands; a settling leg jiggles it by a millimetre,
+    which is not moving on.
+    """
+    final = position(body, end)
+    away = [s[1] for s in body if start <= s[1] <= end and math.dist(s[2:5], final) > radius_m]
+    return (max(away) if away else start) - start
 
 
 def peak_speed(body, start, end, window_s=1.0):
@@ -288,9 +315,13 @@ class Fault:
         if not self.driving:                # held until the robot hears its operator again
             end = min([end] + timeline.operator_back(self.begin))
         moving = timeline.moving_commands()
-        # The body's last command: the operator's last one, or the station's end (killed).
-        last = max((c[1] for c in moving if c[0] <= self.end), default=math.nan) \
+        # The body's last command: the operator's last one before the link came back (else
+        # before the fault's end), or the station's end (killed).
+        until = self.outages[-1][1] if self.outages else self.end
+        last = max((c[1] for c in moving if c[0] <= until), default=math.nan) \
             if self.driving else begin
+        # The body stands until the first command after the last one, if one came.
+        still = min([end] + [c[1] for c in moving if c[1] > last]) if self.driving else end
         outages = self.outage_figures(timeline)
         long_enough = [zero for length, zero in outages if length > COMMAND_STOPS_WITHIN_S]
         phases = [p[2] for p in timeline.record['phases'] if p[0] <= self.begin][-1:] + \
@@ -302,13 +333,13 @@ class Fault:
             'command_zero_after_s': max((math.inf if zero is None else round(zero, 2)
                                          for zero in long_enough), default='-')
             if self.driving else '-',
-            'body_stands_after_s': round(body_stop_time(body, last, end), 2),
-            'stop_distance_mm': round(1000 * distance(body, last, end), 1),
-            'drift_from_stands_mm': round(1000 * distance(body, last + STANDS_AFTER_S, end), 1)
-            if end - last > STANDS_AFTER_S + 0.5 else '-',
-            'drift_mm_per_s': round(1000 * distance(body, last + STANDS_AFTER_S, end) /
-                                    (end - last - STANDS_AFTER_S), 2)
-            if end - last > STANDS_AFTER_S + 0.5 else '-',
+            'body_stands_after_s': round(body_stop_time(body, last, still), 2),
+            'stop_distance_mm': round(1000 * distance(body, last, still), 1),
+            'drift_from_stands_mm': round(1000 * distance(body, last + STANDS_AFTER_S, still), 1)
+            if still - last > STANDS_AFTER_S + 0.5 else '-',
+            'drift_mm_per_s': round(1000 * distance(body, last + STANDS_AFTER_S, still) /
+                                    (still - last - STANDS_AFTER_S), 2)
+            if still - last > STANDS_AFTER_S + 0.5 else '-',
             'peak_mps': round(peak_speed(body, begin - 2.0, end + resume_s), 4),
             'peak_commanded_mps': round(max((speed for _, speed in commanded_speeds(
                 timeline.record['statuses'], begin - 2.0, end + resume_s)), default=math.nan), 4)
@@ -319,7 +350,8 @@ class Fault:
                 'body_accommodation: insertion', self.begin, self.end + 1.0) if 'held' in s[4]]),
             'phases': ' '.join(dict.fromkeys(phases)) or '-',
             'commands_after': bool([c for c in moving if c[0] > self.end]),
-            'moved_after_mm': round(1000 * distance(body, self.end, self.end + resume_s, 0), 1)}
+            'moved_after_mm': round(1000 * distance(body, timeline.sim(self.end),
+                                                    timeline.sim(self.end) + resume_s), 1)}
 
 
 @pytest.fixture
@@ -373,7 +405,7 @@ def test_the_station_drives_across_the_link_and_the_robot_stays_safe_through_its
         '-p', f'output:={tmp_path / "station_bag"}',
         '-p', 'topic_regex:=/insertion/state|/insertion/phase|/cmd_vel|/operator/heartbeat'],
         open(tmp_path / 'recorder.log', 'w'))
-    operator = Operator(hosts, tmp_path, 'teleop')
+    operator = Operator(hosts, tmp_path, 'teleop', state)
     wait_for(lambda: robot_state(state).get('phase') == 'idle', 90.0, 'the robot graph')
     wait_for(lambda: (operator.press(' ') or True) and robot_state(state).get('commands', 0) > 5,
              60.0, "the station's /cmd_vel on the robot")
@@ -418,24 +450,24 @@ def test_the_station_drives_across_the_link_and_the_robot_stays_safe_through_its
     killed.begin = time.monotonic()
     os.killpg(operator.process.pid, signal.SIGKILL)
     operator.process.wait()
-    time.sleep(6.0)
+    wait_robot(state, 6.0)
     killed.end = time.monotonic()
     killed.outages.append((killed.begin, killed.end))
-    operator = Operator(hosts, tmp_path, 'teleop_again')
+    operator = Operator(hosts, tmp_path, 'teleop_again', state)
     wait_for(lambda: robot_state(state).get('operator') == 'present', 60.0,
              'the new teleop on the robot')
     rediscovered_s = time.monotonic() - killed.end
     killed.end = time.monotonic()                   # held until the operator is back
-    time.sleep(6.0)
+    wait_robot(state, 6.0)
     faults.append((killed, 6.0))
     partitioned_insertion = Fault('partition 5 s, inserting', driving=False)
     partitioned_insertion.begin = time.monotonic()
     hosts.link(up=False)
-    time.sleep(5.0)
+    wait_robot(state, 5.0)
     partitioned_insertion.end = time.monotonic()
     partitioned_insertion.outages.append((partitioned_insertion.begin, partitioned_insertion.end))
     hosts.link(up=True)
-    time.sleep(5.0)
+    wait_robot(state, 5.0)
     faults.append((partitioned_insertion, 5.0))
     phase_after = robot_state(state).get('phase')
     operator.press('q')
@@ -477,6 +509,8 @@ def test_the_station_drives_across_the_link_and_the_robot_stays_safe_through_its
     assert partitioned['command_zero_after_s'] != '-', 'the partition was too short'
     assert partitioned['operator_gone_seen'], partitioned
     assert partitioned['body_stands_after_s'] <= STANDS_AFTER_S, partitioned
+    assert partitioned['drift_from_stands_mm'] == '-' or \
+        partitioned['drift_from_stands_mm'] < 1000 * DRIFT_M, partitioned
     assert station_killed['operator_gone_seen'] and station_killed['insertion_held_seen'], \
         station_killed
     assert station_killed['phases'] == 'following', station_killed
