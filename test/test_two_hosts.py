@@ -324,8 +324,13 @@ class Fault:
         still = min([end] + [c[1] for c in moving if c[1] > last]) if self.driving else end
         outages = self.outage_figures(timeline)
         long_enough = [zero for length, zero in outages if length > COMMAND_STOPS_WITHIN_S]
-        phases = [p[2] for p in timeline.record['phases'] if p[0] <= self.begin][-1:] + \
-            [p[2] for p in timeline.record['phases'] if self.begin < p[0] <= self.end]
+        # The insertion's phases from the robot's first report of a hold (until it misses the
+        # operator's heartbeat for a second, the insertion goes on), else from the fault's start.
+        held = [s[0] for s in timeline.statuses('body_accommodation: insertion', self.begin,
+                                                self.end) if 'held' in s[4]]
+        since = held[0] if held else self.begin
+        phases = [p[2] for p in timeline.record['phases'] if p[0] <= since][-1:] + \
+            [p[2] for p in timeline.record['phases'] if since < p[0] <= self.end]
         return {
             'fault': self.name, 'simulated_s': round(end - begin, 1),
             'moving_commands_in_outages': sum(
