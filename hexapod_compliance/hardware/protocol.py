@@ -111,12 +111,13 @@ def split_id(arbitration_id):
         raise FrameError(f'unknown function 0x{code:02X} in id 0x{arbitration_id:03X}') from None
 
 
-def _to_counts(value, lsb, name):
+def _to_counts(value, lsb, name, index):
+    """Return ``value`` in counts of ``lsb``; the error names field ``name[index]``."""
     if not math.isfinite(value):
-        raise FrameError(f'{name} = {value} is not finite')
+        raise FrameError(f'{name}[{index}] = {value} is not finite')
     counts = round(value / lsb)
     if abs(counts) > INT16_MAX:
-        raise FrameError(f'{name} = {value} outside +-{INT16_MAX * lsb:g}')
+        raise FrameError(f'{name}[{index}] = {value} outside +-{INT16_MAX * lsb:g}')
     return counts
 
 
@@ -159,7 +160,7 @@ class TripleMessage:
             raise FrameError(f'{self.NAME} needs 3 values, got {len(self.values)}')
         if not self.node:
             raise FrameError(f'{self.NAME} needs a board node id, not broadcast')
-        counts = [_to_counts(v, self.LSB, f'{self.NAME}[{i}]') for i, v in enumerate(self.values)]
+        counts = [_to_counts(v, self.LSB, self.NAME, i) for i, v in enumerate(self.values)]
         if not 0 <= self.status <= 255:
             raise FrameError(f'status {self.status} outside 0..255')
         return Frame(frame_id(self.FUNCTION, self.node),

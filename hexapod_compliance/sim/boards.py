@@ -134,6 +134,8 @@ class SimulatedBoard:
         self.last_setpoint_time = None
         self.boot_time = now
         self.next_due = {name: now for name in self.periods}
+        self.next_frame = now
+        """The earliest of ``next_due``: before it no frame is due (most physics steps)."""
 
     def _next_sequence(self, name):
         value = self.sequence.get(name, -1) + 1 & 0xFF
@@ -184,7 +186,8 @@ class SimulatedBoard:
 
         None when the bridge is open (disabled, emergency stop, or no target yet).
         """
-        due = sorted(self.disturbances.resets)[self._resets_done:]
+        resets = self.disturbances.resets
+        due = sorted(resets)[self._resets_done:] if len(resets) > self._resets_done else ()
         if due and now >= due[0]:
             self._resets_done += 1
             self.power_up(now)
@@ -204,6 +207,8 @@ class SimulatedBoard:
 
     def frames_due(self, now, positions, velocities, foot_wrench):
         """Return the frames this board sends at ``now``: feedback, force, heartbeat."""
+        if now < self.next_frame:
+            return []
         frames = []
         if now >= self.next_due['feedback']:
             self.next_due['feedback'] += self.periods['feedback']
@@ -227,6 +232,7 @@ class SimulatedBoard:
                                                   uptime).encode())
                 if self.sensor_ok:
                     self.faults &= ~Fault.SENSOR
+        self.next_frame = min(self.next_due.values())
         return encoded
 
     def _reading(self, now, foot_wrench):

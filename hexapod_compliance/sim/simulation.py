@@ -149,6 +149,7 @@ class HardwareSimulation:
             self.tool_sensor = SimulatedToolSensor(
                 rate_hz=float(options.get('force_rate_hz', 100.0)), seed=1000 * int(seed))
         self._foot_link_list = [self.foot_links[leg] for leg in self.geometry.leg_names]
+        self._leg_names = self.geometry.leg_names
 
     @staticmethod
     def _tube_tip(position, rotation):
@@ -187,12 +188,16 @@ class HardwareSimulation:
 
     def joint_states(self):
         """Return ``{leg: (positions, velocities)}`` (rad, rad/s)."""
+        return self._by_leg(*self._joint_arrays())
+
+    def _joint_arrays(self):
+        """Return every leg joint's positions and velocities (rad, rad/s), leg after leg."""
         states = self._call(pybullet.getJointStates, self.body, self._all_leg_joints)
-        result = {}
-        for i, leg in enumerate(self.geometry.leg_names):
-            block = states[3 * i:3 * i + 3]
-            result[leg] = (np.array([s[0] for s in block]), np.array([s[1] for s in block]))
-        return result
+        return np.array([s[0] for s in states]), np.array([s[1] for s in states])
+
+    def _by_leg(self, positions, velocities):
+        return {leg: (positions[3 * i:3 * i + 3], velocities[3 * i:3 * i + 3])
+                for i, leg in enumerate(self._leg_names)}
 
     def body_pose(self):
         """Return the body's position (m), quaternion (x, y, z, w) and twist in the world."""
@@ -258,10 +263,12 @@ class HardwareSimulation:
         """Advance the simulation by one physics step."""
         if self.on_stand:
             self._hold_on_stand()
-        states = self.joint_states()
+        positions, velocities = self._joint_arrays()
+        states = self._by_leg(positions, velocities)
         self._receive_frames(states)
         self._call(pybullet.setJointMotorControlArray, self.body, self._all_leg_joints,
-                   pybullet.TORQUE_CONTROL, forces=self._servo_torques(states))
+                   pybullet.TORQUE_CONTROL,
+                   forces=self._servo_torques(positions, velocities, states))
         feet = self._call(pybullet.getLinkStates, self.body, self._foot_link_list,
                           computeLinkVelocity=1)
         position, orientation, linear, angular = self.body_pose()
@@ -269,26 +276,24 @@ class HardwareSimulation:
         to_body = rotation.T
         if self.funnel is not None:
             self._tube_contact(position, rotation, linear, angular)
-        for leg, state in zip(self.geometry.leg_names, feet):
+        for leg, state in zip(self._leg_names, feet):
             position, velocity = state[4], state[6]
             self.foot_positions[leg] = np.array(position)
             force = self.contacts[leg].force(position, velocity)
-            if force.any():
+            listed = force.tolist()
+            if any(listed):
                 self._call(pybullet.applyExternalForce, self.body, self.foot_links[leg],
-                           force.tolist(), position, pybullet.WORLD_FRAME)
-            in_body = to_body @ force
+                           listed, position, pybullet.WORLD_FRAME)
+            x, y, z = (to_body @ force).tolist()
             # Moment about the foot centre of a force at the sphere's lowest point.
-            self.foot_wrench[leg] = np.array([in_body[0], in_body[1], in_body[2],
-                                              FOOT_RADIUS * in_body[1], -FOOT_RADIUS * in_body[0]])
+            self.foot_wrench[leg] = np.array([x, y, z, FOOT_RADIUS * y, -FOOT_RADIUS * x])
         self._call(pybullet.stepSimulation)
         self.time += self.dt
         self._send_due_frames(states)
 
-    def _servo_torques(self, states):
+    def _servo_torques(self, positions, velocities, states):
         """Return every joint's torque (N m): one servo step for all boards' joints."""
-        legs = self.geometry.leg_names
-        positions = np.concatenate([states[leg][0] for leg in legs])
-        velocities = np.concatenate([states[leg][1] for leg in legs])
+        legs = self._leg_names
         targets = positions.copy()
         powered = np.zeros(positions.size, dtype=bool)
         for i, leg in enumerate(legs):

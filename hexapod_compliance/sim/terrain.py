@@ -142,11 +142,13 @@ class Terrain:
 
     def surface_height(self, x):
         """Return the height (m) of the ground's surface at world ``x``."""
-        block = self.block_at(x)
+        block = self.block_at(x) if self.blocks else None
         return 0.0 if block is None else block.height
 
     def side_force(self, x, z, radius):
         """Return the force ``(f_x, f_z)`` (N) of all blocks' faces and edges on a foot."""
+        if not self.blocks:
+            return 0.0, 0.0
         forces = [block.side_force(x, z, radius) for block in self.blocks]
         return sum(f[0] for f in forces), sum(f[1] for f in forces)
 
