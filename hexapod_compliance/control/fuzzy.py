@@ -70,7 +70,7 @@ _SURFACES = {}
 """Precomputed surfaces by (output resolution, surface resolution), shared by all tuners."""
 INFER_BLOCK = 512
 """Points inferred together: their aggregated sets (0.8 MB) stay in the cache. The whole
-surface at once gives the same values three to six times slower (0.3-0.7 s of a node's start)."""
+surface at once gives the same values in 0.6-1.1 s of a fresh process's CPU, against 0.2 s."""
 
 
 class FuzzyTuner:
