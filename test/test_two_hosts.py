@@ -312,6 +312,7 @@ class Fault:
         """Return the fault's figures from the robot's record (simulated seconds)."""
         body = timeline.body
         begin, end = timeline.sim(self.begin), timeline.sim(self.end)
+        ended = end                         # the fault's end; a held fault's ``end`` moves below
         if not self.driving:                # held until the robot hears its operator again
             end = min([end] + timeline.operator_back(self.begin))
         moving = timeline.moving_commands()
@@ -355,8 +356,7 @@ class Fault:
                 'body_accommodation: insertion', self.begin, self.end + 1.0) if 'held' in s[4]]),
             'phases': ' '.join(dict.fromkeys(phases)) or '-',
             'commands_after': bool([c for c in moving if c[0] > self.end]),
-            'moved_after_mm': round(1000 * distance(body, timeline.sim(self.end),
-                                                    timeline.sim(self.end) + resume_s), 1)}
+            'moved_after_mm': round(1000 * distance(body, ended, ended + resume_s), 1)}
 
 
 @pytest.fixture

@@ -196,6 +196,7 @@ class HardwareSimulation:
         return np.array([s[0] for s in states]), np.array([s[1] for s in states])
 
     def _by_leg(self, positions, velocities):
+        """Return ``{leg: (positions, velocities)}``: views of the robot's joint arrays."""
         return {leg: (positions[3 * i:3 * i + 3], velocities[3 * i:3 * i + 3])
                 for i, leg in enumerate(self._leg_names)}
 
@@ -268,7 +269,7 @@ class HardwareSimulation:
         self._receive_frames(states)
         self._call(pybullet.setJointMotorControlArray, self.body, self._all_leg_joints,
                    pybullet.TORQUE_CONTROL,
-                   forces=self._servo_torques(positions, velocities, states))
+                   forces=self._servo_torques(positions, velocities))
         feet = self._call(pybullet.getLinkStates, self.body, self._foot_link_list,
                           computeLinkVelocity=1)
         position, orientation, linear, angular = self.body_pose()
@@ -291,13 +292,13 @@ class HardwareSimulation:
         self.time += self.dt
         self._send_due_frames(states)
 
-    def _servo_torques(self, positions, velocities, states):
+    def _servo_torques(self, positions, velocities):
         """Return every joint's torque (N m): one servo step for all boards' joints."""
         legs = self._leg_names
         targets = positions.copy()
         powered = np.zeros(positions.size, dtype=bool)
         for i, leg in enumerate(legs):
-            target = self.boards[leg].servo_target(states[leg][0], self.time)
+            target = self.boards[leg].servo_target(positions[3 * i:3 * i + 3], self.time)
             if target is not None:
                 targets[3 * i:3 * i + 3], powered[3 * i:3 * i + 3] = target, True
         output = self.servo.step(targets, positions, velocities, powered)

@@ -128,6 +128,8 @@ class Terrain:
 
     def block_at(self, x):
         """Return the :class:`Block` whose top lies over world ``x``, or None."""
+        if not self.blocks:                 # most terrains: no search on every foot, every step
+            return None
         return next((block for block in self.blocks if block.covers(x)), None)
 
     def kind_at(self, x):
@@ -142,7 +144,7 @@ class Terrain:
 
     def surface_height(self, x):
         """Return the height (m) of the ground's surface at world ``x``."""
-        block = self.block_at(x) if self.blocks else None
+        block = self.block_at(x)
         return 0.0 if block is None else block.height
 
     def side_force(self, x, z, radius):
