@@ -23,12 +23,20 @@ $(STAMP): requirements.txt requirements-dev.txt constraints.txt setup.py setup.c
 demo: venv
 	$(BIN)/hexapod-compliance demo
 
+# The tests without a ROS graph take no time from each other: two at once, one per core (a test
+# file stays on one worker, so its module fixtures run once). The graph tests keep the robot's
+# clock against the wall and run one at a time, after them; both parts run whatever the first
+# part's outcome.
+UNTIMED := $(BIN)/python -m pytest -n 2 --dist loadfile
+
 test: venv
-	$(BIN)/python -m pytest
+	$(UNTIMED) -m 'not graph'; untimed=$$?; \
+	$(BIN)/python -m pytest -m graph; graph=$$?; \
+	test $$untimed -eq 0 && test $$graph -eq 0
 
 # The quick tier: the algorithm, protocol and simulation tests, no ROS graph and no process.
 quick: venv
-	$(BIN)/python -m pytest -m 'not graph and not slow'
+	$(UNTIMED) -m 'not graph and not slow'
 
 bench: venv
 	$(BIN)/hexapod-compliance bench
