@@ -94,6 +94,8 @@ def run_bench(_arguments):
     from hexapod_compliance.experiments.replay_timing import bench_replay, format_replay
     with tempfile.TemporaryDirectory(prefix='replay-bench-') as directory:
         print(format_replay(bench_replay(directory)))
+    with tempfile.TemporaryDirectory(prefix='force-error-bench-') as directory:
+        print(bench.format_graph_force_error(bench.bench_graph_force_error(directory=directory)))
     return 0
 
 

@@ -15,7 +15,7 @@ from hexapod_compliance import cli
 from hexapod_compliance.analysis import metrics
 from hexapod_compliance.analysis.timeseries import Trace
 from hexapod_compliance.control.force_distribution import inside_cone
-from hexapod_compliance.experiments import plots
+from hexapod_compliance.experiments import bench, plots
 from hexapod_compliance.experiments.lockstep import LockstepExperiment
 from hexapod_compliance.experiments.report import (
     obstacle_study, obstacle_summary, run_experiment, run_many, write_report)
@@ -146,6 +146,16 @@ def test_every_scenario_names_a_parameter_file_and_a_measured_leg():
     for name, item in SCENARIOS.items():
         assert item.parameters('sim_hardware')['terrain'], name
         assert item.measured_leg in geometry_for(item.robot).leg_names, name
+
+
+def test_the_force_error_row_puts_the_graph_beside_lockstep_with_their_ratio():
+    common = {'scenario': 'rig_sand', 'controller': 'fuzzy_adaptive', 'measured_leg': 'rear'}
+    text = bench.format_graph_force_error({
+        'lockstep': {**common, 'steady_state_error_pct': 1.2, 'force_rms_error_n': 1.4},
+        'graph': {**common, 'steady_state_error_pct': 3.0, 'force_rms_error_n': 1.75}})
+    assert 'rig_sand (fuzzy_adaptive, the rear leg)' in text
+    assert 'graph   3.00 %, lockstep   1.20 %: 2.50 times (goal 1.5)' in text
+    assert 'graph   1.75 N, lockstep   1.40 N: 1.25 times' in text
 
 
 def test_the_command_line_writes_the_measures_and_the_report(tmp_path, capsys):

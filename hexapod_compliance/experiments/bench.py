@@ -230,6 +230,37 @@ def bench_lockstep(name, seconds=4.0):
     return {'scenario': name, 'real_time_factor': seconds / wall}
 
 
+def bench_graph_force_error(name='rig_sand', controller='fuzzy_adaptive', directory='.'):
+    """
+    Run ``name`` in lockstep and through the graph (its bag in ``directory``): force errors.
+
+    Returns ``{runner: record}`` for ``lockstep`` and ``graph``: the measured leg's measures,
+    the graph's from its recorded bag.
+    """
+    from pathlib import Path
+
+    from hexapod_compliance.experiments.graph_run import run_graph_experiment
+    from hexapod_compliance.experiments.report import run_experiment
+    lockstep, _, _ = run_experiment(name, controller)
+    graph = run_graph_experiment(name, controller, bag_directory=Path(directory) / name,
+                                 log=lambda _: None)
+    return {'lockstep': lockstep, 'graph': graph}
+
+
+def format_graph_force_error(records, goal=1.5):
+    """Format the graph's force errors beside lockstep's, and their ratio against ``goal``."""
+    lockstep, graph = records['lockstep'], records['graph']
+    lines = [f'force error of {graph["scenario"]} ({graph["controller"]}, the '
+             f'{graph["measured_leg"]} leg) through the graph (a process per node, from its bag) '
+             'against lockstep:']
+    for name, unit in (('steady_state_error_pct', '%'), ('force_rms_error_n', 'N')):
+        ratio = graph[name] / lockstep[name]
+        lines.append(f'  {name:<23} graph {graph[name]:6.2f} {unit}, lockstep '
+                     f'{lockstep[name]:6.2f} {unit}: {ratio:4.2f} times'
+                     + (f' (goal {goal:g})' if name == 'steady_state_error_pct' else ''))
+    return '\n'.join(lines)
+
+
 def format_lockstep_bench(results, goals=(('rig_sand', 20.0), ('hexapod_flat', 5.0))):
     """Format lockstep real-time factors against their goals."""
     lines = ['lockstep experiments (1 kHz physics, CAN protocol, driver, filter, control, gait):']
