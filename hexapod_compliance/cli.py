@@ -95,7 +95,7 @@ def run_bench(_arguments):
     with tempfile.TemporaryDirectory(prefix='replay-bench-') as directory:
         print(format_replay(bench_replay(directory)))
     with tempfile.TemporaryDirectory(prefix='force-error-bench-') as directory:
-        print(bench.format_graph_force_error(bench.bench_graph_force_error(directory=directory)))
+        print(bench.format_graph_force_error(bench.bench_graph_force_error(directory)))
     return 0
 
 

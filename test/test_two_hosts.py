@@ -328,8 +328,9 @@ class Fault:
         # The insertion's phases from the robot's first report of a hold (until it misses the
         # operator's heartbeat for a second, the insertion goes on), else from the fault's start.
         held = [s[0] for s in timeline.statuses('body_accommodation: insertion', self.begin,
-                                                self.end) if 'held' in s[4]]
-        since = held[0] if held else self.begin
+                                                self.end + 1.0) if 'held' in s[4]]
+        held_in_fault = [t for t in held if t <= self.end]
+        since = held_in_fault[0] if held_in_fault else self.begin
         phases = [p[2] for p in timeline.record['phases'] if p[0] <= since][-1:] + \
             [p[2] for p in timeline.record['phases'] if since < p[0] <= self.end]
         return {
@@ -352,8 +353,7 @@ class Fault:
             if self.driving else '-',
             'operator_gone_seen': bool([s for s in timeline.statuses(
                 'gait_generator: operator', self.begin, self.end + 1.0) if s[3] == 1]),
-            'insertion_held_seen': bool([s for s in timeline.statuses(
-                'body_accommodation: insertion', self.begin, self.end + 1.0) if 'held' in s[4]]),
+            'insertion_held_seen': bool(held),
             'phases': ' '.join(dict.fromkeys(phases)) or '-',
             'commands_after': bool([c for c in moving if c[0] > self.end]),
             'moved_after_mm': round(1000 * distance(body, ended, ended + resume_s), 1)}

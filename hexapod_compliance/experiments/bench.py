@@ -230,7 +230,7 @@ def bench_lockstep(name, seconds=4.0):
     return {'scenario': name, 'real_time_factor': seconds / wall}
 
 
-def bench_graph_force_error(name='rig_sand', controller='fuzzy_adaptive', directory='.'):
+def bench_graph_force_error(directory, name='rig_sand', controller='fuzzy_adaptive'):
     """
     Run ``name`` in lockstep and through the graph (its bag in ``directory``): force errors.
 
