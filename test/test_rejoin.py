@@ -16,10 +16,12 @@ from hexapod_compliance import names
 from hexapod_compliance.bringup import stop_processes
 from hexapod_compliance.experiments import replay_timing
 from hexapod_compliance.freshness import SilentInputs
-from hexapod_compliance.nodes import topics
+from hexapod_compliance.nodes import rejoin, topics
 from hexapod_compliance.nodes.messages import feet_wrench_message
 from hypothesis import given, strategies as st
 import pytest
+import rclpy
+from rclpy.duration import Duration
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from ros_graph import Graph, Probe
@@ -49,6 +51,30 @@ def test_only_a_silence_past_the_bar_with_a_publisher_and_a_running_clock_is_rep
     reported = inputs.silent(silence, clock_ran, lambda topic: publishers)
     expected = after_s > 0.0 and silence > after_s and clock_ran > 0.0 and publishers > 0
     assert reported == ([(TOPIC, silence)] if expected else [])
+
+
+def test_after_a_rejoin_only_a_sample_stamped_since_clears_the_warning(
+        monkeypatch, ros_in_a_domain_of_its_own):
+    monkeypatch.setitem(rejoin.REJOINS, 'rejoined', ['nothing on /feet/force/raw for 3 s'])
+    node = rclpy.create_node('rejoined')
+    try:
+        watch = rejoin.RejoinWatch(node)
+        subscription = watch.subscribe(MultiDOFJointState, TOPIC, lambda message: None,
+                                       topics.SENSOR_QOS)
+        now = node.get_clock().now()
+
+        def sample(seconds_from_now):
+            stamp = (now + Duration(seconds=seconds_from_now)).to_msg()
+            return feet_wrench_message(stamp, {'front': ([0.0, 0.0, 10.0], [0.0] * 3)})
+        subscription.callback(sample(-1.0))           # from the writer's history
+        assert watch.status().level == b'\x01'
+        assert watch.status().message.endswith('; not heard since: /feet/force/raw')
+        subscription.callback(sample(0.0))
+        assert watch.status().level == b'\x00'
+        assert watch.status().message == ('rejoined the graph 1 time, the last for nothing on '
+                                          '/feet/force/raw for 3 s')
+    finally:
+        node.destroy_node()
 
 
 @pytest.mark.slow

@@ -11,13 +11,15 @@ deaf DDS link: see that class); one such input sets :attr:`RejoinWatch.requested
 :func:`~hexapod_compliance.nodes.runner.spin_until_stopped` then rebuilds the process's nodes
 on a new rclpy context, their parameters as they were. Its DDS participant is made while the
 old one still holds its participant id, so it takes another, and with it new shared-memory
-ports that no publisher holds a broken state of. The rejoins show in ``<node>: graph links``.
+ports that no publisher holds a broken state of. The rejoins show in ``<node>: graph links``,
+at WARN until each input has been heard again with a message stamped after the rejoin: a
+reliable writer may hand a new reader samples from its history, which prove no live link.
 """
 
 import time
 
 from hexapod_compliance.freshness import SilentInputs
-from hexapod_compliance.nodes.messages import diagnostic_status, node_seconds
+from hexapod_compliance.nodes.messages import diagnostic_status, node_seconds, stamp_seconds
 from hexapod_compliance.nodes.parameters import declare, ParameterSpec
 from rclpy.clock import Clock, ClockType
 
@@ -39,6 +41,8 @@ class RejoinWatch:
         self.inputs = SilentInputs(declare(node, [REJOIN_AFTER])['rejoin_after_s'])
         self.requested = None
         self.not_heard_since_rejoin = set()
+        self.rejoined_at = node_seconds(node)
+        """The node's time when it was made (0 until a simulated clock has been heard)."""
         node.add_post_set_parameters_callback(self._after_set)
         node.create_timer(CHECK_PERIOD_S, self._check_silent_inputs,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -52,9 +56,15 @@ class RejoinWatch:
 
         def heard(message):
             self.inputs.heard(name, time.monotonic(), node_seconds(self.node))
-            self.not_heard_since_rejoin.discard(name)
+            if not self._from_before_rejoin(message):
+                self.not_heard_since_rejoin.discard(name)
             callback(message)
         return self.node.create_subscription(message_type, topic, heard, qos)
+
+    def _from_before_rejoin(self, message):
+        """Whether ``message`` is stamped before this node was made (history, not news)."""
+        header = getattr(message, 'header', None)
+        return header is not None and stamp_seconds(header.stamp) < self.rejoined_at
 
     def _after_set(self, parameters):
         for parameter in parameters:
