@@ -17,6 +17,18 @@ TOOL_AXIS = np.array([1.0, 0.0, 0.0])
 """The tube's axis (base_link and tool frame: the tool frame's axes are base_link's)."""
 
 
+def cross(a, b):
+    """
+    Return ``a x b`` of two 3-vectors, bit for bit ``np.cross``'s.
+
+    In floats: ``np.cross`` on 3-vectors costs some 28 us here against 1.4 us, and the
+    simulator and the gait take several every step.
+    """
+    a1, a2, a3 = np.asarray(a, dtype=float).tolist()
+    b1, b2, b3 = np.asarray(b, dtype=float).tolist()
+    return np.array([a2 * b3 - a3 * b2, a3 * b1 - a1 * b3, a1 * b2 - a2 * b1])
+
+
 def roll_pitch_yaw(quaternion):
     """Return ``(roll, pitch, yaw)`` (rad) of a unit quaternion ``(x, y, z, w)`` (ZYX order)."""
     x, y, z, w = quaternion
@@ -49,4 +61,4 @@ def tool_wrench_on_body(wrench):
     ``M_b = M_s + TOOL_ORIGIN x F``.
     """
     wrench = np.asarray(wrench, dtype=float)
-    return wrench[:3], wrench[3:6] + np.cross(TOOL_ORIGIN, wrench[:3])
+    return wrench[:3], wrench[3:6] + cross(TOOL_ORIGIN, wrench[:3])

@@ -35,7 +35,7 @@ import math
 from hexapod_compliance.bounds import bounded, check_bounds, ParameterSet
 from hexapod_compliance.control.accommodation import limit_speed
 from hexapod_compliance.control.force_distribution import support_margin
-from hexapod_compliance.frames import level_rotation
+from hexapod_compliance.frames import cross, level_rotation
 from hexapod_compliance.locomotion.loads import LoadPlanner
 from hexapod_compliance.locomotion.swing import LegState
 import numpy as np
@@ -284,7 +284,7 @@ class GaitGenerator:
         cost = 1e-6 * ((phases - p.duty_factor / 2.0 + 0.5) % 1.0 - 0.5) ** 2
         for name, leg in self.legs.items():
             leg_phase = (phases - leg.offset) % 1.0
-            drift = (velocity + np.cross(omega, leg.neutral))[:2]
+            drift = (velocity + cross(omega, leg.neutral))[:2]
             planned = leg.neutral[:2] - np.outer(leg_phase - p.duty_factor / 2.0,
                                                  drift) * p.cycle_s
             miss = np.sum((planned - leg.reference[:2]) ** 2, axis=1)
@@ -437,7 +437,7 @@ class GaitGenerator:
         for name, leg in self.legs.items():
             lift_off = stepping and before[name] < p.duty_factor <= self.leg_phase(name)
             if leg.stance:
-                leg.reference = leg.reference - (v + np.cross(omega, leg.reference)) * dt
+                leg.reference = leg.reference - (v + cross(omega, leg.reference)) * dt
                 if contacts.get(name, False):
                     leg.reference[2] += drop         # the body comes down on these feet
                 if lift_off:

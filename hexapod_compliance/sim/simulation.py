@@ -20,7 +20,7 @@ that starts later finds the robot as it was placed.
 import math
 
 import can
-from hexapod_compliance.frames import TOOL_AXIS, TOOL_ORIGIN
+from hexapod_compliance.frames import cross, TOOL_AXIS, TOOL_ORIGIN
 from hexapod_compliance.hardware import protocol
 from hexapod_compliance.hardware.motor import JointServo
 from hexapod_compliance.hardware.protocol import BoardState
@@ -158,13 +158,14 @@ class HardwareSimulation:
     def _tube_contact(self, position, rotation, linear, angular):
         """Apply the funnel's force on the tube; keep the tool-frame wrench the sensor reads."""
         self.tube_tip = self._tube_tip(position, rotation)
-        tip_velocity = linear + np.cross(angular, self.tube_tip - position)
+        tip_velocity = linear + cross(angular, self.tube_tip - position)
         force, point = self.funnel.contact(self.tube_tip, TUBE_RADIUS, tip_velocity)
         if force.any():
             self._call(pybullet.applyExternalForce, self.body, -1, force.tolist(),
                        point.tolist(), pybullet.WORLD_FRAME)
         sensor = position + rotation @ TOOL_ORIGIN
-        self.tool_wrench = np.r_[rotation.T @ force, rotation.T @ np.cross(point - sensor, force)]
+        moment = cross(point - sensor, force)
+        self.tool_wrench = np.concatenate((rotation.T @ force, rotation.T @ moment))
 
     def _place_in_nominal_stance(self, height):
         for leg in self.geometry.legs:
