@@ -10,6 +10,7 @@ import time
 from hexapod_compliance.control.force_tracking import ForceTrackingController
 from hexapod_compliance.control.fuzzy import CENTRES, FuzzyTuner, LABELS, RULES, SIGMA
 from hexapod_compliance.hardware import protocol
+from hexapod_compliance.hardware.bus import InProcessBus
 from hexapod_compliance.hardware.driver import LegDriver
 from hexapod_compliance.hardware.protocol import Command
 from hexapod_compliance.locomotion.kinematics import JOINT_LIMITS
@@ -130,12 +131,9 @@ def bench_simulation(robot, seconds=2.0):
     A second bus object drains the boards' frames as the driver would. Returns physics steps
     per second, the real-time factor and the frames per second the boards sent.
     """
-    import can
-
     from hexapod_compliance.sim.simulation import HardwareSimulation
     channel = next(_channels)
-    driver_side = can.Bus(interface='virtual', channel=channel)
-    board_side = can.Bus(interface='virtual', channel=channel)
+    driver_side, board_side = InProcessBus(channel=channel), InProcessBus(channel=channel)
     sim = HardwareSimulation(robot, 'sand', bus=board_side)
     try:
         states = sim.joint_states()
@@ -169,7 +167,7 @@ def bench_driver_frames(count=20000):
         driver.handle_frame(frame, k * 1e-4)
     decode_rate = count / (time.perf_counter() - start)
     channel = next(_channels)
-    sender, receiver = (can.Bus(interface='virtual', channel=channel) for _ in range(2))
+    sender, receiver = InProcessBus(channel=channel), InProcessBus(channel=channel)
     driver = LegDriver(legs)
     try:
         start = time.perf_counter()

@@ -22,7 +22,6 @@ import math
 import os
 import sys
 
-import can
 from hexapod_compliance.analysis.timeseries import Trace
 from hexapod_compliance.control.force_tracking import ForceTrackingConfig
 from hexapod_compliance.control.insertion import (
@@ -30,7 +29,7 @@ from hexapod_compliance.control.insertion import (
 from hexapod_compliance.control.leg_controller import LegController
 from hexapod_compliance.control.leg_cycle import LegCycle
 from hexapod_compliance.frames import roll_pitch_yaw, tool_wrench_on_body
-from hexapod_compliance.hardware.bus import BusSettings
+from hexapod_compliance.hardware.bus import BusSettings, InProcessBus
 from hexapod_compliance.hardware.bus_link import BusLink
 from hexapod_compliance.hardware.driver import LegDriver
 from hexapod_compliance.hardware.motor import MotorParameters
@@ -97,7 +96,7 @@ class LockstepExperiment:
         self.steps_per_cycle = max(1, round(physics_rate_hz / self.control_rate_hz))
         self.dt = self.steps_per_cycle / physics_rate_hz
         channel = f'lockstep-{os.getpid()}-{next(_channels)}'
-        self.board_bus = can.Bus(interface='virtual', channel=channel)
+        self.board_bus = InProcessBus(channel=channel)
         self.simulation = HardwareSimulation(
             self.robot, sim_values.get('terrain', 'hard'), self.board_bus, physics_rate_hz,
             board_options={name: float(sim_values[name]) for name in BOARD_RATES

@@ -6,15 +6,19 @@ One factory for the CAN bus, keyed by the ``can_interface`` parameter.
 * ``socketcan``: the robot's CAN controller (Linux SocketCAN, e.g. ``can0``);
 * ``socketcand``: a socketcand server over TCP (here: the simulator's, on 127.0.0.1), for
   separate processes where no vcan exists;
-* ``virtual``: python-can's in-process bus, for one-process runs and tests.
+* ``virtual``: python-can's in-process bus (:class:`InProcessBus`), for one-process runs and
+  tests.
 
 python-can's UDP multicast interface is not offered: its traffic leaves the machine.
 """
 
 from dataclasses import dataclass
 import logging
+import queue
+import time
 
 import can
+from can.interfaces.virtual import VirtualBus
 
 INTERFACES = ('socketcan', 'socketcand', 'virtual')
 
@@ -42,6 +46,38 @@ class BusSettings:
         return self
 
 
+class InProcessBus(VirtualBus):
+    """
+    python-can's ``virtual`` bus, each reader given a new message with its own data.
+
+    ``VirtualBus`` makes that copy with ``deepcopy``, 8 us a frame here; built field by field
+    it takes 1.8 us, and the boards' thousands of frames a second pass through it. Buses of
+    either class on one channel hear each other.
+    """
+
+    def send(self, msg, timeout=None):
+        """Put a copy of ``msg`` in every other reader's queue (``VirtualBus.send``'s rules)."""
+        self._check_if_open()
+        timestamp = msg.timestamp if self.preserve_timestamps else time.time()
+        all_sent = True
+        for bus_queue in self.channel:
+            if bus_queue is self.queue and not self.receive_own_messages:
+                continue
+            frame = can.Message(
+                timestamp=timestamp, arbitration_id=msg.arbitration_id,
+                is_extended_id=msg.is_extended_id, is_remote_frame=msg.is_remote_frame,
+                is_error_frame=msg.is_error_frame, channel=self.channel_id, dlc=msg.dlc,
+                data=bytes(msg.data), is_fd=msg.is_fd, is_rx=bus_queue is not self.queue,
+                bitrate_switch=msg.bitrate_switch,
+                error_state_indicator=msg.error_state_indicator)
+            try:
+                bus_queue.put(frame, block=True, timeout=timeout)
+            except queue.Full:
+                all_sent = False
+        if not all_sent:
+            raise can.CanOperationError('Could not send message to one or more recipients')
+
+
 def open_bus(settings):
     """
     Open the bus described by ``settings`` (a :class:`BusSettings`).
@@ -58,7 +94,7 @@ def open_bus(settings):
     if settings.interface == 'socketcan':
         return can.Bus(interface='socketcan', channel=settings.channel,
                        bitrate=settings.bitrate)
-    return can.Bus(interface='virtual', channel=settings.channel)
+    return InProcessBus(channel=settings.channel)
 
 
 FRAME_BITS = 111

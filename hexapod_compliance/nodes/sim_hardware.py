@@ -24,9 +24,9 @@ import math
 import threading
 import time
 
-import can
 from diagnostic_msgs.msg import DiagnosticArray
 from hexapod_compliance import names
+from hexapod_compliance.hardware.bus import InProcessBus
 from hexapod_compliance.locomotion.body import geometry_for
 from hexapod_compliance.nodes import topics
 from hexapod_compliance.nodes.messages import diagnostic_status, diagnostics_timer, time_message
@@ -121,7 +121,7 @@ class SimHardwareNode(Node):
         if self.settings['can_interface'] == 'socketcand':
             self.server = SocketcandServer(channel, self.settings['socketcand_port'])
             self.get_logger().info(f'socketcand server on 127.0.0.1:{self.server.port}')
-        self.bus = can.Bus(interface='virtual', channel=channel)
+        self.bus = InProcessBus(channel=channel)
         s = self.settings
         legs = geometry_for(s['robot']).leg_names
         self.simulation = HardwareSimulation(

@@ -17,6 +17,7 @@ import threading
 import time
 
 import can
+from hexapod_compliance.hardware.bus import InProcessBus
 
 LOG = logging.getLogger(__name__)
 LOOPBACK = '127.0.0.1'
@@ -64,7 +65,7 @@ class SocketcandServer:
     def __init__(self, bus_channel, port=0, host=LOOPBACK):
         if host not in (LOOPBACK, 'localhost'):
             raise ValueError('the socketcand server binds to loopback only')
-        self.bus = can.Bus(interface='virtual', channel=bus_channel)
+        self.bus = InProcessBus(channel=bus_channel)
         self.listener = socket.create_server((LOOPBACK, port))
         self.port = self.listener.getsockname()[1]
         self.clients = []
