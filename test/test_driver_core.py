@@ -213,10 +213,15 @@ def test_invalid_watchdog_and_clamp_settings_are_refused_and_the_old_ones_kept()
                          ((0.2, math.nan, 'hold', 0.05), 'heartbeat_timeout_s'),
                          ((0.2, 0.5, 'panic', 0.05), 'timeout_action'),
                          ((0.1, 0.5, 'hold', -0.01), 'clamp_tolerance_rad'),
-                         ((0.1, 0.5, 'hold', math.inf), 'clamp_tolerance_rad')):
+                         ((0.1, 0.5, 'hold', math.inf), 'clamp_tolerance_rad'),
+                         ((0.1, 0.5, 'hold', 0.05, -1), 'setpoint_latch_cycles'),
+                         ((0.1, 0.5, 'hold', 0.05, protocol.LATCH_HORIZON),
+                          'setpoint_latch_cycles'),
+                         ((0.1, 0.5, 'hold', 0.05, 2.5), 'setpoint_latch_cycles')):
         with pytest.raises(ValueError, match=reason):
             d.configure(*args)
-    assert (d.command_timeout_s, d.timeout_action, d.clamp_tolerance_rad) == (0.2, 'hold', 0.05)
+    assert (d.command_timeout_s, d.timeout_action, d.clamp_tolerance_rad,
+            d.setpoint_latch_cycles) == (0.2, 'hold', 0.05, 0)
 
 
 def test_tool_sensor_frames_fill_the_tool_wrench():
@@ -278,3 +283,38 @@ def test_the_foot_forces_go_out_once_per_cycle_with_every_board_that_sent_one():
     foot_sample(d, 1, 1, 0.010, 11.0)                   # the rear sensor fell silent
     assert d.take_force_cycle(0.015, 0.01) == {}
     assert sorted(d.take_force_cycle(0.020, 0.01)) == ['front']
+
+
+def setpoint_status(frame):
+    return protocol.decode(frame).status
+
+
+@given(latch=st.integers(1, protocol.LATCH_HORIZON - 1), seq=st.integers(0, 255))
+def test_a_command_is_latched_to_its_samples_board_cycle_plus_the_latch(latch, seq):
+    d = alive(driver(setpoint_latch_cycles=latch))
+    feedback(d, 1, seq, 0.0)
+    feedback(d, 2, (seq + 7) % 256, 0.0)
+    d.note_sample(10_000_000)
+    feedback(d, 1, (seq + 1) % 256, 0.01)             # the boards go on before it answers
+    q = (0.0, 2.0, 1.5)
+    assert protocol.decode(d.setpoint('front', q, 0.02, 10_000_000)).latched_cycle == \
+        (seq + latch) % 128
+    assert protocol.decode(d.setpoint('rear', q, 0.02, 10_000_000)).latched_cycle == \
+        (seq + 7 + latch) % 128
+
+
+def test_a_command_of_no_known_sample_or_without_a_latch_goes_on_arrival():
+    d = alive(driver(setpoint_latch_cycles=3))
+    q = (0.0, 2.0, 1.5)
+    d.note_sample(1)                                  # before any feedback: no board cycle
+    feedback(d, 1, 5, 0.0)
+    assert setpoint_status(d.setpoint('front', q, 0.0, 1)) == 0
+    for key in range(2, 2 + 64):
+        d.note_sample(key)
+    assert setpoint_status(d.setpoint('front', q, 0.0, 2)) != 0     # the oldest one kept
+    d.note_sample(66)
+    assert setpoint_status(d.setpoint('front', q, 0.0, 2)) == 0     # forgotten
+    assert setpoint_status(d.setpoint('front', q, 0.0, None)) == 0  # unstamped
+    assert setpoint_status(d.setpoint('front', q, 0.0, 999)) == 0   # never a sample
+    d.configure(0.2, 0.5, 'hold', 0.05, 0)
+    assert setpoint_status(d.setpoint('front', q, 0.0, 66)) == 0

@@ -415,3 +415,41 @@ def test_a_new_pace_is_kept_from_when_it_is_set_without_a_stall(rig):
     before = sim.simulation.time
     graph.spin_for(1.5)
     assert sim.simulation.time - before > 0.2
+
+
+def test_a_command_stamped_with_a_force_sample_is_taken_three_board_cycles_after_it(rig):
+    graph, sim, driver, probe = rig
+    board = sim.simulation.boards['front']
+    received, taken = [], []
+    receive, take = board.receive, board._take_setpoint
+
+    def receiving(message, now, positions):
+        if getattr(message, 'latched_cycle', False) is not False:
+            received.append(message.latched_cycle)
+        receive(message, now, positions)
+
+    def taking(values):
+        taken.append(board.cycle())
+        take(values)
+    board.receive, board._take_setpoint = receiving, taking
+    publisher = probe.node.create_publisher(JointState, '/joint_command', 1)
+    target = front_joints(probe)
+
+    def answer_the_latest_sample():
+        command = joint_command('front', target)
+        command.header.stamp = probe.latest['/feet/force/raw'].header.stamp
+        publisher.publish(command)
+    graph.spin_until(lambda: len(received) >= 50, 5.0, every=answer_the_latest_sample)
+    latched = [cycle for cycle in received if cycle is not None]
+    assert len(latched) == len(received), received           # every sample was known
+    three_after = {(cycles['front'] + 3) % 128 for cycles in driver.driver.sample_cycles.values()}
+    assert set(latched) <= three_after, (latched, three_after)
+    # In one process a setpoint comes within a cycle: each is taken at its latched cycle.
+    assert sum(cycle in taken for cycle in latched) >= 0.9 * len(latched), (latched, taken)
+    assert set_parameters(graph, probe.node, [Parameter('setpoint_latch_cycles', value=0)])[0] \
+        .successful
+    received.clear()
+    graph.spin_until(lambda: len(received) >= 10, 3.0, every=answer_the_latest_sample)
+    assert received and all(cycle is None for cycle in received), received
+    refused = set_parameters(graph, probe.node, [Parameter('setpoint_latch_cycles', value=16)])
+    assert not refused[0].successful and refused[0].reason

@@ -21,10 +21,17 @@ def in_range(cls):
     return st.tuples(*[st.floats(-limit, limit, allow_nan=False)] * 3)
 
 
+def statuses(cls):
+    """Draw the status bytes ``cls`` carries: a setpoint's is 0 (on arrival) or latched."""
+    if cls is protocol.JointSetpoint:
+        return st.one_of(st.just(0), st.integers(protocol.LATCHED, 255))
+    return st.integers(0, 255)
+
+
 @pytest.mark.parametrize('cls', TRIPLES, ids=lambda c: c.__name__)
-@given(data=st.data(), node=nodes, seq=sequence, status=st.integers(0, 255))
-def test_triple_frames_round_trip_within_one_lsb(cls, data, node, seq, status):
-    values = data.draw(in_range(cls))
+@given(data=st.data(), node=nodes, seq=sequence)
+def test_triple_frames_round_trip_within_one_lsb(cls, data, node, seq):
+    values, status = data.draw(in_range(cls)), data.draw(statuses(cls))
     frame = cls(node, values, seq, status).encode()
     assert frame.arbitration_id <= 0x7FF and len(frame.data) == 8
     decoded = protocol.decode(frame)
@@ -133,3 +140,21 @@ def test_the_documented_bus_budget_is_what_the_protocol_gives():
         for bits in (135, FRAME_BITS):
             assert f'{max_control_rate(boards, bits_per_frame=bits):.0f} Hz' in document
     assert max_control_rate(2) > 100.0 and max_control_rate(6) > 100.0
+
+
+@given(status=st.integers(1, protocol.LATCHED - 1))
+def test_a_setpoint_neither_on_arrival_nor_latched_is_refused(status):
+    frame = protocol.JointSetpoint(1, (0.0, 2.0, 1.5), 3, status).encode()
+    with pytest.raises(FrameError, match='neither 0'):
+        protocol.decode(frame)
+
+
+@given(board_cycle=st.integers(0, 255), ahead=st.integers(0, 127))
+def test_a_latched_cycle_is_waited_for_only_within_the_horizon(board_cycle, ahead):
+    status = protocol.latch_status(board_cycle + ahead)
+    message = protocol.decode(protocol.JointSetpoint(1, (0.0, 2.0, 1.5), 0, status).encode())
+    assert message.latched_cycle == (board_cycle + ahead) % 128
+    waits = protocol.cycles_until(message.latched_cycle, board_cycle)
+    assert waits == (ahead if ahead < protocol.LATCH_HORIZON else 0)
+    assert protocol.decode(protocol.JointSetpoint(1, (0.0, 2.0, 1.5)).encode()).latched_cycle \
+        is None

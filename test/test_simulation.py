@@ -214,3 +214,55 @@ def test_faults_injected_at_run_time_start_now_and_end_after_their_duration():
 def test_a_malformed_fault_is_refused_saying_why(text, reason):
     with pytest.raises(ValueError, match=reason):
         parse_fault(text, ('front', 'rear'), 0.0)
+
+
+def latched_board(cycle):
+    """Return an enabled board alone with its feedback counter at ``cycle``, positions, time."""
+    board = HardwareSimulation('rig', 'hard').boards['front']
+    q = np.array([0.0, 2.3, 1.9])
+    board.receive(protocol.CommandMessage(board.node, Command.ENABLE), 0.0, q)
+    now = 0.0
+    while board.cycle() != cycle:
+        now += 0.001
+        board.frames_due(now, q, np.zeros(3), np.zeros(5))
+    return board, q, now
+
+
+def run_cycles(board, q, now, cycles):
+    """Step the board alone through ``cycles`` feedback cycles; return the time."""
+    start = board.cycle()
+    while (board.cycle() - start) % 256 < cycles:
+        now += 0.001
+        board.frames_due(now, q, np.zeros(3), np.zeros(5))
+    return now
+
+
+@pytest.mark.parametrize('cycle', [3, 126, 127])
+def test_a_latched_setpoint_is_taken_at_its_board_cycle_and_a_late_one_on_arrival(cycle):
+    board, q, now = latched_board(cycle)
+    wanted = (0.1, 2.2, 1.8)
+    board.receive(protocol.decode(protocol.JointSetpoint(
+        board.node, wanted, 1, protocol.latch_status(cycle + 2)).encode()), now, q)
+    now = run_cycles(board, q, now, 1)
+    np.testing.assert_allclose(board.servo_target(q, now), q)          # not yet
+    now = run_cycles(board, q, now, 1)
+    np.testing.assert_allclose(board.servo_target(q, now), wanted, atol=1e-4)
+    late = (0.2, 2.1, 1.7)                                              # its cycle has passed
+    board.receive(protocol.decode(protocol.JointSetpoint(
+        board.node, late, 2, protocol.latch_status(board.cycle() - 1)).encode()), now, q)
+    np.testing.assert_allclose(board.servo_target(q, now), late, atol=1e-4)
+    beyond = (0.3, 2.0, 1.6)                  # beyond the horizon: a restarted counter's
+    board.receive(protocol.decode(protocol.JointSetpoint(
+        board.node, beyond, 3,
+        protocol.latch_status(board.cycle() + protocol.LATCH_HORIZON)).encode()), now, q)
+    np.testing.assert_allclose(board.servo_target(q, now), beyond, atol=1e-4)
+
+
+def test_a_command_drops_the_setpoints_still_waiting_for_their_cycle():
+    board, q, now = latched_board(10)
+    board.receive(protocol.decode(protocol.JointSetpoint(
+        board.node, (0.1, 2.2, 1.8), 1, protocol.latch_status(12)).encode()), now, q)
+    board.receive(protocol.CommandMessage(board.node, Command.HOLD), now, q)
+    now = run_cycles(board, q, now, 3)
+    assert board.state is BoardState.HOLDING
+    np.testing.assert_allclose(board.servo_target(q, now), q)

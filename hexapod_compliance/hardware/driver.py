@@ -12,7 +12,7 @@ limits, nothing sent to a board that is not alive), and runs the watchdogs: no c
 on any monotonic clock.
 """
 
-from collections import Counter, deque
+from collections import Counter, deque, OrderedDict
 from dataclasses import dataclass, field
 import math
 
@@ -22,6 +22,8 @@ from hexapod_compliance.hardware.protocol import BoardState, Command, Function
 import numpy as np
 
 TIMEOUT_ACTIONS = ('hold', 'disable')
+SAMPLES_KEPT = 64
+"""Samples whose board cycles are kept: a command answering an older one goes on arrival."""
 
 
 @dataclass
@@ -80,7 +82,8 @@ class LegDriver:
     """
 
     def __init__(self, legs, command_timeout_s=0.2, heartbeat_timeout_s=0.5,
-                 timeout_action='hold', tool_node=None, clamp_tolerance_rad=0.05):
+                 timeout_action='hold', tool_node=None, clamp_tolerance_rad=0.05,
+                 setpoint_latch_cycles=0):
         self.boards = {leg: BoardView(leg, node, np.asarray(limits, dtype=float))
                        for leg, (node, limits) in legs.items()}
         self.by_node = {board.node: board for board in self.boards.values()}
@@ -88,7 +91,9 @@ class LegDriver:
         self.tool_wrench = np.zeros(6)
         self.new_tool_wrench = False
         self.configure(command_timeout_s, heartbeat_timeout_s, timeout_action,
-                       clamp_tolerance_rad)
+                       clamp_tolerance_rad, setpoint_latch_cycles)
+        self.sample_cycles = OrderedDict()
+        """``{sample key: {leg: board cycle}}`` of the last :data:`SAMPLES_KEPT` samples."""
         self.rejected = Counter()
         """Rejected frames by reason: 'malformed', 'unknown node', 'stale'."""
         self.last_rejection = ''
@@ -101,8 +106,8 @@ class LegDriver:
         self._traffic = deque()
 
     def configure(self, command_timeout_s, heartbeat_timeout_s, timeout_action,
-                  clamp_tolerance_rad):
-        """Set the watchdog and clamp settings; raise :class:`ValueError` on a bad one."""
+                  clamp_tolerance_rad, setpoint_latch_cycles=0):
+        """Set the watchdog, clamp and latch settings; raise :class:`ValueError` on a bad one."""
         if not (math.isfinite(command_timeout_s) and command_timeout_s > 0.0):
             raise ValueError(f'command_timeout_s must be positive, got {command_timeout_s}')
         if not (math.isfinite(heartbeat_timeout_s) and heartbeat_timeout_s > 0.0):
@@ -111,6 +116,11 @@ class LegDriver:
             raise ValueError(f'timeout_action must be one of {TIMEOUT_ACTIONS}')
         if not (math.isfinite(clamp_tolerance_rad) and clamp_tolerance_rad >= 0.0):
             raise ValueError(f'clamp_tolerance_rad must be >= 0, got {clamp_tolerance_rad}')
+        if not (isinstance(setpoint_latch_cycles, int) and
+                0 <= setpoint_latch_cycles < protocol.LATCH_HORIZON):
+            raise ValueError(f'setpoint_latch_cycles must be an integer 0..'
+                             f'{protocol.LATCH_HORIZON - 1}, got {setpoint_latch_cycles}')
+        self.setpoint_latch_cycles = setpoint_latch_cycles
         self.clamp_tolerance_rad = float(clamp_tolerance_rad)
         self.command_timeout_s = float(command_timeout_s)
         self.heartbeat_timeout_s = float(heartbeat_timeout_s)
@@ -251,9 +261,34 @@ class LegDriver:
                                                          self.heartbeat_timeout_s)):
             self.emergency_stopped = True
 
-    def setpoint(self, leg, positions, now):
+    def note_sample(self, key):
+        """
+        Keep each board's cycle (its last joint feedback counter) at sample ``key``.
+
+        ``key`` names the measurement that went out (its stamp, in ns): a command that answers
+        it is latched to that cycle plus ``setpoint_latch_cycles`` (:meth:`setpoint`).
+        """
+        self.sample_cycles[key] = {leg: board.sequences.get(Function.FEEDBACK_POSITION)
+                                   for leg, board in self.boards.items()}
+        if len(self.sample_cycles) > SAMPLES_KEPT:
+            self.sample_cycles.popitem(last=False)
+
+    def _latch(self, leg, sample):
+        """Return the SETPOINT status for a command that answers ``sample`` (0: on arrival)."""
+        cycle = self.sample_cycles.get(sample, {}).get(leg) if self.setpoint_latch_cycles \
+            else None
+        if cycle is None:
+            return 0
+        return protocol.latch_status(cycle + self.setpoint_latch_cycles)
+
+    def setpoint(self, leg, positions, now, sample=None):
         """
         Return the setpoint frame for ``leg``'s joint ``positions`` (rad), or None.
+
+        ``sample``: the key of the measurement the command answers (:meth:`note_sample`); with
+        ``setpoint_latch_cycles`` the board applies it that many of its cycles after that
+        sample's, so that the delay from sample to setpoint is the same every cycle (on
+        arrival if it comes later, or the sample is not known).
 
         Raises :class:`ValueError` for a non-finite command, or one further than
         ``clamp_tolerance_rad`` outside the joint limits (nothing is sent, counted: such a
@@ -288,7 +323,8 @@ class LegDriver:
         board.setpoint_seq = (board.setpoint_seq + 1) & 0xFF
         board.frames_sent += 1
         self._count_traffic(now)
-        return protocol.JointSetpoint(board.node, tuple(clamped), board.setpoint_seq).encode()
+        return protocol.JointSetpoint(board.node, tuple(clamped), board.setpoint_seq,
+                                      self._latch(leg, sample)).encode()
 
     def command(self, command, now, leg=None):
         """Return the frame of a board command to ``leg`` (None: every board, broadcast)."""

@@ -27,6 +27,12 @@ MOMENT_LSB = 1.0e-3
 INT16_MAX = 32767
 MAX_NODE = 15
 BROADCAST = 0
+LATCHED = 0x80
+"""SETPOINT status bit: apply at the board cycle in bits 0..6 (mod 128), not on arrival."""
+CYCLE_MASK = 0x7F
+LATCH_HORIZON = 16
+"""A latched cycle 1..15 ahead of the board's is waited for; any other is due at once (a
+counter that restarted or a setpoint that came late must not hold the leg)."""
 
 
 class FrameError(ValueError):
@@ -180,9 +186,34 @@ def invalid_reading(message_class, node, seq, status=0):
 
 
 class JointSetpoint(TripleMessage):
-    """``SETPOINT``: joint position setpoints (rad) root, hip, knee."""
+    """
+    ``SETPOINT``: joint position setpoints (rad) root, hip, knee.
+
+    ``status`` 0: apply on arrival; ``LATCHED | cycle``: apply when the board's feedback
+    counter reaches ``cycle`` (mod 128, :func:`cycles_until`).
+    """
 
     FUNCTION, LSB, NAME = Function.SETPOINT, POSITION_LSB, 'setpoint'
+
+    @property
+    def latched_cycle(self):
+        """Return the board cycle (0..127) to apply at, or None: on arrival."""
+        return self.status & CYCLE_MASK if self.status & LATCHED else None
+
+
+def latch_status(cycle):
+    """Return the SETPOINT status that latches it to board cycle ``cycle`` (mod 128)."""
+    return LATCHED | (cycle & CYCLE_MASK)
+
+
+def cycles_until(cycle, board_cycle):
+    """
+    Return how many board cycles ``cycle`` is ahead of ``board_cycle`` (mod 128).
+
+    0 when it is due: reached, passed, or beyond :data:`LATCH_HORIZON`.
+    """
+    ahead = (cycle - board_cycle) & CYCLE_MASK
+    return ahead if ahead < LATCH_HORIZON else 0
 
 
 class JointPositions(TripleMessage):
@@ -281,6 +312,9 @@ def decode(frame):
     *counts, seq, status = struct.unpack('<3hBB', data)
     if any(c == -INT16_MAX - 1 for c in counts):
         raise FrameError(f'{cls.NAME} field holds the reserved value -32768')
+    if function is Function.SETPOINT and status and not status & LATCHED:
+        raise FrameError(f'setpoint status 0x{status:02X} is neither 0 (on arrival) nor latched '
+                         f'(0x{LATCHED:02X} | cycle)')
     return cls(node, tuple(c * cls.LSB for c in counts), seq, status)
 
 

@@ -87,6 +87,10 @@ TUNABLE = [
                   0.1, 60.0),
     ParameterSpec('clamp_tolerance_rad', 0.05, 'A joint command up to this far outside the '
                   'joint limits is clamped to them; further, refused', 0.0, 0.5),
+    ParameterSpec('setpoint_latch_cycles', 3, "Board cycles from a force sample to the boards' "
+                  'taking the setpoint that answers it (latched in the SETPOINT frame; one that '
+                  'comes later is taken on arrival); 0: every setpoint on arrival', 0,
+                  protocol.LATCH_HORIZON - 1),
 ]
 
 
@@ -109,7 +113,8 @@ class LegDriverNode(Node):
                                 self.tunable['heartbeat_timeout_s'],
                                 self.tunable['timeout_action'],
                                 tool_node=self.settings['tool_node'] or None,
-                                clamp_tolerance_rad=self.tunable['clamp_tolerance_rad'])
+                                clamp_tolerance_rad=self.tunable['clamp_tolerance_rad'],
+                                setpoint_latch_cycles=self.tunable['setpoint_latch_cycles'])
         self.parameter_log = ParameterLog(self, TUNABLE, apply=self._apply)
         self.bus_settings = BusSettings(self.settings['can_interface'],
                                         self.settings['can_channel'],
@@ -160,7 +165,8 @@ class LegDriverNode(Node):
         merged = {**self.tunable, **changes}
         with self.lock:
             self.driver.configure(merged['command_timeout_s'], merged['heartbeat_timeout_s'],
-                                  merged['timeout_action'], merged['clamp_tolerance_rad'])
+                                  merged['timeout_action'], merged['clamp_tolerance_rad'],
+                                  merged['setpoint_latch_cycles'])
         self.link.silence_s = merged['bus_timeout_s']
         self.tunable = merged
 
@@ -198,10 +204,11 @@ class LegDriverNode(Node):
         _knee`` of each of ``legs``). A leg's bad command is refused, the others are sent.
         """
         now, frames, commanded = self.now(), [], False
+        sample = message.header.stamp.sec * 10**9 + message.header.stamp.nanosec
         for leg, positions in self._commanded_legs(message).items():
             try:
                 with self.lock:
-                    frame = self.driver.setpoint(leg, positions, now)
+                    frame = self.driver.setpoint(leg, positions, now, sample)
             except ValueError as error:
                 self.get_logger().warning(f'refused joint command: {error}',
                                           throttle_duration_sec=1.0)
@@ -354,6 +361,8 @@ class LegDriverNode(Node):
                     state.effort.extend(float(torque * i) for i in board.currents)
             if forces:
                 wrenches = self.driver.take_force_cycle(seconds, self.period)
+                if wrenches:            # a command stamped with it is latched to its cycle
+                    self.driver.note_sample(now.nanoseconds)
                 if self.driver.new_tool_wrench:
                     tool = self.driver.tool_wrench.copy()
                     self.driver.new_tool_wrench = False

@@ -6,9 +6,10 @@ Simulated LPC2368-style leg boards: they answer on the CAN bus as the real board
 A board owns one leg's three joints and its foot force sensor: it gives its servos their target
 (:meth:`SimulatedBoard.servo_target`; the simulation steps the servo law,
 :class:`~hexapod_compliance.hardware.motor.JointServo`, for every board's joints at once) and
-keeps their currents and energy. It obeys the commands of the protocol, follows position setpoints,
-and sends feedback, force and heartbeat frames at their rates. Disturbances for experiments and
-fault tests are scheduled on it: force spikes, sensor dropouts, a stopped heartbeat, a reset.
+keeps their currents and energy. It obeys the commands of the protocol, follows position setpoints
+(on arrival, or at the board cycle a setpoint is latched to), and sends feedback, force and
+heartbeat frames at their rates. Disturbances for experiments and fault tests are scheduled on
+it: force spikes, sensor dropouts, a stopped heartbeat, a reset.
 No I/O here: the simulation hands frames in and takes frames out.
 """
 
@@ -132,6 +133,8 @@ class SimulatedBoard:
         self.sequence = {}
         self.last_setpoint_seq = None
         self.last_setpoint_time = None
+        self.latched = []
+        """``[(board cycle, setpoint)]`` waiting for their cycle (SETPOINT's status)."""
         self.boot_time = now
         self.next_due = {name: now for name in self.periods}
         self.next_frame = now
@@ -152,16 +155,35 @@ class SimulatedBoard:
                 return
             self.last_setpoint_seq = message.seq
             self.last_setpoint_time = now
-            if self.state in (BoardState.ENABLED, BoardState.HOLDING):
-                wanted = np.array(message.values)
-                clamped = np.clip(wanted, self.limits[:, 0], self.limits[:, 1])
-                if np.any(clamped != wanted):
-                    self.faults |= Fault.JOINT_LIMIT
-                self.target = clamped
-                self.state = BoardState.ENABLED
-                self.faults &= ~Fault.SETPOINT_TIMEOUT
+            cycle = message.latched_cycle
+            if cycle is not None and protocol.cycles_until(cycle, self.cycle()) > 0:
+                self.latched.append((cycle, message.values))
+            else:
+                self._take_setpoint(message.values)
+
+    def cycle(self):
+        """Return the board cycle: the counter of its last joint feedback (0 before any)."""
+        return self.sequence.get('feedback', 0)
+
+    def _take_setpoint(self, values):
+        """Servo to ``values`` (rad, clamped into the limits) if the bridge is on."""
+        if self.state in (BoardState.ENABLED, BoardState.HOLDING):
+            wanted = np.array(values)
+            clamped = np.clip(wanted, self.limits[:, 0], self.limits[:, 1])
+            if np.any(clamped != wanted):
+                self.faults |= Fault.JOINT_LIMIT
+            self.target = clamped
+            self.state = BoardState.ENABLED
+            self.faults &= ~Fault.SETPOINT_TIMEOUT
+
+    def _take_latched(self):
+        """Apply the latched setpoints whose cycle has come, in the order they arrived."""
+        board_cycle = self.cycle()
+        while self.latched and protocol.cycles_until(self.latched[0][0], board_cycle) == 0:
+            self._take_setpoint(self.latched.pop(0)[1])
 
     def _command(self, command, now, positions):
+        self.latched.clear()            # a setpoint sent before a command must not undo it
         if command is Command.EMERGENCY_STOP:
             self.state = BoardState.EMERGENCY_STOP
             self.target = None
@@ -213,6 +235,7 @@ class SimulatedBoard:
         if now >= self.next_due['feedback']:
             self.next_due['feedback'] += self.periods['feedback']
             seq = self._next_sequence('feedback')
+            self._take_latched()
             frames += [
                 protocol.JointPositions(self.node, tuple(positions), seq, int(self.state)),
                 protocol.JointVelocities(self.node, tuple(np.clip(velocities, -32.0, 32.0)),
