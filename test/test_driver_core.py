@@ -318,3 +318,22 @@ def test_a_command_of_no_known_sample_or_without_a_latch_goes_on_arrival():
     assert setpoint_status(d.setpoint('front', q, 0.0, 999)) == 0   # never a sample
     d.configure(0.2, 0.5, 'hold', 0.05, 0)
     assert setpoint_status(d.setpoint('front', q, 0.0, 66)) == 0
+
+
+@given(st.lists(st.integers(0, 50), min_size=1, max_size=40))
+def test_measurements_get_distinct_increasing_stamps_even_when_the_clock_stalls(advances_ms):
+    d = driver()
+    now, stamps = 10**9, []
+    for advance in advances_ms:
+        now += advance * 1_000_000
+        stamps.append(d.sample_stamp(now))
+        assert now <= stamps[-1] < now + len(stamps) * 1000      # the clock's, or just after
+    assert all(later > earlier for earlier, later in zip(stamps, stamps[1:]))
+
+
+def test_a_clock_jump_back_moves_the_last_stamp_with_it():
+    d = driver()
+    assert d.sample_stamp(5 * 10**9) == 5 * 10**9
+    d.shift_times(-4.0)
+    assert d.sample_stamp(10**9) == 10**9 + 1000            # one stalled tick after the jump
+    assert d.sample_stamp(2 * 10**9) == 2 * 10**9

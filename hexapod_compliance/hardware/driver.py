@@ -22,6 +22,8 @@ from hexapod_compliance.hardware.protocol import BoardState, Command, Function
 import numpy as np
 
 TIMEOUT_ACTIONS = ('hold', 'disable')
+SAMPLE_STAMP_STEP_NS = 1000
+"""The least step (ns) between two measurements' stamps: none shares another's."""
 SAMPLES_KEPT = 64
 """Samples whose board cycles are kept: a command answering an older one goes on arrival."""
 
@@ -92,6 +94,8 @@ class LegDriver:
         self.new_tool_wrench = False
         self.configure(command_timeout_s, heartbeat_timeout_s, timeout_action,
                        clamp_tolerance_rad, setpoint_latch_cycles)
+        self.last_sample_ns = None
+        """The stamp (ns) of the last measurements sent (:meth:`sample_stamp`)."""
         self.sample_cycles = OrderedDict()
         """``{sample key: {leg: board cycle}}`` of the last :data:`SAMPLES_KEPT` samples."""
         self.rejected = Counter()
@@ -140,6 +144,21 @@ class LegDriver:
         if self.last_reset is not None:
             self.last_reset += delta_s
         self._traffic = deque(seen + delta_s for seen in self._traffic)
+        if self.last_sample_ns is not None:
+            self.last_sample_ns += round(delta_s * 1e9)
+
+    def sample_stamp(self, now_ns):
+        """
+        Return the stamp (ns) of measurements that go out at ``now_ns``: ``max(now, last + 1 us)``.
+
+        Under ``use_sim_time`` the clock moves only with ``/clock``, and a stalled one gave two
+        cycles one stamp; a microsecond apart they stay distinct and in order (the latch looks a
+        command's sample up by its stamp, :meth:`setpoint`).
+        """
+        if self.last_sample_ns is not None:
+            now_ns = max(now_ns, self.last_sample_ns + SAMPLE_STAMP_STEP_NS)
+        self.last_sample_ns = now_ns
+        return now_ns
 
     def _count_traffic(self, now):
         if self._traffic and self._traffic[-1] > now:

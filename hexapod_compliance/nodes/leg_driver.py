@@ -41,6 +41,7 @@ from hexapod_compliance.nodes.runner import run
 from rclpy.clock import ClockChange, JumpThreshold
 from rclpy.duration import Duration
 from rclpy.node import Node
+from rclpy.time import Time
 from sensor_msgs.msg import JointState, MultiDOFJointState
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool, Trigger
@@ -345,14 +346,12 @@ class LegDriverNode(Node):
         if now.nanoseconds == 0:      # use_sim_time before the first /clock: no time to stamp
             self.unstamped_samples += 1
             return
-        stamp = now.to_msg()
         state, wrenches, tool = None, {}, None
         seconds = now.nanoseconds * 1e-9
         with self.lock:
             boards = [self.driver.boards[leg] for leg in self.legs]
             if joints and self.driver.take_joint_cycle(seconds, self.period):
                 state = JointState()
-                state.header.stamp = stamp
                 state.name = self.joint_names
                 torque = self.motor.joint_torque_per_amp
                 for board in boards:
@@ -361,12 +360,17 @@ class LegDriverNode(Node):
                     state.effort.extend(float(torque * i) for i in board.currents)
             if forces:
                 wrenches = self.driver.take_force_cycle(seconds, self.period)
-                if wrenches:            # a command stamped with it is latched to its cycle
-                    self.driver.note_sample(now.nanoseconds)
                 if self.driver.new_tool_wrench:
                     tool = self.driver.tool_wrench.copy()
                     self.driver.new_tool_wrench = False
+            if state is None and not wrenches and tool is None:
+                return
+            stamp_ns = self.driver.sample_stamp(now.nanoseconds)
+            if wrenches:                # a command stamped with it is latched to its cycle
+                self.driver.note_sample(stamp_ns)
+        stamp = Time(nanoseconds=stamp_ns).to_msg()
         if state is not None:
+            state.header.stamp = stamp
             self.joint_state_publisher.publish(state)
         if wrenches:
             self.force_publisher.publish(feet_wrench_message(stamp, wrenches))
