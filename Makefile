@@ -23,15 +23,19 @@ $(STAMP): requirements.txt requirements-dev.txt constraints.txt setup.py setup.c
 demo: venv
 	$(BIN)/hexapod-compliance demo
 
-# The tests without a ROS graph take no time from each other: two at once, one per core (a test
-# file stays on one worker, so its module fixtures run once). The graph tests keep the robot's
-# clock against the wall and run one at a time, after them; both parts run whatever the first
-# part's outcome.
+# The graph tests keep the robot's clock against the wall: they run one at a time, and leave a
+# third of the two cores idle on average. The tests without a ROS graph take no time from each
+# other and fill that idle time beside them, two at a time (a test file stays on one worker, so its
+# module fixtures run once), under SCHED_IDLE: they get a core only when no graph process wants it.
+# Their report follows the graph tests'; both parts run whatever the other's outcome.
 UNTIMED := $(BIN)/python -m pytest -n 2 --dist loadfile
+UNTIMED_LOG := test-results/untimed.log
 
 test: venv
-	$(UNTIMED) -m 'not graph'; untimed=$$?; \
+	mkdir -p $(dir $(UNTIMED_LOG))
+	chrt --idle 0 $(UNTIMED) -m 'not graph' > $(UNTIMED_LOG) 2>&1 & untimed_pid=$$!; \
 	$(BIN)/python -m pytest -m graph; graph=$$?; \
+	wait $$untimed_pid; untimed=$$?; cat $(UNTIMED_LOG); \
 	test $$untimed -eq 0 && test $$graph -eq 0
 
 # The quick tier: the algorithm, protocol and simulation tests, no ROS graph and no process.
