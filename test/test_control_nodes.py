@@ -385,8 +385,9 @@ def test_a_velocity_command_keeps_its_age_when_the_clock_jumps_back():
 class GaitRig:
     """The rig's gait_generator, walking, fed by a probe: odometry, joints, contacts, states."""
 
-    def __init__(self):
-        self.node = GaitGeneratorNode(parameter_overrides=[Parameter('walking', value=True)])
+    def __init__(self, *parameters):
+        self.node = GaitGeneratorNode(parameter_overrides=[Parameter('walking', value=True),
+                                                           *parameters])
         self.probe = Probe('gait_probe')
         node = self.probe.node
         self.references = {leg: [] for leg in ('front', 'rear')}
@@ -466,6 +467,45 @@ def test_the_gait_pauses_while_a_leg_does_not_follow_and_resumes_where_it_stoppe
         assert front_x() == held
         assert graph.spin_until(lambda: status().message == 'paused: emergency stop', 1.0)
         assert int(probe.value('gait_generator: pause', 'paused_cycles')) > 0
+    finally:
+        graph.close()
+
+
+def test_a_gait_on_the_force_samples_plans_once_for_each_and_on_its_timer_without_them():
+    """``trigger: force``: a plan per cycle of samples, however they come; else the timer's."""
+    rig = GaitRig(Parameter('trigger', value='force'), Parameter('control_rate_hz', value=20.0))
+    forces = rig.probe.node.create_publisher(MultiDOFJointState, '/feet/force/filtered', 100)
+    graph = rig.graph
+    sample = {leg: ((0.0, 0.0, 12.0), (0.0, 0.0, 0.0)) for leg in rig.references}
+
+    def plans():
+        return len(rig.references['front'])
+    try:
+        rig.run(1.0)                                  # no samples yet: the timer plans, 20 Hz
+        assert 12 <= plans() <= 22, plans()
+        forces.publish(feet_wrench_message(Time(), sample))      # the timer stops planning
+        assert graph.spin_until(lambda: rig.node.sampled is not None, 1.0)
+        graph.spin_for(0.02)                          # the timer's last plan arrives
+        for burst in range(10):                       # 4 samples 2 ms apart, every ~10 ms
+            rig.publish()
+            graph.spin_for(0.001)
+            before = plans()
+            for _ in range(4):
+                forces.publish(feet_wrench_message(Time(), sample))
+                graph.spin_for(0.002)
+            assert graph.spin_until(lambda: plans() >= before + 4, 1.0)
+            assert plans() == before + 4, f'burst {burst}: {plans() - before} plans for 4'
+        for pair in range(5):                         # each leg's filter on its own: a plan
+            before = plans()                          # once both legs' samples came
+            forces.publish(feet_wrench_message(Time(), {'front': sample['front']}))
+            assert graph.spin_until(lambda: rig.node.unplanned == {'front'}, 1.0)
+            assert plans() == before, f'pair {pair}: a plan on the front leg alone'
+            forces.publish(feet_wrench_message(Time(), {'rear': sample['rear']}))
+            assert graph.spin_until(lambda: plans() > before, 1.0)
+            assert plans() == before + 1 and not rig.node.unplanned
+        count = plans()
+        rig.run(1.0)                                  # the samples stop: the timer again
+        assert 12 <= plans() - count <= 22, plans() - count
     finally:
         graph.close()
 

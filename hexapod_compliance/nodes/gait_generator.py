@@ -13,26 +13,28 @@ and the walked ``body_velocity_mps``).
 Contact and the force in the transfer direction come
 from the filtered foot forces; the body height, attitude and yaw (for the heading hold,
 ``heading_gain_per_s``) from ``/body/odom``; with ``tool_load`` the feet also take over the
-wrench the tool's sensor measures (``/tool/wrench``). Publishes, at
-``control_rate_hz``, ``/feet/reference`` (every foot's reference position and the distributed
+wrench the tool's sensor measures (``/tool/wrench``). Publishes, at ``control_rate_hz`` (``trigger:
+timer``, the default) or once per cycle of the filtered force samples (``trigger: force``: when
+every leg's has come), ``/feet/reference`` (every foot's reference position and the distributed
 force on it, base_link axes: the controllers track its z; one message for all legs) and
-``/<leg>/stance`` (on change), and every
-0.25 s on ``/diagnostics`` the support: polygon margin, whether the body's wrench could be
-balanced inside the friction cones, and the speed scale (WARN when slowed, waiting for landing
-feet, or unbalanced). While a leg does not follow (its row of ``/impedance/state`` older than
-``controller_timeout_s``: its controller holds or is gone) or ``/emergency_stopped`` is set,
-the gait pauses: the same references and forces go out and the gait does not advance, so the
-leg finds its reference where it left it (``gait_generator: pause``). The command sum, the
-limits and the pause are :class:`~hexapod_compliance.locomotion.gait_cycle.GaitCycle`, as in the
-lockstep run; the gait itself is :class:`~hexapod_compliance.locomotion.gait.GaitGenerator`; the
-feet (forward kinematics of ``/joint_states``) and the filtered normal forces feed its
-load-sinkage fit. ``gait_generator: operator`` in ``/diagnostics`` says WARN when the operator's
-station is gone (``/operator/heartbeat`` heard, then silent for ``operator_timeout_s``).
+``/<leg>/stance`` (on change), and every 0.25 s on ``/diagnostics`` the support: polygon margin,
+whether the body's wrench could be balanced inside the friction cones, and the speed scale (WARN
+when slowed, waiting for landing feet, or unbalanced). While a leg does not follow (its row of
+``/impedance/state`` older than ``controller_timeout_s``: its controller holds or is gone) or
+``/emergency_stopped`` is set, the gait pauses: the same references and forces go out and the gait
+does not advance, so the leg finds its reference where it left it (``gait_generator: pause``). The
+command sum, the limits and the pause are
+:class:`~hexapod_compliance.locomotion.gait_cycle.GaitCycle`, as in the lockstep run; the gait
+itself is :class:`~hexapod_compliance.locomotion.gait.GaitGenerator`; the feet (forward kinematics
+of ``/joint_states``) and the filtered normal forces feed its load-sinkage fit. ``gait_generator:
+operator`` in ``/diagnostics`` says WARN when the operator's station is gone
+(``/operator/heartbeat`` heard, then silent for ``operator_timeout_s``).
 """
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist, TwistStamped, WrenchStamped
 from hexapod_compliance import names
+from hexapod_compliance.control.leg_cycle import SENSOR_TIMEOUT_S
 from hexapod_compliance.frames import roll_pitch_yaw, tool_wrench_on_body
 from hexapod_compliance.freshness import is_fresh, OPERATOR_TIMEOUT_S
 from hexapod_compliance.locomotion.body import geometry_for, joint_names
@@ -47,7 +49,7 @@ from hexapod_compliance.nodes.messages import (
     NewCounts, node_seconds, on_clock_jumping_back, watch_operator, WholeRobotReader,
     wrench_array)
 from hexapod_compliance.nodes.parameters import (
-    declare, declare_legs, LEGS_HELP, ParameterLog, ParameterSpec)
+    declare, declare_legs, LEGS_HELP, ParameterLog, ParameterSpec, TRIGGERS)
 from hexapod_compliance.nodes.rejoin import REJOIN_AFTER, RejoinWatch
 from hexapod_compliance.nodes.runner import run
 from hexapod_compliance.robot_messages import feet_wrenches, impedance_rows
@@ -61,7 +63,12 @@ _GAIT = GaitParameters()
 STRUCTURAL = [
     ParameterSpec('robot', 'rig', 'Robot whose legs are planned', choices=('rig', 'hexapod'),
                   read_only=True),
-    ParameterSpec('control_rate_hz', 100.0, 'Planning rate, Hz', 10.0, 2000.0, read_only=True),
+    ParameterSpec('control_rate_hz', 100.0, 'Planning rate, Hz (with trigger force: the rate of '
+                  'the force samples)', 10.0, 2000.0, read_only=True),
+    ParameterSpec('trigger', 'timer', 'Plan on a timer at control_rate_hz, or once for each '
+                  "cycle of the filtered force samples (force: when every leg's has come; the "
+                  "timer then plans while none came for the controllers' sensor timeout, 0.1 s)",
+                  choices=TRIGGERS, read_only=True),
     ParameterSpec('tool_load', False, "The feet also take over the tool's measured wrench "
                   '(/tool/wrench, dropped when older than velocity_timeout_s)', read_only=True),
 ]
@@ -149,6 +156,9 @@ class GaitGeneratorNode(Node):
         self.rejoin = RejoinWatch(self)
         self.parameter_log = ParameterLog(self, TUNABLE, self._check, self._apply)
         self.dt = 1.0 / settings['control_rate_hz']
+        self.trigger = settings['trigger']
+        self.sampled = None          # the node's time of the last force cycle planned on
+        self.unplanned = set()       # legs whose filtered sample came since that plan
         self.fresh_sources = set()              # of the velocities, at the last cycle
         self.reported_refusals = NewCounts()
         self.contacts = {}
@@ -192,7 +202,7 @@ class GaitGeneratorNode(Node):
         self.diagnostics_publisher = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS,
                                                            topics.STATE_QOS)
         self.operator = watch_operator(self, self.values['operator_timeout_s'])
-        self.create_timer(self.dt, self._plan)
+        self.create_timer(self.dt, self._plan if self.trigger == 'timer' else self._watch)
         diagnostics_timer(self, self._publish_diagnostics)
         self.jump_handle = on_clock_jumping_back(self, self._shift_arrivals)
 
@@ -219,6 +229,8 @@ class GaitGeneratorNode(Node):
 
     def _shift_arrivals(self, delta_s):
         self.cycle.shift(delta_s)
+        if self.sampled is not None:
+            self.sampled += delta_s
         self.operator.shift(delta_s)
         if self.tool_wrench is not None:
             self.tool_wrench = (self.tool_wrench[0] + delta_s, self.tool_wrench[1])
@@ -234,9 +246,13 @@ class GaitGeneratorNode(Node):
 
     def _on_forces(self, message):
         for leg, wrench in self.whole_robot.read(feet_wrenches, message).items():
+            self.unplanned.add(leg)
             if np.isfinite(wrench[0]) and np.isfinite(wrench[2]):
                 self.transfer_forces[leg] = float(wrench[0])
                 self.normal_forces[leg] = float(wrench[2])
+        if self.trigger == 'force' and self.unplanned.issuperset(self.legs):
+            self.sampled, self.unplanned = self.now(), set()   # the legs' filters may be apart
+            self._plan()
 
     def _on_tool(self, message):
         wrench = wrench_array(message)
@@ -355,6 +371,16 @@ class GaitGeneratorNode(Node):
             level, message = 0, 'ok'
         return diagnostic_status(level, 'gait_generator: pause', message, 'body', {
             'paused_cycles': cycle.paused_cycles, 'last_reason': cycle.last_pause})
+
+    def _watch(self):
+        """
+        Plan on the timer while no force cycle came for SENSOR_TIMEOUT_S (``trigger: force``).
+
+        Not sooner: samples that come late on a loaded machine would be planned on twice, by
+        the timer and on arrival, and the gait would run ahead; the controllers hold then.
+        """
+        if not is_fresh(self.sampled, self.now(), SENSOR_TIMEOUT_S):
+            self._plan()
 
     def _plan(self):
         if self.height is None or len(self.feet) < len(self.legs) or \

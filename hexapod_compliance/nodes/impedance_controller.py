@@ -5,9 +5,9 @@
 
 Inputs: ``/joint_states``, ``/feet/force/filtered``, ``/feet/reference`` (each foot's
 reference position, base_link, and desired force F_r as force.z), ``/<leg>/contact`` and
-``/<leg>/stance``. The cycles run on a timer (``trigger: timer``) or, for the lowest latency,
-on each filtered force message, for the legs it holds (``trigger: force``). Output, one
-message per cycle for every leg served: ``/joint_command`` (stamped with the force sample it
+``/<leg>/stance``. The cycles run on a timer (``trigger: timer``, the default) or on each
+filtered force message, for the legs it carries (``trigger: force``: a step per sample). Output,
+one message per cycle for every leg served: ``/joint_command`` (stamped with the force sample it
 answers) and ``/impedance/state`` (a row ``k_e_hat x_e_hat xi x_r f_error`` per leg that
 cycled). The control is
 :class:`~hexapod_compliance.control.leg_controller.LegController`, stepped with its rule for
@@ -33,7 +33,7 @@ from hexapod_compliance.nodes.messages import (
     diagnostic_status, diagnostics_timer, impedance_state_message, joint_command_message,
     joint_positions, node_seconds, on_clock_jumping_back, stamp_seconds, WholeRobotReader)
 from hexapod_compliance.nodes.parameters import (
-    declare, declare_legs, LEGS_HELP, ParameterLog, ParameterSpec)
+    declare, declare_legs, LEGS_HELP, ParameterLog, ParameterSpec, TRIGGERS)
 from hexapod_compliance.nodes.rejoin import REJOIN_AFTER, RejoinWatch
 from hexapod_compliance.nodes.runner import run
 from hexapod_compliance.robot_messages import feet_references, feet_wrenches
@@ -53,9 +53,9 @@ STRUCTURAL = [
                   read_only=True),
     ParameterSpec('control_rate_hz', 100.0, 'Control rate, Hz (with trigger force: the rate of '
                   'the force samples)', 10.0, 2000.0, read_only=True),
-    ParameterSpec('trigger', 'timer', 'Run the cycles on a timer at control_rate_hz, or a '
-                  "leg's cycle on each of its filtered force samples (lower latency, but the "
-                  "cycle then follows the samples' jitter)", choices=('timer', 'force'),
+    ParameterSpec('trigger', 'timer', "Run the cycles on a timer at control_rate_hz, or a leg's "
+                  'cycle on each of its filtered force samples (force: a step per sample; the '
+                  'timer then only holds legs whose inputs went stale)', choices=TRIGGERS,
                   read_only=True),
 ]
 TIMEOUTS = [

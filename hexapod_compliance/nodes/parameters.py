@@ -227,6 +227,14 @@ class ParameterLog:
                                   'last_refusal': self.last_refusal})
 
 
+TRIGGERS = ('timer', 'force')
+"""What runs a node's cycles (its ``trigger``): a timer, or each filtered force message.
+
+``force`` steps once for each sample, as the lockstep run does; a timer on the node's clock
+misses samples and answers others twice as the graph's delivery jitters, but answers the newest
+sample when they come late (docs/decisions.md, "The gait and the controller on the samples")."""
+
+
 LEGS_HELP = ParameterSpec('legs', ['every leg of the robot'], 'Legs this node serves',
                           read_only=True)
 """How ``legs`` shows in ``--help``; the real default is the robot's legs (``declare_legs``)."""
