@@ -27,12 +27,15 @@ demo: venv
 # third of the two cores idle on average. The tests without a ROS graph take no time from each
 # other and fill that idle time beside them, two at a time (a test file stays on one worker, so its
 # module fixtures run once), under SCHED_IDLE: they get a core only when no graph process wants it.
-# Their report follows the graph tests'; both parts run whatever the other's outcome.
+# Their report follows the graph tests'; both parts run whatever the other's outcome. A run in the
+# background ignores Ctrl-C (as in any non-interactive shell): the traps stop it, its workers at
+# their next test.
 UNTIMED := $(BIN)/python -m pytest -n 2 --dist loadfile
 UNTIMED_LOG := test-results/untimed.log
 
 test: venv
 	mkdir -p $(dir $(UNTIMED_LOG))
+	trap 'kill $$untimed_pid 2>/dev/null' EXIT; trap 'exit 130' INT TERM; \
 	chrt --idle 0 $(UNTIMED) -m 'not graph' > $(UNTIMED_LOG) 2>&1 & untimed_pid=$$!; \
 	$(BIN)/python -m pytest -m graph; graph=$$?; \
 	wait $$untimed_pid; untimed=$$?; cat $(UNTIMED_LOG); \
