@@ -245,14 +245,16 @@ class GaitGeneratorNode(Node):
             self.cycle.followed(leg, now)
 
     def _on_forces(self, message):
-        for leg, wrench in self.whole_robot.read(feet_wrenches, message).items():
-            self.unplanned.add(leg)
+        wrenches = self.whole_robot.read(feet_wrenches, message)
+        for leg, wrench in wrenches.items():
             if np.isfinite(wrench[0]) and np.isfinite(wrench[2]):
                 self.transfer_forces[leg] = float(wrench[0])
                 self.normal_forces[leg] = float(wrench[2])
-        if self.trigger == 'force' and self.unplanned.issuperset(self.legs):
-            self.sampled, self.unplanned = self.now(), set()   # the legs' filters may be apart
-            self._plan()
+        if self.trigger == 'force':
+            self.unplanned.update(wrenches)          # the legs' filters may send them apart
+            if self.unplanned.issuperset(self.legs):
+                self.sampled, self.unplanned = self.now(), set()
+                self._plan()
 
     def _on_tool(self, message):
         wrench = wrench_array(message)
