@@ -148,6 +148,34 @@ def test_a_controller_that_begins_to_hold_reports_it_at_once(slow_reports):
         graph.close()
 
 
+class FrontLegInputs:
+    """A probe's publishers of every input of the front leg's controller, its foot standing."""
+
+    FOOT = rig_geometry().nominal_foot('front')
+
+    def __init__(self, node):
+        self.joints = node.create_publisher(JointState, '/joint_states', 10)
+        self.force = node.create_publisher(MultiDOFJointState, '/feet/force/filtered', 10)
+        self.contact = node.create_publisher(Bool, '/front/contact', 10)
+        self.stance = node.create_publisher(Bool, '/front/stance', 10)
+        self.reference = node.create_publisher(MultiDOFJointState, '/feet/reference', 10)
+
+    def standing(self):
+        """Publish the joints, contact and stance of a foot standing where the gait puts it."""
+        self.joints.publish(stance_joint_state(rig_geometry()))
+        self.contact.publish(Bool(data=True))
+        self.stance.publish(Bool(data=True))
+
+    def sample(self, stamp):
+        """Publish a filtered force sample of 12 N, stamped ``stamp``."""
+        self.force.publish(front_foot(stamp, (0.0, 0.0, 12.0, 0.0, 0.0, 0.0)))
+
+    def plan(self, stamp):
+        """Publish the gait's plan, stamped ``stamp``: the foot where it stands, 12 N."""
+        self.reference.publish(feet_reference_message(
+            stamp, {'front': (self.FOOT, (0.0, 0.0, 12.0))}))
+
+
 @pytest.mark.parametrize('sent_before_s', [0.0, None, 0.6])
 def test_a_reference_counts_as_old_as_its_stamp_says(sent_before_s):
     """
@@ -161,23 +189,15 @@ def test_a_reference_counts_as_old_as_its_stamp_says(sent_before_s):
     probe = Probe('reference_age_probe')
     probe.subscribe(DiagnosticArray, '/diagnostics')
     node = probe.node
-    joints = node.create_publisher(JointState, '/joint_states', 10)
-    force = node.create_publisher(MultiDOFJointState, '/feet/force/filtered', 10)
-    contact = node.create_publisher(Bool, '/front/contact', 10)
-    stance = node.create_publisher(Bool, '/front/stance', 10)
-    reference = node.create_publisher(MultiDOFJointState, '/feet/reference', 10)
-    foot = rig_geometry().nominal_foot('front')
+    inputs = FrontLegInputs(node)
     graph = Graph(controller, probe.node)
 
     def publish():
         now = node.get_clock().now()
-        joints.publish(stance_joint_state(rig_geometry()))
-        force.publish(front_foot(now.to_msg(), (0.0, 0.0, 12.0, 0.0, 0.0, 0.0)))
-        contact.publish(Bool(data=True))
-        stance.publish(Bool(data=True))
-        sent = Time() if sent_before_s is None else \
-            (now - rclpy.duration.Duration(seconds=sent_before_s)).to_msg()
-        reference.publish(feet_reference_message(sent, {'front': (foot, (0.0, 0.0, 12.0))}))
+        inputs.standing()
+        inputs.sample(now.to_msg())
+        inputs.plan(Time() if sent_before_s is None else
+                    (now - rclpy.duration.Duration(seconds=sent_before_s)).to_msg())
 
     def front():
         return getattr(probe.diagnostics().get('impedance_controller: front'), 'message', '')
@@ -187,6 +207,57 @@ def test_a_reference_counts_as_old_as_its_stamp_says(sent_before_s):
             assert front() == 'holding: no recent foot reference'
         else:
             assert not front().startswith('holding'), front()
+    finally:
+        graph.close()
+
+
+def test_a_controller_on_the_samples_steps_on_each_once_its_plan_has_come():
+    """
+    ``trigger: force``: a sample is stepped on once a reference stamped no earlier has come.
+
+    That is lockstep's order (the gait plans on the sample, then the controller steps on it).
+    A sample whose plan has not come when the next sample does is stepped on then, with the
+    plan there is: one period late, never missed.
+    """
+    controller = ImpedanceControllerNode(parameter_overrides=[
+        Parameter('legs', value=['front']), Parameter('trigger', value='force')])
+    probe = Probe('plan_order_probe')
+    node = probe.node
+    commands = []
+    node.create_subscription(JointState, '/joint_command', commands.append, 50)
+    inputs = FrontLegInputs(node)
+    graph = Graph(controller, probe.node)
+    start = []
+
+    def stamp(k):
+        return (start[0] + rclpy.duration.Duration(seconds=0.01 * k)).to_msg()
+
+    def answered():
+        return [(m.header.stamp.sec, m.header.stamp.nanosec) for m in commands]
+
+    def wait(k, seconds=1.0):
+        key = (stamp(k).sec, stamp(k).nanosec)
+        return graph.spin_until(lambda: key in answered(), seconds, every=inputs.standing)
+    try:
+        assert graph.spin_until(lambda: controller.count_publishers('/feet/reference') > 0 and
+                                inputs.force.get_subscription_count() > 0, 2.0,
+                                every=inputs.standing)
+        graph.spin_for(0.1)
+        start.append(node.get_clock().now())
+        inputs.plan(stamp(0))
+        graph.spin_for(0.02)
+        inputs.sample(stamp(0))                      # its plan is in: answered at once
+        assert wait(0)
+        inputs.sample(stamp(1))                      # its plan is not: it waits for it
+        assert not wait(1, 0.05), answered()
+        inputs.plan(stamp(1))
+        assert wait(1)
+        inputs.sample(stamp(2))                      # no plan for it: the next sample takes it
+        assert not wait(2, 0.05), answered()
+        inputs.sample(stamp(3))
+        assert wait(2)
+        assert (stamp(3).sec, stamp(3).nanosec) not in answered()
+        assert answered().count((stamp(1).sec, stamp(1).nanosec)) == 1
     finally:
         graph.close()
 
@@ -391,6 +462,7 @@ class GaitRig:
         self.probe = Probe('gait_probe')
         node = self.probe.node
         self.references = {leg: [] for leg in ('front', 'rear')}
+        self.plan_stamps = []
         node.create_subscription(MultiDOFJointState, '/feet/reference', self._on_references, 100)
         self.probe.subscribe(DiagnosticArray, '/diagnostics')
         self.graph = Graph(self.node, node)
@@ -421,6 +493,7 @@ class GaitRig:
             self.cmd_vel.publish(command)
 
     def _on_references(self, message):
+        self.plan_stamps.append(message.header.stamp)
         for leg, (position, _) in feet_references(message).items():
             self.references[leg].append(position)
 
@@ -472,7 +545,11 @@ def test_the_gait_pauses_while_a_leg_does_not_follow_and_resumes_where_it_stoppe
 
 
 def test_a_gait_on_the_force_samples_plans_once_for_each_and_on_its_timer_without_them():
-    """``trigger: force``: a plan per cycle of samples, however they come; else the timer's."""
+    """
+    ``trigger: force``: a plan per cycle of samples, however they come; else the timer's.
+
+    A plan on the samples carries the stamp of the last of them, the controller's cue.
+    """
     rig = GaitRig(Parameter('trigger', value='force'), Parameter('control_rate_hz', value=20.0))
     forces = rig.probe.node.create_publisher(MultiDOFJointState, '/feet/force/filtered', 100)
     graph = rig.graph
@@ -497,12 +574,14 @@ def test_a_gait_on_the_force_samples_plans_once_for_each_and_on_its_timer_withou
             assert plans() == before + 4, f'burst {burst}: {plans() - before} plans for 4'
         for pair in range(5):                         # each leg's filter on its own: a plan
             before = plans()                          # once both legs' samples came
-            forces.publish(feet_wrench_message(Time(), {'front': sample['front']}))
+            rear_stamp = Time(sec=50 + pair, nanosec=1000)
+            forces.publish(feet_wrench_message(Time(sec=50 + pair), {'front': sample['front']}))
             assert graph.spin_until(lambda: rig.node.unplanned == {'front'}, 1.0)
             assert plans() == before, f'pair {pair}: a plan on the front leg alone'
-            forces.publish(feet_wrench_message(Time(), {'rear': sample['rear']}))
+            forces.publish(feet_wrench_message(rear_stamp, {'rear': sample['rear']}))
             assert graph.spin_until(lambda: plans() > before, 1.0)
             assert plans() == before + 1 and not rig.node.unplanned
+            assert rig.plan_stamps[-1] == rear_stamp, rig.plan_stamps[-1]
         count = plans()
         rig.run(1.0)                                  # the samples stop: the timer again
         assert 12 <= plans() - count <= 22, plans() - count

@@ -15,8 +15,9 @@ from the filtered foot forces; the body height, attitude and yaw (for the headin
 ``heading_gain_per_s``) from ``/body/odom``; with ``tool_load`` the feet also take over the
 wrench the tool's sensor measures (``/tool/wrench``). Publishes, at ``control_rate_hz`` (``trigger:
 timer``, the default) or once per cycle of the filtered force samples (``trigger: force``: when
-every leg's has come), ``/feet/reference`` (every foot's reference position and the distributed
-force on it, base_link axes: the controllers track its z; one message for all legs) and
+every leg's has come; stamped with the last of them), ``/feet/reference`` (every foot's
+reference position and the distributed force on it, base_link axes: the controllers track its
+z; one message for all legs) and
 ``/<leg>/stance`` (on change), and every 0.25 s on ``/diagnostics`` the support: polygon margin,
 whether the body's wrench could be balanced inside the friction cones, and the speed scale (WARN
 when slowed, waiting for landing feet, or unbalanced). While a leg does not follow (its row of
@@ -254,7 +255,7 @@ class GaitGeneratorNode(Node):
             self.unplanned.update(wrenches)          # the legs' filters may send them apart
             if self.unplanned.issuperset(self.legs):
                 self.sampled, self.unplanned = self.now(), set()
-                self._plan()
+                self._plan(message.header.stamp)
 
     def _on_tool(self, message):
         wrench = wrench_array(message)
@@ -384,7 +385,8 @@ class GaitGeneratorNode(Node):
         if not is_fresh(self.sampled, self.now(), SENSOR_TIMEOUT_S):
             self._plan()
 
-    def _plan(self):
+    def _plan(self, stamp=None):
+        """Plan every leg; the references stamped ``stamp`` (the samples planned on), else now."""
         if self.height is None or len(self.feet) < len(self.legs) or \
                 len(self.contacts) < len(self.legs):
             return       # no body height, feet or contacts yet: nothing to plan or start from
@@ -399,12 +401,12 @@ class GaitGeneratorNode(Node):
             feet=self.feet, normal_forces=self.normal_forces, yaw=self.yaw,
             external_wrench=self._tool_load(now)))
         if plans is not None:
-            self._publish_plans(plans)           # paused: the same references and forces
+            self._publish_plans(plans, stamp)    # paused: the same references and forces
 
-    def _publish_plans(self, plans):
+    def _publish_plans(self, plans, stamp=None):
         """Publish every leg's reference and force (one message), and its stance on change."""
         now = self.get_clock().now()
-        stamp, seconds = now.to_msg(), now.nanoseconds * 1e-9
+        stamp, seconds = stamp or now.to_msg(), now.nanoseconds * 1e-9
         self.reference_publisher.publish(feet_reference_message(
             stamp, {leg: (plan.reference, plan.ground_force) for leg, plan in plans.items()}))
         for leg, plan in plans.items():

@@ -6,7 +6,8 @@
 Inputs: ``/joint_states``, ``/feet/force/filtered``, ``/feet/reference`` (each foot's
 reference position, base_link, and desired force F_r as force.z), ``/<leg>/contact`` and
 ``/<leg>/stance``. The cycles run on a timer (``trigger: timer``, the default) or on each
-filtered force message, for the legs it carries (``trigger: force``: a step per sample). Output,
+filtered force message, for the legs it carries (``trigger: force``: a step per sample, taken
+once the gait's plan for that sample has come, as in lockstep, or at the next sample). Output,
 one message per cycle for every leg served: ``/joint_command`` (stamped with the force sample it
 answers) and ``/impedance/state`` (a row ``k_e_hat x_e_hat xi x_r f_error`` per leg that
 cycled). The control is
@@ -54,9 +55,10 @@ STRUCTURAL = [
     ParameterSpec('control_rate_hz', 100.0, 'Control rate, Hz (with trigger force: the rate of '
                   'the force samples)', 10.0, 2000.0, read_only=True),
     ParameterSpec('trigger', 'timer', "Run the cycles on a timer at control_rate_hz, or a leg's "
-                  'cycle on each of its filtered force samples (force: a step per sample; the '
-                  'timer then only holds legs whose inputs went stale)', choices=TRIGGERS,
-                  read_only=True),
+                  'cycle on each of its filtered force samples (force: a step per sample, once '
+                  'a /feet/reference stamped no earlier than the sample has come, else at the '
+                  'next sample; the timer then only holds legs whose inputs went stale)',
+                  choices=TRIGGERS, read_only=True),
 ]
 TIMEOUTS = [
     ParameterSpec('sensor_timeout_s', SENSOR_TIMEOUT_S, 'Joint states or force older than '
@@ -132,6 +134,8 @@ class ImpedanceControllerNode(Node):
         self.diagnostics_publisher = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS,
                                                            topics.STATE_QOS)
         self.trigger = settings['trigger']
+        self.planned_at = None      # the newest reference's stamp, s (trigger force)
+        self.waiting = {}           # leg: the stamp of its sample that waits for its plan, s
         self.create_timer(self.dt, self._control if self.trigger == 'timer' else self._watch)
         diagnostics_timer(self, self._publish_diagnostics)
         self.jump_handle = on_clock_jumping_back(self, self._shift_arrivals)
@@ -171,19 +175,40 @@ class ImpedanceControllerNode(Node):
         fresh from then.
         """
         now, sent = self.now(), stamp_seconds(message.header.stamp)
-        for leg, (position, force) in self.whole_robot.read(feet_references, message).items():
+        references = self.whole_robot.read(feet_references, message)
+        for leg, (position, force) in references.items():
             cycle = self.cycles[leg]
             cycle.store('reference', position, now, sent if sent > 0.0 else None)
             cycle.store('desired_force', float(force[2]), now)
+        if self.trigger == 'force':
+            self.planned_at = sent if sent > 0.0 else now
+            planned = [leg for leg in references
+                       if leg in self.waiting and self.waiting[leg] <= self.planned_at]
+            if planned:
+                self._cycle(planned, now)
 
     def _on_forces(self, message):
-        now, legs = self.now(), []
-        for leg, wrench in self.whole_robot.read(feet_wrenches, message).items():
+        """
+        Store the feet's filtered wrenches; with ``trigger: force``, step on them once planned.
+
+        The gait plans on the same sample (lockstep's order: the plan, then the step on it). A
+        leg whose last sample is still waiting when the next comes is stepped on it first, with
+        the plan it has.
+        """
+        now, sample = self.now(), stamp_seconds(message.header.stamp)
+        wrenches = self.whole_robot.read(feet_wrenches, message)
+        if self.trigger == 'force':
+            unplanned = [leg for leg in wrenches if leg in self.waiting]
+            if unplanned:
+                self._cycle(unplanned, now)
+        for leg, wrench in wrenches.items():
             self.cycles[leg].store('wrench', wrench, now)
             self.cycles[leg].wrench_tag = message.header.stamp
-            legs.append(leg)
-        if self.trigger == 'force' and legs:
-            self._cycle(legs, now)
+        if self.trigger == 'force' and wrenches:
+            if self.planned_at is not None and self.planned_at >= sample:
+                self._cycle(list(wrenches), now)
+            else:
+                self.waiting.update(dict.fromkeys(wrenches, sample))
 
     def _on_joints(self, message):
         now = self.now()
@@ -213,6 +238,7 @@ class ImpedanceControllerNode(Node):
         """
         commands, states, began_holding = {}, {}, False
         for leg in legs:
+            self.waiting.pop(leg, None)
             cycle = self.cycles[leg]
             state, began = cycle.step(now, self.dt)
             began_holding |= began
