@@ -13,10 +13,12 @@ import time
 from conftest import fresh_ros_domain
 from hexapod_compliance.bringup import LAYOUTS, NODES, stop_processes
 from hexapod_compliance.nodes.runner import (
-    DDS_PROFILE, DDS_PROFILE_VARIABLE, EXECUTOR_ENVIRONMENT, process_executor)
+    DDS_PROFILE, DDS_PROFILE_VARIABLE, EXECUTOR_ENVIRONMENT, process_executor,
+    spin_until_stopped)
 from hexapod_compliance.resources import resource_path
 import pytest
 import rclpy
+from rclpy.node import Node
 
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
 
@@ -229,6 +231,37 @@ def test_a_node_stuck_in_a_call_that_keeps_the_gil_prints_its_stacks_and_exits()
     assert hung.returncode == 1
     assert time.monotonic() - stalled < 10.0
     assert 'Timeout (0:00:02)!' in errors and 'in stall' in errors, errors
+
+
+def test_a_process_stops_every_nodes_threads_before_it_destroys_any_node():
+    """
+    Threads first, then the nodes, the last made first in both.
+
+    A simulator stepping flat out beside another node's rclpy teardown (the driver's, in the
+    hardware process) overran the shutdown grace.
+    """
+    events = []
+
+    class Recorded(Node):
+        def destroy_node(self):
+            events.append(('destroy', self.get_name()))
+            super().destroy_node()
+
+    class Threaded(Recorded):
+        def stop_threads(self):
+            events.append(('stop', self.get_name()))
+
+    def named(base, name):
+        return type(name, (base,), {'__init__': lambda self, **options: base.__init__(
+            self, name, **options)})
+    rclpy.init()
+    try:
+        spin_until_stopped([named(Threaded, 'simulator'), named(Recorded, 'plain'),
+                            named(Threaded, 'driver')], keep_going=lambda nodes: False)
+    finally:
+        rclpy.try_shutdown()
+    assert events == [('stop', 'driver'), ('stop', 'simulator'), ('destroy', 'driver'),
+                      ('destroy', 'plain'), ('destroy', 'simulator')]
 
 
 def test_the_bring_up_prints_when_the_machine_cannot_keep_the_simulators_pace(tmp_path):

@@ -195,11 +195,15 @@ class BagPlayerNode(Node):
         with self.lock:
             return list(self.lateness)
 
-    def destroy_node(self):
-        """Stop the replay thread, then destroy the node."""
+    def stop_threads(self):
+        """Stop the replay thread."""
         self.running = False
         self.wake.set()
         self.thread.join(timeout=2.0)
+
+    def destroy_node(self):
+        """Stop the replay thread, then destroy the node."""
+        self.stop_threads()
         super().destroy_node()
 
 

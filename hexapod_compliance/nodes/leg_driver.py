@@ -451,11 +451,15 @@ class LegDriverNode(Node):
         array.status.append(self.parameter_log.status())
         self.diagnostics_publisher.publish(array)
 
-    def destroy_node(self):
-        """Stop the bus thread and close the bus."""
+    def stop_threads(self):
+        """Stop the bus and wall-clock watchdog threads."""
         self.running = False
         self.bus_thread.join(timeout=2.0)
         self.watchdog_thread.join(timeout=2.0)
+
+    def destroy_node(self):
+        """Stop the bus thread and close the bus."""
+        self.stop_threads()
         self.link.close()
         return super().destroy_node()
 

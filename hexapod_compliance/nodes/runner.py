@@ -132,8 +132,8 @@ def spin_until_stopped(node_classes, keep_going, grace=SHUTDOWN_GRACE_S, started
     A node whose ``rejoin.requested`` is set (:mod:`hexapod_compliance.nodes.rejoin`) has them
     all made again on a new context (rclpy initialised with ``args``, as the default context
     was), each with its parameters as they were. At the end the executor is shut down
-    and released, the nodes are destroyed (the last made first: their threads stopped) and only
-    then is the context shut down, so nothing runs on a context being torn down. A spin loop
+    and released, the nodes' threads stopped and the nodes destroyed (:func:`tear_down`), and
+    only then is the context shut down, so nothing runs on a context being torn down. A spin loop
     stalled for HANG_EXIT_S, or a shutdown longer than ``grace``, prints every stack and exits
     with status 1 (:class:`HangWatchdog`).
     """
@@ -227,13 +227,22 @@ def current_parameters(node):
 
 
 def tear_down(nodes, executor, context):
-    """Release ``executor``, destroy ``nodes`` (the last made first), shut ``context`` down."""
+    """
+    Release ``executor``, stop the nodes' threads, destroy ``nodes``, shut ``context`` down.
+
+    Threads first (a node's ``stop_threads``, where it has one), then the nodes, the last made
+    first in both: a simulator stepping flat out holds the GIL, and another node's rclpy
+    teardown beside it overran the shutdown grace.
+    """
     for node in nodes:
         executor.remove_node(node)
     executor.shutdown()
     # Released here, under the watchdog and while its nodes exist: an EventsExecutor left to the
     # frame's teardown releases its nodes' entities after rclpy's shutdown, and can hang there.
     del executor
+    for node in reversed(nodes):
+        if hasattr(node, 'stop_threads'):
+            node.stop_threads()
     for node in reversed(nodes):
         node.destroy_node()
     context.try_shutdown()

@@ -276,10 +276,14 @@ class SimHardwareNode(Node):
         twist.angular.x, twist.angular.y, twist.angular.z = (float(v) for v in angular)
         self.odom_publisher.publish(message)
 
-    def destroy_node(self):
-        """Stop the physics thread, the socketcand server and PyBullet."""
+    def stop_threads(self):
+        """Stop the physics thread (the simulated robot stands still from here)."""
         self.running = False
         self.thread.join(timeout=2.0)
+
+    def destroy_node(self):
+        """Stop the physics thread, the socketcand server and PyBullet."""
+        self.stop_threads()
         if self.server is not None:
             self.server.close()
         self.bus.shutdown()
