@@ -17,10 +17,10 @@ wrench the tool's sensor measures (``/tool/wrench``). Publishes, at ``control_ra
 timer``, the default) or once per cycle of the filtered force samples (``trigger: force``: when
 every leg's has come; stamped with the last of them), ``/feet/reference`` (every foot's
 reference position and the distributed force on it, base_link axes: the controllers track its
-z; one message for all legs) and
-``/<leg>/stance`` (on change), and every 0.25 s on ``/diagnostics`` the support: polygon margin,
-whether the body's wrench could be balanced inside the friction cones, and the speed scale (WARN
-when slowed, waiting for landing feet, or unbalanced). While a leg does not follow (its row of
+z; one message for all legs) and ``/<leg>/stance`` (on change), and every 0.25 s on
+``/diagnostics`` the support: polygon margin, whether the body's wrench could be balanced inside
+the friction cones, and the speed scale (WARN when slowed, waiting for landing feet, or
+unbalanced). While a leg does not follow (its row of
 ``/impedance/state`` older than ``controller_timeout_s``: its controller holds or is gone) or
 ``/emergency_stopped`` is set, the gait pauses: the same references and forces go out and the gait
 does not advance, so the leg finds its reference where it left it (``gait_generator: pause``). The

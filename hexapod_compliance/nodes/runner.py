@@ -231,8 +231,8 @@ def tear_down(nodes, executor, context):
     Release ``executor``, stop the nodes' threads, destroy ``nodes``, shut ``context`` down.
 
     Threads first (a node's ``stop_threads``, where it has one), then the nodes, the last made
-    first in both: a simulator stepping flat out holds the GIL, and another node's rclpy
-    teardown beside it overran the shutdown grace.
+    first in both: another node's rclpy teardown beside a simulator stepping flat out overran
+    the shutdown grace (docs/faults.md).
     """
     for node in nodes:
         executor.remove_node(node)
