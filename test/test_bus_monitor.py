@@ -30,10 +30,10 @@ def server():
     server.close()
 
 
-def wait_for(condition, timeout_s):
+def wait_for(condition, timeout_s, period_s=0.005):
     end = time.monotonic() + timeout_s
     while not condition() and time.monotonic() < end:
-        time.sleep(0.005)
+        time.sleep(period_s)
     return condition()
 
 
@@ -73,9 +73,10 @@ def test_a_connection_the_server_dropped_is_given_up_for_the_new_one(server):
         assert wait_for(lambda: len(opened) == 1, 5.0)
         server.interrupt(0.2)                # python-can's client reads silence, raises nothing
         assert wait_for(lambda: len(opened) == 2, 5.0)
-        time.sleep(0.1)                      # the new one hears the bus 50 ms after its ok
-        send_heartbeat(server, BoardState.ENABLED)
-        assert wait_for(lambda: monitor.reopened, 2.0), 'the dropped connection was kept'
+        # The board beats on (a 20 ms period): the new connection hears the bus some time after
+        # its ok, a beat sent before that is not heard.
+        assert wait_for(lambda: send_heartbeat(server, BoardState.ENABLED) or
+                        monitor.reopened, 2.0, period_s=0.02), 'the dropped connection was kept'
     finally:
         stop_watching()
     assert opened[0]._is_shutdown and monitor.board_state(1)[1] is BoardState.ENABLED

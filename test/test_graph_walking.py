@@ -204,6 +204,22 @@ def test_a_stopped_control_node_makes_the_driver_hold_and_a_restart_resumes(
         'commands do not flow again'
 
 
+def held_repeats(commands):
+    """
+    Return how many of the last commands repeat the last one, stamp and positions.
+
+    Two cycles may answer the same force sample (a late one): stamps are not unique, so a hold
+    is the final run of identical commands.
+    """
+    _, held_position, held_stamp = commands[-1]
+    repeats = 0
+    for _, position, stamp in reversed(commands):
+        if stamp != held_stamp or not np.array_equal(position, held_position):
+            break
+        repeats += 1
+    return repeats
+
+
 def test_stale_references_make_the_controller_hold_its_last_command_and_report(
         rig_on_sand, tmp_path):
     graph, recorder, processes = rig_on_sand
@@ -213,22 +229,18 @@ def test_stale_references_make_the_controller_hold_its_last_command_and_report(
         lambda: getattr(recorder.diagnostics().get(status), 'message', '').startswith(
             'holding: no recent foot reference'), 5.0)
     count = len(recorder.series['command'])
-    assert graph.spin_until(lambda: len(recorder.series['command']) > count + 20, 10.0)
-    after_report = recorder.series['command'][count:]
     # A command is stamped with the force sample it answers, and a held command is the last one
     # sent again, stamp and all. Commands computed before the hold may still be on their way
     # (in the writer's and the probe's queues) when the report is read: they are older. None
     # may be newer than the held one, and the held one repeats, unchanged, to the end.
-    # Two cycles may answer the same force sample (a late one): stamps are not unique, so the
-    # hold is the final run of identical commands.
-    _, held_position, held_stamp = after_report[-1]
+    assert graph.spin_until(
+        lambda: len(recorder.series['command']) > count + 20
+        and held_repeats(recorder.series['command'][count:]) >= 10, 10.0), \
+        'the held command is not sent again'
+    after_report = recorder.series['command'][count:]
+    held_stamp = after_report[-1][2]
     assert max(stamp for _, _, stamp in after_report) == held_stamp, \
         'a command newer than the held one was sent during the hold'
-    first_held = len(after_report)
-    while first_held > 0 and after_report[first_held - 1][2] == held_stamp and \
-            np.array_equal(after_report[first_held - 1][1], held_position):
-        first_held -= 1
-    assert len(after_report) - first_held >= 10, 'the held command is not sent again'
     processes.update(bringup.start_processes('rig_sand', tmp_path,
                                              bringup.each_alone(['gait_generator'])))
     assert graph.spin_until(
