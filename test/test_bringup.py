@@ -18,6 +18,7 @@ from hexapod_compliance.nodes.runner import (
 from hexapod_compliance.resources import resource_path
 import pytest
 import rclpy
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
 pytestmark = [pytest.mark.graph, pytest.mark.slow]
@@ -233,12 +234,11 @@ def test_a_node_stuck_in_a_call_that_keeps_the_gil_prints_its_stacks_and_exits()
     assert 'Timeout (0:00:02)!' in errors and 'in stall' in errors, errors
 
 
-def test_a_process_stops_every_nodes_threads_before_it_destroys_any_node():
+def test_a_process_stops_every_nodes_threads_before_it_releases_its_executor_or_any_node():
     """
-    Threads first, then the nodes, the last made first in both.
+    Threads first, the first made first; then the executor; then the nodes, the last made first.
 
-    A simulator stepping flat out beside another node's rclpy teardown (the driver's, in the
-    hardware process) overran the shutdown grace.
+    A simulator stepping flat out keeps the GIL: beside it, the teardown took seconds.
     """
     events = []
 
@@ -251,17 +251,23 @@ def test_a_process_stops_every_nodes_threads_before_it_destroys_any_node():
         def stop_threads(self):
             events.append(('stop', self.get_name()))
 
+    class RecordedExecutor(SingleThreadedExecutor):
+        def shutdown(self, *arguments, **keywords):
+            events.append(('shutdown', 'executor'))
+            return super().shutdown(*arguments, **keywords)
+
     def named(base, name):
         return type(name, (base,), {'__init__': lambda self, **options: base.__init__(
             self, name, **options)})
     rclpy.init()
     try:
         spin_until_stopped([named(Threaded, 'simulator'), named(Recorded, 'plain'),
-                            named(Threaded, 'driver')], keep_going=lambda nodes: False)
+                            named(Threaded, 'driver')], keep_going=lambda nodes: False,
+                           executor_for=lambda context: RecordedExecutor(context=context))
     finally:
         rclpy.try_shutdown()
-    assert events == [('stop', 'driver'), ('stop', 'simulator'), ('destroy', 'driver'),
-                      ('destroy', 'plain'), ('destroy', 'simulator')]
+    assert events == [('stop', 'simulator'), ('stop', 'driver'), ('shutdown', 'executor'),
+                      ('destroy', 'driver'), ('destroy', 'plain'), ('destroy', 'simulator')]
 
 
 def test_the_bring_up_prints_when_the_machine_cannot_keep_the_simulators_pace(tmp_path):

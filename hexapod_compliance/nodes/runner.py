@@ -228,21 +228,21 @@ def current_parameters(node):
 
 def tear_down(nodes, executor, context):
     """
-    Release ``executor``, stop the nodes' threads, destroy ``nodes``, shut ``context`` down.
+    Stop the nodes' threads, release ``executor``, destroy ``nodes``, shut ``context`` down.
 
-    Threads first (a node's ``stop_threads``, where it has one), then the nodes, the last made
-    first in both: another node's rclpy teardown beside a simulator stepping flat out overran
-    the shutdown grace (docs/faults.md).
+    Threads first (a node's ``stop_threads``, where it has one), the first made first: a
+    simulator stepping flat out holds the GIL, and beside it the rest of the teardown took
+    seconds (docs/faults.md). The nodes are destroyed the last made first.
     """
+    for node in nodes:
+        if hasattr(node, 'stop_threads'):
+            node.stop_threads()
     for node in nodes:
         executor.remove_node(node)
     executor.shutdown()
     # Released here, under the watchdog and while its nodes exist: an EventsExecutor left to the
     # frame's teardown releases its nodes' entities after rclpy's shutdown, and can hang there.
     del executor
-    for node in reversed(nodes):
-        if hasattr(node, 'stop_threads'):
-            node.stop_threads()
     for node in reversed(nodes):
         node.destroy_node()
     context.try_shutdown()
