@@ -131,9 +131,9 @@ def spin_until_stopped(node_classes, keep_going, grace=SHUTDOWN_GRACE_S, started
     executor is ``executor_for(context)``'s. ``started(nodes)`` is called once they all exist.
     A node whose ``rejoin.requested`` is set (:mod:`hexapod_compliance.nodes.rejoin`) has them
     all made again on a new context (rclpy initialised with ``args``, as the default context
-    was), each with its parameters as they were. At the end the executor is shut down
-    and released, the nodes' threads stopped and the nodes destroyed (:func:`tear_down`), and
-    only then is the context shut down, so nothing runs on a context being torn down. A spin loop
+    was), each with its parameters as they were. At the end the nodes' threads are stopped,
+    the executor shut down and released and the nodes destroyed (:func:`tear_down`), and only
+    then is the context shut down, so nothing runs on a context being torn down. A spin loop
     stalled for HANG_EXIT_S, or a shutdown longer than ``grace``, prints every stack and exits
     with status 1 (:class:`HangWatchdog`).
     """
