@@ -82,6 +82,20 @@ def read_with_mcap(path):
     return counts
 
 
+def recorded_gaps(path):
+    """Return ``[(topic, {key: value})]`` of the gaps the recorder wrote into the bag ``path``."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    gaps = []
+    for file in sorted(Path(path).glob('*.mcap')):
+        with open(file, 'rb') as stream:
+            reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+            for _, _, _, decoded in reader.iter_decoded_messages(topics=[names.BAG_GAPS]):
+                gaps += [(status.hardware_id, {v.key: v.value for v in status.values})
+                         for status in decoded.status]
+    return gaps
+
+
 def bag_information(path):
     import yaml
     text = (Path(path) / 'metadata.yaml').read_text(encoding='utf-8')
@@ -343,7 +357,13 @@ def test_recording_a_running_graph_and_salvaging_a_killed_one(tmp_path, ros):
                 process.kill()
         bringup.stop_processes(processes)
     counts = read_with_rosbags(tmp_path / 'closed')
-    assert set(counts) == set(topics)
+    # A publisher to the SIGKILLed recorder can stall a second or more (Fast DDS's shared
+    # memory, docs/faults.md): the closed bag, stopped a second after the kill, may then hold
+    # gaps, none before the kill.
+    assert set(counts) - {names.BAG_GAPS} == set(topics)
+    for topic, gap in recorded_gaps(tmp_path / 'closed'):
+        assert int(gap['from_ns']) * 1e-9 >= killed_at - 0.5, \
+            f'a gap in {topic} before the kill at {killed_at:.2f} s: {gap}'
     assert read_with_mcap(tmp_path / 'closed') == counts
     # Force samples at 100 Hz of simulated time: as many as the recorded span holds. The driver
     # stamps a sample when it arrives, on its ROS clock, which follows /clock: on a loaded
@@ -534,14 +554,7 @@ def test_a_topic_that_stops_and_comes_back_leaves_its_gap_in_the_bag(tmp_path, r
         assert stop(recorder) == 0
     counts = read_with_mcap(tmp_path / 'bag')
     assert counts['/station/beat'] == sent, 'the recorder lost messages around the gap'
-    from mcap.reader import make_reader
-    from mcap_ros2.decoder import DecoderFactory
-    gaps = []
-    with open(next((tmp_path / 'bag').glob('*.mcap')), 'rb') as stream:
-        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
-        for _, _, _, decoded in reader.iter_decoded_messages(topics=[names.BAG_GAPS]):
-            gaps += [(status.hardware_id, {v.key: v.value for v in status.values})
-                     for status in decoded.status]
+    gaps = recorded_gaps(tmp_path / 'bag')
     # The first pause ends with the second burst; the second lasts until the bag is closed.
     assert [topic for topic, _ in gaps] == ['/station/beat', '/station/beat']
     assert 1.8 < float(gaps[0][1]['length_s']) < 3.0, gaps

@@ -232,12 +232,15 @@ def test_a_controller_on_the_samples_steps_on_each_once_its_plan_has_come():
     def stamp(k):
         return (start[0] + rclpy.duration.Duration(seconds=0.01 * k)).to_msg()
 
+    def key(stamp):
+        return stamp.sec, stamp.nanosec
+
     def answered():
-        return [(m.header.stamp.sec, m.header.stamp.nanosec) for m in commands]
+        return [key(m.header.stamp) for m in commands]
 
     def wait(k, seconds=1.0):
-        key = (stamp(k).sec, stamp(k).nanosec)
-        return graph.spin_until(lambda: key in answered(), seconds, every=inputs.standing)
+        return graph.spin_until(lambda: key(stamp(k)) in answered(), seconds,
+                                every=inputs.standing)
     try:
         assert graph.spin_until(lambda: controller.count_publishers('/feet/reference') > 0 and
                                 inputs.force.get_subscription_count() > 0, 2.0,
@@ -256,8 +259,8 @@ def test_a_controller_on_the_samples_steps_on_each_once_its_plan_has_come():
         assert not wait(2, 0.05), answered()
         inputs.sample(stamp(3))
         assert wait(2)
-        assert (stamp(3).sec, stamp(3).nanosec) not in answered()
-        assert answered().count((stamp(1).sec, stamp(1).nanosec)) == 1
+        assert key(stamp(3)) not in answered()
+        assert answered().count(key(stamp(1))) == 1
     finally:
         graph.close()
 

@@ -406,7 +406,7 @@ class GaitGeneratorNode(Node):
     def _publish_plans(self, plans, stamp=None):
         """Publish every leg's reference and force (one message), and its stance on change."""
         now = self.get_clock().now()
-        stamp, seconds = stamp or now.to_msg(), now.nanoseconds * 1e-9
+        stamp, seconds = now.to_msg() if stamp is None else stamp, now.nanoseconds * 1e-9
         self.reference_publisher.publish(feet_reference_message(
             stamp, {leg: (plan.reference, plan.ground_force) for leg, plan in plans.items()}))
         for leg, plan in plans.items():
